@@ -1,0 +1,23 @@
+"""Exceptions of the simulator package.
+
+Every message names the offending value and what was expected, so the CLI can print it as a
+one-line error without a traceback.
+"""
+
+from __future__ import annotations
+
+
+class SimError(Exception):
+    """Base class of all errors raised by :mod:`mjxstack` for bad input or bad state."""
+
+
+class ConfigError(SimError, ValueError):
+    """An option, distribution or experiment name is invalid."""
+
+
+class ParamsError(SimError, ValueError):
+    """A parameter table (``--params``) is malformed or holds values outside their range."""
+
+
+class DatasetError(SimError):
+    """A data set directory is missing, damaged, or belongs to a different command."""

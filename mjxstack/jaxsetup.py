@@ -1,0 +1,65 @@
+"""Process-wide JAX settings for the simulator, applied before JAX is first imported.
+
+XLA flags only take effect if set before JAX initialises its CPU client, so this module sets
+them through the environment the first time it is imported (existing user flags win):
+
+* ``--xla_cpu_enable_concurrency_optimized_scheduler=false``: with the default scheduler a
+  large single-device batch was seen to deadlock (all threads idle) on this kind of machine.
+* ``--xla_cpu_multi_thread_eigen=false``: one thread per process; the rollout command runs
+  one process per core instead, which measured faster and never hung (pmap over two host
+  devices did).
+
+It also turns on JAX's persistent compilation cache (``$STACKFIX_JAX_CACHE`` or
+``~/.cache/stackfix/jax``) so a compiled MJX step is reused across processes and runs.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+_FLAGS = (
+    "--xla_cpu_enable_concurrency_optimized_scheduler=false",
+    "--xla_cpu_multi_thread_eigen=false",
+)
+_done = False
+
+
+def cache_dir() -> Path:
+    """Directory of the persistent compilation cache."""
+    env = os.environ.get("STACKFIX_JAX_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "stackfix" / "jax"
+
+
+def configure() -> None:
+    """Set XLA flags (if JAX is not initialised yet) and enable the compilation cache."""
+    global _done
+    if _done:
+        return
+    if "jax" not in sys.modules:
+        flags = os.environ.get("XLA_FLAGS", "")
+        extra = [f for f in _FLAGS if f.split("=")[0] not in flags]
+        os.environ["XLA_FLAGS"] = " ".join([flags, *extra]).strip()
+        if not _has_accelerator_hint():
+            os.environ.setdefault("JAX_PLATFORMS", "cpu")
+    import logging
+
+    # mujoco.mjx logs an import failure of the optional Warp backend at import time.
+    logging.getLogger("mujoco").setLevel(logging.ERROR)
+    logging.getLogger("mujoco.mjx").setLevel(logging.ERROR)
+    import jax
+
+    path = cache_dir()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        jax.config.update("jax_compilation_cache_dir", str(path))
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+        jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    except OSError:
+        pass  # an unwritable cache only costs compile time
+    _done = True
+
+
+def _has_accelerator_hint() -> bool:
+    return bool(os.environ.get("CUDA_VISIBLE_DEVICES")) or Path("/dev/nvidia0").exists()

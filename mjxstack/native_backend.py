@@ -1,0 +1,92 @@
+"""Native backend: the same scene and lane logic on C MuJoCo through ``mujoco.rollout``.
+
+Lanes are rolled out ``chunk_steps`` at a time on a persistent thread pool; after each chunk the
+status test runs on every step of the returned trajectories (numpy, the same
+:func:`mjxstack.tower.step_status` as MJX), decided lanes are removed, and the batch is topped
+up from the waiting towers.  Chunk boundaries fall at multiples of ``chunk_steps`` of each lane's
+own time, so results are independent of the batch size and thread count (the solver warm start
+restarts at those boundaries, a deterministic difference from one uninterrupted rollout).
+"""
+
+from __future__ import annotations
+
+import os
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from mjxstack.config import PhysicsConfig
+from mjxstack.scene import build_model
+from mjxstack.stage import StageResult
+from mjxstack.tower import RUNNING, step_status
+
+
+class NativeStageRunner:
+    """Runs stages of towers with ``n_upper`` cubes in C MuJoCo, ``batch`` lanes at a time."""
+
+    def __init__(self, n_upper: int, physics: PhysicsConfig, batch: int = 1024,
+                 threads: int | None = None) -> None:
+        if batch < 1:
+            msg = f"batch={batch!r}: expected an integer >= 1"
+            raise ValueError(msg)
+        self.n_upper, self.physics, self.batch = n_upper, physics, batch
+        self.model = build_model(n_upper, physics)
+        self.nq, self.nv = self.model.nq, self.model.nv
+        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        self.nstate = mujoco.mj_stateSize(self.model, spec)
+        if self.nstate != 1 + self.nq + self.nv:
+            msg = f"unexpected native state size {self.nstate} for nq={self.nq}, nv={self.nv}"
+            raise RuntimeError(msg)
+        nthread = threads or len(os.sched_getaffinity(0))
+        self.datas = [mujoco.MjData(self.model) for _ in range(max(1, nthread))]
+
+    def run(self, qpos0: np.ndarray, qvel0: np.ndarray, progress=None) -> StageResult:
+        n, nq, nv = len(qpos0), self.nq, self.nv
+        p, k = self.physics, self.physics.chunk_steps
+        out = StageResult(
+            qpos=np.zeros((n, nq)), qvel=np.zeros((n, nv)),
+            status=np.zeros(n, np.int8), steps=np.zeros(n, np.int32),
+            rest_steps=np.zeros(n, np.int32))
+        ids = np.zeros(0, np.int64)
+        state = np.zeros((0, self.nstate))
+        counter = np.zeros(0, np.int32)
+        steps = np.zeros(0, np.int32)
+        next_job = 0
+        while next_job < n or len(ids):
+            take = min(self.batch - len(ids), n - next_job)
+            if take > 0:
+                new = np.zeros((take, self.nstate))
+                new[:, 1: 1 + nq] = qpos0[next_job: next_job + take]
+                new[:, 1 + nq:] = qvel0[next_job: next_job + take]
+                ids = np.concatenate([ids, np.arange(next_job, next_job + take)])
+                state = np.concatenate([state, new])
+                counter = np.concatenate([counter, np.zeros(take, np.int32)])
+                steps = np.concatenate([steps, np.zeros(take, np.int32)])
+                next_job += take
+            traj, _ = rollout.rollout(self.model, self.datas, state, nstep=k,
+                                      persistent_pool=True)
+            status = np.full(len(ids), RUNNING, np.int8)
+            final = traj[:, -1].copy()
+            for t in range(k):
+                was_running = status == RUNNING
+                s = traj[:, t]
+                counter, steps, status = step_status(
+                    np, s[:, 1: 1 + nq], s[:, 1 + nq:], counter, steps, status, self.n_upper, p)
+                decided = was_running & (status != RUNNING)
+                final[decided] = s[decided]
+            done = status != RUNNING
+            if np.any(done):
+                d_ids = ids[done]
+                out.qpos[d_ids] = final[done, 1: 1 + nq]
+                out.qvel[d_ids] = final[done, 1 + nq:]
+                out.status[d_ids] = status[done]
+                out.steps[d_ids] = steps[done]
+                out.rest_steps[d_ids] = counter[done]
+                if progress is not None:
+                    progress(int(done.sum()))
+            keep = ~done
+            ids, counter, steps = ids[keep], counter[keep], steps[keep]
+            state = final[keep]
+            state[:, 0] = 0.0  # time is not part of the dynamics; keep it lane-local
+        return out

@@ -1,0 +1,146 @@
+"""Geometry of a tower and the per-step lane status, written once for numpy and jax.numpy.
+
+A *lane* simulates one tower through one stage.  After every physics step its status is updated
+from ``qpos``/``qvel``: it stays ``RUNNING`` until the cubes have been at rest for the settle
+window (``SETTLED``), a cube has dropped below the centre of the cube under it (``FELL``: it has
+left the tower and cannot come back, so the stage is decided), the state is not finite
+(``NONFINITE``), or the stage time limit is reached (``TIMEOUT``).  Inside jit, failure is data:
+the functions take the array module ``xp`` so the MJX and the native backend share the logic.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from mjxstack.config import PhysicsConfig
+
+RUNNING, SETTLED, FELL, NONFINITE, TIMEOUT, IDLE = 0, 1, 2, 3, 4, 5
+STATUS_NAMES = {RUNNING: "running", SETTLED: "settled", FELL: "fell", NONFINITE: "nonfinite",
+                TIMEOUT: "timeout", IDLE: "idle"}
+
+
+def n_bodies(n_upper: int, physics: PhysicsConfig) -> int:
+    """Free bodies in the scene with ``n_upper`` upper cubes."""
+    return n_upper + (1 if physics.free_base else 0)
+
+
+def centre_z(xp: Any, qpos: Any, j: int, physics: PhysicsConfig) -> Any:
+    """World z of cube ``j``'s centre (``j = 0`` is ``CubeDown``); ``qpos`` is (..., nq)."""
+    off = 1 if physics.free_base else 0
+    if j == 0 and not physics.free_base:
+        return xp.full(qpos.shape[:-1], physics.half, dtype=qpos.dtype)
+    b = j - 1 + off
+    return qpos[..., 7 * b + 2]
+
+
+def step_status(
+    xp: Any,
+    qpos: Any,
+    qvel: Any,
+    counter: Any,
+    steps: Any,
+    status: Any,
+    n_upper: int,
+    physics: PhysicsConfig,
+) -> tuple[Any, Any, Any]:
+    """Advance the lane bookkeeping by one step taken from a ``RUNNING`` state.
+
+    Args:
+        qpos, qvel: (..., nq), (..., nv) state after the step.
+        counter: (...) consecutive at-rest steps before this one.
+        steps: (...) steps taken before this one.
+        status: (...) status before this step; only ``RUNNING`` lanes change.
+
+    Returns:
+        ``(counter, steps, status)`` after the step.
+    """
+    running = status == RUNNING
+    nb = n_bodies(n_upper, physics)
+    v = qvel.reshape(qvel.shape[:-1] + (nb, 6))
+    lin = xp.sqrt(xp.sum(v[..., :3] ** 2, axis=-1))
+    ang = xp.sqrt(xp.sum(v[..., 3:] ** 2, axis=-1))
+    at_rest = xp.all((lin < physics.settle_lin) & (ang < physics.settle_ang), axis=-1)
+    finite = xp.all(xp.isfinite(qpos), axis=-1) & xp.all(xp.isfinite(qvel), axis=-1)
+    fell = xp.zeros(qpos.shape[:-1], dtype=bool)
+    for j in range(1, n_upper + 1):
+        fell = fell | (centre_z(xp, qpos, j, physics) < centre_z(xp, qpos, j - 1, physics))
+    new_counter = xp.where(at_rest, counter + 1, 0)
+    new_steps = steps + 1
+    new_status = xp.where(
+        ~finite, NONFINITE,
+        xp.where(fell, FELL,
+                 xp.where(new_counter >= physics.window_steps, SETTLED,
+                          xp.where(new_steps >= physics.max_steps, TIMEOUT, RUNNING))))
+    return (
+        xp.where(running, new_counter, counter),
+        xp.where(running, new_steps, steps),
+        xp.where(running, new_status, status).astype(status.dtype),
+    )
+
+
+def up_axis_cos(quat: np.ndarray) -> np.ndarray:
+    """Cosine of the angle between world z and the cube axis nearest to it; quat (..., 4) wxyz."""
+    w, x, y, z = (quat[..., i] for i in range(4))
+    zrow = np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1)
+    norm = np.sum(quat * quat, axis=-1)
+    return np.max(np.abs(zrow), axis=-1) / np.where(norm > 0, norm, 1.0)
+
+
+def cube_poses(qpos: np.ndarray, n_upper: int, physics: PhysicsConfig) -> np.ndarray:
+    """(..., n_upper + 1, 7) world poses (x, y, z, qw, qx, qy, qz) of cubes 0..n_upper."""
+    lead = qpos.shape[:-1]
+    base = np.broadcast_to(np.array([0, 0, physics.half, 1, 0, 0, 0], dtype=qpos.dtype),
+                           lead + (7,))
+    q = qpos.reshape(lead + (-1, 7))
+    if physics.free_base:
+        return q[..., : n_upper + 1, :]
+    return np.concatenate([base[..., None, :], q[..., :n_upper, :]], axis=-2)
+
+
+def standing(qpos: np.ndarray, n_upper: int, physics: PhysicsConfig) -> np.ndarray:
+    """(...) bool: every cube 0..n_upper rests on the one below it, upright and within its face.
+
+    Cube j stands on cube j-1 when their centres are one cube height apart (within
+    ``on_top_tol`` of a cube), j's centre lies over j-1's top face, and j's nearest-to-vertical
+    axis is tilted by less than ``upright_deg``.  A free ``CubeDown`` must stand upright on the
+    table.  Non-finite poses never stand.
+    """
+    poses = cube_poses(qpos, n_upper, physics)
+    size, half = physics.cube_size, physics.half
+    cos_lim = math.cos(math.radians(physics.upright_deg))
+    ok = np.all(np.isfinite(poses.reshape(poses.shape[:-2] + (-1,))), axis=-1)
+    with np.errstate(invalid="ignore"):
+        if physics.free_base:
+            ok &= np.abs(poses[..., 0, 2] - half) < physics.on_top_tol * size
+            ok &= up_axis_cos(poses[..., 0, 3:]) >= cos_lim
+        for j in range(1, n_upper + 1):
+            d = poses[..., j, :3] - poses[..., j - 1, :3]
+            ok &= np.abs(d[..., 2] - size) < physics.on_top_tol * size
+            ok &= (np.abs(d[..., 0]) <= half) & (np.abs(d[..., 1]) <= half)
+            ok &= up_axis_cos(poses[..., j, 3:]) >= cos_lim
+    return ok
+
+
+def tilt_deg(quat: np.ndarray) -> np.ndarray:
+    """Tilt (degrees) of the cube axis nearest to world z; quat (..., 4) wxyz."""
+    return np.degrees(np.arccos(np.clip(up_axis_cos(quat), -1.0, 1.0)))
+
+
+def release_pose(below: np.ndarray, offsets: np.ndarray, physics: PhysicsConfig) -> np.ndarray:
+    """(..., 7) pose of a cube released at rest, axis-aligned, above a settled cube.
+
+    Args:
+        below: (..., 7) settled pose of the cube below (its centre is the reference).
+        offsets: (..., 3) ``xOff, yOff, dropOff`` (m): horizontal offsets from the centre below,
+            in world axes, and the gap between the released cube's bottom face and the top face
+            of the cube below (the top face is taken one half-size above the settled centre).
+    """
+    out = np.zeros(offsets.shape[:-1] + (7,), dtype=np.float64)
+    out[..., 0] = below[..., 0] + offsets[..., 0]
+    out[..., 1] = below[..., 1] + offsets[..., 1]
+    out[..., 2] = below[..., 2] + physics.cube_size + offsets[..., 2]
+    out[..., 3] = 1.0
+    return out
