@@ -1,0 +1,34 @@
+"""mjxstack: MuJoCo MJX simulation of cube stacking (single stacks and towers).
+
+Importing the package is cheap: JAX and MJX load only when an MJX simulation is asked for, so
+tools that read data sets (``stackfix``) do not pay for them.
+"""
+
+from mjxstack.config import PhysicsConfig, default_physics, reference_physics
+from mjxstack.dataset import DatasetWriter, read_dataset, read_manifest
+from mjxstack.errors import ConfigError, DatasetError, ParamsError, SimError
+from mjxstack.params import read_params
+from mjxstack.sampling import EXPERIMENTS, Experiment, TruncNormal, Uniform, experiment, parse_dist
+from mjxstack.simulate import BACKENDS, simulate
+
+__all__ = [
+    "BACKENDS",
+    "EXPERIMENTS",
+    "ConfigError",
+    "DatasetError",
+    "DatasetWriter",
+    "Experiment",
+    "ParamsError",
+    "PhysicsConfig",
+    "SimError",
+    "TruncNormal",
+    "Uniform",
+    "default_physics",
+    "experiment",
+    "parse_dist",
+    "read_dataset",
+    "read_manifest",
+    "read_params",
+    "reference_physics",
+    "simulate",
+]

@@ -97,7 +97,7 @@ def simulate(
     qvel = np.zeros((n, 6 if physics.free_base else 0))
     for i in range(1, n_cubes + 1):
         pose = np.full((n, 7), np.nan)
-        status = np.full(n, "", dtype=object)
+        status = np.full(n, None, dtype=object)
         settle_t = np.full(n, np.nan)
         stage_t = np.full(n, np.nan)
         if len(alive):

@@ -1,0 +1,129 @@
+"""``python -m mjxstack.rollout``: simulate a data set of cube stacks or towers.
+
+Examples::
+
+    python -m mjxstack.rollout --experiment e1 --n 40000 --seed 1 --out data/e1-train
+    python -m mjxstack.rollout --experiment e2 --n 800000 --seed 2 --out data/e2-train
+    python -m mjxstack.rollout --params corrected.csv --out data/e1-corrected
+
+Rerunning the same command continues an interrupted run; a different command onto an
+existing data set is refused unless ``--force``.  Bad input is a one-line error, exit code 2.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+from rich.table import Table
+
+from mjxstack.config import PhysicsConfig
+from mjxstack.errors import SimError
+from mjxstack.run import Job, execute, prepare
+
+app = typer.Typer(add_completion=False, pretty_exceptions_enable=False,
+                  help="Simulate cube-stacking data sets with MuJoCo MJX (or native MuJoCo).")
+err = Console(stderr=True)
+
+
+def fail(message: str) -> None:
+    err.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    raise typer.Exit(2)
+
+
+@app.command()
+def main(
+    out: Annotated[Path, typer.Option(help="Output data set directory.")] = Path("data/e1"),
+    experiment: Annotated[str, typer.Option(help="Sampling design: e1 (single stack) or e2 "
+                                                 "(three-cube tower).")] = "e1",
+    n: Annotated[int, typer.Option(help="Number of samples (towers).")] = 1000,
+    seed: Annotated[int, typer.Option(help="Seed; sample i depends only on (seed, i).")] = 0,
+    cubes: Annotated[int | None, typer.Option(help="Upper cubes per tower (default: the "
+                                                   "experiment's, 1 for e1, 3 for e2).")] = None,
+    dist: Annotated[list[str] | None, typer.Option(
+        help="Override a distribution, e.g. 'xOff=normal(0,0.01)' or "
+             "'dropOff_2=uniform(0.005,0.05)'. Repeatable.")] = None,
+    params: Annotated[Path | None, typer.Option(
+        help="CSV/Parquet of offsets to simulate (columns xOff_i, yOff_i, dropOff_i[, sample]) "
+             "instead of sampling.")] = None,
+    backend: Annotated[str, typer.Option(help="mjx or native.")] = "mjx",
+    batch: Annotated[int, typer.Option(help="Lanes simulated together.")] = 1024,
+    part_size: Annotated[int, typer.Option(help="Rows per written part.")] = 4096,
+    fmt: Annotated[str, typer.Option("--format", help="parquet or csv.")] = "parquet",
+    workers: Annotated[int, typer.Option(help="Worker processes (0: one per core).")] = 0,
+    friction: Annotated[float, typer.Option(help="Cube friction coefficient.")] = 0.6,
+    time_limit: Annotated[float, typer.Option(help="Seconds per stage at most.")] = 3.0,
+    free_base: Annotated[bool, typer.Option(help="Make CubeDown a free body on the table.")] = False,
+    force: Annotated[bool, typer.Option(help="Replace an existing data set of another "
+                                             "command.")] = False,
+    json_out: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
+) -> None:
+    """Simulate a data set and print its summary."""
+    try:
+        physics = PhysicsConfig(friction=friction, time_limit=time_limit, free_base=free_base)
+        job = Job(out=str(out), experiment=experiment, n=None if params else n, seed=seed,
+                  cubes=cubes, dists=tuple(dist or ()),
+                  params_file=str(params) if params else None, physics=physics,
+                  backend=backend, batch=batch, part_size=part_size, fmt=fmt, workers=workers,
+                  force=force)
+        prepared = prepare(job)
+        with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                      TextColumn("{task.fields[rate]}"), TimeElapsedColumn(),
+                      TimeRemainingColumn(), console=err, transient=False) as bar:
+            task = bar.add_task("rollouts", total=0, rate="")
+
+            def progress(done: int, added: int) -> None:
+                t = bar.tasks[task]
+                if added:
+                    bar.update(task, total=(t.total or 0) + added)
+                if done:
+                    bar.advance(task, done)
+                    speed = bar.tasks[task].speed
+                    bar.update(task, rate=f"{speed:,.0f} rollouts/s" if speed else "")
+
+            summary = execute(*prepared, progress=progress, log=lambda s: bar.console.print(s))
+    except (SimError, ValueError) as exc:
+        fail(str(exc))
+    except KeyboardInterrupt:
+        err.print("interrupted: finished parts are kept; rerun the same command to resume")
+        raise typer.Exit(130) from None
+    if json_out:
+        typer.echo(json.dumps(summary, indent=2))
+    else:
+        print_summary(summary, out)
+
+
+def print_summary(s: dict, out: Path) -> None:
+    console = Console()
+    table = Table(title=f"{s['rows']} towers of {s['cubes']} cube(s) in {out}")
+    for col in ("stage", "reached", "onTop=1", "success rate", "conditional", "share of failures",
+                "unsettled", "non-finite"):
+        table.add_column(col, justify="right")
+    for st in s["stages"]:
+        table.add_row(str(st["stage"]), str(st["reached"]), str(st["success"]),
+                      f"{st['success_rate']:.1%}", f"{st['conditional_success_rate']:.1%}",
+                      f"{st['share_of_failures']:.1%}", str(st["unsettled"]), str(st["nonfinite"]))
+    console.print(table)
+    console.print(f"failure rate (tower not complete): {s['failure_rate']:.1%}")
+    if s["simulated_rows"]:
+        console.print(f"simulated {s['simulated_rows']} towers in {s['wall_s']:.1f} s: "
+                      f"{s['rollouts_per_s']:,.0f} towers/s, {s['env_steps_per_s']:,.0f} "
+                      "env-steps/s (compilation included)")
+    else:
+        console.print("nothing to simulate: the data set was already complete")
+
+
+if __name__ == "__main__":
+    app(prog_name=f"{Path(sys.executable).name} -m mjxstack.rollout")

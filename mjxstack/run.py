@@ -1,0 +1,293 @@
+"""A data-set job: sample (or read) parameters, simulate them part by part, write the parts.
+
+The work is split into parts of ``part_size`` consecutive sample indices.  Parts already on
+disk are skipped (resume); missing parts are shared among worker processes, one per core by
+default, each a single-device JAX process pinned to its core: the measured fastest and the only
+deadlock-free way to use both cores of a CPU with MJX (see :mod:`mjxstack.jaxsetup`).  A worker
+that reports nothing for ``stall_s`` seconds is killed and its unfinished parts are restarted.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import queue
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from mjxstack.config import PhysicsConfig
+from mjxstack.dataset import DatasetWriter, file_sha256, read_dataset, read_manifest
+from mjxstack.errors import ConfigError, SimError
+from mjxstack.params import read_params
+from mjxstack.sampling import experiment as make_experiment
+from mjxstack.simulate import BACKENDS, simulate
+
+
+@dataclass(frozen=True)
+class Job:
+    """Everything a data-set command asked for."""
+
+    out: str
+    experiment: str = "e1"
+    n: int | None = 1000
+    seed: int = 0
+    cubes: int | None = None
+    dists: tuple[str, ...] = ()
+    params_file: str | None = None
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    backend: str = "mjx"
+    batch: int = 1024
+    part_size: int = 4096
+    fmt: str = "parquet"
+    workers: int = 0
+    force: bool = False
+    stall_s: float = 900.0
+
+    def validate(self) -> None:
+        if self.backend not in BACKENDS:
+            msg = f"unknown backend {self.backend!r}; known: {list(BACKENDS)}"
+            raise ConfigError(msg)
+        if self.params_file is None and (self.n is None or self.n < 1):
+            msg = f"--n={self.n!r}: expected an integer >= 1"
+            raise ConfigError(msg)
+        for name in ("batch", "part_size"):
+            if getattr(self, name) < 1:
+                msg = f"--{name.replace('_', '-')}={getattr(self, name)!r}: expected an integer >= 1"
+                raise ConfigError(msg)
+        if self.workers < 0:
+            msg = f"--workers={self.workers!r}: expected 0 (one per core) or a positive integer"
+            raise ConfigError(msg)
+        if self.seed < 0:
+            msg = f"--seed={self.seed!r}: expected an integer >= 0"
+            raise ConfigError(msg)
+
+
+@dataclass
+class Plan:
+    """The resolved work of a job: how to get the parameters of any index range."""
+
+    job: Job
+    n: int
+    n_cubes: int
+    identity: dict[str, Any]
+    params: np.ndarray | None = None  # from a params file
+    labels: np.ndarray | None = None
+
+    def parameters(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
+        if self.params is not None:
+            return self.params[start:stop], self.labels[start:stop]
+        exp = make_experiment(self.job.experiment, self.job.cubes, list(self.job.dists))
+        return exp.sample(self.job.seed, start, stop), np.arange(start, stop, dtype=np.int64)
+
+
+def plan(job: Job) -> Plan:
+    """Validate a job and resolve its parameters and data-set identity."""
+    job.validate()
+    identity: dict[str, Any] = {
+        "physics": job.physics.to_dict(), "backend": job.backend, "part_size": job.part_size,
+        "format": job.fmt,
+    }
+    if job.params_file is not None:
+        params, labels = read_params(job.params_file, job.cubes)
+        identity.update({"experiment": "params", "params_file": str(Path(job.params_file).name),
+                         "params_sha256": file_sha256(Path(job.params_file)),
+                         "n": len(params), "cubes": params.shape[1]})
+        return Plan(job, len(params), params.shape[1], identity, params, labels)
+    exp = make_experiment(job.experiment, job.cubes, list(job.dists))
+    identity.update({"experiment": exp.name, "n": job.n, "seed": job.seed, "cubes": exp.n_cubes,
+                     "distributions": exp.describe()})
+    return Plan(job, int(job.n), exp.n_cubes, identity)
+
+
+def simulate_part(pl: Plan, writer: DatasetWriter, p: int,
+                  progress: Callable[[int, int], None] | None = None) -> dict[str, float]:
+    """Simulate part ``p`` and write it; returns its env-steps and wall time."""
+    start, stop = writer.part_range(p)
+    params, labels = pl.parameters(start, stop)
+    t0 = time.perf_counter()
+    frame = simulate(params, pl.job.physics, backend=pl.job.backend, batch=pl.job.batch,
+                     progress=progress)
+    frame["sample"] = labels
+    writer.write_part(p, frame)
+    return {"env_steps": env_steps(frame, pl.n_cubes, pl.job.physics),
+            "wall_s": time.perf_counter() - t0}
+
+
+def env_steps(frame: pd.DataFrame, n_cubes: int, physics: PhysicsConfig) -> float:
+    total = sum(np.nansum(frame[f"stageTime_{i}"].to_numpy()) for i in range(1, n_cubes + 1))
+    return float(round(total / physics.timestep))
+
+
+def _worker(job: Job, parts: list[int], cpu: int | None, q: Any, wid: int) -> None:
+    """Worker process: simulate the given parts, reporting progress through ``q``."""
+    try:
+        if cpu is not None:
+            os.sched_setaffinity(0, {cpu})
+        pl = plan(job)
+        writer = DatasetWriter(Path(job.out), pl.identity, force=False)
+        for p in parts:
+            stats = simulate_part(pl, writer, p, progress=lambda d, t: q.put(("progress", wid, d, t)))
+            q.put(("part", wid, p, stats))
+        q.put(("done", wid))
+    except BaseException as exc:  # reported to the parent, which prints one line
+        q.put(("error", wid, f"{type(exc).__name__}: {exc}"))
+
+
+def prepare(job: Job) -> tuple[Plan, DatasetWriter]:
+    """Validate a job and open (or resume) its data set; raises before any work is done."""
+    pl = plan(job)
+    return pl, DatasetWriter(Path(job.out), pl.identity, force=job.force)
+
+
+def run_job(job: Job, progress: Callable[[int, int], None] | None = None,
+            log: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Run (or resume) a data-set job; returns its summary (see :func:`summarize`)."""
+    return execute(*prepare(job), progress=progress, log=log)
+
+
+def execute(pl: Plan, writer: DatasetWriter, progress: Callable[[int, int], None] | None = None,
+            log: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Simulate the missing parts of a prepared job and finalize its data set."""
+    job = pl.job
+    todo = writer.missing_parts()
+    t0 = time.perf_counter()
+    stats: list[dict[str, float]] = []
+    skipped = len(range(0, pl.n, job.part_size)) - len(todo)
+    if skipped and todo and log:
+        log(f"resuming: {skipped} part(s) already on disk, {len(todo)} to simulate")
+    cpus = sorted(os.sched_getaffinity(0))
+    workers = job.workers or min(len(cpus), max(1, len(todo)))
+    if job.backend == "native":
+        workers = 1  # mujoco.rollout is multi-threaded already
+    if todo:
+        if workers <= 1:
+            for p in todo:
+                stats.append(simulate_part(pl, writer, p, progress))
+        else:
+            stats = _run_parallel(job, todo, workers, cpus, progress, log)
+    wall = time.perf_counter() - t0
+    previous = {}
+    if writer.complete:
+        previous = read_manifest(job.out)
+    else:
+        steps = sum(s["env_steps"] for s in stats)
+        writer.finalize(wall_s=round(wall, 3), env_steps=steps, workers=workers,
+                        batch=job.batch)
+    frame = read_dataset(job.out)
+    return summarize(frame, pl.n_cubes, wall=wall, env_steps=sum(s["env_steps"] for s in stats),
+                     simulated_rows=sum(writer.part_range(p)[1] - writer.part_range(p)[0]
+                                        for p in todo),
+                     previous=previous)
+
+
+def _run_parallel(job: Job, todo: list[int], workers: int, cpus: list[int],
+                  progress: Callable[[int, int], None] | None,
+                  log: Callable[[str], None] | None) -> list[dict[str, float]]:
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    assignment = {w: [p for k, p in enumerate(todo) if k % workers == w] for w in range(workers)}
+    procs: dict[int, Any] = {}
+    last_seen: dict[int, float] = {}
+    restarts = dict.fromkeys(assignment, 0)
+    stats: list[dict[str, float]] = []
+    finished: set[int] = set()
+
+    def start(w: int) -> None:
+        parts = [p for p in assignment[w] if p not in finished]
+        proc = ctx.Process(target=_worker, args=(job, parts, cpus[w % len(cpus)], q, w),
+                           daemon=True)
+        proc.start()
+        procs[w], last_seen[w] = proc, time.monotonic()
+
+    for w in assignment:
+        if assignment[w]:
+            start(w)
+    running = set(procs)
+    try:
+        while running:
+            try:
+                msg = q.get(timeout=5.0)
+            except queue.Empty:
+                msg = None
+            now = time.monotonic()
+            if msg is not None:
+                kind, w = msg[0], msg[1]
+                last_seen[w] = now
+                if kind == "progress" and progress is not None:
+                    progress(msg[2], msg[3])
+                elif kind == "part":
+                    finished.add(msg[2])
+                    stats.append(msg[3])
+                elif kind == "done":
+                    running.discard(w)
+                elif kind == "error":
+                    text = f"worker {w} failed: {msg[2]}"
+                    raise SimError(text)
+            for w in list(running):
+                dead = not procs[w].is_alive() and now - last_seen[w] > 10.0
+                if now - last_seen[w] > job.stall_s or dead:
+                    procs[w].kill()
+                    procs[w].join()
+                    if restarts[w] >= 2:
+                        msg_text = f"worker {w} stalled {restarts[w] + 1} times; giving up"
+                        raise SimError(msg_text)
+                    restarts[w] += 1
+                    if log:
+                        log(f"worker {w} made no progress for {now - last_seen[w]:.0f} s; "
+                            "restarting its unfinished parts")
+                    start(w)
+    finally:
+        for proc in procs.values():
+            if proc.is_alive():
+                proc.kill()
+                proc.join()
+    return stats
+
+
+def summarize(frame: pd.DataFrame, n_cubes: int, *, wall: float, env_steps: float,
+              simulated_rows: int, previous: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Counts, success rates per stage, failures by stage, diagnostics and throughput."""
+    n = len(frame)
+    stages = []
+    failed_total = 0
+    reached = n
+    for i in range(1, n_cubes + 1):
+        top = frame[f"onTop_{i}"]
+        ok = int((top == 1).sum())
+        unknown = int(top.isna().sum())
+        failed_here = max(0, reached - ok - unknown) if i == 1 else \
+            int(((frame[f"onTop_{i - 1}"] == 1) & (top == 0)).sum())
+        stages.append({
+            "stage": i, "reached": int(reached), "success": ok,
+            "success_rate": ok / n if n else float("nan"),
+            "conditional_success_rate": ok / reached if reached else float("nan"),
+            "failed_here": failed_here,
+            "unsettled": int(frame[f"unsettled_{i}"].sum()),
+            "nonfinite": int(frame[f"nonfinite_{i}"].sum()),
+        })
+        failed_total += failed_here
+        reached = ok
+    for s in stages:
+        s["share_of_failures"] = s["failed_here"] / failed_total if failed_total else 0.0
+    out = {
+        "rows": n, "cubes": n_cubes, "stages": stages,
+        "failure_rate": 1 - stages[-1]["success"] / n if n else float("nan"),
+        "simulated_rows": simulated_rows, "wall_s": wall, "env_steps": env_steps,
+        "rollouts_per_s": simulated_rows / wall if wall > 0 and simulated_rows else None,
+        "env_steps_per_s": env_steps / wall if wall > 0 and simulated_rows else None,
+    }
+    if previous:
+        out["previous_run"] = {k: previous.get(k) for k in ("finished", "wall_s", "env_steps")}
+    return out
+
+
+def job_dict(job: Job) -> dict[str, Any]:
+    d = asdict(job)
+    d["physics"] = job.physics.to_dict()
+    return d

@@ -1,0 +1,138 @@
+"""The ``python -m mjxstack.rollout`` command: data sets, resume, and one-line errors."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+import mjxstack.run as run_mod
+from mjxstack import read_dataset, read_manifest
+from mjxstack.rollout import app
+
+runner = CliRunner()
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def assert_one_line_error(result, *needles):
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    lines = [ln for ln in result.output.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error:"), result.output
+    for needle in needles:
+        assert needle in result.output, result.output
+
+
+def test_native_csv_data_set_reads_in_pandas(tmp_path):
+    out = tmp_path / "e1"
+    r = invoke("--n", 40, "--seed", 3, "--out", out, "--backend", "native", "--format", "csv",
+               "--part-size", 16, "--json")
+    assert r.exit_code == 0, r.output
+    summary = json.loads(r.stdout[r.stdout.index("{"):])
+    frame = pd.read_csv(out / "data.csv")
+    assert len(frame) == 40 == summary["rows"]
+    assert list(frame.columns[:4]) == ["xOff_1", "yOff_1", "dropOff_1", "onTop_1"]
+    assert frame["sample"].tolist() == list(range(40))
+    assert set(frame["onTop_1"]) <= {0, 1}
+    manifest = read_manifest(out)
+    assert manifest["status"] == "complete" and manifest["rows"] == 40
+    assert manifest["identity"]["distributions"]["xOff_1"] == "uniform(-0.03, 0.03)"
+    assert manifest["identity"]["physics"]["friction"] == 0.6
+    assert not (out / "parts").exists()
+
+
+def test_resume_after_interruption_equals_an_uninterrupted_run(tmp_path, monkeypatch):
+    args = ["--experiment", "e2", "--cubes", 2, "--n", 80, "--seed", 9, "--batch", 64,
+            "--part-size", 32, "--workers", 1]
+    full = invoke(*args, "--out", tmp_path / "full")
+    assert full.exit_code == 0, full.output
+
+    real = run_mod.simulate_part
+    calls = {"n": 0}
+
+    def dies_on_second_part(*a, **k):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return real(*a, **k)
+
+    monkeypatch.setattr(run_mod, "simulate_part", dies_on_second_part)
+    part = tmp_path / "part"
+    cut = invoke(*args, "--out", part)
+    assert cut.exit_code == 130
+    assert read_manifest(part)["status"] == "running"
+    assert len(list((part / "parts").glob("part-*.parquet"))) == 1
+    (part / "parts" / ".part-00001.parquet.junk.tmp").write_bytes(b"half a part")
+    monkeypatch.setattr(run_mod, "simulate_part", real)
+    resumed = invoke(*args, "--out", part)
+    assert resumed.exit_code == 0, resumed.output
+    assert "resuming: 1 part(s)" in resumed.output
+    pd.testing.assert_frame_equal(read_dataset(part), read_dataset(tmp_path / "full"))
+    again = invoke(*args, "--out", part)
+    assert again.exit_code == 0 and "already complete" in again.output
+
+
+def test_params_table_is_simulated_row_by_row(tmp_path):
+    table = pd.DataFrame({"xOff_1": [0.0, 0.04], "yOff_1": [0.0, 0.0], "dropOff_1": [0.01, 0.01],
+                          "sample": [7, 9]})
+    table.to_csv(tmp_path / "p.csv", index=False)
+    r = invoke("--params", tmp_path / "p.csv", "--out", tmp_path / "out", "--backend", "native")
+    assert r.exit_code == 0, r.output
+    frame = read_dataset(tmp_path / "out")
+    assert frame["sample"].tolist() == [7, 9]
+    assert frame["onTop_1"].tolist() == [1, 0]
+    np.testing.assert_array_equal(frame["xOff_1"], table["xOff_1"])
+
+
+def test_a_different_command_is_refused_without_force(tmp_path):
+    out = tmp_path / "d"
+    assert invoke("--n", 8, "--out", out, "--backend", "native").exit_code == 0
+    before = read_dataset(out)
+    r = invoke("--n", 8, "--seed", 1, "--out", out, "--backend", "native")
+    assert_one_line_error(r, "different command", "seed", "--force")
+    pd.testing.assert_frame_equal(read_dataset(out), before)
+    r = invoke("--n", 8, "--seed", 1, "--out", out, "--backend", "native", "--force")
+    assert r.exit_code == 0
+    assert read_manifest(out)["identity"]["seed"] == 1
+
+
+@pytest.mark.parametrize("args, needles", [
+    (["--n", 0], ["--n=0", ">= 1"]),
+    (["--n", -5], ["--n=-5"]),
+    (["--experiment", "e3"], ["unknown experiment 'e3'", "['e1', 'e2']"]),
+    (["--backend", "gpu"], ["unknown backend 'gpu'"]),
+    (["--format", "xlsx"], ["format='xlsx'"]),
+    (["--dist", "xOff=uniform(-1,1)"], ["valid range"]),
+    (["--friction", "-1"], ["friction"]),
+])
+def test_bad_options_are_one_line_errors(tmp_path, args, needles):
+    assert_one_line_error(invoke(*args, "--out", tmp_path / "x", "--backend", "native")
+                          if "--backend" not in args else invoke(*args, "--out", tmp_path / "x"),
+                          *needles)
+    assert not (tmp_path / "x" / "manifest.json").exists()
+
+
+@pytest.mark.parametrize("body, needles", [
+    ("xOff_1,yOff_1,dropOff_1\n0.0,0.0,0.2\n0.3,0.0,0.01\n", ["xOff_1=0.3", "row 2", "range"]),
+    ("xOff_1,yOff_1,dropOff_1\n0.0,nan,0.01\n", ["yOff_1", "row 1", "finite"]),
+    ("xOff_1,yOff_1\n0.0,0.0\n", ["missing column", "dropOff_1"]),
+    ("xOff_1,yOff_1,dropOff_1\n0.0,abc,0.01\n", ["yOff_1", "'abc'"]),
+])
+def test_bad_params_files_are_one_line_errors(tmp_path, body, needles):
+    (tmp_path / "p.csv").write_text(body)
+    r = invoke("--params", tmp_path / "p.csv", "--out", tmp_path / "o", "--backend", "native")
+    assert_one_line_error(r, *needles)
+
+
+def test_unwritable_and_missing_paths_are_one_line_errors(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    assert_one_line_error(invoke("--out", blocker, "--backend", "native"), "not a directory")
+    assert blocker.read_text() == "not a directory"
+    assert_one_line_error(invoke("--out", blocker / "sub", "--backend", "native"), "cannot write")
+    assert_one_line_error(invoke("--params", tmp_path / "none.csv", "--out", tmp_path / "o"),
+                          "does not exist")

@@ -1,0 +1,124 @@
+"""Physics tests: MJX against itself (batching, batch size, compilation) and against native.
+
+Compilation dominates here (tens of seconds per distinct shape on a 2-core CPU), so the module
+uses few shapes: batch 64 for one and two cubes, and batch 16 for one cube.  JAX's persistent
+cache (``mjxstack.jaxsetup``) makes later runs load them instead.
+"""
+
+import importlib
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from mjxstack import mjx_backend
+from mjxstack.config import PhysicsConfig
+from mjxstack.sampling import experiment
+from mjxstack.simulate import simulate
+from mjxstack.tower import NONFINITE
+
+P = PhysicsConfig()
+BATCH = 64
+
+
+@pytest.fixture(scope="module")
+def e1_params():
+    return experiment("e1").sample(11, 0, 160)
+
+
+@pytest.fixture(scope="module")
+def e1_mjx(e1_params):
+    return simulate(e1_params, P, backend="mjx", batch=BATCH)
+
+
+@pytest.fixture(scope="module")
+def towers():
+    params = experiment("e2", n_cubes=2).sample(5, 0, 96)
+    return params, simulate(params, P, backend="mjx", batch=BATCH)
+
+
+def outcome_columns(frame, n):
+    return frame[[f"onTop_{i}" for i in range(1, n + 1)]].astype(int)
+
+
+def test_one_tower_alone_equals_it_in_a_full_batch(e1_params, e1_mjx):
+    # Each lane is independent of the others sharing its batch: simulate a few towers one at a
+    # time (the other lanes idle) and compare with the full-batch run.
+    for k in (0, 17, 101):
+        alone = simulate(e1_params[k:k + 1], P, backend="mjx", batch=BATCH)
+        pd.testing.assert_frame_equal(alone.reset_index(drop=True),
+                                      e1_mjx.iloc[k:k + 1].reset_index(drop=True))
+
+
+def test_results_do_not_depend_on_the_batch_size(e1_params, e1_mjx):
+    small = simulate(e1_params, P, backend="mjx", batch=16)
+    pd.testing.assert_frame_equal(small, e1_mjx)
+
+
+def test_a_second_batch_of_the_same_shape_does_not_recompile(e1_params, e1_mjx):
+    before = mjx_backend.TRACE_COUNT["chunk"]
+    simulate(e1_params[::-1].copy(), P, backend="mjx", batch=BATCH)
+    assert mjx_backend.TRACE_COUNT["chunk"] == before
+
+
+def test_mjx_agrees_with_native_mujoco(e1_params, e1_mjx, towers):
+    native = simulate(e1_params, P, backend="native", batch=BATCH)
+    agree = (native["onTop_1"] == e1_mjx["onTop_1"]).mean()
+    assert agree >= 0.97, f"onTop agreement {agree:.3f}"
+    both = (native["onTop_1"] == 1) & (e1_mjx["onTop_1"] == 1)
+    dx = np.abs(native.loc[both, ["x_1", "y_1", "z_1"]].to_numpy()
+                - e1_mjx.loc[both, ["x_1", "y_1", "z_1"]].to_numpy())
+    assert np.median(dx) < 1e-3
+    params, mjx_towers = towers
+    native_towers = simulate(params, P, backend="native", batch=BATCH)
+    tower_agree = (outcome_columns(native_towers, 2) == outcome_columns(mjx_towers, 2)).all(1).mean()
+    assert tower_agree >= 0.95, f"tower outcome agreement {tower_agree:.3f}"
+
+
+def test_a_failed_stage_stops_the_tower(towers):
+    params, frame = towers
+    top = outcome_columns(frame, 2).to_numpy()
+    assert ((top[:, 0] == 0) <= (top[:, 1] == 0)).all()
+    assert 0 < top[:, 0].mean() < 1 and 0 < top[:, 1].mean() < 1
+    stopped = top[:, 0] == 0
+    assert frame.loc[stopped, "status_2"].isna().all()
+    assert frame.loc[~stopped, "status_2"].notna().all()
+    # Offsets are relative to the settled centre of the cube below.
+    standing_ = top[:, 1] == 1
+    rel = frame.loc[standing_, "x_2"] - frame.loc[standing_, "x_1"]
+    np.testing.assert_allclose(rel, params[standing_, 1, 0], atol=4e-3)
+
+
+def test_failures_rise_with_offset_beyond_the_half_size():
+    xs = np.array([0.0, 0.01, 0.02, 0.0285, 0.035, 0.045])
+    params = np.stack([xs, np.zeros_like(xs), np.full_like(xs, 0.01)], axis=1)[:, None, :]
+    out = simulate(params, P, backend="mjx", batch=BATCH)
+    assert out["onTop_1"].astype(int).tolist() == [1, 1, 1, 0, 0, 0]
+
+
+def test_failure_rate_grows_with_offset_in_random_drops(e1_params, e1_mjx):
+    r = np.max(np.abs(e1_params[:, 0, :2]), axis=1)
+    top = e1_mjx["onTop_1"].astype(int).to_numpy()
+    inner, outer = top[r < 0.02].mean(), top[r > 0.027].mean()
+    assert inner > 0.9 and outer < 0.2
+
+
+class _NanRunner:
+    n_upper = 1
+
+    def run(self, qpos0, qvel0, progress=None):
+        from mjxstack.stage import StageResult
+
+        n = len(qpos0)
+        return StageResult(qpos=np.full_like(qpos0, np.nan), qvel=np.full_like(qvel0, np.nan),
+                           status=np.full(n, NONFINITE, np.int8), steps=np.ones(n, np.int32),
+                           rest_steps=np.zeros(n, np.int32))
+
+
+def test_a_nonfinite_state_is_never_a_silent_outcome(monkeypatch):
+    sim_mod = importlib.import_module("mjxstack.simulate")
+
+    monkeypatch.setattr(sim_mod, "runner", lambda *a, **k: _NanRunner())
+    out = sim_mod.simulate(np.array([[[0.0, 0.0, 0.01], [0.0, 0.0, 0.01]]]), P, backend="mjx")
+    assert out["onTop_1"].isna().all() and out["onTop_2"].isna().all()
+    assert out["nonfinite_1"].all() and out["status_1"].tolist() == ["nonfinite"]
