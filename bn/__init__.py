@@ -1,0 +1,60 @@
+"""Discrete Bayesian networks with answers equal to R bnlearn 5.2.1 (and faster).
+
+Data (:class:`DiscreteData`, :func:`read_csv`, :func:`discretize`), conditional
+independence tests (:func:`ci_test`), structure learning (:func:`pc_stable`,
+:func:`cextend`), parameter learning (:func:`fit` -> :class:`DiscreteBN`), inference
+(:func:`logic_sampling`, :func:`exact_query`, :func:`sample`) and model files
+(:func:`load`, :meth:`DiscreteBN.save`, :func:`write_bif`, :func:`read_bif`).
+"""
+
+from bn.citest import CITestResult, ci_test
+from bn.dag import modelstring, parse_modelstring, topological_order
+from bn.data import DiscreteData, read_csv
+from bn.discretize import Discretizer, discretize
+from bn.errors import (
+    BNError,
+    DataError,
+    DiscretizationError,
+    InferenceError,
+    ModelFileError,
+    StructureError,
+)
+from bn.extend import cextend
+from bn.fit import fit
+from bn.inference import LogicSamplingResult, exact_query, logic_sampling, sample
+from bn.io import load, read_bif, write_bif
+from bn.model import DiscreteBN
+from bn.oracle import dseparation_test
+from bn.pc import PCResult, Sepset, pc_stable
+
+__all__ = [
+    "BNError",
+    "CITestResult",
+    "DataError",
+    "DiscreteBN",
+    "DiscreteData",
+    "DiscretizationError",
+    "Discretizer",
+    "InferenceError",
+    "LogicSamplingResult",
+    "ModelFileError",
+    "PCResult",
+    "Sepset",
+    "StructureError",
+    "cextend",
+    "ci_test",
+    "discretize",
+    "dseparation_test",
+    "exact_query",
+    "fit",
+    "load",
+    "logic_sampling",
+    "modelstring",
+    "parse_modelstring",
+    "pc_stable",
+    "read_bif",
+    "read_csv",
+    "sample",
+    "topological_order",
+    "write_bif",
+]

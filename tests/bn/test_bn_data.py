@@ -1,0 +1,97 @@
+import gzip
+
+import numpy as np
+import pandas as pd
+import pytest
+from bnref import ref_data, ref_json, ref_path
+
+import bn
+
+
+def test_reference_csv_reads_codes_with_levels():
+    data = ref_data("alarm")
+    levels = ref_json("alarm.levels.json")
+    assert data.n_rows == 20000 and data.n_cols == 37
+    assert data.names == tuple(levels)
+    for name, labs in levels.items():
+        assert data.levels(name) == tuple(labs)
+        col = data.column(name)
+        assert col.min() >= 0 and col.max() < len(labs)
+    frame = pd.read_csv(ref_path("alarm.codes.csv.gz"))
+    np.testing.assert_array_equal(data.codes, frame.to_numpy())
+
+
+def test_declared_unused_levels_are_kept():
+    data = bn.DiscreteData(np.array([[0, 1], [1, 0]]), {"A": ["a", "b", "c"], "B": ["x", "y"]})
+    assert data.n_levels("A") == 3
+    assert list(data.cardinalities) == [3, 2]
+    frame = data.to_frame()
+    assert list(frame["A"].cat.categories) == ["a", "b", "c"]
+    assert bn.ci_test(data, "A", "B").df == 2
+
+
+def test_from_frame_categorical_integer_and_string_columns():
+    frame = pd.DataFrame(
+        {
+            "cat": pd.Categorical(["lo", "hi", "lo"], categories=["lo", "mid", "hi"]),
+            "int": [0, 1, 1],
+            "str": ["b", "a", "b"],
+        }
+    )
+    data = bn.DiscreteData.from_frame(frame, levels={"int": ["no", "yes"]})
+    assert data.levels("cat") == ("lo", "mid", "hi")
+    np.testing.assert_array_equal(data.column("cat"), [0, 2, 0])
+    assert data.levels("int") == ("no", "yes")
+    np.testing.assert_array_equal(data.column("int"), [0, 1, 1])
+    assert data.levels("str") == ("a", "b")
+    np.testing.assert_array_equal(data.column("str"), [1, 0, 1])
+    np.testing.assert_array_equal(data.labels("str"), ["b", "a", "b"])
+
+
+def test_read_csv_plain_and_gz_with_labels(tmp_path):
+    text = "X,Y\nyes,1\nno,0\nyes,0\n"
+    (tmp_path / "d.csv").write_text(text)
+    with gzip.open(tmp_path / "d.csv.gz", "wt") as fh:
+        fh.write(text)
+    for f in ("d.csv", "d.csv.gz"):
+        data = bn.read_csv(tmp_path / f, levels={"X": ["no", "yes", "maybe"]})
+        assert data.levels("X") == ("no", "yes", "maybe")
+        np.testing.assert_array_equal(data.column("X"), [1, 0, 1])
+        assert data.levels("Y") == ("0", "1")
+
+
+@pytest.mark.parametrize(
+    ("codes", "levels", "match"),
+    [
+        (np.array([[0], [0]]), {"A": ["only"]}, r"column 'A' has 1 level\(s\)"),
+        (np.array([[0.0], [np.nan]]), {"A": ["a", "b"]}, "column 'A' has 1 missing value"),
+        (
+            np.array([[0], [2]]),
+            {"A": ["a", "b"]},
+            r"code 2 at row 1 is outside its 2 levels \(expected 0 .. 1\)",
+        ),
+        (np.array([[0], [-1]]), {"A": ["a", "b"]}, "code -1 at row 1"),
+        (np.array([[0.5], [1]]), {"A": ["a", "b"]}, "is not an integer"),
+        (np.array([[0, 1]]), {"A": ["a", "b"]}, "2 columns but levels name 1"),
+        (np.array([[0]]), {"A": ["a", "a"]}, "duplicate level labels"),
+    ],
+)
+def test_bad_data(codes, levels, match):
+    with pytest.raises(bn.DataError, match=match):
+        bn.DiscreteData(codes, levels)
+
+
+def test_bad_frames_and_files(tmp_path):
+    with pytest.raises(bn.DataError, match="missing value"):
+        bn.DiscreteData.from_frame(pd.DataFrame({"A": ["a", None, "b"]}))
+    with pytest.raises(bn.DataError, match="value"):
+        bn.DiscreteData.from_frame(pd.DataFrame({"A": ["a", "c"]}), levels={"A": ["a", "b"]})
+    with pytest.raises(bn.DataError, match="1 level"):
+        bn.DiscreteData.from_frame(pd.DataFrame({"A": ["a", "a"]}))
+    with pytest.raises(bn.DataError, match="does not exist"):
+        bn.read_csv(tmp_path / "nope.csv")
+    (tmp_path / "bad.csv").write_text("A\n0\n5\n")
+    with pytest.raises(bn.DataError, match=r"bad.csv.*code 5"):
+        bn.read_csv(tmp_path / "bad.csv", levels={"A": ["a", "b"]})
+    with pytest.raises(bn.DataError, match="unknown variable 'Q'"):
+        ref_data("asia").column("Q")

@@ -1,0 +1,160 @@
+import json
+
+import numpy as np
+import pytest
+from bnref import random_network, ref_dag, ref_data
+
+import bn
+
+
+@pytest.fixture(scope="module")
+def alarm():
+    return bn.fit(ref_dag("alarm"), ref_data("alarm"), iss=10.0)
+
+
+def _same(a, b):
+    assert a.nodes == b.nodes and a.column_order == b.column_order
+    for n in a.nodes:
+        assert a.parents(n) == b.parents(n)
+        assert a.levels(n) == b.levels(n)
+        np.testing.assert_array_equal(a.cpt(n), b.cpt(n))
+
+
+def test_save_load_lossless_with_discretizer_and_meta(tmp_path, alarm):
+    d = bn.discretize({"x": np.linspace(0, 1, 101)}, 4)
+    model = bn.DiscreteBN(
+        {n: alarm.parents(n) for n in alarm.column_order},
+        {n: alarm.levels(n) for n in alarm.column_order},
+        {n: alarm.cpt(n) for n in alarm.column_order},
+        iss=alarm.iss,
+        discretizer=d,
+        meta={"experiment": "e2", "seed": 7, "nested": {"a": [1, 2]}},
+    )
+    path = tmp_path / "m.json"
+    model.save(path)
+    back = bn.load(path)
+    _same(model, back)
+    assert back.iss == 10.0
+    assert back.discretizer == d
+    assert back.meta == {"experiment": "e2", "seed": 7, "nested": {"a": [1, 2]}}
+    assert json.loads(path.read_text())["schema_version"] == 1
+    assert [p.name for p in tmp_path.iterdir()] == ["m.json"]  # no temp file left
+
+
+def test_save_overwrites_atomically(tmp_path, alarm):
+    path = tmp_path / "m.json"
+    path.write_text("old")
+    alarm.save(path)
+    _same(bn.load(path), alarm)
+
+
+@pytest.mark.parametrize(
+    ("content", "match"),
+    [
+        ('{"format": "bn.DiscreteBN", "schema_version": 1, "nodes": ["A"]', "not valid JSON"),
+        ('{"format": "something-else"}', "not a bn model file"),
+        ('{"format": "bn.DiscreteBN", "schema_version": 99}', "unsupported schema_version 99"),
+        (
+            '{"format": "bn.DiscreteBN", "schema_version": 1, "nodes": ["A"]}',
+            "missing field 'levels'",
+        ),
+        ("[1, 2]", "expected a JSON object"),
+        (
+            '{"format": "bn.DiscreteBN", "schema_version": 1, "nodes": ["A"], "levels": {"A": ["a", "b"]},'
+            ' "parents": {"A": []}, "cpts": {"A": [0.9, 0.3]}}',
+            "does not sum to 1",
+        ),
+    ],
+)
+def test_damaged_or_foreign_model_files(tmp_path, content, match):
+    path = tmp_path / "bad.json"
+    path.write_text(content)
+    with pytest.raises(bn.ModelFileError, match=match) as info:
+        bn.load(path)
+    assert "bad.json" in str(info.value)
+
+
+def test_missing_model_file(tmp_path):
+    with pytest.raises(bn.ModelFileError, match="does not exist"):
+        bn.load(tmp_path / "none.json")
+
+
+@pytest.mark.parametrize("which", ["alarm", "random"])
+def test_bif_round_trip_lossless(tmp_path, alarm, which):
+    model = alarm if which == "alarm" else random_network(2)
+    path = tmp_path / "m.bif"
+    bn.write_bif(model, path)
+    back = bn.read_bif(path)
+    _same(model, back)
+
+
+def test_bif_reads_table_layout_and_comments(tmp_path):
+    text = """// a comment
+network test { }
+variable A { type discrete [ 2 ] { a0, a1 }; }
+variable B { type discrete [ 3 ] { b0, b1, b2 }; property "x"; }
+probability ( A ) { table 0.25, 0.75; }
+probability ( B | A ) { table 0.1, 0.2, 0.7, 0.3, 0.3, 0.4; }
+"""
+    (tmp_path / "t.bif").write_text(text)
+    m = bn.read_bif(tmp_path / "t.bif")
+    np.testing.assert_allclose(m.cpt("B"), [[0.1, 0.2, 0.7], [0.3, 0.3, 0.4]])
+    np.testing.assert_allclose(m.cpt("A"), [0.25, 0.75])
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("hello", "not a BIF file"),
+        (
+            "network x { }\nvariable A { type discrete [ 3 ] { a, b }; }\n",
+            "declares 3 levels but lists 2",
+        ),
+        ("network x { }\nvariable A { type discrete [ 2 ] { a, b }; }\n", "no probability block"),
+        (
+            "network x { }\nvariable A { type discrete [ 2 ] { a, b }; }\nprobability ( A | Z ) { (a) 0.5, 0.5; }\n",
+            "undeclared variable",
+        ),
+        (
+            "network x { }\nvariable A { type discrete [ 2 ] { a, b }; }\nprobability ( A ) { table 0.5, 0.6; }\n",
+            "does not sum to 1",
+        ),
+    ],
+)
+def test_bad_bif(tmp_path, text, match):
+    path = tmp_path / "bad.bif"
+    path.write_text(text)
+    with pytest.raises(bn.ModelFileError, match=match) as info:
+        bn.read_bif(path)
+    assert "bad.bif" in str(info.value)
+
+
+def test_bif_rejects_unwritable_labels(tmp_path):
+    model = bn.DiscreteBN({"A": ()}, {"A": ["[0,1]", "(1,2]"]}, {"A": [0.5, 0.5]})
+    with pytest.raises(bn.ModelFileError, match=r"level '\[0,1\]' of 'A' cannot be written to BIF"):
+        bn.write_bif(model, tmp_path / "x.bif")
+    assert not list(tmp_path.iterdir())
+
+
+def test_pgmpy_reads_our_bif_and_we_read_pgmpy(tmp_path):
+    pgmpy_bif = pytest.importorskip("pgmpy.readwrite")
+    alarm = bn.fit(ref_dag("asia"), ref_data("asia"))  # small: pgmpy's parser is slow
+    path = tmp_path / "asia.bif"
+    bn.write_bif(alarm, path)
+    theirs = pgmpy_bif.BIFReader(str(path)).get_model()
+    cpd = theirs.get_cpds("D")
+    ours = alarm.cpt("D")
+    # pgmpy: variable first, then evidence in its listed order
+    arr = cpd.values
+    perm = [1 + list(cpd.variables[1:]).index(p) for p in alarm.parents("D")] + [0]
+    np.testing.assert_allclose(np.transpose(arr, perm), ours, rtol=1e-12)
+    out = tmp_path / "pgmpy.bif"
+    writer = pgmpy_bif.BIFWriter(theirs)
+    (writer.write if hasattr(writer, "write") else writer.write_bif)(str(out))
+    _same_values = bn.read_bif(out)
+    for n in alarm.nodes:
+        a, b = alarm.cpt(n), _same_values.cpt(n)
+        perm = [list(_same_values.parents(n)).index(p) for p in alarm.parents(n)] + [
+            len(alarm.parents(n))
+        ]
+        np.testing.assert_allclose(np.transpose(b, perm), a, rtol=1e-9)
