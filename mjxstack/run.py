@@ -124,14 +124,19 @@ def env_steps(frame: pd.DataFrame, n_cubes: int, physics: PhysicsConfig) -> floa
     return float(round(total / physics.timestep))
 
 
-def _worker(job: Job, parts: list[int], cpu: int | None, q: Any, wid: int) -> None:
-    """Worker process: simulate the given parts, reporting progress through ``q``."""
+def _worker(job: Job, tasks: Any, cpu: int | None, q: Any, wid: int) -> None:
+    """Worker process: take parts from ``tasks`` until it is empty, reporting through ``q``."""
     try:
         if cpu is not None:
             os.sched_setaffinity(0, {cpu})
         pl = plan(job)
         writer = DatasetWriter(Path(job.out), pl.identity, force=False)
-        for p in parts:
+        while True:
+            try:
+                p = tasks.get_nowait()
+            except queue.Empty:
+                break
+            q.put(("start", wid, p))
             stats = simulate_part(pl, writer, p, progress=lambda d, t: q.put(("progress", wid, d, t)))
             q.put(("part", wid, p, stats))
         q.put(("done", wid))
@@ -189,25 +194,25 @@ def execute(pl: Plan, writer: DatasetWriter, progress: Callable[[int, int], None
 def _run_parallel(job: Job, todo: list[int], workers: int, cpus: list[int],
                   progress: Callable[[int, int], None] | None,
                   log: Callable[[str], None] | None) -> list[dict[str, float]]:
+    """Share the parts among worker processes (a part goes to whichever worker is free)."""
     ctx = mp.get_context("spawn")
-    q = ctx.Queue()
-    assignment = {w: [p for k, p in enumerate(todo) if k % workers == w] for w in range(workers)}
+    q, tasks = ctx.Queue(), ctx.Queue()
+    for p in todo:
+        tasks.put(p)
     procs: dict[int, Any] = {}
     last_seen: dict[int, float] = {}
-    restarts = dict.fromkeys(assignment, 0)
+    in_flight: dict[int, int | None] = {}
+    restarts = dict.fromkeys(range(workers), 0)
     stats: list[dict[str, float]] = []
-    finished: set[int] = set()
 
     def start(w: int) -> None:
-        parts = [p for p in assignment[w] if p not in finished]
-        proc = ctx.Process(target=_worker, args=(job, parts, cpus[w % len(cpus)], q, w),
+        proc = ctx.Process(target=_worker, args=(job, tasks, cpus[w % len(cpus)], q, w),
                            daemon=True)
         proc.start()
-        procs[w], last_seen[w] = proc, time.monotonic()
+        procs[w], last_seen[w], in_flight[w] = proc, time.monotonic(), None
 
-    for w in assignment:
-        if assignment[w]:
-            start(w)
+    for w in range(workers):
+        start(w)
     running = set(procs)
     try:
         while running:
@@ -219,10 +224,12 @@ def _run_parallel(job: Job, todo: list[int], workers: int, cpus: list[int],
             if msg is not None:
                 kind, w = msg[0], msg[1]
                 last_seen[w] = now
-                if kind == "progress" and progress is not None:
+                if kind == "start":
+                    in_flight[w] = msg[2]
+                elif kind == "progress" and progress is not None:
                     progress(msg[2], msg[3])
                 elif kind == "part":
-                    finished.add(msg[2])
+                    in_flight[w] = None
                     stats.append(msg[3])
                 elif kind == "done":
                     running.discard(w)
@@ -235,12 +242,14 @@ def _run_parallel(job: Job, todo: list[int], workers: int, cpus: list[int],
                     procs[w].kill()
                     procs[w].join()
                     if restarts[w] >= 2:
-                        msg_text = f"worker {w} stalled {restarts[w] + 1} times; giving up"
-                        raise SimError(msg_text)
+                        text = f"worker {w} stalled {restarts[w] + 1} times; giving up"
+                        raise SimError(text)
                     restarts[w] += 1
                     if log:
                         log(f"worker {w} made no progress for {now - last_seen[w]:.0f} s; "
-                            "restarting its unfinished parts")
+                            "restarting it")
+                    if in_flight[w] is not None:
+                        tasks.put(in_flight[w])
                     start(w)
     finally:
         for proc in procs.values():

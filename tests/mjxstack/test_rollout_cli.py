@@ -136,3 +136,12 @@ def test_unwritable_and_missing_paths_are_one_line_errors(tmp_path):
     assert_one_line_error(invoke("--out", blocker / "sub", "--backend", "native"), "cannot write")
     assert_one_line_error(invoke("--params", tmp_path / "none.csv", "--out", tmp_path / "o"),
                           "does not exist")
+
+
+def test_two_worker_processes_give_the_same_data_as_one(tmp_path):
+    args = ["--n", 48, "--seed", 4, "--batch", 64, "--part-size", 16]
+    one = invoke(*args, "--workers", 1, "--out", tmp_path / "one")
+    two = invoke(*args, "--workers", 2, "--out", tmp_path / "two")
+    assert one.exit_code == 0 and two.exit_code == 0, two.output
+    pd.testing.assert_frame_equal(read_dataset(tmp_path / "one"), read_dataset(tmp_path / "two"))
+    assert read_manifest(tmp_path / "two")["workers"] == 2

@@ -1,0 +1,92 @@
+"""Simulator throughput: MJX against native MuJoCo on the same E1 stacks and E2 towers.
+
+Reports, in one run, compile time (first call) separately from steady-state throughput
+(rollouts/s = towers/s, env-steps/s = physics steps of active lanes per second) and prints the
+MJX/native ratio. One process here (one core for MJX, ``--threads`` for native); the rollout
+command runs one MJX process per core, measured with ``--cli``.
+
+    python benchmarks/sim_throughput.py                     # E1 8192 stacks, E2 4096 towers
+    python benchmarks/sim_throughput.py --cli --e1-n 40000  # + the full rollout command, timed
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from mjxstack.config import PhysicsConfig
+from mjxstack.sampling import experiment
+from mjxstack.simulate import runner, simulate
+
+
+def steps_of(frame, n_cubes, physics):
+    return float(sum(np.nansum(frame[f"stageTime_{i}"]) for i in range(1, n_cubes + 1))
+                 / physics.timestep)
+
+
+def measure(name, n, backend, batch, physics):
+    exp = experiment(name)
+    params = exp.sample(123, 0, n)
+    t0 = time.perf_counter()
+    for k in range(1, exp.n_cubes + 1):  # compile (or load) every stage model first
+        runner(backend, k, physics, batch)
+        warm = params[:1].copy()
+        simulate(warm, physics, backend=backend, batch=batch) if k == 1 else None
+    if exp.n_cubes > 1:
+        simulate(params[: min(n, 2 * batch)], physics, backend=backend, batch=batch)
+    compile_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    frame = simulate(params, physics, backend=backend, batch=batch)
+    wall = time.perf_counter() - t0
+    steps = steps_of(frame, exp.n_cubes, physics)
+    return {"experiment": name, "backend": backend, "n": n, "batch": batch,
+            "compile_or_warmup_s": round(compile_s, 2), "wall_s": round(wall, 2),
+            "rollouts_per_s": round(n / wall, 1), "env_steps_per_s": round(steps / wall),
+            "mean_steps_per_tower": round(steps / n, 1),
+            "success": float((frame[f"onTop_{exp.n_cubes}"] == 1).mean())}
+
+
+def cli_run(n, workers):
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        cmd = [sys.executable, "-m", "mjxstack.rollout", "--experiment", "e1", "--n", str(n),
+               "--seed", "1", "--out", f"{tmp}/e1", "--json", "--workers", str(workers)]
+        out = subprocess.run(cmd, capture_output=True, text=True, check=True)
+        wall = time.perf_counter() - t0
+        summary = json.loads(out.stdout[out.stdout.index("{"):])
+    return {"command": " ".join(cmd[1:]).replace(tmp, "TMP"), "wall_s_including_start": round(wall, 1),
+            "rollouts_per_s": round(n / wall, 1), "env_steps_per_s": round(summary["env_steps"] / wall)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--e1-n", type=int, default=8192)
+    ap.add_argument("--e2-n", type=int, default=4096)
+    ap.add_argument("--batch", type=int, default=1024)
+    ap.add_argument("--cli", action="store_true", help="also time the rollout command")
+    ap.add_argument("--workers", type=int, default=0)
+    args = ap.parse_args()
+    physics = PhysicsConfig()
+    rows = []
+    for name, n in (("e1", args.e1_n), ("e2", args.e2_n)):
+        for backend in ("native", "mjx"):
+            r = measure(name, n, backend, args.batch, physics)
+            rows.append(r)
+            print(json.dumps(r), flush=True)
+        mjx_, nat = rows[-1], rows[-2]
+        print(f"{name}: MJX/native throughput ratio {mjx_['rollouts_per_s'] / nat['rollouts_per_s']:.3f}",
+              flush=True)
+    if args.cli:
+        print(json.dumps(cli_run(args.e1_n, args.workers)), flush=True)
+    print(f"cpus: {len(os.sched_getaffinity(0))}")
+
+
+if __name__ == "__main__":
+    main()
