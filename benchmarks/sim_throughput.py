@@ -69,7 +69,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--e1-n", type=int, default=8192)
     ap.add_argument("--e2-n", type=int, default=4096)
-    ap.add_argument("--batch", type=int, default=1024)
+    ap.add_argument("--batch", type=int, default=256)
     ap.add_argument("--cli", action="store_true", help="also time the rollout command")
     ap.add_argument("--workers", type=int, default=0)
     args = ap.parse_args()

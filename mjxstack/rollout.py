@@ -59,7 +59,7 @@ def main(
         help="CSV/Parquet of offsets to simulate (columns xOff_i, yOff_i, dropOff_i[, sample]) "
              "instead of sampling.")] = None,
     backend: Annotated[str, typer.Option(help="mjx or native.")] = "mjx",
-    batch: Annotated[int, typer.Option(help="Lanes simulated together.")] = 1024,
+    batch: Annotated[int, typer.Option(help="Lanes simulated together (256 measured fastest here).")] = 256,
     part_size: Annotated[int, typer.Option(help="Rows per written part.")] = 4096,
     fmt: Annotated[str, typer.Option("--format", help="parquet or csv.")] = "parquet",
     workers: Annotated[int, typer.Option(help="Worker processes (0: one per core).")] = 0,

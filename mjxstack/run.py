@@ -42,7 +42,7 @@ class Job:
     params_file: str | None = None
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     backend: str = "mjx"
-    batch: int = 1024
+    batch: int = 256
     part_size: int = 4096
     fmt: str = "parquet"
     workers: int = 0
