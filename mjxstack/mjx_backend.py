@@ -2,9 +2,9 @@
 
 The compiled unit is a *chunk*: reset the lanes flagged for refill to their initial states,
 then take ``chunk_steps`` physics steps with the status test (:func:`mjxstack.tower.step_status`)
-after each.  A lane whose stage is decided is frozen (its state no longer changes), so its
-result is the state at the moment of decision and does not depend on the chunk length, the
-batch size or which other lanes share the batch.  Between chunks the host harvests decided lanes
+after each.  A lane's result is its state at the moment its stage was decided, captured inside
+the loop, so it does not depend on the chunk length, the batch size or which other lanes share
+the batch.  Between chunks the host harvests decided lanes
 and refills them with waiting towers, so a batch is never held by its slowest lane.
 
 One ``jax.jit`` per (number of cubes, batch size); the ``mjx.Model`` is a jit argument so that
@@ -43,27 +43,34 @@ TRACE_COUNT = {"chunk": 0}
 
 def _lane_chunk(mx: Any, template: Any, d: Any, lane: tuple, reset: Any, qpos0: Any, qvel0: Any,
                 *, n_upper: int, physics: PhysicsConfig, steps: int) -> tuple[Any, tuple]:
-    """One lane: optional reset, then ``steps`` frozen-when-decided physics steps."""
+    """One lane: optional reset, then ``steps`` physics steps with the status test.
+
+    The physics keeps stepping after the stage is decided (a vmapped lane costs the same either
+    way, and freezing the whole ``Data`` with a select per step measured 22% slower); the state
+    at the moment of decision is captured in ``lane``'s ``qpos``/``qvel`` instead.
+    """
     TRACE_COUNT["chunk"] += 1
     fresh = template.replace(qpos=qpos0, qvel=qvel0)
     d = jax.tree.map(lambda a, b: jnp.where(reset, a, b), fresh, d)
-    counter, nstep, status = lane
+    counter, nstep, status, qfin, vfin = lane
     counter = jnp.where(reset, 0, counter)
     nstep = jnp.where(reset, 0, nstep)
     status = jnp.where(reset, RUNNING, status).astype(jnp.int8)
 
     def body(carry: tuple, _: None) -> tuple[tuple, None]:
-        d, counter, nstep, status = carry
-        running = status == RUNNING
-        d_new = mjx.step(mx, d)
-        d = jax.tree.map(lambda a, b: jnp.where(running, a, b), d_new, d)
+        d, counter, nstep, status, qfin, vfin = carry
+        d = mjx.step(mx, d)
+        was_running = status == RUNNING
         counter, nstep, status = step_status(jnp, d.qpos, d.qvel, counter, nstep, status,
                                              n_upper, physics)
-        return (d, counter, nstep, status), None
+        decided = was_running & (status != RUNNING)
+        qfin = jnp.where(decided, d.qpos, qfin)
+        vfin = jnp.where(decided, d.qvel, vfin)
+        return (d, counter, nstep, status, qfin, vfin), None
 
-    (d, counter, nstep, status), _ = jax.lax.scan(body, (d, counter, nstep, status), None,
-                                                  length=steps)
-    return d, (counter, nstep, status)
+    carry = (d, counter, nstep, status, qfin, vfin)
+    (d, *lane_out), _ = jax.lax.scan(body, carry, None, length=steps)
+    return d, tuple(lane_out)
 
 
 class MjxStageRunner:
@@ -82,7 +89,8 @@ class MjxStageRunner:
         d0 = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + x.shape), self.template)
         self._d = jax.tree.map(jnp.array, d0)
         self._lane = (jnp.zeros(batch, jnp.int32), jnp.zeros(batch, jnp.int32),
-                      jnp.full(batch, IDLE, jnp.int8))
+                      jnp.full(batch, IDLE, jnp.int8), jnp.zeros((batch, self.nq)),
+                      jnp.zeros((batch, self.nv)))
 
     def run(self, qpos0: np.ndarray, qvel0: np.ndarray, progress=None) -> StageResult:
         n, batch = len(qpos0), self.batch
@@ -112,8 +120,8 @@ class MjxStageRunner:
             done = np.flatnonzero((job >= 0) & (status != RUNNING))
             if len(done):
                 ids = job[done]
-                out.qpos[ids] = np.asarray(d.qpos)[done]
-                out.qvel[ids] = np.asarray(d.qvel)[done]
+                out.qpos[ids] = np.asarray(lane[3])[done]
+                out.qvel[ids] = np.asarray(lane[4])[done]
                 out.status[ids] = status[done]
                 out.steps[ids] = np.asarray(lane[1])[done]
                 out.rest_steps[ids] = np.asarray(lane[0])[done]

@@ -1,0 +1,484 @@
+"""Experiment 1 (paper Sec. 4, Tables 1-3, Fig. 4): predict and prevent single-stack failures.
+
+1. simulate the training set (uniform E1 drops, seed A) and learn ``1-Stack-Model_u``
+   (5 x 5 x 3 quantile intervals, PC-stable, BDeu CPTs), then its lookup table (epsilon);
+2. simulate the test set (seed B): the *no model* baseline;
+3. predict every test sample; those with ``p <= epsilon`` are corrected with the table, and the
+   corrected parameters are re-simulated (a params CSV keeping ``sample``). Samples the model
+   lets through keep their parameters, so their baseline outcome is their outcome with the model
+   (the simulation is a deterministic function of a sample's parameters);
+4. report failure rates, the share of failures prevented, the confusion matrix, the DAG and
+   intervals and the success-CPT figure beside the paper's numbers
+   (``RESULTS/e1.json``, ``RESULTS/e1.md``, ``RESULTS/e1_model.png``).
+
+Every step resumes: data sets resume/skip themselves; the model, the table and the figure are
+rebuilt only when their inputs (data-set identity, options) changed.
+
+    PYTHONPATH=. python benchmarks/e1_single_stack.py            # the paper's scale (40k/40k)
+    PYTHONPATH=. python benchmarks/e1_single_stack.py --train-n 2000 --test-n 2000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+if __package__ in (None, ""):  # run as a script: make the repository root importable
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.experiment_common import (  # noqa: E402
+    cached,
+    dataset_identity,
+    identity_hash,
+    run_dataset,
+    write_text_if_changed,
+)
+
+MODEL_NAME = "1-Stack-Model_u"
+TREATMENTS = ("xOff_1", "yOff_1", "dropOff_1")
+GOAL = "onTop_1"
+
+# The paper's figures (Tables 1-3), as fractions of the 40,000 test samples.
+PAPER = {
+    "no_model": {"failure_rate": 0.74, "failures_prevented": 0.0},
+    MODEL_NAME: {"failure_rate": 0.019, "failures_prevented": 0.97},
+    "confusion": {
+        "actually_success": {"predicted_success": 0.151, "predicted_failure": 0.111},
+        "actually_failure": {"predicted_success": 0.007, "predicted_failure": 0.731},
+    },
+    "false_alarm_rate": 0.111 / 0.262,
+    "arcs": [["dropOff_1", "onTop_1"], ["xOff_1", "onTop_1"], ["yOff_1", "onTop_1"]],
+    "intervals": {
+        "dropOff_1": ["[0.005,0.037]", "(0.037,0.068]", "(0.068,0.100]"],
+        "xOff_1": ["[-0.03,-0.018]", "(-0.018,-0.006]", "(-0.006,0.0058]", "(0.0058,0.0178]",
+                   "(0.0178,0.03]"],
+        "yOff_1": ["[-0.03,-0.018]", "(-0.018,-0.006]", "(-0.006,0.006]", "(0.006,0.018]",
+                   "(0.018,0.03]"],
+    },
+}
+TARGET_PREVENTED = 0.99
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--train-n", type=int, default=40_000)
+    ap.add_argument("--test-n", type=int, default=40_000)
+    ap.add_argument("--train-seed", type=int, default=1)
+    ap.add_argument("--test-seed", type=int, default=2)
+    ap.add_argument("--epsilon", type=float, default=0.8)
+    ap.add_argument("--alpha", type=float, default=0.05, help="PC-stable significance level")
+    ap.add_argument("--out-dir", type=Path, default=Path("data/e1"))
+    ap.add_argument("--results", type=Path, default=Path("benchmarks/results"))
+    ap.add_argument("--backend", choices=("mjx", "native"), default="mjx")
+    ap.add_argument("--batch", type=int, default=1024)
+    ap.add_argument("--workers", type=int, default=0, help="0: one per core (MJX)")
+    ap.add_argument("--no-figure", action="store_true", help="skip the PNG (matplotlib)")
+    args = ap.parse_args(argv)
+    if args.train_seed == args.test_seed:
+        ap.error("--train-seed and --test-seed must differ (the paper tests on another seed)")
+    for name in ("train_n", "test_n"):
+        if getattr(args, name) < 2:
+            ap.error(f"--{name.replace('_', '-')} must be >= 2")
+    return args
+
+
+# ----------------------------------------------------------------------------- steps
+def _job(args, out: Path, **kw):
+    from mjxstack.run import Job
+
+    return Job(out=str(out), experiment="e1", backend=args.backend, batch=args.batch,
+               workers=args.workers, **kw)
+
+
+def _learn_model(args, train_dir: Path):
+    import search
+
+    def build():
+        from mjxstack import read_dataset
+
+        model, _report = search.learn(read_dataset(train_dir), "e1", alpha=args.alpha)
+        return model
+
+    inputs = {"step": "learn", "train": dataset_identity(train_dir), "experiment": "e1",
+              "intervals": search.default_intervals("e1"), "alpha": args.alpha}
+    return cached(args.out_dir / "model.json", inputs, build,
+                  lambda m, p: m.save(p), search.load_model)
+
+
+def _build_table(args, model):
+    import search
+
+    inputs = {"step": "table", "model": model.fingerprint, "epsilon": args.epsilon}
+    return cached(args.out_dir / "table.json", inputs,
+                  lambda: search.build_table(model, epsilon=args.epsilon),
+                  lambda t, p: t.save(p), search.LookupTable.load)
+
+
+def _predict_and_correct(table, frame):
+    """Per test row: p, predicted success, and the corrected parameters (if corrected)."""
+    import numpy as np
+
+    cols = {t: frame[t].to_numpy(dtype=np.float64) for t in TREATMENTS}
+    n = len(frame)
+    p = np.empty(n)
+    needs = np.zeros(n, dtype=bool)
+    reached = np.ones(n, dtype=bool)
+    corrected = {t: cols[t].copy() for t in TREATMENTS}
+    for i in range(n):
+        c = table.lookup({t: float(cols[t][i]) for t in TREATMENTS})
+        p[i] = c.p_current
+        needs[i] = c.needs_correction
+        reached[i] = c.reached
+        for t in TREATMENTS:
+            corrected[t][i] = c.corrected[t]
+    return p, needs, reached, corrected
+
+
+def _write_params(path: Path, frame, needs, corrected) -> int:
+    import pandas as pd
+
+    rows = pd.DataFrame({t: corrected[t][needs] for t in TREATMENTS})
+    rows["sample"] = frame["sample"].to_numpy()[needs]
+    write_text_if_changed(path, rows.to_csv(index=False))
+    return int(needs.sum())
+
+
+def _plot(args, model, results: Path) -> tuple[str | None, bool]:
+    if args.no_figure:
+        return None, False
+    from search.plots import plot_model
+
+    png = results / "e1_model.png"
+    _, reused = cached(png, {"step": "figure", "model": model.fingerprint},
+                       lambda: model, lambda m, p: plot_model(m, p), lambda p: None)
+    return png.name, reused
+
+
+# ----------------------------------------------------------------------------- report
+def _rate(x, n):
+    return float(x) / n if n else float("nan")
+
+
+def _confusion(actual_ok, predicted_ok) -> dict[str, Any]:
+    n = len(actual_ok)
+    counts = {
+        "actually_success": {"predicted_success": int((actual_ok & predicted_ok).sum()),
+                             "predicted_failure": int((actual_ok & ~predicted_ok).sum())},
+        "actually_failure": {"predicted_success": int((~actual_ok & predicted_ok).sum()),
+                             "predicted_failure": int((~actual_ok & ~predicted_ok).sum())},
+    }
+    fractions = {a: {b: _rate(v, n) for b, v in row.items()} for a, row in counts.items()}
+    n_ok = int(actual_ok.sum())
+    return {"n": n, "counts": counts, "fractions": fractions,
+            "false_alarm_rate": _rate(counts["actually_success"]["predicted_failure"], n_ok),
+            "missed_failure_rate": _rate(counts["actually_failure"]["predicted_success"],
+                                         n - n_ok)}
+
+
+def _model_record(model) -> dict[str, Any]:
+    net = model.network
+    arcs = sorted([p, n] for n in net.nodes for p in net.parents(n))
+    return {
+        "name": MODEL_NAME, "fingerprint": model.fingerprint, "arcs": arcs,
+        "intervals": {t: list(model.discretizer.labels(t)) for t in TREATMENTS},
+        "edges": {t: [float(v) for v in model.discretizer.edges(t)] for t in TREATMENTS},
+        "meta": dict(model.meta),
+    }
+
+
+def _versions() -> dict[str, str]:
+    from importlib import metadata
+
+    from mjxstack.dataset import package_versions
+
+    out = package_versions()
+    for name in ("networkx", "scipy", "matplotlib", "rich"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    out["python"] = sys.version.split()[0]
+    return out
+
+
+def _pct(x: float | None, digits: int = 1) -> str:
+    return "n/a" if x is None else f"{100 * x:.{digits}f}%"
+
+
+def render_markdown(r: dict[str, Any]) -> str:
+    c, pc = r["confusion"]["fractions"], PAPER["confusion"]
+    nm, wm = r["conditions"]["no_model"], r["conditions"][MODEL_NAME]
+    sizes = r["sizes"]
+    lines = [
+        "# Experiment 1: single stack, predict and prevent (paper Sec. 4, Tables 1-3, Fig. 4)",
+        "",
+        f"Scale: {sizes['train_n']:,} training and {sizes['test_n']:,} test drops "
+        f"(paper: 40,000 and 40,000); seeds train={r['seeds']['train']}, "
+        f"test={r['seeds']['test']}; epsilon={r['epsilon']}; backend `{r['backend']}`; "
+        f"wall time {r['wall_s']:.1f} s.",
+        "",
+        f"Command: `{r['command']}`",
+        "",
+        "## Table 2: failed stacking actions",
+        "",
+        "| Single stack case | failure % (paper) | failure % (ours) | corrected failures (paper) "
+        "| corrected failures (ours) |",
+        "|---|---|---|---|---|",
+        f"| no model | {_pct(PAPER['no_model']['failure_rate'], 0)} | {_pct(nm['failure_rate'])} "
+        f"| 0% | 0% |",
+        f"| {MODEL_NAME} | {_pct(PAPER[MODEL_NAME]['failure_rate'])} | "
+        f"{_pct(wm['failure_rate'], 2)} | {_pct(PAPER[MODEL_NAME]['failures_prevented'], 0)} | "
+        f"{_pct(wm['failures_prevented'], 2)} |",
+        "",
+        f"Ours: {nm['failures']:,} of {nm['n']:,} test drops fail without the model; "
+        f"{wm['corrected']:,} were predicted to fail and corrected (re-simulated with the "
+        f"`{r['backend']}` backend); {wm['failures']:,} fail with the model "
+        f"({wm['failures_missed']:,} failures the model let through, "
+        f"{wm['failures_after_correction']:,} corrected drops that still failed, of which "
+        f"{wm['new_failures']:,} had succeeded without correction).",
+        "",
+        "## Table 3: confusion matrix of the success prediction (share of the test set)",
+        "",
+        "| | predicted correct (paper) | predicted correct (ours) | predicted failure (paper) "
+        "| predicted failure (ours) |",
+        "|---|---|---|---|---|",
+    ]
+    for key, name in (("actually_success", "actually correct"),
+                      ("actually_failure", "actually a failure")):
+        lines.append(f"| {name} | {_pct(pc[key]['predicted_success'])} | "
+                     f"{_pct(c[key]['predicted_success'])} | {_pct(pc[key]['predicted_failure'])}"
+                     f" | {_pct(c[key]['predicted_failure'])} |")
+    lines += [
+        "",
+        f"False alarms (actually successful drops predicted to fail): paper "
+        f"{_pct(PAPER['false_alarm_rate'])} (11.1/26.2), ours "
+        f"{_pct(r['confusion']['false_alarm_rate'])}. Missed failures (actual failures "
+        f"predicted to succeed): ours {_pct(r['confusion']['missed_failure_rate'], 2)}.",
+        "",
+        "## Targets",
+        "",
+    ]
+    for t in r["targets"].values():
+        lines.append(f"- {t['description']}: {'**met**' if t['met'] else '**not met**'} "
+                     f"({t['value_text']})")
+    m = r["model"]
+    lines += [
+        "",
+        "## Table 1 and the DAG: the learned model",
+        "",
+        f"DAG arcs (ours): {', '.join(f'{a} -> {b}' for a, b in m['arcs']) or 'none'}. "
+        f"Paper: {', '.join(f'{a} -> {b}' for a, b in PAPER['arcs'])}.",
+        "",
+        "| variable | paper intervals | our intervals |",
+        "|---|---|---|",
+    ]
+    for t in ("dropOff_1", "xOff_1", "yOff_1"):
+        lines.append(f"| {t} | {' '.join(PAPER['intervals'][t])} | {' '.join(m['intervals'][t])} |")
+    if r.get("figure"):
+        lines += ["", "## Fig. 4: success CPT", "",
+                  f"![DAG and P(onTop_1 = 1 | xOff_1, yOff_1, dropOff_1)]({r['figure']})"]
+    lines += ["", "## Where we differ from the paper, and why", ""]
+    lines += [f"- {note}" for note in r["notes"]]
+    lines += ["", "## Provenance", "",
+              "Package versions: " + ", ".join(f"{k} {v}" for k, v in r["versions"].items()) + ".",
+              "", "Data sets: " + "; ".join(f"{k}: `{v['path']}` ({v['rows']:,} rows, "
+                                            f"{v['simulated_rows']:,} simulated this run)"
+                                            for k, v in r["datasets"].items()) + ".", ""]
+    return "\n".join(lines)
+
+
+def _notes(r: dict[str, Any]) -> list[str]:
+    nm = r["conditions"]["no_model"]["failure_rate"]
+    notes = [
+        f"Baseline failure rate: ours {_pct(nm)} vs the paper's 74%. Our simulator is MuJoCo "
+        "(MJX) with cubes released at rest and axis-aligned; with |xOff|, |yOff| <= 0.03 m and "
+        "a 0.025 m half-size, the dropped cube's centre is over the lower cube's face for "
+        "(0.05/0.06)^2 = 69% of uniform drops, so a physically faithful simulation succeeds "
+        "about 69% of the time (31% failures). The paper's Unity/PhysX set-up failed 74% of "
+        "drops, i.e. far more than the geometry alone implies; we did not try to reproduce that.",
+        "Hence the class balance differs (the paper's test set is 74% failures, ours about "
+        "31%), and the confusion-matrix cells are not comparable cell by cell; compare the "
+        "conditional rates (false alarms among successes, missed failures among failures).",
+        "False alarms follow from the discretization: the quantile breaks of uniform x/y are "
+        "+-0.006 and +-0.018 m, while our failure boundary is at +-0.025 m, inside the outer "
+        "interval (0.018, 0.03]. That interval's success probability is about 0.6 < epsilon, so "
+        "every drop in it is corrected, including the ~half that would have succeeded. With "
+        "5 x 5 x 3 intervals and epsilon = 0.8 (both fixed by the paper), this cannot be avoided "
+        "without tuning, which we did not do (and never on the test seed).",
+        "Only the drops predicted to fail are re-simulated; the others keep their parameters "
+        "and therefore their simulated outcome (a sample's outcome depends only on its "
+        "parameters), so the with-model condition covers the same test samples as the baseline.",
+    ]
+    if r["sizes"]["train_n"] != 40_000 or r["sizes"]["test_n"] != 40_000:
+        notes.append(f"This run used {r['sizes']['train_n']:,} training and "
+                     f"{r['sizes']['test_n']:,} test drops, not the paper's 40,000 each.")
+    if r["backend"] != "mjx":
+        notes.append(f"Simulated with the `{r['backend']}` backend (MuJoCo C), not MJX.")
+    if ["dropOff_1", "onTop_1"] not in r["model"]["arcs"]:
+        notes.append("Our PC-stable found no dropOff_1 -> onTop_1 arc: in our physics the drop "
+                     "height (<= 0.1 m, released at rest) hardly changes the outcome, unlike the "
+                     "paper's Fig. 3/4 where larger drops fail more often.")
+    return notes
+
+
+def print_table(r: dict[str, Any], console) -> None:
+    from rich.table import Table
+
+    t = Table(title=f"Experiment 1 (test n = {r['sizes']['test_n']:,})")
+    for col in ("figure", "paper", "ours"):
+        t.add_column(col, justify="right" if col != "figure" else "left")
+    nm, wm = r["conditions"]["no_model"], r["conditions"][MODEL_NAME]
+    c, pc = r["confusion"]["fractions"], PAPER["confusion"]
+    rows = [
+        ("failure %, no model", _pct(0.74, 0), _pct(nm["failure_rate"])),
+        (f"failure %, {MODEL_NAME}", _pct(0.019), _pct(wm["failure_rate"], 2)),
+        ("failures prevented", _pct(0.97, 0), _pct(wm["failures_prevented"], 2)),
+        ("act. ok / pred. ok", _pct(pc["actually_success"]["predicted_success"]),
+         _pct(c["actually_success"]["predicted_success"])),
+        ("act. ok / pred. fail", _pct(pc["actually_success"]["predicted_failure"]),
+         _pct(c["actually_success"]["predicted_failure"])),
+        ("act. fail / pred. ok", _pct(pc["actually_failure"]["predicted_success"]),
+         _pct(c["actually_failure"]["predicted_success"])),
+        ("act. fail / pred. fail", _pct(pc["actually_failure"]["predicted_failure"]),
+         _pct(c["actually_failure"]["predicted_failure"])),
+        ("false alarms (of successes)", _pct(PAPER["false_alarm_rate"]),
+         _pct(r["confusion"]["false_alarm_rate"])),
+    ]
+    for row in rows:
+        t.add_row(*row)
+    console.print(t)
+    for target in r["targets"].values():
+        console.print(f"{target['description']}: {'met' if target['met'] else 'NOT met'} "
+                      f"({target['value_text']})")
+
+
+# ----------------------------------------------------------------------------- main
+def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, Any]:
+    import numpy as np
+    from rich.console import Console
+
+    from mjxstack import read_dataset
+
+    console = Console(stderr=True)
+    t0 = time.perf_counter()
+    out, results = args.out_dir, args.results
+    out.mkdir(parents=True, exist_ok=True)
+    results.mkdir(parents=True, exist_ok=True)
+    train_dir = out / f"train-s{args.train_seed}-n{args.train_n}-{args.backend}"
+    test_dir = out / f"test-s{args.test_seed}-n{args.test_n}-{args.backend}"
+    datasets: dict[str, dict[str, Any]] = {}
+
+    def record(name: str, path: Path, summary: dict[str, Any]) -> None:
+        datasets[name] = {"path": str(path), "rows": summary["rows"],
+                          "simulated_rows": summary["simulated_rows"],
+                          "failure_rate": summary["failure_rate"],
+                          "sim_wall_s": summary["wall_s"],
+                          "identity_sha256": dataset_identity(path)}
+
+    # 1. training set and model
+    summary = run_dataset(_job(args, train_dir, n=args.train_n, seed=args.train_seed),
+                          "train rollouts", console)
+    record("train", train_dir, summary)
+    console.print("learning the model (PC-stable, BDeu)...")
+    model, model_reused = _learn_model(args, train_dir)
+    table, table_reused = _build_table(args, model)
+
+    # 2. test set: the no-model baseline
+    summary = run_dataset(_job(args, test_dir, n=args.test_n, seed=args.test_seed),
+                          "test rollouts", console)
+    record("test", test_dir, summary)
+    test = read_dataset(test_dir).sort_values("sample").reset_index(drop=True)
+    n = len(test)
+    top = test[GOAL]
+    unknown = int(top.isna().sum())
+    actual_ok = (top == 1).fillna(False).to_numpy(dtype=bool)  # <NA> (non-finite) = failure
+
+    # 3. predict, correct, re-simulate the corrected drops
+    p, needs, reached, corrected = _predict_and_correct(table, test)
+    predicted_ok = ~needs
+    params_csv = out / f"corrected-{test_dir.name}.csv"
+    n_corr = _write_params(params_csv, test, needs, corrected)
+    outcome = actual_ok.copy()
+    corr_dir = out / f"corrected-{test_dir.name}"
+    if n_corr:
+        summary = run_dataset(_job(args, corr_dir, params_file=str(params_csv), force=True),
+                              "corrected rollouts", console)
+        record("corrected", corr_dir, summary)
+        resim = read_dataset(corr_dir)
+        by_sample = dict(zip(resim["sample"].to_numpy().tolist(),
+                             (resim[GOAL] == 1).fillna(False).to_numpy(dtype=bool).tolist(),
+                             strict=True))
+        idx = np.flatnonzero(needs)
+        outcome[idx] = [by_sample[int(s)] for s in test["sample"].to_numpy()[idx]]
+
+    fail0, fail1 = int((~actual_ok).sum()), int((~outcome).sum())
+    figure, figure_reused = _plot(args, model, results)
+    conditions = {
+        "no_model": {"n": n, "failures": fail0, "failure_rate": _rate(fail0, n),
+                     "failures_prevented": 0.0},
+        MODEL_NAME: {
+            "n": n, "failures": fail1, "failure_rate": _rate(fail1, n),
+            "failures_prevented": _rate(fail0 - fail1, fail0),
+            "corrected": n_corr,
+            "corrected_unreached": int((needs & ~reached).sum()),
+            "failures_missed": int((~actual_ok & predicted_ok).sum()),
+            "failures_after_correction": int((needs & ~outcome).sum()),
+            "new_failures": int((needs & actual_ok & ~outcome).sum()),
+        },
+    }
+    confusion = _confusion(actual_ok, predicted_ok)
+    prevented = conditions[MODEL_NAME]["failures_prevented"]
+    false_alarm = confusion["false_alarm_rate"]
+    cmd = argv if argv is not None else sys.argv[1:]
+    r: dict[str, Any] = {
+        "experiment": "e1",
+        "command": "PYTHONPATH=. python benchmarks/e1_single_stack.py " + shlex.join(cmd),
+        "seeds": {"train": args.train_seed, "test": args.test_seed},
+        "sizes": {"train_n": args.train_n, "test_n": args.test_n,
+                  "test_outcome_unknown": unknown},
+        "epsilon": args.epsilon, "alpha": args.alpha, "backend": args.backend,
+        "batch": args.batch, "workers": args.workers,
+        "conditions": conditions,
+        "confusion": confusion,
+        "p_test": {"mean": float(np.mean(p)), "min": float(np.min(p)), "max": float(np.max(p))},
+        "targets": {
+            "failures_prevented": {
+                "description": f"at least {_pct(TARGET_PREVENTED, 0)} of failures prevented",
+                "value": prevented, "met": bool(prevented >= TARGET_PREVENTED),
+                "value_text": f"ours {_pct(prevented, 2)}"},
+            "false_alarms": {
+                "description": "fewer false alarms than the paper (42% of successes)",
+                "value": false_alarm, "met": bool(false_alarm < PAPER["false_alarm_rate"]),
+                "value_text": f"ours {_pct(false_alarm)}"},
+        },
+        "model": _model_record(model),
+        "table": {"path": str(out / "table.json"), "epsilon": table.epsilon,
+                  "n_states": table.n_states},
+        "figure": figure,
+        "reused": {"model": model_reused, "table": table_reused, "figure": figure_reused},
+        "datasets": datasets,
+        "paper": PAPER,
+        "versions": _versions(),
+        "wall_s": time.perf_counter() - t0,
+    }
+    r["notes"] = _notes(r)
+    r["inputs_sha256"] = identity_hash({k: r[k] for k in ("seeds", "sizes", "epsilon", "alpha",
+                                                           "backend")})
+    (results / "e1.json").write_text(json.dumps(r, indent=2, allow_nan=True) + "\n")
+    (results / "e1.md").write_text(render_markdown(r))
+    print_table(r, Console())
+    return r
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    args = parse_args(argv)
+    return run(args, argv)
+
+
+if __name__ == "__main__":
+    main()

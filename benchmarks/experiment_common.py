@@ -1,0 +1,132 @@
+"""Running the steps of an experiment pipeline resumably.
+
+A step is skipped when its output is already on disk *and* was made from the same inputs:
+
+* simulated data sets resume or skip themselves (``mjxstack.run``); :func:`run_dataset` adds a
+  rich progress bar and returns the job's summary (``simulated_rows == 0`` when nothing ran);
+* any other step (learning a model, building a table, drawing a figure) goes through
+  :func:`cached`, which keeps a sidecar ``<output>.inputs.json`` holding a hash of the step's
+  inputs (e.g. the training data set's manifest identity and the learning options) and
+  rebuilds the output only when that hash changed or the output is missing;
+* :func:`write_text_if_changed` leaves a file (and its mtime) alone when its content would not
+  change, so a derived parameter file does not look new to the next step.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+__all__ = ["cached", "dataset_identity", "identity_hash", "run_dataset", "write_text_if_changed"]
+
+
+def identity_hash(obj: Any) -> str:
+    """SHA-256 of the canonical JSON of ``obj`` (sorted keys)."""
+    text = json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def dataset_identity(path: str | os.PathLike) -> str:
+    """Hash of a complete data set's manifest identity (what determines its rows)."""
+    from mjxstack import read_manifest
+
+    manifest = read_manifest(path)
+    if manifest.get("status") != "complete":
+        msg = f"data set {str(path)!r} is not complete"
+        raise RuntimeError(msg)
+    return identity_hash({"identity": manifest["identity"], "rows": manifest.get("rows")})
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_text_if_changed(path: str | os.PathLike, text: str) -> bool:
+    """Write ``text`` atomically unless the file already holds it; True if it was written."""
+    p = Path(path)
+    if p.exists() and p.read_text(encoding="utf-8") == text:
+        return False
+    _atomic_write(p, text)
+    return True
+
+
+def _sidecar(path: Path) -> Path:
+    return path.with_name(path.name + ".inputs.json")
+
+
+def cached(
+    path: str | os.PathLike,
+    inputs: dict[str, Any],
+    build: Callable[[], T],
+    save: Callable[[T, Path], None],
+    load: Callable[[Path], T],
+) -> tuple[T, bool]:
+    """Load ``path`` if it was made from ``inputs``, else ``build()`` and ``save`` it.
+
+    Returns ``(value, reused)``. The sidecar is written after the output, so an interrupted
+    step is redone on the next run.
+    """
+    p = Path(path)
+    side = _sidecar(p)
+    key = identity_hash(inputs)
+    if p.exists() and side.exists():
+        try:
+            rec = json.loads(side.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            rec = {}
+        if rec.get("inputs_sha256") == key:
+            return load(p), True
+    value = build()
+    p.parent.mkdir(parents=True, exist_ok=True)
+    side.unlink(missing_ok=True)
+    save(value, p)
+    _atomic_write(side, json.dumps({"inputs_sha256": key, "inputs": inputs}, indent=2,
+                                   sort_keys=True, default=str) + "\n")
+    return value, False
+
+
+def run_dataset(job, label: str, console=None) -> dict[str, Any]:
+    """Run (or resume, or skip) an ``mjxstack.run.Job`` with a progress bar; its summary."""
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    from mjxstack.run import execute, prepare
+
+    console = console or Console(stderr=True)
+    prepared = prepare(job)
+    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), TimeRemainingColumn(), console=console,
+                  transient=False) as bar:
+        task = bar.add_task(label, total=0)
+
+        def progress(done: int, added: int) -> None:
+            if added:
+                bar.update(task, total=(bar.tasks[task].total or 0) + added)
+            if done:
+                bar.advance(task, done)
+
+        summary = execute(*prepared, progress=progress, log=bar.console.print)
+    return summary

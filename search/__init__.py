@@ -1,0 +1,118 @@
+"""search: contrastive BFS corrections, predict & prevent, explanations and lookup tables.
+
+Public API (imported lazily, so ``import search.cli`` stays light: the table-query path of
+``stackfix`` must not pay for numpy, pandas or bn):
+
+* models: :class:`CorrectionModel`, :func:`learn`, :func:`load_model`, :func:`blacklist`,
+  :func:`default_intervals`, :func:`parse_intervals`, :class:`Goal`, :func:`parse_goal`
+* inference: :func:`success_grid` (exact, all states at once), :func:`sampled_probability`
+* Algorithm 1: :func:`closest_success` (per state), :func:`nearest_success_grid` (all states),
+  :class:`TieBreak`; Algorithm 2: :func:`prevent`, :class:`Correction`
+* explanations: :func:`explain_change`; tables: :class:`LookupTable`, :func:`build_table`
+* errors: :class:`SearchError` and subclasses
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING
+
+__all__ = [
+    "DEFAULT_EPSILON",
+    "EXPERIMENTS",
+    "BFSResult",
+    "Correction",
+    "CorrectionModel",
+    "FingerprintError",
+    "Goal",
+    "InputError",
+    "LearnReport",
+    "LookupTable",
+    "ModelError",
+    "SampledProbability",
+    "SearchError",
+    "StateSpace",
+    "TableError",
+    "TieBreak",
+    "blacklist",
+    "build_table",
+    "closest_success",
+    "default_intervals",
+    "explain_change",
+    "learn",
+    "load_model",
+    "nearest_success_grid",
+    "parse_goal",
+    "parse_intervals",
+    "prevent",
+    "sampled_probability",
+    "success_grid",
+]
+
+_WHERE = {
+    "DEFAULT_EPSILON": "search.options",
+    "EXPERIMENTS": "search.model",
+    "BFSResult": "search.bfs",
+    "Correction": "search.correction",
+    "CorrectionModel": "search.model",
+    "FingerprintError": "search.errors",
+    "Goal": "search.goal",
+    "InputError": "search.errors",
+    "LearnReport": "search.model",
+    "LookupTable": "search.table",
+    "ModelError": "search.errors",
+    "SampledProbability": "search.inference",
+    "SearchError": "search.errors",
+    "StateSpace": "search.space",
+    "TableError": "search.errors",
+    "TieBreak": "search.options",
+    "blacklist": "search.model",
+    "build_table": "search.table",
+    "closest_success": "search.bfs",
+    "default_intervals": "search.model",
+    "explain_change": "search.explain",
+    "learn": "search.model",
+    "load_model": "search.model",
+    "nearest_success_grid": "search.bfs",
+    "parse_goal": "search.goal",
+    "parse_intervals": "search.model",
+    "prevent": "search.prevent",
+    "sampled_probability": "search.inference",
+    "success_grid": "search.inference",
+}
+
+
+def __getattr__(name: str):
+    if name not in _WHERE:
+        msg = f"module 'search' has no attribute {name!r}"
+        raise AttributeError(msg)
+    value = getattr(import_module(_WHERE[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
+
+
+if TYPE_CHECKING:
+    from search.bfs import BFSResult, closest_success, nearest_success_grid
+    from search.correction import Correction
+    from search.errors import FingerprintError, InputError, ModelError, SearchError, TableError
+    from search.explain import explain_change
+    from search.goal import Goal, parse_goal
+    from search.inference import SampledProbability, sampled_probability, success_grid
+    from search.model import (
+        EXPERIMENTS,
+        CorrectionModel,
+        LearnReport,
+        blacklist,
+        default_intervals,
+        learn,
+        load_model,
+        parse_intervals,
+    )
+    from search.options import DEFAULT_EPSILON, TieBreak
+    from search.prevent import prevent
+    from search.space import StateSpace
+    from search.table import LookupTable, build_table

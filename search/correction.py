@@ -1,0 +1,144 @@
+"""The answer to one query: current success probability, closest success and the corrected action.
+
+:class:`Correction` is what Algorithm 2 (predict and prevent) returns, whether it was computed
+from a model or read from a lookup table, so both paths print and serialise the same way (the
+paper's Table 6 row). Standard library only.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+from search.explain import explain_change
+from search.space import StateSpace
+
+__all__ = ["Correction", "make_correction"]
+
+
+@dataclass(frozen=True)
+class Correction:
+    """One parametrization, its prediction and (if needed) its correction.
+
+    ``solution_state`` is ``None`` when no change is needed (``p_current > epsilon``).
+    ``reached`` is False when no state within reach beats epsilon; the solution is then the
+    best reachable state (highest p, then closest), never a silent non-answer.
+    ``corrected`` holds every treatment variable (metres): changed variables sit at the middle
+    of their new interval, the others keep their input value.
+    """
+
+    goal: str
+    epsilon: float
+    input: dict[str, float]
+    input_state: tuple[int, ...]
+    input_intervals: dict[str, str]
+    p_current: float
+    solution_state: tuple[int, ...] | None
+    solution_intervals: dict[str, str] | None
+    p_solution: float
+    distance: int
+    reached: bool
+    corrected: dict[str, float]
+    changed: tuple[str, ...]
+    explanation: list[str]
+    fixed: tuple[str, ...] = ()
+    evidence: dict[str, str] = field(default_factory=dict)
+    method: str = "exact"
+    n_samples: int | None = None
+
+    @property
+    def needs_correction(self) -> bool:
+        return not self.p_current > self.epsilon
+
+    def to_json(self) -> dict:
+        return {
+            "goal": self.goal,
+            "epsilon": self.epsilon,
+            "input": dict(self.input),
+            "input_intervals": dict(self.input_intervals),
+            "p_current": _num(self.p_current),
+            "needs_correction": self.needs_correction,
+            "solution_intervals": None if self.solution_intervals is None else dict(self.solution_intervals),
+            "p_solution": _num(self.p_solution),
+            "distance": self.distance,
+            "reached": self.reached,
+            "changed": list(self.changed),
+            "corrected": dict(self.corrected),
+            "explanation": " ".join(self.explanation),
+            "fixed": list(self.fixed),
+            "evidence": dict(self.evidence),
+            "method": self.method,
+            "n_samples": self.n_samples,
+        }
+
+
+def _num(x: float) -> float | None:
+    # JSON has no NaN; an undefined probability (evidence impossible under the model) is null.
+    return None if math.isnan(x) else x
+
+
+def _fmt(p: float) -> str:
+    return "undefined" if math.isnan(p) else f"{p:.3f}"
+
+
+def make_correction(
+    space: StateSpace,
+    values: Mapping[str, float],
+    p_current: float,
+    solution: Sequence[int],
+    p_solution: float,
+    distance: int,
+    reached: bool,
+    *,
+    epsilon: float,
+    goal: str,
+    fixed: Sequence[str] = (),
+    evidence: Mapping[str, str] | None = None,
+    method: str = "exact",
+    n_samples: int | None = None,
+) -> Correction:
+    """Assemble a :class:`Correction` (Algorithm 2's lines 3-8) from a search result.
+
+    ``solution`` is the closest successful state (or the best reachable one); it equals the
+    input state when nothing needs to change.
+    """
+    state = space.state_of(values)
+    solution = tuple(int(k) for k in solution)
+    ok = p_current > epsilon
+    if ok:
+        solution, p_solution, distance, reached = state, p_current, 0, True
+    changed = tuple(n for n, a, b in zip(space.names, state, solution, strict=True) if a != b)
+    corrected = {}
+    for i, name in enumerate(space.names):
+        # Algorithm 2, line 8: only the variables blamed for the failure move (to the middle of
+        # their new interval); the others keep the robot's own continuous value.
+        corrected[name] = space.midpoints[i][solution[i]] if name in changed else float(values[name])
+    if ok:
+        text = [f"No correction needed: P({goal}) = {_fmt(p_current)} > {epsilon:g}."]
+    else:
+        text = explain_change(space, state, solution)
+        if not reached:
+            head = (f"No reachable state has P({goal}) > {epsilon:g}; the best reachable one "
+                    f"has p = {_fmt(p_solution)}.")
+            text = [head, *text] if changed else [head, "No change improves on the current action."]
+    return Correction(
+        goal=goal,
+        epsilon=float(epsilon),
+        input={n: float(values[n]) for n in space.names},
+        input_state=state,
+        input_intervals=space.interval_labels(state),
+        p_current=float(p_current),
+        solution_state=None if not changed else solution,
+        solution_intervals=None if not changed else space.interval_labels(solution),
+        p_solution=float(p_solution),
+        distance=int(distance),
+        reached=bool(reached),
+        corrected=corrected,
+        changed=changed,
+        explanation=text,
+        fixed=tuple(fixed),
+        evidence=dict(evidence or {}),
+        method=method,
+        n_samples=n_samples,
+    )

@@ -1,0 +1,74 @@
+"""The goal of a correction: an outcome variable and the levels that count as success.
+
+``onTop_1 = 1`` for a single stack, ``onTop_3 = 1`` for a three-cube tower (the paper's
+``X_goal``). Parsing and printing live here so the model, the table and the CLI agree on the
+text form ``NAME=LEVEL[|LEVEL...]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from search.errors import InputError
+
+__all__ = ["Goal", "parse_assignments", "parse_goal"]
+
+
+@dataclass(frozen=True)
+class Goal:
+    """Success means ``variable`` takes one of ``levels`` (level labels, e.g. ``("1",)``)."""
+
+    variable: str
+    levels: tuple[str, ...] = ("1",)
+
+    def __post_init__(self) -> None:
+        if not self.variable or not self.levels:
+            msg = f"a goal needs a variable and at least one level, got {self.variable!r}={self.levels!r}"
+            raise InputError(msg)
+
+    def __str__(self) -> str:
+        return f"{self.variable} = {'|'.join(self.levels)}"
+
+    def to_json(self) -> dict:
+        return {"variable": self.variable, "levels": list(self.levels)}
+
+    @classmethod
+    def from_json(cls, obj) -> Goal:
+        try:
+            return cls(str(obj["variable"]), tuple(str(v) for v in obj["levels"]))
+        except (KeyError, TypeError) as exc:
+            msg = f"goal must be {{'variable': ..., 'levels': [...]}}, got {obj!r}"
+            raise InputError(msg) from exc
+
+
+def parse_goal(text: str) -> Goal:
+    """``"onTop_3=1"`` -> ``Goal("onTop_3", ("1",))``; ``"a=x|y"`` accepts two levels."""
+    name, sep, value = text.partition("=")
+    name, value = name.strip(), value.strip()
+    if not sep or not name or not value:
+        msg = f"goal {text!r} must look like NAME=LEVEL, e.g. onTop_3=1"
+        raise InputError(msg)
+    return Goal(name, tuple(v.strip() for v in value.split("|") if v.strip()))
+
+
+def parse_assignments(items, *, what: str = "value") -> dict[str, str]:
+    """``["xOff_1=0.02", "yOff_1=0"]`` -> ``{"xOff_1": "0.02", "yOff_1": "0"}`` (text kept).
+
+    Items may also be comma-separated lists. A repeated name is an error, not a silent overwrite.
+    """
+    out: dict[str, str] = {}
+    for item in items or ():
+        for part in str(item).split(","):
+            part = part.strip()
+            if not part:
+                continue
+            name, sep, value = part.partition("=")
+            name, value = name.strip(), value.strip()
+            if not sep or not name or not value:
+                msg = f"{what} {part!r} must look like NAME=VALUE, e.g. xOff_1=0.02"
+                raise InputError(msg)
+            if name in out:
+                msg = f"{what} for {name!r} given twice ({out[name]!r} and {value!r})"
+                raise InputError(msg)
+            out[name] = value
+    return out

@@ -1,0 +1,149 @@
+"""Success probability of every treatment state at once, exactly, by multiplying CPT arrays.
+
+``P(goal | T = t, E = e)`` for all states ``t`` of the treatments ``T``: the CPTs of the
+outcome nodes are arrays over their parents' and their own axes, so one ``einsum`` multiplies
+them over the whole treatment grid and sums out the intermediate outcomes; normalising over
+the goal's axis divides by ``P(E = e | T = t)``. CPTs of nodes whose parents are all
+treatments (the randomised treatments themselves) only scale a state's row and cancel in that
+normalisation, so they are left out. Nodes that are not ancestors of the goal, a treatment or
+an evidence node are barren and sum to one, so they are left out too. No per-state variable
+elimination is run.
+
+The network is any object with ``nodes``, ``parents(node)``, ``cpt(node)`` (axes: parents in
+order, then the node; sums to 1 over the last axis) and ``levels(node)``, e.g. ``bn.DiscreteBN``.
+Logic sampling for one state (the paper's way) goes through ``bn.logic_sampling``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from search.errors import InputError
+from search.goal import Goal
+
+__all__ = ["SampledProbability", "sampled_probability", "success_grid"]
+
+_EINSUM_AXES = 52  # numpy's limit on distinct sublist labels
+
+
+def _level_codes(network, node: str, labels: Sequence[str]) -> list[int]:
+    levels = [str(v) for v in network.levels(node)]
+    out = []
+    for lab in labels:
+        if str(lab) not in levels:
+            msg = f"{node}={lab!r} is not a level of {node}; levels: {levels}"
+            raise InputError(msg)
+        out.append(levels.index(str(lab)))
+    return out
+
+
+def _relevant(network, roots: set[str]) -> list[str]:
+    keep, stack = set(), list(roots)
+    while stack:
+        n = stack.pop()
+        if n not in keep:
+            keep.add(n)
+            stack.extend(network.parents(n))
+    return [n for n in network.nodes if n in keep]
+
+
+def check_query(network, goal: Goal, over: Sequence[str], evidence: Mapping[str, str]) -> None:
+    nodes = set(network.nodes)
+    for name in [goal.variable, *over, *evidence]:
+        if name not in nodes:
+            msg = f"unknown variable {name!r}; model variables: {list(network.nodes)}"
+            raise InputError(msg)
+    if goal.variable in over or goal.variable in evidence:
+        msg = f"the goal variable {goal.variable!r} cannot also be a treatment or evidence"
+        raise InputError(msg)
+    both = sorted(set(over) & set(evidence))
+    if both:
+        msg = f"variable(s) {both} are both treatments and evidence"
+        raise InputError(msg)
+
+
+def success_grid(
+    network, goal: Goal, over: Sequence[str], evidence: Mapping[str, str] | None = None
+) -> np.ndarray:
+    """``P(goal | over = state, evidence)`` for every state of ``over``.
+
+    Returns a float64 array of shape ``(levels of over[0], levels of over[1], ...)``. A state
+    whose evidence has probability zero under the model has no answer: its entry is NaN.
+    Variables of the network outside ``over`` and the evidence are marginalised.
+    """
+    evidence = dict(evidence or {})
+    over = list(over)
+    check_query(network, goal, over, evidence)
+    over_set = set(over)
+    nodes = _relevant(network, {goal.variable, *over, *evidence})
+    if len(nodes) > _EINSUM_AXES:
+        msg = f"{len(nodes)} relevant variables exceed einsum's {_EINSUM_AXES} axes"
+        raise InputError(msg)
+    axis = {n: i for i, n in enumerate(nodes)}
+    ev_code = {n: _level_codes(network, n, [v])[0] for n, v in evidence.items()}
+    operands: list = []
+    for node in nodes:
+        parents = list(network.parents(node))
+        if node in over_set and all(p in over_set for p in parents):
+            continue
+        table = np.asarray(network.cpt(node), dtype=np.float64)
+        names = [*parents, node]
+        # Evidence fixes an axis: slicing it away keeps the product over the grid small.
+        index = tuple(ev_code.get(n, slice(None)) for n in names)
+        table = table[index]
+        operands += [table, [axis[n] for n in names if n not in ev_code]]
+    present = {a for sub in operands[1::2] for a in sub}
+    out_axes = [axis[n] for n in over if axis[n] in present] + [axis[goal.variable]]
+    joint = np.einsum(*operands, out_axes, optimize="greedy")
+    # Treatments that no relevant CPT mentions cannot change p: broadcast along them.
+    shape = [len(network.levels(n)) for n in over]
+    full_shape = [s if axis[n] in present else 1 for n, s in zip(over, shape, strict=True)]
+    joint = joint.reshape([*full_shape, joint.shape[-1]])
+    goal_codes = _level_codes(network, goal.variable, goal.levels)
+    num = joint[..., goal_codes].sum(axis=-1)
+    den = joint.sum(axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
+    return np.ascontiguousarray(np.broadcast_to(p, shape), dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class SampledProbability:
+    """A logic-sampling estimate: ``p`` from ``n_accepted`` of ``n_samples`` forward samples."""
+
+    p: float
+    n_accepted: int
+    n_samples: int
+
+    @property
+    def standard_error(self) -> float:
+        if self.n_accepted == 0:
+            return float("nan")
+        return float(np.sqrt(max(self.p * (1 - self.p), 0.0) / self.n_accepted))
+
+
+def sampled_probability(
+    network,
+    goal: Goal,
+    assignment: Mapping[str, str],
+    *,
+    n: int,
+    rng: np.random.Generator,
+) -> SampledProbability:
+    """``P(goal | assignment)`` by logic sampling (``bn.logic_sampling``), as the paper did.
+
+    ``assignment`` maps treatment (and evidence) variables to level labels. Raises the bn
+    error when no sample matches the evidence.
+    """
+    import bn
+
+    if len(goal.levels) != 1:
+        msg = "logic sampling supports a goal with one level"
+        raise InputError(msg)
+    res = bn.logic_sampling(
+        network, {goal.variable: goal.levels[0]}, evidence=dict(assignment), n=n, rng=rng
+    )
+    return SampledProbability(float(res.p), int(res.n_accepted), int(n))

@@ -1,0 +1,442 @@
+"""A correction model: a discrete BN, its Discretizer, the treatment variables and the goal.
+
+Learning one from a simulated data set is one call, :func:`learn`: quantile-discretize the
+offsets (interval counts per experiment as the paper's Tables 1 and 5), learn a CPDAG with
+PC-stable, extend it to a DAG and fit BDeu CPTs. Background knowledge enters as a
+blacklist: treatments are randomised, so no arc points into one; and time runs forward, so
+no outcome or treatment of a later cube points into an outcome of an earlier one.
+
+The model file is a ``bn`` model file whose ``meta["search"]`` names the treatments, the
+goal and a fingerprint of everything a lookup table depends on (structure, CPTs, intervals,
+treatments, goal), so a table built for another model is refused.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from search.errors import InputError, ModelError, is_domain_error
+from search.goal import Goal
+from search.space import StateSpace
+
+__all__ = [
+    "EXPERIMENTS",
+    "CorrectionModel",
+    "Experiment",
+    "LearnReport",
+    "blacklist",
+    "default_intervals",
+    "learn",
+    "load_model",
+    "parse_intervals",
+]
+
+META_KEY = "search"
+META_VERSION = 1
+KINDS = ("xOff", "yOff", "dropOff")
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """Which cubes a model covers and how finely each offset is discretized (Tables 1, 5)."""
+
+    name: str
+    n_cubes: int
+    intervals: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def treatments(self) -> tuple[str, ...]:
+        return tuple(f"{k}_{i}" for i in range(1, self.n_cubes + 1) for k in KINDS)
+
+    @property
+    def outcomes(self) -> tuple[str, ...]:
+        return tuple(f"onTop_{i}" for i in range(1, self.n_cubes + 1))
+
+    @property
+    def goal(self) -> Goal:
+        return Goal(f"onTop_{self.n_cubes}", ("1",))
+
+
+def _e1() -> Experiment:
+    return Experiment("e1", 1, {"xOff_1": 5, "yOff_1": 5, "dropOff_1": 3})
+
+
+def _e2() -> Experiment:
+    per = {}
+    for i in (1, 2, 3):
+        xy = 3 if i == 3 else 5  # the third cube's x/y: 3 intervals (paper Table 5)
+        per |= {f"xOff_{i}": xy, f"yOff_{i}": xy, f"dropOff_{i}": 3}
+    return Experiment("e2", 3, per)
+
+
+EXPERIMENTS: dict[str, Callable[[], Experiment]] = {"e1": _e1, "e2": _e2}
+
+
+def default_intervals(experiment: str) -> dict[str, int]:
+    """Interval counts per treatment variable, as DESIGN.md (e1: 5/5/3; e2: 5/5/3 and 3/3/3)."""
+    return dict(_experiment(experiment).intervals)
+
+
+def _experiment(name: str) -> Experiment:
+    if name not in EXPERIMENTS:
+        msg = f"unknown experiment {name!r}; known: {list(EXPERIMENTS)}"
+        raise InputError(msg)
+    return EXPERIMENTS[name]()
+
+
+def parse_intervals(text: str | None, experiment: str) -> dict[str, int]:
+    """Override interval counts: ``"xOff=4,dropOff_2=5"``; a kind sets every cube's variable.
+
+    Full names win over kinds regardless of order. Unknown names and counts < 2 are errors.
+    """
+    out = default_intervals(experiment)
+    if not text:
+        return out
+    by_kind: dict[str, int] = {}
+    by_name: dict[str, int] = {}
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        name, sep, value = part.partition("=")
+        name = name.strip()
+        try:
+            k = int(value)
+        except ValueError:
+            k = None
+        if not sep or k is None or k < 2:
+            msg = f"interval count {part!r} must look like NAME=K with K >= 2, e.g. xOff=5"
+            raise InputError(msg)
+        if name in KINDS:
+            by_kind[name] = k
+        elif name in out:
+            by_name[name] = k
+        else:
+            msg = f"unknown variable {name!r} in --intervals; known: {list(KINDS)} or {list(out)}"
+            raise InputError(msg)
+    for var in out:
+        kind = var.rsplit("_", 1)[0]
+        out[var] = by_name.get(var, by_kind.get(kind, out[var]))
+    return out
+
+
+def _cube_of(name: str) -> int:
+    m = re.fullmatch(r"[A-Za-z]+_(\d+)", name)
+    return int(m.group(1)) if m else 0
+
+
+def blacklist(treatments: Sequence[str], outcomes: Sequence[str]) -> list[tuple[str, str]]:
+    """Background knowledge as forbidden arcs ``(from, to)``.
+
+    * nothing points into a treatment (the robot's offsets are randomised);
+    * ``onTop_j -> onTop_i`` for ``i < j`` (a later outcome cannot cause an earlier one);
+    * a later cube's treatment cannot cause an earlier cube's outcome either (time order).
+    """
+    nodes = [*treatments, *outcomes]
+    arcs = {(u, t) for t in treatments for u in nodes if u != t}
+    for o in outcomes:
+        for u in nodes:
+            if u != o and _cube_of(u) > _cube_of(o):
+                arcs.add((u, o))
+    order = {n: i for i, n in enumerate(nodes)}
+    return sorted(arcs, key=lambda a: (order[a[0]], order[a[1]]))
+
+
+@dataclass(frozen=True)
+class LearnReport:
+    """What :func:`learn` did: rows used and dropped, the arcs found and the tests run."""
+
+    n_rows: int
+    n_dropped: int
+    arcs: tuple[tuple[str, str], ...]
+    ntests: int
+    intervals: dict[str, int]
+
+
+class CorrectionModel:
+    """A fitted network plus what the search needs: discretizer, treatments and goal.
+
+    ``network`` is a ``bn.DiscreteBN`` (or any object with ``nodes``, ``parents``, ``cpt``,
+    ``levels``); ``discretizer`` a ``bn.Discretizer`` knowing every treatment variable, whose
+    interval labels are the network's level labels for that variable.
+    """
+
+    def __init__(
+        self,
+        network,
+        discretizer,
+        treatments: Sequence[str],
+        goal: Goal,
+        meta: Mapping[str, Any] | None = None,
+    ) -> None:
+        self.network = network
+        self.discretizer = discretizer
+        self.treatments = tuple(treatments)
+        self.goal = goal
+        self.meta = dict(meta or {})
+        nodes = set(network.nodes)
+        missing = [t for t in (*self.treatments, goal.variable) if t not in nodes]
+        if missing:
+            msg = f"variable(s) {missing} are not in the network; its nodes: {list(network.nodes)}"
+            raise ModelError(msg)
+        if goal.variable in self.treatments:
+            msg = f"the goal {goal.variable!r} cannot be a treatment variable"
+            raise ModelError(msg)
+        bad_goal = [v for v in goal.levels if v not in network.levels(goal.variable)]
+        if bad_goal:
+            msg = f"goal level(s) {bad_goal} are not levels of {goal.variable}: {list(network.levels(goal.variable))}"
+            raise ModelError(msg)
+        for t in self.treatments:
+            if t not in discretizer.variables:
+                msg = f"the discretizer has no intervals for treatment {t!r}"
+                raise ModelError(msg)
+            if tuple(discretizer.labels(t)) != tuple(network.levels(t)):
+                msg = (f"{t}: discretizer intervals {list(discretizer.labels(t))} differ from the "
+                       f"network's levels {list(network.levels(t))}")
+                raise ModelError(msg)
+        self._grids: dict[tuple, np.ndarray] = {}
+
+    # ---------------------------------------------------------------- derived
+    @cached_property
+    def space(self) -> StateSpace:
+        d = self.discretizer
+        return StateSpace(
+            self.treatments,
+            tuple(tuple(float(v) for v in d.edges(t)) for t in self.treatments),
+            tuple(tuple(d.labels(t)) for t in self.treatments),
+            tuple(tuple(d.midpoint(t, k) for k in range(d.n_intervals(t))) for t in self.treatments),
+        )
+
+    @cached_property
+    def fingerprint(self) -> str:
+        """SHA-256 of structure, levels, CPT bytes, treatment intervals, treatments and goal."""
+        net = self.network
+        h = hashlib.sha256()
+        head = {
+            "nodes": sorted(net.nodes),
+            "parents": {n: list(net.parents(n)) for n in sorted(net.nodes)},
+            "levels": {n: list(net.levels(n)) for n in sorted(net.nodes)},
+            "space": self.space.to_json(),
+            "goal": self.goal.to_json(),
+        }
+        h.update(json.dumps(head, sort_keys=True).encode())
+        for n in sorted(net.nodes):
+            h.update(np.ascontiguousarray(net.cpt(n), dtype="<f8").tobytes())
+        return h.hexdigest()
+
+    @property
+    def outcomes(self) -> tuple[str, ...]:
+        return tuple(n for n in self.network.nodes if n not in self.treatments)
+
+    def check_evidence(self, evidence: Mapping[str, str] | None) -> dict[str, str]:
+        """Evidence are observed outcomes (labels); treatments and the goal are refused."""
+        out = {}
+        for name, value in (evidence or {}).items():
+            if name in self.treatments:
+                msg = f"{name} is a treatment variable; fix it with --fixed, not as evidence"
+                raise InputError(msg)
+            if name == self.goal.variable:
+                msg = f"the goal {name} cannot be evidence"
+                raise InputError(msg)
+            if name not in self.network.nodes:
+                msg = f"unknown evidence variable {name!r}; outcomes: {list(self.outcomes)}"
+                raise InputError(msg)
+            levels = list(self.network.levels(name))
+            if str(value) not in levels:
+                msg = f"{name}={value!r} is not a level of {name}; levels: {levels}"
+                raise InputError(msg)
+            out[name] = str(value)
+        return out
+
+    # -------------------------------------------------------------- inference
+    def success_grid(self, evidence: Mapping[str, str] | None = None) -> np.ndarray:
+        """``P(goal | state, evidence)`` for every state, shape ``space.shape`` (cached, read-only)."""
+        from search.inference import success_grid
+
+        evidence = self.check_evidence(evidence)
+        key = tuple(sorted(evidence.items()))
+        if key not in self._grids:
+            grid = success_grid(self.network, self.goal, self.treatments, evidence)
+            grid.flags.writeable = False
+            self._grids[key] = grid
+        return self._grids[key]
+
+    def p(self, values: Mapping[str, object], evidence: Mapping[str, str] | None = None) -> float:
+        """Exact success probability of one continuous parametrization (metres)."""
+        state = self.space.state_of(self.space.parse_values(values))
+        return float(self.success_grid(evidence)[state])
+
+    def assignment(self, state: Sequence[int]) -> dict[str, str]:
+        return self.space.interval_labels(state)
+
+    def sampled_p(self, state, evidence=None, *, n: int, rng: np.random.Generator):
+        """Logic-sampling estimate of ``P(goal | state, evidence)`` (``SampledProbability``)."""
+        from search.inference import sampled_probability
+
+        assignment = {**self.assignment(state), **self.check_evidence(evidence)}
+        try:
+            return sampled_probability(self.network, self.goal, assignment, n=n, rng=rng)
+        except Exception as exc:
+            if is_domain_error(exc):
+                raise InputError(str(exc)) from exc
+            raise
+
+    # -------------------------------------------------------------------- I/O
+    def meta_record(self) -> dict[str, Any]:
+        return {
+            **self.meta,
+            META_KEY: {
+                "version": META_VERSION,
+                "treatments": list(self.treatments),
+                "goal": self.goal.to_json(),
+                "fingerprint": self.fingerprint,
+            },
+        }
+
+    def save(self, path) -> None:
+        """Write a ``bn`` model file (atomic) carrying the discretizer and ``meta['search']``."""
+        import bn
+
+        net = self.network
+        out = bn.DiscreteBN(
+            {n: net.parents(n) for n in getattr(net, "column_order", net.nodes)},
+            {n: net.levels(n) for n in net.nodes},
+            {n: net.cpt(n) for n in net.nodes},
+            iss=getattr(net, "iss", None),
+            discretizer=self.discretizer,
+            meta=self.meta_record(),
+        )
+        out.save(path)
+
+
+def load_model(path) -> CorrectionModel:
+    """Read a model file written by :meth:`CorrectionModel.save`; a damaged file is a ModelError."""
+    import bn
+
+    try:
+        net = bn.load(path)
+    except Exception as exc:
+        if is_domain_error(exc):
+            raise ModelError(str(exc)) from None
+        raise
+    rec = (net.meta or {}).get(META_KEY)
+    if not isinstance(rec, dict) or net.discretizer is None:
+        msg = f"{str(path)!r} is a bn model without search metadata (treatments, goal, discretizer); learn it with `stackfix learn`"
+        raise ModelError(msg)
+    if rec.get("version") != META_VERSION:
+        msg = f"{str(path)!r}: unsupported search metadata version {rec.get('version')!r}; expected {META_VERSION}"
+        raise ModelError(msg)
+    try:
+        treatments = [str(t) for t in rec["treatments"]]
+        goal = Goal.from_json(rec["goal"])
+    except (KeyError, TypeError, InputError) as exc:
+        msg = f"{str(path)!r}: malformed search metadata ({exc})"
+        raise ModelError(msg) from None
+    meta = {k: v for k, v in net.meta.items() if k != META_KEY}
+    model = CorrectionModel(net, net.discretizer, treatments, goal, meta)
+    if rec.get("fingerprint") != model.fingerprint:
+        msg = f"{str(path)!r}: content does not match its fingerprint (the file was modified)"
+        raise ModelError(msg)
+    return model
+
+
+def learn(
+    frame,
+    experiment: str = "e1",
+    *,
+    intervals: Mapping[str, int] | None = None,
+    alpha: float = 0.05,
+    iss: float = 1.0,
+    goal: Goal | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[CorrectionModel, LearnReport]:
+    """Learn a correction model from a simulated data set (pandas DataFrame).
+
+    Rows whose outcomes are missing (<NA>: a non-finite simulation) or whose offsets are not
+    finite are dropped and counted in the report. ``intervals`` maps every treatment
+    variable to its interval count (default: :func:`default_intervals`).
+    """
+    import bn
+
+    if not isinstance(alpha, int | float) or not math.isfinite(alpha) or not 0 < alpha < 1:
+        msg = f"alpha must be in (0, 1), got {alpha!r}"
+        raise InputError(msg)
+    if not isinstance(iss, int | float) or not math.isfinite(iss) or iss <= 0:
+        msg = f"iss must be a positive number, got {iss!r}"
+        raise InputError(msg)
+    step = progress or (lambda _name: None)
+    exp = _experiment(experiment)
+    per = dict(intervals) if intervals is not None else dict(exp.intervals)
+    treatments, outcomes = exp.treatments, exp.outcomes
+    goal = goal or exp.goal
+    if set(per) != set(treatments):
+        msg = f"intervals must list exactly {list(treatments)}, got {sorted(per)}"
+        raise InputError(msg)
+    missing = [c for c in (*treatments, *outcomes) if c not in frame.columns]
+    if missing:
+        msg = f"data set lacks column(s) {missing} needed for experiment {experiment!r}"
+        raise ModelError(msg)
+    step("reading")
+    cols: dict[str, np.ndarray] = {}
+    keep = np.ones(len(frame), dtype=bool)
+    for t in treatments:
+        v = np.asarray(frame[t].to_numpy(dtype=np.float64, na_value=np.nan), dtype=np.float64)
+        keep &= np.isfinite(v)
+        cols[t] = v
+    for o in outcomes:
+        v = frame[o].to_numpy(dtype=np.float64, na_value=np.nan)
+        keep &= ~np.isnan(v)
+        cols[o] = v
+    n_dropped = int((~keep).sum())
+    n_rows = int(keep.sum())
+    if n_rows < 2:
+        msg = f"only {n_rows} usable row(s) after dropping {n_dropped} with missing outcomes"
+        raise ModelError(msg)
+    for o in outcomes:
+        vals = cols[o][keep]
+        bad = (vals != 0) & (vals != 1)
+        if bad.any():
+            msg = f"column {o} must hold 0/1, found {vals[bad][0]!r}"
+            raise ModelError(msg)
+    try:
+        step("discretizing")
+        disc = bn.discretize({t: cols[t][keep] for t in treatments}, per)
+        data_cols = {t: disc.interval_index(t, cols[t][keep]) for t in treatments}
+        data_cols |= {o: cols[o][keep].astype(np.int8) for o in outcomes}
+        levels = {t: disc.labels(t) for t in treatments} | dict.fromkeys(outcomes, ("0", "1"))
+        data = bn.DiscreteData.from_columns(data_cols, levels)
+        step("learning structure (PC-stable)")
+        pc = bn.pc_stable(data, alpha=alpha, test="x2", blacklist=blacklist(treatments, outcomes))
+        dag = bn.cextend(pc.cpdag)
+        step("fitting CPTs")
+        net = bn.fit(dag, data, iss=iss)
+    except Exception as exc:
+        if is_domain_error(exc):
+            msg = f"learning failed: {exc}"
+            raise ModelError(msg) from None
+        raise
+    into = [(u, v) for u, v in dag.edges if v in treatments]
+    if into:
+        msg = f"the learned DAG has arcs into treatments {into} despite the blacklist"
+        raise ModelError(msg)
+    arcs = tuple(sorted((str(u), str(v)) for u, v in dag.edges))
+    meta = {
+        "experiment": experiment,
+        "intervals": per,
+        "alpha": float(alpha),
+        "iss": float(iss),
+        "n_rows": n_rows,
+        "n_dropped": n_dropped,
+        "ntests": int(pc.ntests),
+    }
+    model = CorrectionModel(net, disc, treatments, goal, meta)
+    return model, LearnReport(n_rows, n_dropped, arcs, int(pc.ntests), per)

@@ -1,0 +1,92 @@
+"""Algorithm 2 (predict and prevent): predict an action's success and correct it if needed.
+
+The continuous parametrization is mapped to its intervals and ``p = P(goal | state)`` is
+queried; at ``p > epsilon`` the action goes ahead unchanged. Otherwise Algorithm 1 finds the
+closest successful state and the changed variables move to the middle of their new
+intervals, while the others keep their continuous values. The paper's pseudo-code returns
+``x_current``; its evident intent, implemented here, is to return the corrected ``x_success``.
+
+History-aware (online) correction: the variables of cubes already placed are *fixed* (the
+search never moves them) and the outcomes observed so far are *evidence*, e.g. for cube 2 of
+a tower: cube 1's variables fixed and ``onTop_1 = 1``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from search.bfs import closest_success
+from search.correction import Correction, make_correction
+from search.errors import InputError
+from search.options import DEFAULT_EPSILON, TieBreak, check_epsilon
+
+__all__ = ["METHODS", "prevent"]
+
+METHODS = ("exact", "logic")
+
+
+def prevent(
+    model,
+    values: Mapping[str, object],
+    *,
+    epsilon: float = DEFAULT_EPSILON,
+    fixed: Sequence[str] = (),
+    evidence: Mapping[str, str] | None = None,
+    tie_break: TieBreak | str = TieBreak.FIRST,
+    method: str = "exact",
+    n_samples: int = 100_000,
+    rng: np.random.Generator | None = None,
+) -> Correction:
+    """Predict and prevent the failure of one parametrization with a :class:`CorrectionModel`.
+
+    ``values`` maps every treatment variable to metres (strings are parsed). ``method="logic"``
+    queries every state the BFS visits by logic sampling with ``n_samples`` forward samples
+    each (the paper's way; needs ``rng``); ``"exact"`` reads the vectorised exact grid.
+    """
+    eps = check_epsilon(epsilon)
+    tie_break = TieBreak.parse(tie_break)
+    space = model.space
+    vals = space.parse_values(values)
+    fixed_axes = space.axes(fixed)
+    evidence = model.check_evidence(evidence)
+    start = space.state_of(vals)
+    if method == "exact":
+        grid = model.success_grid(evidence)
+
+        def p_of(state):
+            return float(grid[state])
+
+        n_used = None
+    elif method == "logic":
+        if rng is None:
+            msg = "logic sampling needs an explicit rng (np.random.Generator)"
+            raise InputError(msg)
+        cache: dict[tuple[int, ...], float] = {}
+
+        def p_of(state):
+            if state not in cache:
+                cache[state] = model.sampled_p(state, evidence, n=n_samples, rng=rng).p
+            return cache[state]
+
+        n_used = int(n_samples)
+    else:
+        msg = f"unknown method {method!r}; known: {list(METHODS)}"
+        raise InputError(msg)
+    res = closest_success(p_of, space.shape, start, eps, fixed_axes=fixed_axes, tie_break=tie_break)
+    return make_correction(
+        space,
+        vals,
+        p_of(start),
+        res.state,
+        res.p,
+        res.distance,
+        res.reached,
+        epsilon=eps,
+        goal=str(model.goal),
+        fixed=tuple(space.names[a] for a in fixed_axes),
+        evidence=evidence,
+        method=method,
+        n_samples=n_used,
+    )

@@ -1,0 +1,140 @@
+"""The treatment state space: one interval index per variable the robot sets.
+
+A *state* is a tuple of interval indices, one per treatment variable in model order
+(``xOff_1, yOff_1, dropOff_1, xOff_2, ...``); states are also numbered by their C-order flat
+index over the grid ``shape``. Continuous values map to intervals by bnlearn's rule: the
+first interval is closed ``[c0, c1]``, the others are ``(c_k-1, c_k]``, and values outside the
+training range fall into the first or last interval. This module uses the standard library
+only: the table-query path of ``stackfix`` must start fast.
+"""
+
+from __future__ import annotations
+
+import math
+from bisect import bisect_left
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+from search.errors import InputError
+
+__all__ = ["StateSpace"]
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    """Names, interval edges, labels and midpoints of the treatment variables.
+
+    ``edges[i]`` has ``n_i + 1`` increasing breaks (metres) for the ``n_i`` intervals of
+    ``names[i]``; ``labels[i]`` and ``midpoints[i]`` have ``n_i`` entries.
+    """
+
+    names: tuple[str, ...]
+    edges: tuple[tuple[float, ...], ...]
+    labels: tuple[tuple[str, ...], ...]
+    midpoints: tuple[tuple[float, ...], ...]
+
+    def __post_init__(self) -> None:
+        if not self.names:
+            msg = "a state space needs at least one treatment variable"
+            raise InputError(msg)
+        if len(set(self.names)) != len(self.names):
+            msg = f"duplicate treatment variables in {list(self.names)}"
+            raise InputError(msg)
+        for name, e, lab, mid in zip(self.names, self.edges, self.labels, self.midpoints, strict=True):
+            if len(e) < 3 or len(lab) != len(e) - 1 or len(mid) != len(e) - 1:
+                msg = (f"{name}: {len(e)} edges, {len(lab)} labels and {len(mid)} midpoints do not "
+                       "describe at least two intervals")
+                raise InputError(msg)
+        object.__setattr__(self, "_pos", {n: i for i, n in enumerate(self.names)})
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(len(lab) for lab in self.labels)
+
+    @property
+    def size(self) -> int:
+        return math.prod(self.shape)
+
+    def position(self, name: str) -> int:
+        try:
+            return self._pos[name]
+        except KeyError:
+            msg = f"unknown variable {name!r}; treatment variables: {list(self.names)}"
+            raise InputError(msg) from None
+
+    def axes(self, names: Iterable[str]) -> tuple[int, ...]:
+        """Positions of ``names`` (unknown names are an :class:`InputError`), sorted."""
+        return tuple(sorted({self.position(n) for n in names}))
+
+    # ----------------------------------------------------------------- values
+    def parse_values(self, values: Mapping[str, object]) -> dict[str, float]:
+        """Validate one parametrization: every treatment variable, nothing else, finite numbers."""
+        unknown = [n for n in values if n not in self._pos]
+        if unknown:
+            msg = f"unknown variable(s) {unknown}; treatment variables: {list(self.names)}"
+            raise InputError(msg)
+        missing = [n for n in self.names if n not in values]
+        if missing:
+            msg = f"missing value(s) for {missing}; give all of {list(self.names)}"
+            raise InputError(msg)
+        out = {}
+        for name in self.names:
+            raw = values[name]
+            try:
+                x = float(raw)
+            except (TypeError, ValueError):
+                msg = f"{name}={raw!r} is not a number"
+                raise InputError(msg) from None
+            if not math.isfinite(x):
+                msg = f"{name}={raw!r} is not a finite number"
+                raise InputError(msg)
+            out[name] = x
+        return out
+
+    def interval(self, name: str, value: float) -> int:
+        """Interval index of ``value`` for variable ``name`` (bnlearn's closed-right rule)."""
+        e = self.edges[self.position(name)]
+        # bisect_left over the inner breaks counts those strictly below value: value == c_k
+        # stays in interval k-1 (right-closed), anything past either end is clipped.
+        return bisect_left(e, value, 1, len(e) - 1) - 1
+
+    def state_of(self, values: Mapping[str, float]) -> tuple[int, ...]:
+        return tuple(self.interval(n, values[n]) for n in self.names)
+
+    def flat(self, state: Sequence[int]) -> int:
+        i = 0
+        for k, n in zip(state, self.shape, strict=True):
+            i = i * n + int(k)
+        return i
+
+    def unflat(self, index: int) -> tuple[int, ...]:
+        out = []
+        for n in reversed(self.shape):
+            index, k = divmod(int(index), n)
+            out.append(k)
+        return tuple(reversed(out))
+
+    def interval_labels(self, state: Sequence[int]) -> dict[str, str]:
+        return {n: self.labels[i][k] for i, (n, k) in enumerate(zip(self.names, state, strict=True))}
+
+    # ------------------------------------------------------------------- JSON
+    def to_json(self) -> dict:
+        return {
+            "names": list(self.names),
+            "edges": [list(e) for e in self.edges],
+            "labels": [list(lab) for lab in self.labels],
+            "midpoints": [list(m) for m in self.midpoints],
+        }
+
+    @classmethod
+    def from_json(cls, obj) -> StateSpace:
+        try:
+            return cls(
+                tuple(str(n) for n in obj["names"]),
+                tuple(tuple(float(v) for v in e) for e in obj["edges"]),
+                tuple(tuple(str(v) for v in lab) for lab in obj["labels"]),
+                tuple(tuple(float(v) for v in m) for m in obj["midpoints"]),
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            msg = f"malformed state space: {exc}"
+            raise InputError(msg) from None

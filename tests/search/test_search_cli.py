@@ -1,0 +1,265 @@
+"""The stackfix CLI: exit codes and text of every command, bad input, start-up cost."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import make_model, midpoint_values
+from synth import stack_frame
+from typer.testing import CliRunner
+
+from search.cli import app
+from search.model import load_model
+from search.prevent import prevent
+
+ROOT = Path(__file__).resolve().parents[2]
+runner = CliRunner()
+E1_ACTION = ["xOff_1=0.025", "yOff_1=0", "dropOff_1=0.01"]
+TOWER = ["xOff_1", "yOff_1", "dropOff_1", "xOff_2", "yOff_2", "dropOff_2", "xOff_3", "yOff_3", "dropOff_3"]
+
+
+def run(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cli")
+    stack_frame(20_000, 1, np.random.default_rng(1), n_nan=3).to_csv(d / "e1.csv", index=False)
+    r = run("learn", d / "e1.csv", "--experiment", "e1", "--out", d / "m1.json")
+    assert r.exit_code == 0, r.output
+    r = run("table", "build", d / "m1.json", "--epsilon", "0.8", "--out", d / "t1.json")
+    assert r.exit_code == 0, r.output
+    tower = make_model(3, dict.fromkeys(TOWER, 3), seed=5, extra_arcs={"onTop_3": ("xOff_1",)})
+    tower.save(d / "tower.json")
+    return d
+
+
+def assert_one_line_error(r, *words):
+    assert r.exit_code == 2, r.output
+    lines = r.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), r.output
+    assert "Traceback" not in r.output
+    for w in words:
+        assert w in lines[0], lines[0]
+
+
+def test_learn_reports_dropped_rows_and_arcs(files):
+    r = run("learn", files / "e1.csv", "--experiment", "e1", "--out", files / "again.json", "--json")
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.stdout)
+    assert out["dropped_rows"] == 3 and out["rows"] == 20_000 - 3
+    assert ["xOff_1", "onTop_1"] in out["arcs"]
+    assert load_model(files / "again.json").fingerprint == out["fingerprint"]
+
+
+def test_predict_text_and_json(files):
+    model = load_model(files / "m1.json")
+    want = model.p(dict(a.split("=") for a in E1_ACTION))
+    r = run("predict", files / "m1.json", *E1_ACTION)
+    assert r.exit_code == 0, r.output
+    assert f"P(onTop_1 = 1) = {want:.3f}" in r.output
+    r = run("predict", files / "m1.json", *E1_ACTION, "--json")
+    out = json.loads(r.stdout)
+    assert out["p"] == want and set(out["input_intervals"]) == {"xOff_1", "yOff_1", "dropOff_1"}
+    r = run("predict", files / "m1.json", *E1_ACTION, "--method", "logic", "--samples", "50000", "--json")
+    out = json.loads(r.stdout)
+    assert out["n_samples"] == 50_000 and abs(out["p"] - want) < 4 * out["standard_error"] + 0.02
+
+
+def test_correct_json_matches_library_and_table(files):
+    model = load_model(files / "m1.json")
+    want = prevent(model, dict(a.split("=") for a in E1_ACTION)).to_json()
+    r = run("correct", files / "m1.json", *E1_ACTION, "--json")
+    assert r.exit_code == 0, r.output
+    got = json.loads(r.stdout)
+    for key in ("input", "input_intervals", "p_current", "solution_intervals", "p_solution",
+                "corrected", "explanation"):
+        assert got[key] == want[key], key
+    assert "first cube" in got["explanation"] and "right" in got["explanation"]
+    r = run("correct", files / "t1.json", *E1_ACTION, "--json")
+    from_table = json.loads(r.stdout)
+    assert from_table.pop("method") == "table"
+    got.pop("method")
+    assert from_table == got
+
+
+def test_correct_human_table(files):
+    r = run("correct", files / "m1.json", *E1_ACTION)
+    assert r.exit_code == 0, r.output
+    assert "solution interval" in r.output and "xOff_1*" in r.output
+    assert "Explanation: The first cube was stacked too far to the right" in r.output
+
+
+def test_correct_no_change_needed(files):
+    r = run("correct", files / "m1.json", "xOff_1=0", "yOff_1=0", "dropOff_1=0.01", "--json")
+    out = json.loads(r.stdout)
+    assert out["solution_intervals"] is None and out["changed"] == []
+    assert out["corrected"] == {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01}
+    assert out["explanation"].startswith("No correction needed")
+
+
+def test_history_aware_correction_of_a_tower(files):
+    model = load_model(files / "tower.json")
+    state = (2, 0, 0, 2, 0, 0, 2, 0, 0)
+    vals = midpoint_values(model, state)
+    args = [f"{n}={v!r}" for n, v in vals.items()]
+    r = run("correct", files / "tower.json", *args, "--fixed", "xOff_1,yOff_1,dropOff_1",
+            "--evidence", "onTop_1=1", "--epsilon", "0.5", "--json")
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.stdout)
+    want = prevent(model, vals, epsilon=0.5, fixed=["xOff_1", "yOff_1", "dropOff_1"],
+                   evidence={"onTop_1": "1"})
+    assert out["corrected"] == want.corrected
+    assert all(out["corrected"][n] == vals[n] for n in ("xOff_1", "yOff_1", "dropOff_1"))
+    assert out["fixed"] == ["xOff_1", "yOff_1", "dropOff_1"] and out["evidence"] == {"onTop_1": "1"}
+
+
+def test_corrected_csv_is_simulator_input(files):
+    from mjxstack import read_params
+
+    r = run("correct", files / "m1.json", *E1_ACTION, "--out", files / "one.csv")
+    assert r.exit_code == 0, r.output
+    params, sample = read_params(files / "one.csv")
+    out = json.loads(run("correct", files / "m1.json", *E1_ACTION, "--json").stdout)
+    assert params.shape == (1, 1, 3)
+    assert params[0, 0].tolist() == [out["corrected"][n] for n in ("xOff_1", "yOff_1", "dropOff_1")]
+
+
+def test_batch_correction(files):
+    rng = np.random.default_rng(7)
+    rows = [{"sample": 100 + i, "xOff_1": rng.uniform(-0.03, 0.03), "yOff_1": rng.uniform(-0.03, 0.03),
+             "dropOff_1": rng.uniform(0.005, 0.1), "onTop_1": 0} for i in range(40)]
+    with (files / "batch.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    r = run("correct", files / "t1.json", "--input", files / "batch.csv", "--out", files / "fixed.csv", "--json")
+    assert r.exit_code == 0, r.output
+    summary = json.loads(r.stdout)
+    assert summary["rows"] == 40 and 0 < summary["corrected"] <= 40
+    from mjxstack import read_params
+
+    params, sample = read_params(files / "fixed.csv")
+    assert sample.tolist() == [row["sample"] for row in rows]
+    model = load_model(files / "m1.json")
+    for k, row in enumerate(rows):
+        c = prevent(model, {n: row[n] for n in ("xOff_1", "yOff_1", "dropOff_1")})
+        assert params[k, 0].tolist() == pytest.approx([c.corrected[n] for n in ("xOff_1", "yOff_1", "dropOff_1")], abs=0)
+
+
+def test_explain(files):
+    r = run("explain", files / "m1.json", *E1_ACTION)
+    assert r.exit_code == 0, r.output
+    assert r.output.startswith("The first cube was stacked too far to the right (+x): xOff_1 in")
+    r = run("explain", files / "m1.json", "xOff_1=0", "yOff_1=-0.029", "dropOff_1=0.01", "--json")
+    assert "-y" in json.loads(r.stdout)["explanation"]
+
+
+def test_table_export(files):
+    r = run("table", "export", files / "t1.json", "--format", "csv", "--out", files / "t1.csv")
+    assert r.exit_code == 0, r.output
+    with (files / "t1.csv").open() as fh:
+        assert len(list(csv.DictReader(fh))) == 75
+    r = run("table", "export", files / "t1.json", "--format", "json", "--out", files / "t1.rows.json")
+    assert len(json.loads((files / "t1.rows.json").read_text())["rows"]) == 75
+    assert_one_line_error(run("table", "export", files / "t1.json", "--format", "xml"), "xml")
+
+
+def test_table_for_another_model_is_refused(files):
+    r = run("correct", files / "tower.json", *[f"{n}=0.01" for n in TOWER], "--table", files / "t1.json")
+    assert_one_line_error(r, "built for model")
+    r = run("correct", files / "t1.json", *E1_ACTION, "--epsilon", "0.9")
+    assert_one_line_error(r, "epsilon")
+
+
+def test_show(files):
+    r = run("show", files / "m1.json")
+    assert r.exit_code == 0, r.output
+    assert "onTop_1 <- " in r.output and "xOff_1" in r.output
+    r = run("show", files / "m1.json", "--plot", files / "fig.png", "--json")
+    assert r.exit_code == 0, r.output
+    png = (files / "fig.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000  # DAG + three CPT panels
+    info = json.loads(r.stdout)
+    assert info["plot"] == str(files / "fig.png")
+    assert info["parents"]["onTop_1"] and info["treatments"]["dropOff_1"]
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["xOff_1=0.02", "yOff_1=0"], ["missing value", "dropOff_1"]),
+        ([*E1_ACTION, "zOff_1=0"], ["unknown variable", "zOff_1"]),
+        (["xOff_1=abc", "yOff_1=0", "dropOff_1=0.01"], ["not a number", "abc"]),
+        (["xOff_1", "yOff_1=0", "dropOff_1=0.01"], ["NAME=VALUE"]),
+        ([*E1_ACTION, "--epsilon", "0"], ["epsilon"]),
+        ([*E1_ACTION, "--epsilon", "1"], ["epsilon"]),
+        ([*E1_ACTION, "--epsilon", "1.5"], ["epsilon"]),
+        ([*E1_ACTION, "--epsilon", "abc"], ["epsilon"]),
+        ([*E1_ACTION, "--fixed", "zOff_1"], ["unknown variable"]),
+        ([*E1_ACTION, "--evidence", "onTop_1=1"], ["goal"]),
+        ([*E1_ACTION, "--tie-break", "coin"], ["tie-break"]),
+        ([*E1_ACTION, "--method", "logic", "--samples", "x"], ["--samples"]),
+    ],
+)
+def test_bad_query_input(files, args, words):
+    assert_one_line_error(run("correct", files / "m1.json", *args), *words)
+
+
+def test_bad_files(files, tmp_path):
+    assert_one_line_error(run("correct", tmp_path / "nope.json", *E1_ACTION), "does not exist")
+    (tmp_path / "cut.json").write_text((files / "m1.json").read_text()[:200])
+    assert_one_line_error(run("correct", tmp_path / "cut.json", *E1_ACTION), "not valid JSON")
+    (tmp_path / "cut_t.json").write_text((files / "t1.json").read_text()[:-300])
+    assert_one_line_error(run("predict", tmp_path / "cut_t.json", *E1_ACTION), "not valid JSON")
+    (tmp_path / "other.json").write_text('{"format": "something"}')
+    assert_one_line_error(run("predict", tmp_path / "other.json", *E1_ACTION), "neither a model nor a table")
+    assert_one_line_error(run("learn", tmp_path / "none.csv", "--out", tmp_path / "m.json"), "does not exist")
+    assert_one_line_error(run("learn", files / "e1.csv", "--experiment", "e3", "--out", tmp_path / "m.json"), "e3")
+    assert_one_line_error(run("learn", files / "e1.csv", "--alpha", "2", "--out", tmp_path / "m.json"), "alpha")
+    assert_one_line_error(run("learn", files / "e1.csv", "--intervals", "xOff=one", "--out", tmp_path / "m.json"), "xOff=one")
+    assert_one_line_error(run("table", "build", files / "t1.json", "--out", tmp_path / "t.json"), "lookup table")
+    assert_one_line_error(run("table", "build", files / "m1.json", "--epsilon", "-1", "--out", tmp_path / "t.json"), "epsilon")
+
+
+def _subprocess(code: str, *args: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
+                          env=env, cwd=ROOT, timeout=60, check=False)
+
+
+def test_cli_import_does_not_load_jax_or_mujoco():
+    r = _subprocess("import search.cli, sys; assert 'jax' not in sys.modules and 'mujoco' not in sys.modules")
+    assert r.returncode == 0, r.stderr
+
+
+def test_fast_lane_table_query_is_light_and_equal(files):
+    code = (
+        "import sys, json\n"
+        "sys.argv = ['stackfix', *sys.argv[1:]]\n"
+        "from search.cli import app\n"
+        "try:\n    app()\nexcept SystemExit as e:\n    code = e.code\n"
+        "heavy = [m for m in ('numpy', 'pandas', 'scipy', 'networkx', 'bn', 'matplotlib', 'jax', 'rich') if m in sys.modules]\n"
+        "print(json.dumps({'code': code, 'heavy': heavy}), file=sys.stderr)\n"
+    )
+    r = _subprocess(code, "correct", str(files / "t1.json"), *E1_ACTION, "--json")
+    info = json.loads(r.stderr.strip().splitlines()[-1])
+    assert info == {"code": 0, "heavy": []}
+    assert json.loads(r.stdout) == json.loads(run("correct", files / "t1.json", *E1_ACTION, "--json").stdout)
+    r = _subprocess(code, "correct", str(files / "t1.json"), "xOff_1=abc", "yOff_1=0", "dropOff_1=0.01")
+    assert json.loads(r.stderr.strip().splitlines()[-1])["code"] == 2
+    assert r.stderr.splitlines()[0] == "error: xOff_1='abc' is not a number"
+
+
+def test_explain_success_says_it_cannot_explain(files):
+    r = run("explain", files / "m1.json", "xOff_1=0", "yOff_1=0", "dropOff_1=0.01")
+    assert r.exit_code == 0, r.output
+    assert r.output.startswith("The model expected this action to succeed (P(onTop_1 = 1) = ")
