@@ -35,9 +35,15 @@ from benchmarks.experiment_common import (  # noqa: E402
     cached,
     dataset_identity,
     identity_hash,
+    record_dataset,
     run_dataset,
+    table_answers,
     write_text_if_changed,
 )
+from benchmarks.experiment_common import confusion as _confusion  # noqa: E402
+from benchmarks.experiment_common import pct as _pct  # noqa: E402
+from benchmarks.experiment_common import rate as _rate  # noqa: E402
+from benchmarks.experiment_common import versions as _versions  # noqa: E402
 
 MODEL_NAME = "1-Stack-Model_u"
 TREATMENTS = ("xOff_1", "yOff_1", "dropOff_1")
@@ -120,23 +126,11 @@ def _build_table(args, model):
 
 
 def _predict_and_correct(table, frame):
-    """Per test row: p, predicted success, and the corrected parameters (if corrected)."""
+    """Per test row: p, predicted failure, reached, and the corrected parameters."""
     import numpy as np
 
-    cols = {t: frame[t].to_numpy(dtype=np.float64) for t in TREATMENTS}
-    n = len(frame)
-    p = np.empty(n)
-    needs = np.zeros(n, dtype=bool)
-    reached = np.ones(n, dtype=bool)
-    corrected = {t: cols[t].copy() for t in TREATMENTS}
-    for i in range(n):
-        c = table.lookup({t: float(cols[t][i]) for t in TREATMENTS})
-        p[i] = c.p_current
-        needs[i] = c.needs_correction
-        reached[i] = c.reached
-        for t in TREATMENTS:
-            corrected[t][i] = c.corrected[t]
-    return p, needs, reached, corrected
+    ans = table_answers(table, {t: frame[t].to_numpy(dtype=np.float64) for t in TREATMENTS})
+    return ans.p, ans.needs, ans.reached, ans.corrected
 
 
 def _write_params(path: Path, frame, needs, corrected) -> int:
@@ -160,26 +154,6 @@ def _plot(args, model, results: Path) -> tuple[str | None, bool]:
 
 
 # ----------------------------------------------------------------------------- report
-def _rate(x, n):
-    return float(x) / n if n else float("nan")
-
-
-def _confusion(actual_ok, predicted_ok) -> dict[str, Any]:
-    n = len(actual_ok)
-    counts = {
-        "actually_success": {"predicted_success": int((actual_ok & predicted_ok).sum()),
-                             "predicted_failure": int((actual_ok & ~predicted_ok).sum())},
-        "actually_failure": {"predicted_success": int((~actual_ok & predicted_ok).sum()),
-                             "predicted_failure": int((~actual_ok & ~predicted_ok).sum())},
-    }
-    fractions = {a: {b: _rate(v, n) for b, v in row.items()} for a, row in counts.items()}
-    n_ok = int(actual_ok.sum())
-    return {"n": n, "counts": counts, "fractions": fractions,
-            "false_alarm_rate": _rate(counts["actually_success"]["predicted_failure"], n_ok),
-            "missed_failure_rate": _rate(counts["actually_failure"]["predicted_success"],
-                                         n - n_ok)}
-
-
 def _model_record(model) -> dict[str, Any]:
     net = model.network
     arcs = sorted([p, n] for n in net.nodes for p in net.parents(n))
@@ -191,23 +165,8 @@ def _model_record(model) -> dict[str, Any]:
     }
 
 
-def _versions() -> dict[str, str]:
-    from importlib import metadata
-
-    from mjxstack.dataset import package_versions
-
-    out = package_versions()
-    for name in ("networkx", "scipy", "matplotlib", "rich"):
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "not installed"
-    out["python"] = sys.version.split()[0]
-    return out
 
 
-def _pct(x: float | None, digits: int = 1) -> str:
-    return "n/a" if x is None else f"{100 * x:.{digits}f}%"
 
 
 def render_markdown(r: dict[str, Any]) -> str:
@@ -374,11 +333,7 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
     datasets: dict[str, dict[str, Any]] = {}
 
     def record(name: str, path: Path, summary: dict[str, Any]) -> None:
-        datasets[name] = {"path": str(path), "rows": summary["rows"],
-                          "simulated_rows": summary["simulated_rows"],
-                          "failure_rate": summary["failure_rate"],
-                          "sim_wall_s": summary["wall_s"],
-                          "identity_sha256": dataset_identity(path)}
+        record_dataset(datasets, name, path, summary)
 
     # 1. training set and model
     summary = run_dataset(_job(args, train_dir, n=args.train_n, seed=args.train_seed),

@@ -17,7 +17,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import chdtrc
 
 from bn.data import DiscreteData
 from bn.errors import DataError
@@ -221,7 +220,7 @@ class CountingTest:
         self.ntests += 1
         stat = table_statistic(self.table(x, y, z), self.test)
         df = self.df(x, y, z)
-        return stat, df, float(chdtrc(df, stat))
+        return stat, df, float(_chi2_sf(df, stat))
 
     def pvalue(self, x: int, y: int, z: Sequence[int] = ()) -> float:
         return self.run(x, y, z)[2]
@@ -231,7 +230,15 @@ class CountingTest:
         self.ntests += len(tests)
         stats = table_statistics([self.table(x, y, z) for x, y, z in tests], self.test)
         dfs = np.array([self.df(x, y, z) for x, y, z in tests])
-        return chdtrc(dfs, stats)
+        return _chi2_sf(dfs, stats)
+
+
+def _chi2_sf(df, stat):
+    """Chi-square survival function; scipy is imported on first use because it costs more
+    start-up time than the rest of ``bn`` (and ``stackfix`` never tests on most paths)."""
+    from scipy.special import chdtrc
+
+    return chdtrc(df, stat)
 
 
 def ci_test(

@@ -146,7 +146,7 @@ def _tests_of(sides, d: int):
                 yield a, b, z
 
 
-def _skeleton(tester, n: int, alpha: float, max_sx: int, white, black):
+def _skeleton(tester, n: int, alpha: float, max_sx: int, white, black, bnlearn_sizes: bool):
     pairs = [_Pair(x, y) for x, y in combinations(range(n), 2)]
     adj = [set(range(n)) - {v} for v in range(n)]
     nbr_size = [n - 1] * len(pairs)
@@ -171,6 +171,12 @@ def _skeleton(tester, n: int, alpha: float, max_sx: int, white, black):
                 pair.max_adjacent = 0
                 continue
             sides = []
+            # bnlearn records max(|nbr1|, |nbr2|) *after* dropping y's neighbours shared with
+            # x at level 1, and skips the pair at any later level larger than that; a separating
+            # set on y's side only can then be missed (e.g. N1 -> N2 <- N0 -> N3, N2 -> N3:
+            # N1, N3 are separated by {N0, N2} at level 2). ``bnlearn_sizes=False`` counts the
+            # full neighbourhoods, as textbook PC-stable does.
+            full_size = max(len(nbr1), len(nbr2))
             if len(nbr1) >= d:
                 sides.append((x, y, nbr1))
             if d == 1:
@@ -179,7 +185,7 @@ def _skeleton(tester, n: int, alpha: float, max_sx: int, white, black):
             if len(nbr2) >= d and d > 0 and set(nbr1) != set(nbr2):
                 sides.append((y, x, nbr2))
             pair.p_value, pair.dsep = 0.0, None
-            pair.max_adjacent = max(len(nbr1), len(nbr2))
+            pair.max_adjacent = max(len(nbr1), len(nbr2)) if bnlearn_sizes else full_size
             active.append((pair, _tests_of(sides, d)))
         # Adjacencies are frozen for the whole level, so pairs are independent of each
         # other: run them in lock-step rounds (the k-th test of every pair still searching)
@@ -241,6 +247,7 @@ def pc_stable(
     max_sx: int | None = None,
     blacklist: Iterable[tuple[str, str]] | None = None,
     whitelist: Iterable[tuple[str, str]] | None = None,
+    bnlearn_sizes: bool = True,
 ) -> PCResult:
     """Learn a CPDAG with bnlearn's PC-stable.
 
@@ -260,6 +267,11 @@ def pc_stable(
         ``(from, to)`` arcs. A pair blacklisted in both directions is never adjacent; a
         pair whitelisted in either direction always is. A blacklisted arc is never in the
         result and a whitelisted directed arc keeps its direction.
+    bnlearn_sizes
+        Reproduce bnlearn 5.2.1 exactly (the default), including its neighbourhood-size
+        bookkeeping, which can keep an edge whose separating set lies only on the second
+        endpoint's side; ``False`` gives textbook PC-stable (the same tests, plus those
+        bnlearn skips), which returns the true CPDAG under a d-separation oracle.
     """
     if isinstance(data, DiscreteData):
         names = data.names
@@ -301,7 +313,7 @@ def pc_stable(
         msg = f"arc {names[arc[0]]} -> {names[arc[1]]} is both whitelisted and blacklisted"
         raise StructureError(msg)
 
-    pairs, adj = _skeleton(tester, n, alpha, max_sx, white, black)
+    pairs, adj = _skeleton(tester, n, alpha, max_sx, white, black, bnlearn_sizes)
 
     arcs = {(u, v) for u in range(n) for v in adj[u]}
     # A blacklisted direction (or the reverse of a whitelisted directed arc) is dropped, so

@@ -64,10 +64,26 @@ def random_dags(draw):
 @settings(max_examples=60, deadline=None)
 @given(random_dags())
 def test_oracle_on_random_dags(dag):
-    res = bn.pc_stable(list(dag.nodes), test=bn.dseparation_test(dag))
+    res = bn.pc_stable(list(dag.nodes), test=bn.dseparation_test(dag), bnlearn_sizes=False)
     assert set(res.cpdag.edges) == true_cpdag(dag)
     ext = bn.cextend(res.cpdag)
     assert true_cpdag(ext) == true_cpdag(dag)
+
+
+def test_bnlearn_neighbourhood_bookkeeping_is_reproduced_by_default():
+    # bnlearn 5.2.1 stores max(|nbr1|, |nbr2|) after removing shared neighbours at level 1, so
+    # it never reaches level 2 for N1 - N3, whose only separating set {N0, N2} lies on N3's
+    # side: it keeps a spurious N1 - N3 edge. We reproduce that by default (answers equal to
+    # bnlearn's) and give the textbook answer with bnlearn_sizes=False.
+    dag = nx.DiGraph()
+    dag.add_nodes_from(["N0", "N1", "N2", "N3"])
+    dag.add_edges_from([("N0", "N2"), ("N0", "N3"), ("N1", "N2"), ("N2", "N3")])
+    oracle = bn.dseparation_test(dag)
+    quirky = bn.pc_stable(list(dag.nodes), test=oracle)
+    textbook = bn.pc_stable(list(dag.nodes), test=oracle, bnlearn_sizes=False)
+    assert set(textbook.cpdag.edges) == true_cpdag(dag)
+    assert {("N1", "N3"), ("N3", "N1")} & set(quirky.cpdag.edges)
+    assert set(quirky.cpdag.edges) != true_cpdag(dag)
 
 
 def test_true_cpdag_helper_on_a_known_graph():
