@@ -46,6 +46,7 @@ from benchmarks.experiment_common import rate as _rate  # noqa: E402
 from benchmarks.experiment_common import versions as _versions  # noqa: E402
 
 MODEL_NAME = "1-Stack-Model_u"
+VALIDATED_NAME = "1-Stack-Model_u (validated intervals)"
 TREATMENTS = ("xOff_1", "yOff_1", "dropOff_1")
 GOAL = "onTop_1"
 
@@ -68,6 +69,7 @@ PAPER = {
     },
 }
 TARGET_PREVENTED = 0.99
+MAX_MISSED = 0.01  # validated model: at most 1% of held-out training failures let through
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -81,9 +83,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--out-dir", type=Path, default=Path("data/e1"))
     ap.add_argument("--results", type=Path, default=Path("benchmarks/results"))
     ap.add_argument("--backend", choices=("mjx", "native"), default="mjx")
-    ap.add_argument("--batch", type=int, default=1024)
+    ap.add_argument("--batch", type=int, default=256)
     ap.add_argument("--workers", type=int, default=0, help="0: one per core (MJX)")
     ap.add_argument("--no-figure", action="store_true", help="skip the PNG (matplotlib)")
+    ap.add_argument("--candidates", default="5,6,8,10,12",
+                    help="x/y interval counts tried for the validated model (training data only)")
     args = ap.parse_args(argv)
     if args.train_seed == args.test_seed:
         ap.error("--train-seed and --test-seed must differ (the paper tests on another seed)")
@@ -101,28 +105,78 @@ def _job(args, out: Path, **kw):
                workers=args.workers, **kw)
 
 
-def _learn_model(args, train_dir: Path):
+def _learn_model(args, train_dir: Path, intervals: dict[str, int] | None = None,
+                 name: str = "model.json"):
     import search
+
+    intervals = intervals or search.default_intervals("e1")
 
     def build():
         from mjxstack import read_dataset
 
-        model, _report = search.learn(read_dataset(train_dir), "e1", alpha=args.alpha)
+        model, _report = search.learn(read_dataset(train_dir), "e1", intervals=intervals,
+                                      alpha=args.alpha)
         return model
 
     inputs = {"step": "learn", "train": dataset_identity(train_dir), "experiment": "e1",
-              "intervals": search.default_intervals("e1"), "alpha": args.alpha}
-    return cached(args.out_dir / "model.json", inputs, build,
-                  lambda m, p: m.save(p), search.load_model)
+              "intervals": intervals, "alpha": args.alpha}
+    return cached(args.out_dir / name, inputs, build, lambda m, p: m.save(p), search.load_model)
 
 
-def _build_table(args, model):
+def _build_table(args, model, name: str = "table.json"):
     import search
 
     inputs = {"step": "table", "model": model.fingerprint, "epsilon": args.epsilon}
-    return cached(args.out_dir / "table.json", inputs,
+    return cached(args.out_dir / name, inputs,
                   lambda: search.build_table(model, epsilon=args.epsilon),
                   lambda t, p: t.save(p), search.LookupTable.load)
+
+
+def _select_intervals(args, train_dir: Path) -> dict[str, Any]:
+    """Choose the x/y interval count on the *training* data only.
+
+    Every fifth training sample (by index) is held out; for each candidate count a model is
+    learned on the rest and its success prediction (p > epsilon) scored on the held-out drops:
+    the share of failures it lets through (missed) and the share of successes it would correct
+    (false alarms). The rule follows the experiment's aims: the fewest false alarms among the
+    counts that miss at most ``MAX_MISSED`` of the held-out failures (else the fewest missed).
+    The test set is never looked at.
+    """
+    import numpy as np
+
+    candidates = sorted({int(k) for k in str(args.candidates).split(",") if k.strip()})
+
+    def build():
+        import search
+        from mjxstack import read_dataset
+
+        frame = read_dataset(train_dir).sort_values("sample").reset_index(drop=True)
+        held = (frame["sample"].to_numpy() % 5) == 0
+        ok = (frame.loc[held, GOAL] == 1).fillna(False).to_numpy(dtype=bool)
+        missed, false_alarms = {}, {}
+        for k in candidates:
+            intervals = {"xOff_1": k, "yOff_1": k, "dropOff_1": 3}
+            model, _ = search.learn(frame[~held], "e1", intervals=intervals, alpha=args.alpha)
+            table = search.build_table(model, epsilon=args.epsilon)
+            ans = table_answers(table, {t: frame.loc[held, t].to_numpy(dtype=np.float64)
+                                        for t in TREATMENTS})
+            pred_ok = ~ans.needs
+            missed[str(k)] = float(np.mean(pred_ok[~ok])) if (~ok).any() else 0.0
+            false_alarms[str(k)] = float(np.mean(~pred_ok[ok])) if ok.any() else 0.0
+        safe = [k for k in candidates if missed[str(k)] <= MAX_MISSED]
+        best = (min(safe, key=lambda k: (false_alarms[str(k)], k)) if safe
+                else min(candidates, key=lambda k: (missed[str(k)], k)))
+        return {"candidates": candidates, "missed_failures": missed,
+                "false_alarms": false_alarms, "max_missed": MAX_MISSED, "chosen": best,
+                "held_out": int(held.sum())}
+
+    inputs = {"step": "select", "rule": f"fewest false alarms, missed <= {MAX_MISSED}",
+              "train": dataset_identity(train_dir), "candidates": candidates,
+              "epsilon": args.epsilon, "alpha": args.alpha}
+    result, _ = cached(args.out_dir / "intervals.json", inputs, build,
+                       lambda r, p: write_text_if_changed(p, json.dumps(r, indent=2) + "\n"),
+                       lambda p: json.loads(Path(p).read_text()))
+    return result
 
 
 def _predict_and_correct(table, frame):
@@ -154,11 +208,11 @@ def _plot(args, model, results: Path) -> tuple[str | None, bool]:
 
 
 # ----------------------------------------------------------------------------- report
-def _model_record(model) -> dict[str, Any]:
+def _model_record(model, name: str = "1-Stack-Model_u") -> dict[str, Any]:
     net = model.network
     arcs = sorted([p, n] for n in net.nodes for p in net.parents(n))
     return {
-        "name": MODEL_NAME, "fingerprint": model.fingerprint, "arcs": arcs,
+        "name": name, "fingerprint": model.fingerprint, "arcs": arcs,
         "intervals": {t: list(model.discretizer.labels(t)) for t in TREATMENTS},
         "edges": {t: [float(v) for v in model.discretizer.edges(t)] for t in TREATMENTS},
         "meta": dict(model.meta),
@@ -169,9 +223,67 @@ def _model_record(model) -> dict[str, Any]:
 
 
 
+class _Evaluator:
+    """Predict every test drop with a table, re-simulate the corrected ones, score it."""
+
+    def __init__(self, args, test, test_dir: Path, actual_ok, console, record) -> None:
+        self.args, self.test, self.test_dir = args, test, test_dir
+        self.actual_ok, self.console, self.record = actual_ok, console, record
+
+    def __call__(self, name: str, table, prefix: str):
+        import numpy as np
+
+        from mjxstack import read_dataset
+
+        args, test, actual_ok = self.args, self.test, self.actual_ok
+        n = len(test)
+        p, needs, reached, corrected = _predict_and_correct(table, test)
+        predicted_ok = ~needs
+        params_csv = args.out_dir / f"{prefix}corrected-{self.test_dir.name}.csv"
+        n_corr = _write_params(params_csv, test, needs, corrected)
+        outcome = actual_ok.copy()
+        corr_dir = args.out_dir / f"{prefix}corrected-{self.test_dir.name}"
+        if n_corr:
+            summary = run_dataset(_job(args, corr_dir, params_file=str(params_csv), force=True),
+                                  f"{prefix}corrected rollouts", self.console)
+            self.record(f"{prefix}corrected", corr_dir, summary)
+            resim = read_dataset(corr_dir)
+            by_sample = dict(zip(resim["sample"].to_numpy().tolist(),
+                                 (resim[GOAL] == 1).fillna(False).to_numpy(dtype=bool).tolist(),
+                                 strict=True))
+            idx = np.flatnonzero(needs)
+            outcome[idx] = [by_sample[int(s)] for s in test["sample"].to_numpy()[idx]]
+        fail0, fail1 = int((~actual_ok).sum()), int((~outcome).sum())
+        cond = {
+            "n": n, "failures": fail1, "failure_rate": _rate(fail1, n),
+            "failures_prevented": _rate(fail0 - fail1, fail0),
+            "corrected": n_corr,
+            "corrected_unreached": int((needs & ~reached).sum()),
+            "failures_missed": int((~actual_ok & predicted_ok).sum()),
+            "failures_after_correction": int((needs & ~outcome).sum()),
+            "new_failures": int((needs & actual_ok & ~outcome).sum()),
+        }
+        return cond, _confusion(actual_ok, predicted_ok), p
+
+
+def _targets(cond: dict[str, Any], confusion: dict[str, Any]) -> dict[str, Any]:
+    prevented, false_alarm = cond["failures_prevented"], confusion["false_alarm_rate"]
+    return {
+        "failures_prevented": {
+            "description": f"at least {_pct(TARGET_PREVENTED, 0)} of failures prevented",
+            "value": prevented, "met": bool(prevented >= TARGET_PREVENTED),
+            "value_text": f"ours {_pct(prevented, 2)}"},
+        "false_alarms": {
+            "description": "fewer false alarms than the paper (42% of successes)",
+            "value": false_alarm, "met": bool(false_alarm < PAPER["false_alarm_rate"]),
+            "value_text": f"ours {_pct(false_alarm)}"},
+    }
+
+
 def render_markdown(r: dict[str, Any]) -> str:
     c, pc = r["confusion"]["fractions"], PAPER["confusion"]
     nm, wm = r["conditions"]["no_model"], r["conditions"][MODEL_NAME]
+    vm = r["conditions"][VALIDATED_NAME]
     sizes = r["sizes"]
     lines = [
         "# Experiment 1: single stack, predict and prevent (paper Sec. 4, Tables 1-3, Fig. 4)",
@@ -193,6 +305,8 @@ def render_markdown(r: dict[str, Any]) -> str:
         f"| {MODEL_NAME} | {_pct(PAPER[MODEL_NAME]['failure_rate'])} | "
         f"{_pct(wm['failure_rate'], 2)} | {_pct(PAPER[MODEL_NAME]['failures_prevented'], 0)} | "
         f"{_pct(wm['failures_prevented'], 2)} |",
+        f"| {VALIDATED_NAME} (ours only) | - | {_pct(vm['failure_rate'], 2)} | - | "
+        f"{_pct(vm['failures_prevented'], 2)} |",
         "",
         f"Ours: {nm['failures']:,} of {nm['n']:,} test drops fail without the model; "
         f"{wm['corrected']:,} were predicted to fail and corrected (re-simulated with the "
@@ -222,9 +336,31 @@ def render_markdown(r: dict[str, Any]) -> str:
         "## Targets",
         "",
     ]
-    for t in r["targets"].values():
-        lines.append(f"- {t['description']}: {'**met**' if t['met'] else '**not met**'} "
-                     f"({t['value_text']})")
+    for name, targets in r["targets"].items():
+        for t in targets.values():
+            lines.append(f"- {name}: {t['description']}: "
+                         f"{'**met**' if t['met'] else '**not met**'} ({t['value_text']})")
+    sel, vc = r["validated"]["selection"], r["validated"]["confusion"]
+    scores = ", ".join(f"{k}: {_pct(sel['missed_failures'][k], 1)} missed / "
+                       f"{_pct(sel['false_alarms'][k], 1)} false alarms"
+                       for k in sel["missed_failures"])
+    lines += [
+        "",
+        "## Beyond the paper: the interval count chosen on training data",
+        "",
+        f"The paper fixes 5 x/y intervals. We also choose the count among {sel['candidates']} "
+        f"on the training set alone: every fifth training drop ({sel['held_out']:,}) is held "
+        "out, a model is learned on the rest for each count and its prediction scored on the "
+        f"held-out drops ({scores}); the rule is the fewest false alarms among the counts that "
+        f"let at most {_pct(sel['max_missed'], 0)} of the held-out failures through. Chosen: "
+        f"**{sel['chosen']}** x/y intervals (dropOff 3), then learned on the whole training set "
+        "and evaluated on the same test drops, with every correction re-simulated.",
+        "",
+        f"{VALIDATED_NAME}: failure rate {_pct(vm['failure_rate'], 2)}, failures prevented "
+        f"{_pct(vm['failures_prevented'], 2)}, {vm['corrected']:,} drops corrected, false alarms "
+        f"{_pct(vc['false_alarm_rate'])} of successes (paper {_pct(PAPER['false_alarm_rate'])}),"
+        f" missed failures {_pct(vc['missed_failure_rate'], 2)} of failures.",
+    ]
     m = r["model"]
     lines += [
         "",
@@ -310,10 +446,16 @@ def print_table(r: dict[str, Any], console) -> None:
     ]
     for row in rows:
         t.add_row(*row)
+    vm, vc = r["conditions"][VALIDATED_NAME], r["validated"]["confusion"]
+    t.add_row(f"failure %, validated ({r['validated']['selection']['chosen']} x/y intervals)",
+              "-", _pct(vm["failure_rate"], 2))
+    t.add_row("failures prevented, validated", "-", _pct(vm["failures_prevented"], 2))
+    t.add_row("false alarms, validated", "-", _pct(vc["false_alarm_rate"]))
     console.print(t)
-    for target in r["targets"].values():
-        console.print(f"{target['description']}: {'met' if target['met'] else 'NOT met'} "
-                      f"({target['value_text']})")
+    for name, targets in r["targets"].items():
+        for target in targets.values():
+            console.print(f"{name}: {target['description']}: "
+                          f"{'met' if target['met'] else 'NOT met'} ({target['value_text']})")
 
 
 # ----------------------------------------------------------------------------- main
@@ -353,42 +495,27 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
     unknown = int(top.isna().sum())
     actual_ok = (top == 1).fillna(False).to_numpy(dtype=bool)  # <NA> (non-finite) = failure
 
-    # 3. predict, correct, re-simulate the corrected drops
-    p, needs, reached, corrected = _predict_and_correct(table, test)
-    predicted_ok = ~needs
-    params_csv = out / f"corrected-{test_dir.name}.csv"
-    n_corr = _write_params(params_csv, test, needs, corrected)
-    outcome = actual_ok.copy()
-    corr_dir = out / f"corrected-{test_dir.name}"
-    if n_corr:
-        summary = run_dataset(_job(args, corr_dir, params_file=str(params_csv), force=True),
-                              "corrected rollouts", console)
-        record("corrected", corr_dir, summary)
-        resim = read_dataset(corr_dir)
-        by_sample = dict(zip(resim["sample"].to_numpy().tolist(),
-                             (resim[GOAL] == 1).fillna(False).to_numpy(dtype=bool).tolist(),
-                             strict=True))
-        idx = np.flatnonzero(needs)
-        outcome[idx] = [by_sample[int(s)] for s in test["sample"].to_numpy()[idx]]
+    # 3. predict, correct, re-simulate the corrected drops (the paper's model)
+    fail0 = int((~actual_ok).sum())
+    evaluate = _Evaluator(args, test, test_dir, actual_ok, console, record)
+    cond, confusion, p = evaluate(MODEL_NAME, table, "")
+    # 4. beyond the paper: the x/y interval count chosen on held-out *training* drops
+    selection = _select_intervals(args, train_dir)
+    k = selection["chosen"]
+    v_model, v_model_reused = _learn_model(
+        args, train_dir, {"xOff_1": k, "yOff_1": k, "dropOff_1": 3}, "model-validated.json")
+    v_table, v_table_reused = _build_table(args, v_model, "table-validated.json")
+    v_cond, v_confusion, _ = evaluate(VALIDATED_NAME, v_table, "validated-")
 
-    fail0, fail1 = int((~actual_ok).sum()), int((~outcome).sum())
     figure, figure_reused = _plot(args, model, results)
     conditions = {
         "no_model": {"n": n, "failures": fail0, "failure_rate": _rate(fail0, n),
                      "failures_prevented": 0.0},
-        MODEL_NAME: {
-            "n": n, "failures": fail1, "failure_rate": _rate(fail1, n),
-            "failures_prevented": _rate(fail0 - fail1, fail0),
-            "corrected": n_corr,
-            "corrected_unreached": int((needs & ~reached).sum()),
-            "failures_missed": int((~actual_ok & predicted_ok).sum()),
-            "failures_after_correction": int((needs & ~outcome).sum()),
-            "new_failures": int((needs & actual_ok & ~outcome).sum()),
-        },
+        MODEL_NAME: cond,
+        VALIDATED_NAME: v_cond,
     }
-    confusion = _confusion(actual_ok, predicted_ok)
-    prevented = conditions[MODEL_NAME]["failures_prevented"]
-    false_alarm = confusion["false_alarm_rate"]
+    targets = {name: _targets(c, cf) for name, c, cf in
+               ((MODEL_NAME, cond, confusion), (VALIDATED_NAME, v_cond, v_confusion))}
     cmd = argv if argv is not None else sys.argv[1:]
     r: dict[str, Any] = {
         "experiment": "e1",
@@ -401,16 +528,10 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         "conditions": conditions,
         "confusion": confusion,
         "p_test": {"mean": float(np.mean(p)), "min": float(np.min(p)), "max": float(np.max(p))},
-        "targets": {
-            "failures_prevented": {
-                "description": f"at least {_pct(TARGET_PREVENTED, 0)} of failures prevented",
-                "value": prevented, "met": bool(prevented >= TARGET_PREVENTED),
-                "value_text": f"ours {_pct(prevented, 2)}"},
-            "false_alarms": {
-                "description": "fewer false alarms than the paper (42% of successes)",
-                "value": false_alarm, "met": bool(false_alarm < PAPER["false_alarm_rate"]),
-                "value_text": f"ours {_pct(false_alarm)}"},
-        },
+        "targets": targets,
+        "validated": {"selection": selection, "confusion": v_confusion,
+                      "model": _model_record(v_model, VALIDATED_NAME),
+                      "reused": {"model": v_model_reused, "table": v_table_reused}},
         "model": _model_record(model),
         "table": {"path": str(out / "table.json"), "epsilon": table.epsilon,
                   "n_states": table.n_states},

@@ -45,7 +45,29 @@ def test_results_files_and_fields(first_run):
     assert len(saved["model"]["intervals"]["xOff_1"]) == 5
     assert len(saved["model"]["intervals"]["dropOff_1"]) == 3
     assert all(b == "onTop_1" for _, b in saved["model"]["arcs"])
-    assert set(saved["targets"]) == {"failures_prevented", "false_alarms"}
+    assert set(saved["targets"]) == {e1.MODEL_NAME, e1.VALIDATED_NAME}
+    for targets in saved["targets"].values():
+        assert set(targets) == {"failures_prevented", "false_alarms"}
+
+
+def test_validated_intervals_are_chosen_on_training_data_and_evaluated(first_run):
+    root, _, r = first_run
+    sel = r["validated"]["selection"]
+    assert sel["chosen"] in sel["candidates"] == [5, 6, 8, 10, 12]
+    assert sel["held_out"] == 120  # every fifth of the 600 training drops
+    safe = [k for k in sel["candidates"] if sel["missed_failures"][str(k)] <= sel["max_missed"]]
+    if safe:
+        assert sel["false_alarms"][str(sel["chosen"])] == min(
+            sel["false_alarms"][str(k)] for k in safe)
+    else:
+        assert sel["missed_failures"][str(sel["chosen"])] == min(sel["missed_failures"].values())
+    assert len(r["validated"]["model"]["intervals"]["xOff_1"]) == sel["chosen"]
+    vm, nm = r["conditions"][e1.VALIDATED_NAME], r["conditions"]["no_model"]
+    assert vm["n"] == 300 and vm["failure_rate"] < nm["failure_rate"]
+    vc = r["validated"]["confusion"]
+    assert sum(row["predicted_failure"] for row in vc["counts"].values()) == vm["corrected"]
+    if vm["corrected"]:
+        assert r["datasets"]["validated-corrected"]["rows"] == vm["corrected"]
 
 
 def test_correction_lowers_failures_and_confusion_sums(first_run):
@@ -69,8 +91,9 @@ def test_rerun_reuses_everything(first_run):
     before = _mtimes(data)
     r = e1.main(argv)
     assert r["reused"] == {"model": True, "table": True, "figure": True}
-    assert {k: v["simulated_rows"] for k, v in r["datasets"].items()} == {
-        "train": 0, "test": 0, "corrected": 0}
+    assert all(v["simulated_rows"] == 0 for v in r["datasets"].values())
+    assert {"train", "test", "corrected"} <= set(r["datasets"])
+    assert r["validated"]["reused"] == {"model": True, "table": True}
     after = _mtimes(data)
     assert after == before
 
