@@ -37,13 +37,13 @@ from benchmarks.experiment_common import (  # noqa: E402
     identity_hash,
     record_dataset,
     run_dataset,
-    table_answers,
     write_text_if_changed,
 )
 from benchmarks.experiment_common import confusion as _confusion  # noqa: E402
 from benchmarks.experiment_common import pct as _pct  # noqa: E402
 from benchmarks.experiment_common import rate as _rate  # noqa: E402
 from benchmarks.experiment_common import versions as _versions  # noqa: E402
+from search.batch import table_answers  # noqa: E402
 
 MODEL_NAME = "1-Stack-Model_u"
 VALIDATED_NAME = "1-Stack-Model_u (validated intervals)"

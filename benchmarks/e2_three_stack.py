@@ -49,11 +49,10 @@ from benchmarks.experiment_common import (  # noqa: E402
     rate,
     record_dataset,
     run_dataset,
-    table_answers,
-    table_array,
     versions,
     write_text_if_changed,
 )
+from search.batch import table_answers, table_array  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL3 = "3-Stack-Model_g"

@@ -8,8 +8,7 @@ A step is skipped when its output is already on disk *and* was made from the sam
   :func:`cached`, which keeps a sidecar ``<output>.inputs.json`` holding a hash of the step's
   inputs (e.g. the training data set's manifest identity and the learning options) and
   rebuilds the output only when that hash changed or the output is missing;
-* :func:`table_answers` answers a lookup table for many rows at once (the same answers as
-  ``LookupTable.lookup`` row by row); :func:`confusion`, :func:`versions`, :func:`rate`,
+* :func:`confusion`, :func:`versions`, :func:`rate`,
   :func:`pct` and :func:`record_dataset` are the report helpers E1 and E2 share;
 * :func:`write_text_if_changed` leaves a file (and its mtime) alone when its content would not
   change, so a derived parameter file does not look new to the next step.
@@ -28,7 +27,6 @@ from typing import Any, TypeVar
 T = TypeVar("T")
 
 __all__ = [
-    "TableAnswers",
     "cached",
     "confusion",
     "dataset_identity",
@@ -37,8 +35,6 @@ __all__ = [
     "rate",
     "record_dataset",
     "run_dataset",
-    "table_answers",
-    "table_array",
     "versions",
     "write_text_if_changed",
 ]
@@ -200,62 +196,3 @@ def versions() -> dict[str, str]:
             out[name] = "not installed"
     out["python"] = sys.version.split()[0]
     return out
-
-
-class TableAnswers:
-    """:meth:`search.LookupTable.lookup` for many rows at once (numpy arrays over rows).
-
-    ``p`` (current success probability), ``needs`` (``not p > epsilon``), ``reached``,
-    ``changed`` (per variable, rows x variables) and ``corrected`` (name -> values: changed
-    variables at the middle of their new interval, the others as given).
-    """
-
-    def __init__(self, p, needs, reached, changed, corrected, names) -> None:
-        self.p, self.needs, self.reached = p, needs, reached
-        self.changed, self.corrected, self.names = changed, corrected, tuple(names)
-
-    @property
-    def any_changed(self):
-        return self.changed.any(axis=1)
-
-
-def table_array(table, name: str, dtype):
-    """One of a lookup table's flat arrays (``p``, ``solution``, ...) as a numpy array."""
-    import numpy as np
-
-    arr = getattr(table, name)
-    if hasattr(arr, "materialize"):
-        arr = arr.materialize()
-    return np.frombuffer(arr, dtype=dtype) if not isinstance(arr, np.ndarray) else arr
-
-
-def table_answers(table, values: dict[str, Any]) -> TableAnswers:
-    """Vectorised lookup: the same answers as ``table.lookup`` row by row, in one pass.
-
-    ``values`` maps every treatment variable of the table to an array (metres). Intervals
-    follow bnlearn's rule as :meth:`search.StateSpace.interval` (first closed, then
-    right-closed, values outside the range clipped to the end intervals).
-    """
-    import numpy as np
-
-    space = table.space
-    vals = {n: np.asarray(values[n], dtype=np.float64) for n in space.names}
-    n = len(next(iter(vals.values())))
-    state = np.empty((n, len(space.names)), dtype=np.int64)
-    for i, name in enumerate(space.names):
-        inner = np.asarray(space.edges[i][1:-1], dtype=np.float64)
-        state[:, i] = np.searchsorted(inner, vals[name], side="left")
-    flat = np.ravel_multi_index(tuple(state.T), space.shape)
-    p = table_array(table, "p", np.float64)[flat]
-    solution = table_array(table, "solution", np.int32)[flat]
-    reached = table_array(table, "reached", np.uint8)[flat].astype(bool)
-    ok = p > table.epsilon
-    sol_state = np.stack(np.unravel_index(solution, space.shape), axis=1)
-    sol_state[ok] = state[ok]
-    reached = reached | ok
-    changed = sol_state != state
-    corrected = {}
-    for i, name in enumerate(space.names):
-        mids = np.asarray(space.midpoints[i], dtype=np.float64)
-        corrected[name] = np.where(changed[:, i], mids[sol_state[:, i]], vals[name])
-    return TableAnswers(p, ~ok, reached, changed, corrected, space.names)

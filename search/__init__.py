@@ -8,7 +8,8 @@ Public API (imported lazily, so ``import search.cli`` stays light: the table-que
 * inference: :func:`success_grid` (exact, all states at once), :func:`sampled_probability`
 * Algorithm 1: :func:`closest_success` (per state), :func:`nearest_success_grid` (all states),
   :class:`TieBreak`; Algorithm 2: :func:`prevent`, :class:`Correction`
-* explanations: :func:`explain_change`; tables: :class:`LookupTable`, :func:`build_table`
+* explanations: :func:`explain_change`; tables: :class:`LookupTable`, :func:`build_table`,
+  :func:`table_answers` (many actions at once)
 * errors: :class:`SearchError` and subclasses
 """
 
@@ -32,6 +33,7 @@ __all__ = [
     "SampledProbability",
     "SearchError",
     "StateSpace",
+    "TableAnswers",
     "TableError",
     "TieBreak",
     "blacklist",
@@ -47,6 +49,7 @@ __all__ = [
     "prevent",
     "sampled_probability",
     "success_grid",
+    "table_answers",
 ]
 
 _WHERE = {
@@ -64,6 +67,8 @@ _WHERE = {
     "SampledProbability": "search.inference",
     "SearchError": "search.errors",
     "StateSpace": "search.space",
+    "TableAnswers": "search.batch",
+    "table_answers": "search.batch",
     "TableError": "search.errors",
     "TieBreak": "search.options",
     "blacklist": "search.model",
@@ -96,6 +101,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:
+    from search.batch import TableAnswers, table_answers
     from search.bfs import BFSResult, closest_success, nearest_success_grid
     from search.correction import Correction
     from search.errors import FingerprintError, InputError, ModelError, SearchError, TableError

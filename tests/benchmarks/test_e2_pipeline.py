@@ -9,7 +9,6 @@ import pandas as pd
 import pytest
 
 from benchmarks import e2_three_stack as e2
-from benchmarks.experiment_common import table_answers
 
 TRAIN_N, ONE_N, TEST_N = 2400, 1200, 300
 ARGS = ["--train-n", str(TRAIN_N), "--one-stack-n", str(ONE_N), "--test-n", str(TEST_N),
@@ -131,29 +130,6 @@ def test_corrections_follow_the_tables(first_run):
             for t in e2.cube_vars(1):
                 expected = k1.loc[s, t] if s in k1.index else test.loc[s, t]
                 assert later.loc[s, t] == pytest.approx(expected)
-
-
-def test_vectorised_lookup_equals_table_lookup(first_run):
-    import search
-
-    root, _, _ = first_run
-    table = search.LookupTable.load(root / "data" / "table_3stack.json")
-    rng = np.random.default_rng(0)
-    n = 300
-    vals = {t: rng.uniform(-0.04, 0.04, n) if not t.startswith("dropOff")
-            else rng.uniform(0.0, 0.11, n) for t in e2.TREATMENTS}
-    i = table.space.position("xOff_1")
-    vals["xOff_1"][:5] = table.space.edges[i][1]  # exactly on a break: the lower interval
-    ans = table_answers(table, vals)
-    for row in range(n):
-        c = table.lookup({t: vals[t][row] for t in e2.TREATMENTS})
-        assert ans.p[row] == c.p_current
-        assert bool(ans.needs[row]) == c.needs_correction
-        assert bool(ans.reached[row]) == c.reached
-        assert tuple(t for t, ch in zip(e2.TREATMENTS, ans.changed[row], strict=True) if ch) \
-            == c.changed
-        for t in e2.TREATMENTS:
-            assert ans.corrected[t][row] == c.corrected[t]
 
 
 def test_examples_through_stackfix(first_run):

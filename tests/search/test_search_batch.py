@@ -1,0 +1,27 @@
+"""Vectorised table answers equal the one-action lookup, row by row."""
+
+import numpy as np
+
+import search
+from search.batch import table_answers
+
+
+def test_table_answers_equal_lookup_for_every_row(tower_model):
+    table = search.build_table(tower_model, epsilon=0.8)
+    names = table.space.names
+    rng = np.random.default_rng(0)
+    n = 400
+    vals = {t: rng.uniform(-0.04, 0.04, n) if not t.startswith("dropOff")
+            else rng.uniform(0.0, 0.11, n) for t in names}
+    i = table.space.position(names[0])
+    vals[names[0]][:5] = table.space.edges[i][1]  # exactly on a break: the lower interval
+    ans = table_answers(table, vals)
+    assert ans.needs.any() and (~ans.needs).any()
+    for row in range(n):
+        c = table.lookup({t: vals[t][row] for t in names})
+        assert ans.p[row] == c.p_current
+        assert bool(ans.needs[row]) == c.needs_correction
+        assert bool(ans.reached[row]) == c.reached
+        assert tuple(t for t, ch in zip(names, ans.changed[row], strict=True) if ch) == c.changed
+        for t in names:
+            assert ans.corrected[t][row] == c.corrected[t]
