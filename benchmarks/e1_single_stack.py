@@ -403,8 +403,9 @@ def _notes(r: dict[str, Any]) -> list[str]:
         "+-0.006 and +-0.018 m, while our failure boundary is at +-0.025 m, inside the outer "
         "interval (0.018, 0.03]. That interval's success probability is about 0.6 < epsilon, so "
         "every drop in it is corrected, including the ~half that would have succeeded. With "
-        "5 x 5 x 3 intervals and epsilon = 0.8 (both fixed by the paper), this cannot be avoided "
-        "without tuning, which we did not do (and never on the test seed).",
+        "5 x 5 x 3 intervals and epsilon = 0.8 (both fixed by the paper), this cannot be avoided; "
+        "the validated model (interval count chosen on held-out training drops, never on the "
+        "test seed) puts a break near the boundary and removes most false alarms.",
         "Only the drops predicted to fail are re-simulated; the others keep their parameters "
         "and therefore their simulated outcome (a sample's outcome depends only on its "
         "parameters), so the with-model condition covers the same test samples as the baseline.",
