@@ -46,6 +46,9 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes owner-only files
         os.replace(tmp, p)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -1,6 +1,7 @@
 """The ``python -m mjxstack.rollout`` command: data sets, resume, and one-line errors."""
 
 import json
+import os
 
 import numpy as np
 import pandas as pd
@@ -43,6 +44,11 @@ def test_native_csv_data_set_reads_in_pandas(tmp_path):
     assert manifest["identity"]["distributions"]["xOff_1"] == "uniform(-0.03, 0.03)"
     assert manifest["identity"]["physics"]["friction"] == 0.6
     assert not (out / "parts").exists()
+    # Atomic writes go through mkstemp (owner-only); the published files follow the umask.
+    mask = os.umask(0)
+    os.umask(mask)
+    for f in (out / "data.csv", out / "manifest.json"):
+        assert f.stat().st_mode & 0o777 == 0o666 & ~mask
 
 
 def test_resume_after_interruption_equals_an_uninterrupted_run(tmp_path, monkeypatch):
