@@ -34,9 +34,9 @@ if __package__ in (None, ""):  # run as a script: make the repository root impor
 from benchmarks.experiment_common import (  # noqa: E402
     cached,
     dataset_identity,
-    identity_hash,
     record_dataset,
     run_dataset,
+    write_results,
     write_text_if_changed,
 )
 from benchmarks.experiment_common import confusion as _confusion  # noqa: E402
@@ -544,10 +544,7 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         "wall_s": time.perf_counter() - t0,
     }
     r["notes"] = _notes(r)
-    r["inputs_sha256"] = identity_hash({k: r[k] for k in ("seeds", "sizes", "epsilon", "alpha",
-                                                           "backend")})
-    (results / "e1.json").write_text(json.dumps(r, indent=2, allow_nan=True) + "\n")
-    (results / "e1.md").write_text(render_markdown(r))
+    write_results(results, "e1", r, render_markdown(r))
     print_table(r, Console())
     return r
 

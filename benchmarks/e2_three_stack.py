@@ -44,12 +44,12 @@ from benchmarks.experiment_common import (  # noqa: E402
     cached,
     confusion,
     dataset_identity,
-    identity_hash,
     pct,
     rate,
     record_dataset,
     run_dataset,
     versions,
+    write_results,
     write_text_if_changed,
 )
 from search.batch import table_answers, table_array  # noqa: E402
@@ -755,10 +755,7 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         "wall_s": time.perf_counter() - t0,
     }
     r["notes"] = _notes(r)
-    r["inputs_sha256"] = identity_hash({k: r[k] for k in ("seeds", "sizes", "epsilon", "alpha",
-                                                           "backend")})
-    (results / "e2.json").write_text(json.dumps(r, indent=2, allow_nan=True) + "\n")
-    (results / "e2.md").write_text(render_markdown(r))
+    write_results(results, "e2", r, render_markdown(r))
     print_table(r, Console())
     return r
 

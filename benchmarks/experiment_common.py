@@ -63,6 +63,14 @@ def _atomic_write(path: Path, text: str) -> None:
     atomic_write_text(path, text)
 
 
+def write_results(results: Path, name: str, record: dict[str, Any], markdown: str) -> None:
+    """Write ``NAME.json`` (with its inputs hash) and ``NAME.md`` atomically."""
+    record["inputs_sha256"] = identity_hash(
+        {k: record[k] for k in ("seeds", "sizes", "epsilon", "alpha", "backend")})
+    _atomic_write(results / f"{name}.json", json.dumps(record, indent=2, allow_nan=True) + "\n")
+    _atomic_write(results / f"{name}.md", markdown)
+
+
 def write_text_if_changed(path: str | os.PathLike, text: str) -> bool:
     """Write ``text`` atomically unless the file already holds it; True if it was written."""
     p = Path(path)
