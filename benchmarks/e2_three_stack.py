@@ -450,8 +450,19 @@ def _notes(r: dict[str, Any]) -> list[str]:
             "of onTop_2/onTop_3 to tell good towers from bad ones; this is a data-size effect.")
     fa = r["targets"]["false_alarms"]
     if not fa["met"]:
-        notes.append(f"More false alarms than the paper: {pct(fa['value'])} of the successful "
-                     f"towers are predicted to fail (paper {pct(PAPER['false_alarm_rate'])}).")
+        share = r["tables"].get("3stack", {}).get("share_above_epsilon")
+        above = f" only {pct(share, 1)} of the treatment states have p > epsilon, so" \
+            if share is not None else ""
+        notes.append(
+            f"More false alarms than the paper: {pct(fa['value'])} of the successful towers are "
+            f"predicted to fail (paper {pct(PAPER['false_alarm_rate'])}). A tower stands only "
+            f"when all three cubes are well placed, and with epsilon = {r['epsilon']} and the "
+            f"paper's intervals{above} almost every plan is corrected, including most that "
+            "would have stood. What would close it, without touching the test seed: finer x/y "
+            "intervals chosen on held-out training towers, as E1's validated model (there it cut "
+            "false alarms from 46% to 5% with 99.99% of failures still prevented), which needs "
+            "more training towers for the larger CPTs (the paper's 800,000), or an epsilon "
+            "chosen on held-out training towers.")
     for name in EXAMPLES:
         ex = r["examples"].get(name) if r.get("examples") else None
         if ex:
