@@ -14,7 +14,7 @@ import os
 import queue
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -294,9 +294,3 @@ def summarize(frame: pd.DataFrame, n_cubes: int, *, wall: float, env_steps: floa
     if previous:
         out["previous_run"] = {k: previous.get(k) for k in ("finished", "wall_s", "env_steps")}
     return out
-
-
-def job_dict(job: Job) -> dict[str, Any]:
-    d = asdict(job)
-    d["physics"] = job.physics.to_dict()
-    return d
