@@ -24,6 +24,7 @@ import typer
 
 from search.errors import InputError, is_domain_error
 from search.goal import parse_assignments, parse_goal
+from search.jsonfile import read_json
 from search.options import DEFAULT_EPSILON, TieBreak, check_epsilon
 from search.table import LookupTable, atomic_write_text
 
@@ -80,19 +81,7 @@ def _names(items: list[str] | None) -> list[str]:
 
 
 def _read_json_head(path: Path) -> dict:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        msg = f"{str(path)!r} does not exist"
-        raise InputError(msg) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        msg = f"cannot read {str(path)!r} ({exc})"
-        raise InputError(msg) from None
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as exc:
-        msg = f"{str(path)!r} is not valid JSON ({exc.msg} at line {exc.lineno}); damaged file?"
-        raise InputError(msg) from None
+    d = read_json(path, "file", InputError)
     if not isinstance(d, dict):
         msg = f"{str(path)!r} is neither a model nor a table file"
         raise InputError(msg)

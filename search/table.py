@@ -26,6 +26,7 @@ from pathlib import Path
 from search.correction import Correction, make_correction
 from search.errors import FingerprintError, InputError, TableError
 from search.goal import Goal
+from search.jsonfile import read_json
 from search.options import DEFAULT_EPSILON, TieBreak, check_epsilon
 from search.space import StateSpace
 
@@ -282,19 +283,7 @@ class LookupTable:
     @classmethod
     def load(cls, path: str | os.PathLike) -> LookupTable:
         p = Path(path)
-        try:
-            text = p.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            msg = f"{str(p)!r}: table file does not exist"
-            raise TableError(msg) from None
-        except (OSError, UnicodeDecodeError) as exc:
-            msg = f"{str(p)!r}: cannot read table file ({exc})"
-            raise TableError(msg) from None
-        try:
-            d = json.loads(text)
-        except json.JSONDecodeError as exc:
-            msg = f"{str(p)!r}: not valid JSON ({exc.msg} at line {exc.lineno}); damaged or not a table"
-            raise TableError(msg) from None
+        d = read_json(p, "table file", TableError)
         return cls.from_json(d, repr(str(p)))
 
     # ----------------------------------------------------------------- export
