@@ -36,6 +36,7 @@ from benchmarks.experiment_common import (  # noqa: E402
     dataset_identity,
     record_dataset,
     run_dataset,
+    simulation_seconds,
     write_results,
     write_text_if_changed,
 )
@@ -291,7 +292,9 @@ def render_markdown(r: dict[str, Any]) -> str:
         f"Scale: {sizes['train_n']:,} training and {sizes['test_n']:,} test drops "
         f"(paper: 40,000 and 40,000); seeds train={r['seeds']['train']}, "
         f"test={r['seeds']['test']}; epsilon={r['epsilon']}; backend `{r['backend']}`; "
-        f"wall time {r['wall_s']:.1f} s.",
+        f"wall time of this run {r['wall_s']:.1f} s; "
+        f"simulating its data sets took {simulation_seconds(r['datasets']):.0f} s when they "
+        "were made.",
         "",
         f"Command: `{r['command']}`",
         "",

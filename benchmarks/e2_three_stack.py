@@ -48,6 +48,7 @@ from benchmarks.experiment_common import (  # noqa: E402
     rate,
     record_dataset,
     run_dataset,
+    simulation_seconds,
     versions,
     write_results,
     write_text_if_changed,
@@ -497,7 +498,9 @@ def render_markdown(r: dict[str, Any]) -> str:
         f"Scale: {sizes['train_n']:,} training towers (paper 800,000), 1-stack model from the "
         f"first {sizes['one_stack_n']:,} (paper 40,000), {sizes['test_n']:,} test towers "
         f"(paper 40,000); seeds train={r['seeds']['train']}, test={r['seeds']['test']}; "
-        f"epsilon={r['epsilon']}; backend `{r['backend']}`; wall time {r['wall_s']:.1f} s.",
+        f"epsilon={r['epsilon']}; backend `{r['backend']}`; wall time of this run {r['wall_s']:.1f} s; "
+        f"simulating its data sets took {simulation_seconds(r['datasets']):.0f} s when they "
+        "were made.",
         "",
         f"Command: `{r['command']}`",
         "",

@@ -149,12 +149,21 @@ def run_dataset(job, label: str, console=None) -> dict[str, Any]:
 # ----------------------------------------------------------------------------- shared helpers
 def record_dataset(datasets: dict[str, dict[str, Any]], name: str, path: str | os.PathLike,
                    summary: dict[str, Any]) -> None:
-    """Add one data set's summary (rows, rows simulated this run, wall time, identity)."""
+    """Add one data set's summary: rows, rows simulated this run and the time that took, the
+    time its simulation took when it was made (from its manifest), identity."""
+    from mjxstack import read_manifest
+
     datasets[name] = {"path": str(path), "rows": summary["rows"],
                       "simulated_rows": summary["simulated_rows"],
                       "failure_rate": summary["failure_rate"],
                       "sim_wall_s": summary["wall_s"],
+                      "made_in_s": read_manifest(path).get("wall_s"),
                       "identity_sha256": dataset_identity(path)}
+
+
+def simulation_seconds(datasets: dict[str, dict[str, Any]]) -> float:
+    """Total simulation time of the data sets when they were made (first runs included)."""
+    return float(sum(d.get("made_in_s") or 0.0 for d in datasets.values()))
 
 
 def rate(x, n) -> float:
