@@ -191,42 +191,48 @@ def _rule_vstructures(s: _State) -> bool:
     return changed
 
 
-def _rule_conflicts(s: _State) -> bool:
-    a = s.a
+def _orient_where(s: _State, holds) -> bool:
+    """Orient free pairs ``i - j`` as ``i -> j`` where ``holds(i, j, directed, adjacent)``.
+
+    Pairs are visited in sorted order with the graph re-read before each test, and, as in
+    bnlearn's cpdag.c, at most one pair per row ``i`` is oriented per pass.
+    """
     changed = False
     done_i = -1
     for i, j in sorted(s.free_pairs()):
         if i == done_i or not s.free(i, j):
             continue
-        d, adj = s.directed(), s.adjacent()
+        if holds(i, j, s.directed(), s.adjacent()):
+            s.a[i, j], s.a[j, i] = FIXED, ABSENT
+            changed = True
+            done_i = i
+    return changed
+
+
+def _rule_conflicts(s: _State) -> bool:
+    """i -> j when two non-adjacent k with i - k and k -> j exist."""
+    a = s.a
+
+    def holds(i, j, d, adj) -> bool:
         k = (a[i] == PRESENT) & (a[:, i] == PRESENT) & d[:, j]
         k[i] = k[j] = False
         ks = np.flatnonzero(k)
-        if len(ks) >= 2 and not adj[np.ix_(ks, ks)][np.triu_indices(len(ks), 1)].all():
-            a[i, j], a[j, i] = FIXED, ABSENT
-            changed = True
-            done_i = i
-    return changed
+        return len(ks) >= 2 and not adj[np.ix_(ks, ks)][np.triu_indices(len(ks), 1)].all()
+
+    return _orient_where(s, holds)
 
 
 def _rule_chains(s: _State) -> bool:
+    """i -> j when some k with i - k, k not adjacent to j, and l with i - l, k -> l, l -> j."""
     a = s.a
-    changed = False
-    done_i = -1
-    for i, j in sorted(s.free_pairs()):
-        if i == done_i or not s.free(i, j):
-            continue
-        d, adj = s.directed(), s.adjacent()
+
+    def holds(i, j, d, adj) -> bool:
         und_i = (a[i] != ABSENT) & (a[:, i] != ABSENT)  # i - k, free or fixed
-        # k with i - k and k not adjacent to j; l with i - l, k -> l and l -> j
         ks = np.flatnonzero(und_i & ~adj[:, j])
         ls = und_i & d[:, j]
-        found = bool(ks.size) and bool((d[ks][:, ls]).any())
-        if found:
-            a[i, j], a[j, i] = FIXED, ABSENT
-            changed = True
-            done_i = i
-    return changed
+        return bool(ks.size) and bool((d[ks][:, ls]).any())
+
+    return _orient_where(s, holds)
 
 
 def propagate(arcs: set[tuple[int, int]], n: int) -> set[tuple[int, int]]:
