@@ -14,7 +14,7 @@ import argparse
 import json
 
 from mjxstack.config import PhysicsConfig, reference_physics
-from mjxstack.sampling import experiment
+from mjxstack.experiments import experiment
 from mjxstack.simulate import simulate
 
 

@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from mjxstack.config import PhysicsConfig
-from mjxstack.sampling import experiment
+from mjxstack.experiments import experiment
 from mjxstack.simulate import runner, simulate
 
 

@@ -4,11 +4,11 @@ Data (:class:`DiscreteData`, :func:`read_csv`, :func:`discretize`), conditional
 independence tests (:func:`ci_test`), structure learning (:func:`pc_stable`,
 :func:`cextend`), parameter learning (:func:`fit` -> :class:`DiscreteBN`), inference
 (:func:`logic_sampling`, :func:`exact_query`, :func:`sample`) and model files
-(:func:`load`, :meth:`DiscreteBN.save`, :func:`write_bif`, :func:`read_bif`).
+(:func:`save`, :func:`load`, :func:`write_bif`, :func:`read_bif`).
 """
 
 from bn.citest import CITestResult, ci_test
-from bn.dag import modelstring, parse_modelstring, topological_order
+from bn.dag import ancestral_nodes, modelstring, parse_modelstring, topological_order
 from bn.data import DiscreteData, read_csv
 from bn.discretize import Discretizer, discretize
 from bn.errors import (
@@ -22,7 +22,7 @@ from bn.errors import (
 from bn.extend import cextend
 from bn.fit import fit
 from bn.inference import LogicSamplingResult, exact_query, logic_sampling, sample
-from bn.io import load, read_bif, write_bif
+from bn.io import load, read_bif, save, write_bif
 from bn.model import DiscreteBN
 from bn.oracle import dseparation_test
 from bn.pc import PCResult, Sepset, pc_stable
@@ -41,6 +41,7 @@ __all__ = [
     "PCResult",
     "Sepset",
     "StructureError",
+    "ancestral_nodes",
     "cextend",
     "ci_test",
     "discretize",
@@ -55,6 +56,7 @@ __all__ = [
     "read_bif",
     "read_csv",
     "sample",
+    "save",
     "topological_order",
     "write_bif",
 ]

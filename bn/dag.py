@@ -15,7 +15,23 @@ import networkx as nx
 
 from bn.errors import StructureError
 
-__all__ = ["check_dag", "modelstring", "parse_modelstring", "topological_order"]
+__all__ = ["ancestral_nodes", "check_dag", "modelstring", "parse_modelstring", "topological_order"]
+
+
+def ancestral_nodes(network, targets) -> list[str]:
+    """``targets`` and all their ancestors, in ``network.nodes`` order.
+
+    ``network`` is any object with ``nodes`` and ``parents(node)`` (e.g. :class:`bn.DiscreteBN`).
+    The other nodes are barren for a query on ``targets``: summed out, their CPTs give one.
+    """
+    keep: set[str] = set()
+    stack = list(targets)
+    while stack:
+        v = stack.pop()
+        if v not in keep:
+            keep.add(v)
+            stack.extend(network.parents(v))
+    return [n for n in network.nodes if n in keep]
 
 
 def check_dag(graph, what: str = "graph") -> nx.DiGraph:

@@ -118,11 +118,6 @@ class DiscreteData:
         self._index = {n: i for i, n in enumerate(self._names)}
 
     @classmethod
-    def from_codes(cls, codes: np.ndarray, levels: Mapping[str, Sequence[str]]) -> DiscreteData:
-        """Same as the constructor: codes ``(n_rows, n_cols)`` plus labels per column."""
-        return cls(codes, levels)
-
-    @classmethod
     def from_columns(
         cls, columns: Mapping[str, np.ndarray], levels: Mapping[str, Sequence[str]]
     ) -> DiscreteData:

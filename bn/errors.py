@@ -7,6 +7,8 @@ was expected instead.
 
 from __future__ import annotations
 
+from stackfix.errors import StackfixError
+
 __all__ = [
     "BNError",
     "DataError",
@@ -17,8 +19,8 @@ __all__ = [
 ]
 
 
-class BNError(Exception):
-    """Base class of all errors raised by :mod:`bn`."""
+class BNError(StackfixError):
+    """Base class of all errors raised by :mod:`bn` (a :class:`stackfix.StackfixError`)."""
 
 
 class DataError(BNError, ValueError):

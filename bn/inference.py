@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bn.dag import ancestral_nodes
 from bn.data import DiscreteData
 from bn.errors import InferenceError
 from bn.model import DiscreteBN
@@ -85,17 +86,6 @@ def _constraints(model: DiscreteBN, spec: Mapping | None, what: str) -> dict[str
             raise InferenceError(msg)
         out[var] = _states(model, var, s)
     return out
-
-
-def _ancestral(model: DiscreteBN, targets) -> list[str]:
-    keep = set()
-    stack = list(targets)
-    while stack:
-        v = stack.pop()
-        if v not in keep:
-            keep.add(v)
-            stack.extend(model.parents(v))
-    return [n for n in model.nodes if n in keep]
 
 
 class _Sampler:
@@ -208,7 +198,7 @@ def logic_sampling(
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
         msg = f"n must be a positive integer, got {n!r}"
         raise InferenceError(msg)
-    sampler = _Sampler(model, _ancestral(model, [*ev, *evi]))
+    sampler = _Sampler(model, ancestral_nodes(model, [*ev, *evi]))
     accepted = hits = done = 0
     while done < n:
         size = min(int(batch_size), n - done)
@@ -293,7 +283,7 @@ def exact_query(model: DiscreteBN, event: Mapping, evidence: Mapping | None = No
         msg = "event must constrain at least one variable"
         raise InferenceError(msg)
     evi = _constraints(model, evidence, "evidence")
-    nodes = _ancestral(model, [*ev, *evi])
+    nodes = ancestral_nodes(model, [*ev, *evi])
 
     def joint(constraints: dict[str, np.ndarray]) -> float:
         factors = []

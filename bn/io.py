@@ -20,7 +20,6 @@ import itertools
 import json
 import os
 import re
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -28,35 +27,12 @@ import numpy as np
 
 from bn.errors import BNError, ModelFileError
 from bn.model import DiscreteBN
+from stackfix.files import atomic_write_text, read_json
 
-__all__ = ["load", "read_bif", "save_model", "write_bif"]
+__all__ = ["load", "read_bif", "save", "write_bif"]
 
 FORMAT = "bn.DiscreteBN"
 SCHEMA_VERSION = 1
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _atomic_write(path: str | os.PathLike, text: str) -> None:
-    p = Path(path)
-    fd, tmp = tempfile.mkstemp(
-        prefix=f".{p.name}.", suffix=".tmp", dir=p.parent if str(p.parent) else "."
-    )
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes owner-only files
-        os.replace(tmp, p)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def model_to_dict(model: DiscreteBN) -> dict[str, Any]:
@@ -117,29 +93,16 @@ def model_from_dict(d: Any, source: str = "<dict>") -> DiscreteBN:
         raise bad(str(exc)) from exc
 
 
-def save_model(model: DiscreteBN, path: str | os.PathLike) -> None:
-    """Write ``model`` as versioned JSON (atomically)."""
+def save(model: DiscreteBN, path: str | os.PathLike) -> None:
+    """Write ``model`` as versioned JSON, atomically; :func:`load` reads it back losslessly."""
     text = json.dumps(model_to_dict(model), indent=1, allow_nan=False)
-    _atomic_write(path, text + "\n")
+    atomic_write_text(path, text + "\n")
 
 
 def load(path: str | os.PathLike) -> DiscreteBN:
-    """Read a model saved by :meth:`DiscreteBN.save`."""
+    """Read a model written by :func:`save`; a damaged or foreign file is a ModelFileError."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        msg = f"{str(p)!r}: model file does not exist"
-        raise ModelFileError(msg) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        msg = f"{str(p)!r}: cannot read model file ({exc})"
-        raise ModelFileError(msg) from exc
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as exc:
-        msg = f"{str(p)!r}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno}); damaged or not a model file"
-        raise ModelFileError(msg) from exc
-    return model_from_dict(d, repr(str(p)))
+    return model_from_dict(read_json(p, "model file", ModelFileError), repr(str(p)))
 
 
 # ---------------------------------------------------------------------------- BIF
@@ -185,7 +148,7 @@ def write_bif(model: DiscreteBN, path: str | os.PathLike, name: str = "bn") -> N
             labs = ", ".join(model.levels(p)[k] for p, k in zip(ps, cfg, strict=True))
             lines.append(f"  ({labs}) " + ", ".join(repr(float(v)) for v in cpt[cfg]) + ";")
         lines.append("}")
-    _atomic_write(path, "\n".join(lines) + "\n")
+    atomic_write_text(path, "\n".join(lines) + "\n")
 
 
 _VAR = re.compile(r"variable\s+([^\s{]+)\s*\{(.*?)\}\s*(?=variable|probability|$)", re.S)

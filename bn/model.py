@@ -138,9 +138,3 @@ class DiscreteBN:
 
     def __repr__(self) -> str:
         return f"DiscreteBN({len(self._nodes)} nodes, {self._dag.number_of_edges()} arcs, {self.nparams} parameters)"
-
-    def save(self, path: str | os.PathLike) -> None:
-        """Write the model as versioned JSON, atomically (see :mod:`bn.io`)."""
-        from bn.io import save_model
-
-        save_model(self, path)

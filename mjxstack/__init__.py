@@ -5,10 +5,19 @@ tools that read data sets (``stackfix``) do not pay for them.
 """
 
 from mjxstack.config import PhysicsConfig, default_physics, reference_physics
-from mjxstack.dataset import DatasetWriter, read_dataset, read_manifest
+from mjxstack.dataset import (
+    DatasetWriter,
+    identity_sha256,
+    package_versions,
+    read_dataset,
+    read_manifest,
+)
 from mjxstack.errors import ConfigError, DatasetError, ParamsError, SimError
-from mjxstack.params import read_params
-from mjxstack.sampling import EXPERIMENTS, Experiment, TruncNormal, Uniform, experiment, parse_dist
+from mjxstack.experiments import EXPERIMENTS, Experiment, experiment
+from mjxstack.params import params_from_frame, read_params
+from mjxstack.progress import rollout_progress
+from mjxstack.resim import resimulate
+from mjxstack.sampling import TruncNormal, Uniform, parse_dist
 from mjxstack.simulate import BACKENDS, simulate
 
 __all__ = [
@@ -25,10 +34,15 @@ __all__ = [
     "Uniform",
     "default_physics",
     "experiment",
+    "identity_sha256",
+    "package_versions",
+    "params_from_frame",
     "parse_dist",
     "read_dataset",
     "read_manifest",
     "read_params",
     "reference_physics",
+    "resimulate",
+    "rollout_progress",
     "simulate",
 ]

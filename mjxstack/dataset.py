@@ -18,9 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
-import tempfile
 import time
 from importlib import metadata
 from pathlib import Path
@@ -29,61 +27,24 @@ from typing import Any
 import pandas as pd
 
 from mjxstack.errors import DatasetError
+from stackfix.files import atomic_write, atomic_write_bytes
 
 SCHEMA = "mjxstack.dataset/1"
 FORMATS = ("parquet", "csv")
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _publish(tmp: str, path: Path) -> None:
-    """Give a finished temporary file ordinary permissions and rename it into place
-    (``mkstemp`` creates files readable by their owner only)."""
-    os.chmod(tmp, 0o666 & ~_umask())
-    os.replace(tmp, path)
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same directory."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        _publish(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def atomic_write_frame(path: Path, frame: pd.DataFrame, fmt: str) -> None:
+def write_frame(path: Path, frame: pd.DataFrame, fmt: str) -> None:
     """Write a frame as Parquet or CSV to ``path`` atomically."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        if fmt == "parquet":
-            frame.to_parquet(tmp, index=False)
-        else:
-            frame.to_csv(tmp, index=False)
-        _publish(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    if fmt == "parquet":
+        atomic_write(path, lambda tmp: frame.to_parquet(tmp, index=False))
+    else:
+        atomic_write(path, lambda tmp: frame.to_csv(tmp, index=False))
 
 
-def file_sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+def identity_sha256(identity: dict[str, Any]) -> str:
+    """SHA-256 of a data set identity's canonical JSON (what determines its rows)."""
+    text = json.dumps(identity, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def package_versions() -> dict[str, str]:
@@ -196,7 +157,7 @@ class DatasetWriter:
         if len(frame) != stop - start:
             msg = f"part {p} has {len(frame)} rows, expected {stop - start}"
             raise DatasetError(msg)
-        atomic_write_frame(self.part_path(p), frame, self.fmt)
+        write_frame(self.part_path(p), frame, self.fmt)
 
     def finalize(self, **fields: Any) -> None:
         """Check every part, merge CSV parts, and mark the manifest complete."""
@@ -207,7 +168,7 @@ class DatasetWriter:
         frame = None
         if self.fmt == "csv":
             frame = read_parts(self.out, "csv")
-            atomic_write_frame(self.out / "data.csv", frame, "csv")
+            write_frame(self.out / "data.csv", frame, "csv")
             shutil.rmtree(self.out / "parts", ignore_errors=True)
         old = read_manifest(self.out)
         columns = list(frame.columns) if frame is not None else list(

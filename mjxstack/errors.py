@@ -6,8 +6,10 @@ one-line error without a traceback.
 
 from __future__ import annotations
 
+from stackfix.errors import StackfixError
 
-class SimError(Exception):
+
+class SimError(StackfixError):
     """Base class of all errors raised by :mod:`mjxstack` for bad input or bad state."""
 
 

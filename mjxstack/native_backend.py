@@ -19,7 +19,7 @@ from mujoco import rollout
 from mjxstack.config import PhysicsConfig
 from mjxstack.scene import build_model
 from mjxstack.stage import StageResult
-from mjxstack.tower import RUNNING, step_status
+from mjxstack.tower import Limits, Status, step_status
 
 
 class NativeStageRunner:
@@ -44,6 +44,7 @@ class NativeStageRunner:
     def run(self, qpos0: np.ndarray, qvel0: np.ndarray, progress=None) -> StageResult:
         n, nq, nv = len(qpos0), self.nq, self.nv
         p, k = self.physics, self.physics.chunk_steps
+        limits = Limits.of(p)
         out = StageResult(
             qpos=np.zeros((n, nq)), qvel=np.zeros((n, nv)),
             status=np.zeros(n, np.int8), steps=np.zeros(n, np.int32),
@@ -66,16 +67,17 @@ class NativeStageRunner:
                 next_job += take
             traj, _ = rollout.rollout(self.model, self.datas, state, nstep=k,
                                       persistent_pool=True)
-            status = np.full(len(ids), RUNNING, np.int8)
+            status = np.full(len(ids), Status.RUNNING, np.int8)
             final = traj[:, -1].copy()
             for t in range(k):
-                was_running = status == RUNNING
+                was_running = status == Status.RUNNING
                 s = traj[:, t]
                 counter, steps, status = step_status(
-                    np, s[:, 1: 1 + nq], s[:, 1 + nq:], counter, steps, status, self.n_upper, p)
-                decided = was_running & (status != RUNNING)
+                    np, s[:, 1: 1 + nq], s[:, 1 + nq:], counter, steps, status, self.n_upper,
+                    p.free_base, limits)
+                decided = was_running & (status != Status.RUNNING)
                 final[decided] = s[decided]
-            done = status != RUNNING
+            done = status != Status.RUNNING
             if np.any(done):
                 d_ids = ids[done]
                 out.qpos[d_ids] = final[done, 1: 1 + nq]

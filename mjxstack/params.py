@@ -1,12 +1,14 @@
-"""Plain parameter tables: a CSV (or Parquet) of offsets to simulate, one tower per row.
+"""Given towers: a table of offsets to simulate, one tower per row.
 
 The columns ``xOff_i, yOff_i, dropOff_i`` for i = 1..N (metres) are required; any other column
-is ignored, except ``sample`` which, if present, labels the rows in the output.  This is how
-corrected actions proposed by ``stackfix`` are re-simulated.
+is ignored, except ``sample`` which, if present, labels the rows in the output. This is how
+corrected actions proposed by ``stackfix`` are re-simulated, from a CSV/Parquet file
+(:func:`read_params`) or from a frame in memory (:func:`params_from_frame`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import re
 from pathlib import Path
 
@@ -16,9 +18,11 @@ import pandas as pd
 from mjxstack.errors import ParamsError
 from mjxstack.sampling import BOUNDS, KINDS
 
+__all__ = ["check_params", "params_from_frame", "params_sha256", "read_params"]
+
 
 def read_params(path: str | Path, n_cubes: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Read and validate a parameter table.
+    """Read and validate a parameter table (CSV, or Parquet by its ``.parquet`` suffix).
 
     Returns:
         ``(params, sample)``: (n, N, 3) offsets in metres and (n,) int64 row labels.
@@ -32,19 +36,25 @@ def read_params(path: str | Path, n_cubes: int | None = None) -> tuple[np.ndarra
     except Exception as exc:
         msg = f"cannot read params file {str(path)!r}: {exc}"
         raise ParamsError(msg) from None
+    return params_from_frame(frame, n_cubes, f"params file {str(path)!r}")
+
+
+def params_from_frame(frame: pd.DataFrame, n_cubes: int | None = None,
+                      source: str = "params") -> tuple[np.ndarray, np.ndarray]:
+    """``(params, sample)`` of a frame of ``xOff_i, yOff_i, dropOff_i`` (and ``sample``)."""
     cubes = sorted({int(m.group(1)) for c in frame.columns
                     if (m := re.fullmatch(r"(?:xOff|yOff|dropOff)_(\d+)", str(c)))})
     n = n_cubes if n_cubes is not None else (max(cubes) if cubes else 0)
     if n < 1:
-        msg = f"params file {str(path)!r}: no xOff_i/yOff_i/dropOff_i columns"
+        msg = f"{source}: no xOff_i/yOff_i/dropOff_i columns"
         raise ParamsError(msg)
     need = [f"{k}_{i}" for i in range(1, n + 1) for k in KINDS]
     missing = [c for c in need if c not in frame.columns]
     if missing:
-        msg = f"params file {str(path)!r}: missing column(s) {missing}"
+        msg = f"{source}: missing column(s) {missing}"
         raise ParamsError(msg)
     if len(frame) == 0:
-        msg = f"params file {str(path)!r} has no rows"
+        msg = f"{source} has no rows"
         raise ParamsError(msg)
     out = np.empty((len(frame), n, 3))
     for i in range(1, n + 1):
@@ -54,23 +64,51 @@ def read_params(path: str | Path, n_cubes: int | None = None) -> tuple[np.ndarra
             bad = ~np.isfinite(values)
             if bad.any():
                 row = int(np.flatnonzero(bad)[0])
-                msg = (f"params file {str(path)!r}: {col} in row {row + 1} is "
-                       f"{frame[col].iloc[row]!r}; expected a finite number")
-                raise ParamsError(msg)
-            lo, hi = BOUNDS[kind]
-            out_of = (values < lo) | (values > hi)
-            if out_of.any():
-                row = int(np.flatnonzero(out_of)[0])
-                msg = (f"params file {str(path)!r}: {col}={float(values[row])!r} in row {row + 1} is "
-                       f"outside its range [{lo}, {hi}] m")
+                msg = (f"{source}: {col} in row {row + 1} is {frame[col].iloc[row]!r}; "
+                       "expected a finite number")
                 raise ParamsError(msg)
             out[:, i - 1, k] = values
+    labels = None
     if "sample" in frame.columns:
         sample = pd.to_numeric(frame["sample"], errors="coerce")
         if sample.isna().any():
-            msg = f"params file {str(path)!r}: column 'sample' must hold integers"
+            msg = f"{source}: column 'sample' must hold integers"
             raise ParamsError(msg)
         labels = sample.to_numpy(dtype=np.int64)
-    else:
-        labels = np.arange(len(frame), dtype=np.int64)
-    return out, labels
+    return check_params(out, labels, source)
+
+
+def check_params(params, labels=None, source: str = "params") -> tuple[np.ndarray, np.ndarray]:
+    """Validate (n, N, 3) offsets (finite, within :data:`mjxstack.sampling.BOUNDS`) and labels.
+
+    Returns float64 params and int64 labels (``0..n-1`` when none are given).
+    """
+    params = np.asarray(params, dtype=np.float64)
+    if params.ndim != 3 or params.shape[2] != 3 or params.shape[1] < 1 or len(params) == 0:
+        msg = f"{source} of shape {params.shape}: expected (n >= 1, cubes >= 1, 3)"
+        raise ParamsError(msg)
+    for k, kind in enumerate(KINDS):
+        values = params[:, :, k]
+        lo, hi = BOUNDS[kind]
+        bad = ~np.isfinite(values) | (values < lo) | (values > hi)
+        if bad.any():
+            row, cube = (int(v) for v in np.argwhere(bad)[0])
+            msg = (f"{source}: {kind}_{cube + 1}={float(values[row, cube])!r} in row {row + 1} "
+                   f"is not a finite number in its range [{lo}, {hi}] m")
+            raise ParamsError(msg)
+    if labels is None:
+        labels = np.arange(len(params), dtype=np.int64)
+    labels = np.asarray(labels, dtype=np.int64)
+    if labels.shape != (len(params),):
+        msg = f"{source}: {labels.shape[0] if labels.ndim else 0} sample labels for {len(params)} rows"
+        raise ParamsError(msg)
+    return params, labels
+
+
+def params_sha256(params: np.ndarray, labels: np.ndarray) -> str:
+    """SHA-256 of the towers' offsets and labels: the identity of a data set of given towers."""
+    h = hashlib.sha256()
+    h.update(np.asarray(params.shape, dtype="<i8").tobytes())
+    h.update(np.ascontiguousarray(params, dtype="<f8").tobytes())
+    h.update(np.ascontiguousarray(labels, dtype="<i8").tobytes())
+    return h.hexdigest()

@@ -19,18 +19,11 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
 from rich.table import Table
 
 from mjxstack.config import PhysicsConfig
 from mjxstack.errors import SimError
+from mjxstack.progress import rollout_progress
 from mjxstack.run import Job, execute, prepare
 
 app = typer.Typer(add_completion=False, pretty_exceptions_enable=False,
@@ -79,21 +72,8 @@ def main(
                   backend=backend, batch=batch, part_size=part_size, fmt=fmt, workers=workers,
                   force=force)
         prepared = prepare(job)
-        with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                      TextColumn("{task.fields[rate]}"), TimeElapsedColumn(),
-                      TimeRemainingColumn(), console=err, transient=False) as bar:
-            task = bar.add_task("rollouts", total=0, rate="")
-
-            def progress(done: int, added: int) -> None:
-                t = bar.tasks[task]
-                if added:
-                    bar.update(task, total=(t.total or 0) + added)
-                if done:
-                    bar.advance(task, done)
-                    speed = bar.tasks[task].speed
-                    bar.update(task, rate=f"{speed:,.0f} rollouts/s" if speed else "")
-
-            summary = execute(*prepared, progress=progress, log=lambda s: bar.console.print(s))
+        with rollout_progress("rollouts", err) as (progress, log):
+            summary = execute(*prepared, progress=progress, log=log)
     except (SimError, ValueError) as exc:
         fail(str(exc))
     except KeyboardInterrupt:

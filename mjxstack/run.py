@@ -22,16 +22,21 @@ import numpy as np
 import pandas as pd
 
 from mjxstack.config import PhysicsConfig
-from mjxstack.dataset import DatasetWriter, file_sha256, read_dataset, read_manifest
+from mjxstack.dataset import DatasetWriter, read_dataset, read_manifest
 from mjxstack.errors import ConfigError, SimError
-from mjxstack.params import read_params
-from mjxstack.sampling import experiment as make_experiment
+from mjxstack.experiments import experiment as make_experiment
+from mjxstack.params import check_params, params_sha256, read_params
 from mjxstack.simulate import BACKENDS, simulate
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Job:
-    """Everything a data-set command asked for."""
+    """Everything a data-set command asked for.
+
+    The towers are sampled (``experiment``, ``n``, ``seed``, ``cubes``, ``dists``) or given:
+    as a file (``params_file``, see :func:`mjxstack.read_params`) or in memory (``params``,
+    (n, N, 3) metres, with row labels ``labels``).
+    """
 
     out: str
     experiment: str = "e1"
@@ -40,6 +45,8 @@ class Job:
     cubes: int | None = None
     dists: tuple[str, ...] = ()
     params_file: str | None = None
+    params: np.ndarray | None = None
+    labels: np.ndarray | None = None
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     backend: str = "mjx"
     batch: int = 256
@@ -53,7 +60,10 @@ class Job:
         if self.backend not in BACKENDS:
             msg = f"unknown backend {self.backend!r}; known: {list(BACKENDS)}"
             raise ConfigError(msg)
-        if self.params_file is None and (self.n is None or self.n < 1):
+        if self.params_file is not None and self.params is not None:
+            msg = "give the towers as a params file or as an array, not both"
+            raise ConfigError(msg)
+        if self.params_file is None and self.params is None and (self.n is None or self.n < 1):
             msg = f"--n={self.n!r}: expected an integer >= 1"
             raise ConfigError(msg)
         for name in ("batch", "part_size"):
@@ -93,10 +103,12 @@ def plan(job: Job) -> Plan:
         "physics": job.physics.to_dict(), "backend": job.backend, "part_size": job.part_size,
         "format": job.fmt,
     }
-    if job.params_file is not None:
-        params, labels = read_params(job.params_file, job.cubes)
-        identity.update({"experiment": "params", "params_file": str(Path(job.params_file).name),
-                         "params_sha256": file_sha256(Path(job.params_file)),
+    if job.params_file is not None or job.params is not None:
+        if job.params_file is not None:
+            params, labels = read_params(job.params_file, job.cubes)
+        else:
+            params, labels = check_params(job.params, job.labels)
+        identity.update({"experiment": "params", "params_sha256": params_sha256(params, labels),
                          "n": len(params), "cubes": params.shape[1]})
         return Plan(job, len(params), params.shape[1], identity, params, labels)
     exp = make_experiment(job.experiment, job.cubes, list(job.dists))
@@ -148,12 +160,6 @@ def prepare(job: Job) -> tuple[Plan, DatasetWriter]:
     """Validate a job and open (or resume) its data set; raises before any work is done."""
     pl = plan(job)
     return pl, DatasetWriter(Path(job.out), pl.identity, force=job.force)
-
-
-def run_job(job: Job, progress: Callable[[int, int], None] | None = None,
-            log: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Run (or resume) a data-set job; returns its summary (see :func:`summarize`)."""
-    return execute(*prepare(job), progress=progress, log=log)
 
 
 def execute(pl: Plan, writer: DatasetWriter, progress: Callable[[int, int], None] | None = None,

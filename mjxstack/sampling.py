@@ -4,20 +4,15 @@ seed is the same whatever the batch size, part size or number of workers.
 Every draw is a pure function of ``(seed, sample index, stream)``: the three are hashed with
 SplitMix64 into a uniform number in (0, 1), which is then mapped through the inverse CDF of the
 target distribution.  Streams are numbered ``3 * (cube - 1) + k`` for ``k = 0, 1, 2`` =
-``xOff, yOff, dropOff``.
-
-Experiments (DESIGN.md, "Sampling distributions"):
-
-* ``e1``: one cube; ``xOff, yOff ~ U[-0.03, 0.03]``, ``dropOff ~ U[0.005, 0.1]`` (m).
-* ``e2``: three cubes; ``xOff, yOff ~ N(0, 0.02)`` truncated to [-0.03, 0.03],
-  ``dropOff ~ N(0.01, 0.03)`` truncated to [0.005, 0.1].
+``xOff, yOff, dropOff``. The experiments that use these distributions are in
+:mod:`mjxstack.experiments`.
 """
 
 from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import special
@@ -107,43 +102,6 @@ def _check_bounds(lo: float, hi: float, text: str) -> None:
         raise ConfigError(msg)
 
 
-@dataclass(frozen=True)
-class Experiment:
-    """A sampling design: number of upper cubes and one distribution per parameter and cube."""
-
-    name: str
-    n_cubes: int
-    dists: dict[str, Distribution] = field(hash=False)
-
-    def dist(self, kind: str, cube: int) -> Distribution:
-        return self.dists.get(f"{kind}_{cube}", self.dists[kind])
-
-    def describe(self) -> dict[str, str]:
-        return {f"{k}_{i}": self.dist(k, i).describe()
-                for i in range(1, self.n_cubes + 1) for k in KINDS}
-
-    def sample(self, seed: int, start: int, stop: int) -> np.ndarray:
-        """(stop - start, n_cubes, 3) parameters of samples ``start..stop-1`` (m)."""
-        index = np.arange(start, stop, dtype=np.uint64)
-        out = np.empty((stop - start, self.n_cubes, 3))
-        for i in range(1, self.n_cubes + 1):
-            for k, kind in enumerate(KINDS):
-                out[:, i - 1, k] = self.dist(kind, i).ppf(uniform01(seed, index, 3 * (i - 1) + k))
-        return out
-
-
-def _e1() -> dict[str, Distribution]:
-    return {"xOff": Uniform(-0.03, 0.03), "yOff": Uniform(-0.03, 0.03),
-            "dropOff": Uniform(0.005, 0.1)}
-
-
-def _e2() -> dict[str, Distribution]:
-    return {"xOff": TruncNormal(0.0, 0.02, -0.03, 0.03), "yOff": TruncNormal(0.0, 0.02, -0.03, 0.03),
-            "dropOff": TruncNormal(0.01, 0.03, 0.005, 0.1)}
-
-
-EXPERIMENTS = {"e1": (1, _e1), "e2": (3, _e2)}
-
 _DIST_RE = re.compile(r"^\s*(\w+)\s*=\s*(uniform|normal)\s*\(([^)]*)\)\s*$")
 
 
@@ -184,23 +142,3 @@ def parse_dist(text: str) -> tuple[str, Distribution]:
         msg = f"distribution {text!r}: range [{lo}, {hi}] leaves the valid range [{lo_b}, {hi_b}] m"
         raise ConfigError(msg)
     return name, dist
-
-
-def experiment(name: str, n_cubes: int | None = None, dists: list[str] | None = None) -> Experiment:
-    """The named sampling design, optionally with another cube count and user distributions."""
-    if name not in EXPERIMENTS:
-        msg = f"unknown experiment {name!r}; known: {sorted(EXPERIMENTS)}"
-        raise ConfigError(msg)
-    default_n, factory = EXPERIMENTS[name]
-    n = default_n if n_cubes is None else n_cubes
-    if not isinstance(n, int) or n < 1:
-        msg = f"cubes={n_cubes!r}: expected an integer >= 1"
-        raise ConfigError(msg)
-    table = factory()
-    for text in dists or []:
-        key, dist = parse_dist(text)
-        if "_" in key and int(key.split("_")[1]) > n:
-            msg = f"distribution {text!r}: cube {key.split('_')[1]} > cubes={n}"
-            raise ConfigError(msg)
-        table[key] = dist
-    return Experiment(name, n, table)

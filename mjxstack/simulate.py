@@ -18,17 +18,7 @@ import pandas as pd
 from mjxstack.config import PhysicsConfig
 from mjxstack.errors import ConfigError
 from mjxstack.stage import StageRunner
-from mjxstack.tower import (
-    FELL,
-    NONFINITE,
-    SETTLED,
-    STATUS_NAMES,
-    TIMEOUT,
-    cube_poses,
-    release_pose,
-    standing,
-    tilt_deg,
-)
+from mjxstack.tower import Status, cube_poses, release_pose, standing, tilt_deg
 
 BACKENDS = ("mjx", "native")
 
@@ -46,10 +36,6 @@ def runner(backend: str, n_upper: int, physics: PhysicsConfig, batch: int) -> St
         return NativeStageRunner(n_upper, physics, batch)
     msg = f"unknown backend {backend!r}; known: {list(BACKENDS)}"
     raise ConfigError(msg)
-
-
-def param_columns(n_cubes: int) -> list[str]:
-    return [f"{k}_{i}" for i in range(1, n_cubes + 1) for k in ("xOff", "yOff", "dropOff")]
 
 
 def simulate(
@@ -108,18 +94,19 @@ def simulate(
             v0 = np.concatenate([qvel[alive], np.zeros((len(alive), 6))], 1)
             run = runner(backend, i, physics, batch)
             res = run.run(q0, v0, progress=(lambda k: progress(k, 0)) if progress else None)
-            ok = standing(res.qpos, i, physics) & (res.status != FELL) & (res.status != NONFINITE)
+            ok = (standing(res.qpos, i, physics) & (res.status != Status.FELL)
+                  & (res.status != Status.NONFINITE))
             on_top[alive, i - 1] = ok
-            unknown[alive, i - 1] = res.status == NONFINITE
+            unknown[alive, i - 1] = res.status == Status.NONFINITE
             pose[alive] = cube_poses(res.qpos, i, physics)[:, i]
-            status[alive] = [STATUS_NAMES[int(s)] for s in res.status]
-            settled = res.status == SETTLED
+            status[alive] = [Status(int(s)).label for s in res.status]
+            settled = res.status == Status.SETTLED
             settle_t[alive] = np.where(settled, (res.steps - window) * dt, np.nan)
             stage_t[alive] = res.steps * dt
             new_q, new_v = np.zeros((n, res.qpos.shape[1])), np.zeros((n, res.qvel.shape[1]))
             new_q[alive], new_v[alive] = res.qpos, res.qvel
             qpos, qvel = new_q, new_v
-            diag[f"_timeout_{i}"] = np.isin(np.arange(n), alive[res.status == TIMEOUT])
+            diag[f"_timeout_{i}"] = np.isin(np.arange(n), alive[res.status == Status.TIMEOUT])
             alive = alive[ok]
         else:
             qpos = np.zeros((n, qpos.shape[1] + 7))
@@ -142,7 +129,8 @@ def simulate(
                      "stageTime"):
             cols[f"{name}_{i}"] = diag[f"{name}_{i}"]
         cols[f"unsettled_{i}"] = diag[f"_timeout_{i}"]
-        cols[f"nonfinite_{i}"] = np.asarray(diag[f"status_{i}"] == "nonfinite", dtype=bool)
+        cols[f"nonfinite_{i}"] = np.asarray(diag[f"status_{i}"] == Status.NONFINITE.label,
+                                            dtype=bool)
     frame = pd.DataFrame(cols)
     for i in range(1, n_cubes + 1):
         frame[f"status_{i}"] = frame[f"status_{i}"].astype("string")

@@ -11,28 +11,60 @@ the functions take the array module ``xp`` so the MJX and the native backend sha
 from __future__ import annotations
 
 import math
-from typing import Any
+from enum import IntEnum
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from mjxstack.config import PhysicsConfig
 
-RUNNING, SETTLED, FELL, NONFINITE, TIMEOUT, IDLE = 0, 1, 2, 3, 4, 5
-STATUS_NAMES = {RUNNING: "running", SETTLED: "settled", FELL: "fell", NONFINITE: "nonfinite",
-                TIMEOUT: "timeout", IDLE: "idle"}
+
+class Status(IntEnum):
+    """The status of a lane; an int8 code inside jit, its :attr:`label` in data sets."""
+
+    RUNNING = 0
+    SETTLED = 1
+    FELL = 2
+    NONFINITE = 3
+    TIMEOUT = 4
+    IDLE = 5  # a lane holding no tower
+
+    @property
+    def label(self) -> str:
+        """The name written in a data set's ``status_i`` column (``"settled"``, ...)."""
+        return self.name.lower()
 
 
-def n_bodies(n_upper: int, physics: PhysicsConfig) -> int:
+class Limits(NamedTuple):
+    """The numbers of the status test, passed as values (inside jit: traced, so changing the
+    physics does not recompile).
+
+    ``half`` (m): half a cube; ``settle_lin`` (m/s), ``settle_ang`` (rad/s): at-rest speeds;
+    ``window_steps``: at-rest steps that settle a stage; ``max_steps``: steps at the time limit.
+    """
+
+    half: Any
+    settle_lin: Any
+    settle_ang: Any
+    window_steps: Any
+    max_steps: Any
+
+    @classmethod
+    def of(cls, physics: PhysicsConfig) -> Limits:
+        return cls(physics.half, physics.settle_lin, physics.settle_ang, physics.window_steps,
+                   physics.max_steps)
+
+
+def n_bodies(n_upper: int, free_base: bool) -> int:
     """Free bodies in the scene with ``n_upper`` upper cubes."""
-    return n_upper + (1 if physics.free_base else 0)
+    return n_upper + (1 if free_base else 0)
 
 
-def centre_z(xp: Any, qpos: Any, j: int, physics: PhysicsConfig) -> Any:
+def centre_z(xp: Any, qpos: Any, j: int, free_base: bool, half: Any) -> Any:
     """World z of cube ``j``'s centre (``j = 0`` is ``CubeDown``); ``qpos`` is (..., nq)."""
-    off = 1 if physics.free_base else 0
-    if j == 0 and not physics.free_base:
-        return xp.full(qpos.shape[:-1], physics.half, dtype=qpos.dtype)
-    b = j - 1 + off
+    if j == 0 and not free_base:
+        return xp.zeros(qpos.shape[:-1], dtype=qpos.dtype) + half
+    b = j - 1 + (1 if free_base else 0)
     return qpos[..., 7 * b + 2]
 
 
@@ -44,7 +76,8 @@ def step_status(
     steps: Any,
     status: Any,
     n_upper: int,
-    physics: PhysicsConfig,
+    free_base: bool,
+    limits: Limits,
 ) -> tuple[Any, Any, Any]:
     """Advance the lane bookkeeping by one step taken from a ``RUNNING`` state.
 
@@ -53,27 +86,31 @@ def step_status(
         counter: (...) consecutive at-rest steps before this one.
         steps: (...) steps taken before this one.
         status: (...) status before this step; only ``RUNNING`` lanes change.
+        n_upper, free_base: the scene (static: they fix the shapes).
+        limits: the thresholds (:class:`Limits`; numbers or traced scalars).
 
     Returns:
         ``(counter, steps, status)`` after the step.
     """
-    running = status == RUNNING
-    nb = n_bodies(n_upper, physics)
+    running = status == Status.RUNNING
+    nb = n_bodies(n_upper, free_base)
     v = qvel.reshape(qvel.shape[:-1] + (nb, 6))
     lin = xp.sqrt(xp.sum(v[..., :3] ** 2, axis=-1))
     ang = xp.sqrt(xp.sum(v[..., 3:] ** 2, axis=-1))
-    at_rest = xp.all((lin < physics.settle_lin) & (ang < physics.settle_ang), axis=-1)
+    at_rest = xp.all((lin < limits.settle_lin) & (ang < limits.settle_ang), axis=-1)
     finite = xp.all(xp.isfinite(qpos), axis=-1) & xp.all(xp.isfinite(qvel), axis=-1)
     fell = xp.zeros(qpos.shape[:-1], dtype=bool)
     for j in range(1, n_upper + 1):
-        fell = fell | (centre_z(xp, qpos, j, physics) < centre_z(xp, qpos, j - 1, physics))
+        fell = fell | (centre_z(xp, qpos, j, free_base, limits.half)
+                       < centre_z(xp, qpos, j - 1, free_base, limits.half))
     new_counter = xp.where(at_rest, counter + 1, 0)
     new_steps = steps + 1
     new_status = xp.where(
-        ~finite, NONFINITE,
-        xp.where(fell, FELL,
-                 xp.where(new_counter >= physics.window_steps, SETTLED,
-                          xp.where(new_steps >= physics.max_steps, TIMEOUT, RUNNING))))
+        ~finite, Status.NONFINITE,
+        xp.where(fell, Status.FELL,
+                 xp.where(new_counter >= limits.window_steps, Status.SETTLED,
+                          xp.where(new_steps >= limits.max_steps, Status.TIMEOUT,
+                                   Status.RUNNING))))
     return (
         xp.where(running, new_counter, counter),
         xp.where(running, new_steps, steps),

@@ -30,7 +30,6 @@ __all__ = [
     "LearnReport",
     "LookupTable",
     "ModelError",
-    "SampledProbability",
     "SearchError",
     "StateSpace",
     "TableAnswers",
@@ -64,7 +63,6 @@ _WHERE = {
     "LearnReport": "search.model",
     "LookupTable": "search.table",
     "ModelError": "search.errors",
-    "SampledProbability": "search.inference",
     "SearchError": "search.errors",
     "StateSpace": "search.space",
     "TableAnswers": "search.batch",
@@ -107,7 +105,7 @@ if TYPE_CHECKING:
     from search.errors import FingerprintError, InputError, ModelError, SearchError, TableError
     from search.explain import explain_change
     from search.goal import Goal, parse_goal
-    from search.inference import SampledProbability, sampled_probability, success_grid
+    from search.inference import sampled_probability, success_grid
     from search.model import (
         EXPERIMENTS,
         CorrectionModel,

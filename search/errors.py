@@ -14,13 +14,11 @@ __all__ = [
     "TableError",
 ]
 
-# Exceptions of the packages we build on that mean "bad input", not "bug"; matched by class
-# name so that catching them does not force importing bn or mjxstack on the fast CLI path.
-_FOREIGN_DOMAIN_ERRORS = frozenset({"BNError", "SimError"})
+from stackfix.errors import StackfixError
 
 
-class SearchError(Exception):
-    """Base class of all errors raised by :mod:`search`."""
+class SearchError(StackfixError):
+    """Base class of all errors raised by :mod:`search` (a :class:`stackfix.StackfixError`)."""
 
 
 class InputError(SearchError, ValueError):
@@ -37,10 +35,3 @@ class TableError(SearchError, ValueError):
 
 class FingerprintError(TableError):
     """A table was built for a different model (or for other search options) than the query's."""
-
-
-def is_domain_error(exc: BaseException) -> bool:
-    """Whether ``exc`` reports bad input (ours, bn's or mjxstack's) rather than a bug."""
-    if isinstance(exc, SearchError):
-        return True
-    return any(cls.__name__ in _FOREIGN_DOMAIN_ERRORS for cls in type(exc).__mro__)

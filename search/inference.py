@@ -17,14 +17,15 @@ Logic sampling for one state (the paper's way) goes through ``bn.logic_sampling`
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
+import bn
+from bn.dag import ancestral_nodes
 from search.errors import InputError
 from search.goal import Goal
 
-__all__ = ["SampledProbability", "sampled_probability", "success_grid"]
+__all__ = ["sampled_probability", "success_grid"]
 
 _EINSUM_AXES = 52  # numpy's limit on distinct sublist labels
 
@@ -38,16 +39,6 @@ def _level_codes(network, node: str, labels: Sequence[str]) -> list[int]:
             raise InputError(msg)
         out.append(levels.index(str(lab)))
     return out
-
-
-def _relevant(network, roots: set[str]) -> list[str]:
-    keep, stack = set(), list(roots)
-    while stack:
-        n = stack.pop()
-        if n not in keep:
-            keep.add(n)
-            stack.extend(network.parents(n))
-    return [n for n in network.nodes if n in keep]
 
 
 def check_query(network, goal: Goal, over: Sequence[str], evidence: Mapping[str, str]) -> None:
@@ -78,7 +69,7 @@ def success_grid(
     over = list(over)
     check_query(network, goal, over, evidence)
     over_set = set(over)
-    nodes = _relevant(network, {goal.variable, *over, *evidence})
+    nodes = ancestral_nodes(network, [goal.variable, *over, *evidence])
     if len(nodes) > _EINSUM_AXES:
         msg = f"{len(nodes)} relevant variables exceed einsum's {_EINSUM_AXES} axes"
         raise InputError(msg)
@@ -110,21 +101,6 @@ def success_grid(
     return np.ascontiguousarray(np.broadcast_to(p, shape), dtype=np.float64)
 
 
-@dataclass(frozen=True)
-class SampledProbability:
-    """A logic-sampling estimate: ``p`` from ``n_accepted`` of ``n_samples`` forward samples."""
-
-    p: float
-    n_accepted: int
-    n_samples: int
-
-    @property
-    def standard_error(self) -> float:
-        if self.n_accepted == 0:
-            return float("nan")
-        return float(np.sqrt(max(self.p * (1 - self.p), 0.0) / self.n_accepted))
-
-
 def sampled_probability(
     network,
     goal: Goal,
@@ -132,18 +108,15 @@ def sampled_probability(
     *,
     n: int,
     rng: np.random.Generator,
-) -> SampledProbability:
+) -> bn.LogicSamplingResult:
     """``P(goal | assignment)`` by logic sampling (``bn.logic_sampling``), as the paper did.
 
     ``assignment`` maps treatment (and evidence) variables to level labels. Raises the bn
     error when no sample matches the evidence.
     """
-    import bn
-
     if len(goal.levels) != 1:
         msg = "logic sampling supports a goal with one level"
         raise InputError(msg)
-    res = bn.logic_sampling(
+    return bn.logic_sampling(
         network, {goal.variable: goal.levels[0]}, evidence=dict(assignment), n=n, rng=rng
     )
-    return SampledProbability(float(res.p), int(res.n_accepted), int(n))

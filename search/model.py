@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from search.errors import InputError, ModelError, is_domain_error
+from search.errors import InputError, ModelError
 from search.goal import Goal
 from search.space import StateSpace
 
@@ -279,16 +279,16 @@ class CorrectionModel:
         return self.space.interval_labels(state)
 
     def sampled_p(self, state, evidence=None, *, n: int, rng: np.random.Generator):
-        """Logic-sampling estimate of ``P(goal | state, evidence)`` (``SampledProbability``)."""
+        """Logic-sampling estimate of ``P(goal | state, evidence)`` (``bn.LogicSamplingResult``)."""
+        import bn
+
         from search.inference import sampled_probability
 
         assignment = {**self.assignment(state), **self.check_evidence(evidence)}
         try:
             return sampled_probability(self.network, self.goal, assignment, n=n, rng=rng)
-        except Exception as exc:
-            if is_domain_error(exc):
-                raise InputError(str(exc)) from exc
-            raise
+        except bn.BNError as exc:
+            raise InputError(str(exc)) from exc
 
     # -------------------------------------------------------------------- I/O
     def meta_record(self) -> dict[str, Any]:
@@ -315,7 +315,7 @@ class CorrectionModel:
             discretizer=self.discretizer,
             meta=self.meta_record(),
         )
-        out.save(path)
+        bn.save(out, path)
 
 
 def load_model(path) -> CorrectionModel:
@@ -324,27 +324,32 @@ def load_model(path) -> CorrectionModel:
 
     try:
         net = bn.load(path)
-    except Exception as exc:
-        if is_domain_error(exc):
-            raise ModelError(str(exc)) from None
-        raise
+    except bn.BNError as exc:
+        raise ModelError(str(exc)) from None
+    return model_from_network(net, repr(str(path)))
+
+
+def model_from_network(net, source: str = "<model>") -> CorrectionModel:
+    """The correction model carried by a loaded ``bn.DiscreteBN`` (its ``meta['search']``)."""
     rec = (net.meta or {}).get(META_KEY)
     if not isinstance(rec, dict) or net.discretizer is None:
-        msg = f"{str(path)!r} is a bn model without search metadata (treatments, goal, discretizer); learn it with `stackfix learn`"
+        msg = (f"{source} is a bn model without search metadata (treatments, goal, "
+               "discretizer); learn it with `stackfix learn`")
         raise ModelError(msg)
     if rec.get("version") != META_VERSION:
-        msg = f"{str(path)!r}: unsupported search metadata version {rec.get('version')!r}; expected {META_VERSION}"
+        msg = (f"{source}: unsupported search metadata version {rec.get('version')!r}; "
+               f"expected {META_VERSION}")
         raise ModelError(msg)
     try:
         treatments = [str(t) for t in rec["treatments"]]
         goal = Goal.from_json(rec["goal"])
     except (KeyError, TypeError, InputError) as exc:
-        msg = f"{str(path)!r}: malformed search metadata ({exc})"
+        msg = f"{source}: malformed search metadata ({exc})"
         raise ModelError(msg) from None
     meta = {k: v for k, v in net.meta.items() if k != META_KEY}
     model = CorrectionModel(net, net.discretizer, treatments, goal, meta)
     if rec.get("fingerprint") != model.fingerprint:
-        msg = f"{str(path)!r}: content does not match its fingerprint (the file was modified)"
+        msg = f"{source}: content does not match its fingerprint (the file was modified)"
         raise ModelError(msg)
     return model
 
@@ -419,11 +424,9 @@ def learn(
         dag = bn.cextend(pc.cpdag)
         step("fitting CPTs")
         net = bn.fit(dag, data, iss=iss)
-    except Exception as exc:
-        if is_domain_error(exc):
-            msg = f"learning failed: {exc}"
-            raise ModelError(msg) from None
-        raise
+    except bn.BNError as exc:
+        msg = f"learning failed: {exc}"
+        raise ModelError(msg) from None
     into = [(u, v) for u, v in dag.edges if v in treatments]
     if into:
         msg = f"the learned DAG has arcs into treatments {into} despite the blacklist"

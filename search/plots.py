@@ -8,10 +8,10 @@ marginalised. matplotlib (Agg backend) is imported only here, and only when a fi
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 from search.goal import Goal
 from search.inference import success_grid
+from stackfix.files import atomic_write
 
 __all__ = ["plot_model"]
 
@@ -82,10 +82,9 @@ def plot_model(model, path: str | os.PathLike) -> None:
                     a.text(i, j, f"{grid[i, j, k]:.2f}", ha="center", va="center", fontsize=6)
         fig.colorbar(im, ax=axes[0, 1:].tolist(), shrink=0.8, label=f"P({goal})")
         fig.suptitle(f"DAG and P({goal} | {x}, {y}, {z})", fontsize=11)
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
+    finally:
+        plt.close(fig)
 
 

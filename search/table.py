@@ -18,7 +18,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 from array import array
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
@@ -26,34 +25,16 @@ from pathlib import Path
 from search.correction import Correction, make_correction
 from search.errors import FingerprintError, InputError, TableError
 from search.goal import Goal
-from search.jsonfile import read_json
 from search.options import DEFAULT_EPSILON, TieBreak, check_epsilon
 from search.space import StateSpace
+from stackfix.files import atomic_write_text, read_json
 
-__all__ = ["FORMAT", "SCHEMA_VERSION", "LookupTable", "atomic_write_text", "build_table"]
+__all__ = ["FORMAT", "SCHEMA_VERSION", "LookupTable", "build_table"]
 
 FORMAT = "stackfix.table"
 SCHEMA_VERSION = 1
 # name -> (array typecode, numpy dtype): numpy is not needed to read a table.
 _ARRAYS = {"p": ("d", "<f8"), "solution": ("i", "<i4"), "distance": ("h", "<i2"), "reached": ("B", "|u1")}
-
-
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` through a temporary file in the same folder, then ``os.replace``."""
-    p = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent if str(p.parent) else ".")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes owner-only files
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _encode(values, typecode: str) -> dict:

@@ -1,4 +1,5 @@
-"""Test helpers: the bnlearn reference files and an independent CPDAG construction."""
+"""Test helpers: the bnlearn reference files (``tests/bn/data``) and an independent CPDAG
+construction. A reference file that is missing fails the test that needs it."""
 
 from __future__ import annotations
 
@@ -11,16 +12,14 @@ import pytest
 
 import bn
 
-REF = Path(__file__).resolve().parents[2].parent / "shared" / "reference" / "bnlearn"
+REF = Path(__file__).resolve().parent / "data"
 DATASETS = ("learning.test", "asia", "alarm")
 
 
 def ref_path(name: str) -> Path:
     path = REF / name
     if not path.exists():
-        pytest.skip(
-            f"bnlearn reference file {path} is absent (expected ../shared/reference/bnlearn)"
-        )
+        pytest.fail(f"bnlearn reference file {path} is missing (see tests/bn/data/README.md)")
     return path
 
 

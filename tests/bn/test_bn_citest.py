@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from bnref import ref_data, ref_json
+from tests.bn.bnref import ref_data, ref_json
 from scipy.stats import chi2, chi2_contingency
 
 import bn

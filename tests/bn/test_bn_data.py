@@ -3,7 +3,7 @@ import gzip
 import numpy as np
 import pandas as pd
 import pytest
-from bnref import ref_data, ref_json, ref_path
+from tests.bn.bnref import ref_data, ref_json, ref_path
 
 import bn
 

@@ -1,7 +1,7 @@
 import networkx as nx
 import numpy as np
 import pytest
-from bnref import ref_data, ref_json
+from tests.bn.bnref import ref_data, ref_json
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

@@ -3,7 +3,7 @@ import zlib
 
 import numpy as np
 import pytest
-from bnref import random_network, ref_dag, ref_data
+from tests.bn.bnref import random_network, ref_dag, ref_data
 
 import bn
 

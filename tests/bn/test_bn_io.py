@@ -2,7 +2,7 @@ import json
 
 import numpy as np
 import pytest
-from bnref import random_network, ref_dag, ref_data
+from tests.bn.bnref import random_network, ref_dag, ref_data, ref_json, ref_path
 
 import bn
 
@@ -31,7 +31,7 @@ def test_save_load_lossless_with_discretizer_and_meta(tmp_path, alarm):
         meta={"experiment": "e2", "seed": 7, "nested": {"a": [1, 2]}},
     )
     path = tmp_path / "m.json"
-    model.save(path)
+    bn.save(model, path)
     back = bn.load(path)
     _same(model, back)
     assert back.iss == 10.0
@@ -44,7 +44,7 @@ def test_save_load_lossless_with_discretizer_and_meta(tmp_path, alarm):
 def test_save_overwrites_atomically(tmp_path, alarm):
     path = tmp_path / "m.json"
     path.write_text("old")
-    alarm.save(path)
+    bn.save(alarm, path)
     _same(bn.load(path), alarm)
 
 
@@ -136,25 +136,16 @@ def test_bif_rejects_unwritable_labels(tmp_path):
     assert not list(tmp_path.iterdir())
 
 
-def test_pgmpy_reads_our_bif_and_we_read_pgmpy(tmp_path):
-    pgmpy_bif = pytest.importorskip("pgmpy.readwrite")
-    alarm = bn.fit(ref_dag("asia"), ref_data("asia"))  # small: pgmpy's parser is slow
-    path = tmp_path / "asia.bif"
-    bn.write_bif(alarm, path)
-    theirs = pgmpy_bif.BIFReader(str(path)).get_model()
-    cpd = theirs.get_cpds("D")
-    ours = alarm.cpt("D")
-    # pgmpy: variable first, then evidence in its listed order
-    arr = cpd.values
-    perm = [1 + list(cpd.variables[1:]).index(p) for p in alarm.parents("D")] + [0]
-    np.testing.assert_allclose(np.transpose(arr, perm), ours, rtol=1e-12)
-    out = tmp_path / "pgmpy.bif"
-    writer = pgmpy_bif.BIFWriter(theirs)
-    (writer.write if hasattr(writer, "write") else writer.write_bif)(str(out))
-    _same_values = bn.read_bif(out)
-    for n in alarm.nodes:
-        a, b = alarm.cpt(n), _same_values.cpt(n)
-        perm = [list(_same_values.parents(n)).index(p) for p in alarm.parents(n)] + [
-            len(alarm.parents(n))
-        ]
-        np.testing.assert_allclose(np.transpose(b, perm), a, rtol=1e-9)
+def test_we_read_a_bif_written_by_pgmpy():
+    # Golden file written by pgmpy 1.1.2 from bnlearn's asia CPTs (tests/bn/data/README.md).
+    theirs = bn.read_bif(ref_path("asia.pgmpy.bif"))
+    ref = ref_json("asia.fit-bayes-iss1.json")
+    assert set(theirs.nodes) == set(ref["cpts"])
+    for node, c in ref["cpts"].items():
+        assert set(theirs.parents(node)) == set(c["parents"])
+        assert list(theirs.levels(node)) == c["states"]
+        arr = np.array(c["prob"]).reshape(c["dim"], order="F")
+        perm = [1 + c["parents"].index(p) for p in theirs.parents(node)] + [0]
+        np.testing.assert_allclose(theirs.cpt(node), np.transpose(arr, perm), rtol=1e-15)
+    # pgmpy lists D's parents as (E, B): the order of the file is kept, not sorted.
+    assert theirs.parents("D") == ("E", "B")

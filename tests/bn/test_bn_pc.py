@@ -1,6 +1,6 @@
 import networkx as nx
 import pytest
-from bnref import DATASETS, ref_dag, ref_data, ref_json, true_cpdag
+from tests.bn.bnref import DATASETS, ref_dag, ref_data, ref_json, true_cpdag
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

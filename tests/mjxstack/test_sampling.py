@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from mjxstack.errors import ConfigError
-from mjxstack.sampling import TruncNormal, Uniform, experiment, parse_dist
+from mjxstack.experiments import experiment
+from mjxstack.sampling import TruncNormal, Uniform, parse_dist
 
 
 def test_a_sample_depends_only_on_seed_and_index():

@@ -13,9 +13,9 @@ import pytest
 
 from mjxstack import mjx_backend
 from mjxstack.config import PhysicsConfig
-from mjxstack.sampling import experiment
+from mjxstack.experiments import experiment
 from mjxstack.simulate import simulate
-from mjxstack.tower import NONFINITE
+from mjxstack.tower import Status
 
 P = PhysicsConfig()
 BATCH = 64
@@ -55,10 +55,38 @@ def test_results_do_not_depend_on_the_batch_size(e1_params, e1_mjx):
     pd.testing.assert_frame_equal(small, e1_mjx)
 
 
-def test_a_second_batch_of_the_same_shape_does_not_recompile(e1_params, e1_mjx):
-    before = mjx_backend.TRACE_COUNT["chunk"]
-    simulate(e1_params[::-1].copy(), P, backend="mjx", batch=BATCH)
-    assert mjx_backend.TRACE_COUNT["chunk"] == before
+def test_other_physics_numbers_do_not_retrace(monkeypatch, e1_params, e1_mjx):
+    # Count traces where they happen: the chunk calls mjx.step once per trace of its scan body.
+    import jax
+
+    real_step = mjx_backend.mjx.step
+    traces = []
+
+    def counting_step(m, d):
+        traces.append(1)
+        return real_step(m, d)
+
+    monkeypatch.setattr(mjx_backend.mjx, "step", counting_step)
+    jax.clear_caches()  # the first call below must trace, or the test proves nothing
+    first = simulate(e1_params[::-1].copy(), P, backend="mjx", batch=BATCH)
+    assert len(traces) >= 1
+    pd.testing.assert_frame_equal(first.iloc[::-1].reset_index(drop=True), e1_mjx)
+    n = len(traces)
+    other = P.replace(friction=0.9, timestep=0.004, settle_lin=4e-3, time_limit=2.0)
+    changed = simulate(e1_params, other, backend="mjx", batch=BATCH)
+    assert len(traces) == n, "friction, timestep and thresholds must be traced values"
+    # ... and they are used: another friction and timestep give other settled poses.
+    assert not np.allclose(changed["x_1"].to_numpy(), e1_mjx["x_1"].to_numpy(), equal_nan=True)
+
+
+def test_an_exception_mid_run_leaves_the_next_run_correct(e1_params, e1_mjx):
+    def fail_on_first_decision(done, added):
+        if done:
+            raise RuntimeError("progress callback failed")
+
+    with pytest.raises(RuntimeError, match="progress callback failed"):
+        simulate(e1_params, P, backend="mjx", batch=BATCH, progress=fail_on_first_decision)
+    pd.testing.assert_frame_equal(simulate(e1_params, P, backend="mjx", batch=BATCH), e1_mjx)
 
 
 def test_mjx_agrees_with_native_mujoco(e1_params, e1_mjx, towers):
@@ -111,7 +139,7 @@ class _NanRunner:
 
         n = len(qpos0)
         return StageResult(qpos=np.full_like(qpos0, np.nan), qvel=np.full_like(qvel0, np.nan),
-                           status=np.full(n, NONFINITE, np.int8), steps=np.ones(n, np.int32),
+                           status=np.full(n, Status.NONFINITE, np.int8), steps=np.ones(n, np.int32),
                            rest_steps=np.zeros(n, np.int32))
 
 

@@ -5,17 +5,7 @@ import pytest
 
 from mjxstack.config import PhysicsConfig
 from mjxstack.errors import ConfigError
-from mjxstack.tower import (
-    FELL,
-    NONFINITE,
-    RUNNING,
-    SETTLED,
-    TIMEOUT,
-    release_pose,
-    standing,
-    step_status,
-    tilt_deg,
-)
+from mjxstack.tower import Limits, Status, release_pose, standing, step_status, tilt_deg
 
 P = PhysicsConfig()
 H = P.cube_size
@@ -53,9 +43,10 @@ def test_release_pose_is_relative_to_the_settled_cube_below():
     np.testing.assert_allclose(got, [0.013, 0.018, 1.5 * H - 1e-4 + H + 0.03, 1, 0, 0, 0])
 
 
-def _status(qpos, qvel, counter=0, steps=0, status=RUNNING, physics=P):
+def _status(qpos, qvel, counter=0, steps=0, status=Status.RUNNING, physics=P):
     c, s, st = step_status(np, np.atleast_2d(qpos), np.atleast_2d(qvel), np.array([counter]),
-                           np.array([steps]), np.array([status], np.int8), 1, physics)
+                           np.array([steps]), np.array([status], np.int8), 1, physics.free_base,
+                           Limits.of(physics))
     return int(c[0]), int(s[0]), int(st[0])
 
 
@@ -63,17 +54,17 @@ def test_step_status_transitions():
     rest = pose(0.0, 0.0, 1.5 * H)
     still = np.zeros(6)
     moving = np.array([0.0, 0.0, -0.5, 0, 0, 0])
-    assert _status(rest, moving) == (0, 1, RUNNING)
-    assert _status(rest, still, counter=P.window_steps - 2) == (P.window_steps - 1, 1, RUNNING)
-    assert _status(rest, still, counter=P.window_steps - 1)[2] == SETTLED
-    assert _status(pose(0.05, 0, 0.02), moving)[2] == FELL
-    assert _status(np.full(7, np.nan), still)[2] == NONFINITE
-    assert _status(rest, moving, steps=P.max_steps - 1)[2] == TIMEOUT
+    assert _status(rest, moving) == (0, 1, Status.RUNNING)
+    assert _status(rest, still, counter=P.window_steps - 2) == (P.window_steps - 1, 1, Status.RUNNING)
+    assert _status(rest, still, counter=P.window_steps - 1)[2] == Status.SETTLED
+    assert _status(pose(0.05, 0, 0.02), moving)[2] == Status.FELL
+    assert _status(np.full(7, np.nan), still)[2] == Status.NONFINITE
+    assert _status(rest, moving, steps=P.max_steps - 1)[2] == Status.TIMEOUT
     # A tiny residual spin below the angular threshold still counts as at rest.
     spin = np.array([0, 0, 0, 0, 0, 0.5 * P.settle_ang])
     assert _status(rest, spin)[0] == 1
     # Decided lanes never change again.
-    assert _status(rest, moving, counter=3, steps=7, status=FELL) == (3, 7, FELL)
+    assert _status(rest, moving, counter=3, steps=7, status=Status.FELL) == (3, 7, Status.FELL)
 
 
 def test_tilt_of_identity_is_zero():
@@ -86,3 +77,8 @@ def test_tilt_of_identity_is_zero():
 def test_physics_config_rejects_bad_values(change):
     with pytest.raises(ConfigError, match=next(iter(change))):
         PhysicsConfig(**change)
+
+
+def test_status_labels_are_the_data_set_names():
+    assert [s.label for s in Status] == ["running", "settled", "fell", "nonfinite", "timeout",
+                                         "idle"]

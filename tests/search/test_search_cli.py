@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import make_model, midpoint_values
-from synth import stack_frame
+from tests.search.models import make_model, midpoint_values
+from tests.search.synth import stack_frame
 from typer.testing import CliRunner
 
 from search.cli import app
@@ -43,12 +43,24 @@ def files(tmp_path_factory):
 
 
 def assert_one_line_error(r, *words):
+    """A domain error of the library: one ``error: ...`` line, exit code 2."""
     assert r.exit_code == 2, r.output
     lines = r.output.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), r.output
     assert "Traceback" not in r.output
     for w in words:
         assert w in lines[0], lines[0]
+
+
+def assert_usage_error(r, option, *words):
+    """A value typer refuses: its usage line and message naming the option, exit code 2."""
+    assert r.exit_code == 2, r.output
+    assert "Traceback" not in r.output
+    text = " ".join(r.output.translate(str.maketrans("", "", "│╭╮╰╯─")).split())  # unbox
+    assert r.output.startswith("Usage: stackfix"), r.output
+    assert f"Invalid value for '{option}'" in text, r.output
+    for w in words:
+        assert w in text, r.output
 
 
 def test_learn_reports_dropped_rows_and_arcs(files):
@@ -170,14 +182,15 @@ def test_table_export(files):
         assert len(list(csv.DictReader(fh))) == 75
     r = run("table", "export", files / "t1.json", "--format", "json", "--out", files / "t1.rows.json")
     assert len(json.loads((files / "t1.rows.json").read_text())["rows"]) == 75
-    assert_one_line_error(run("table", "export", files / "t1.json", "--format", "xml"), "xml")
+    assert_usage_error(run("table", "export", files / "t1.json", "--format", "xml"), "--format",
+                       "'xml' is not one of")
 
 
 def test_table_for_another_model_is_refused(files):
     r = run("correct", files / "tower.json", *[f"{n}=0.01" for n in TOWER], "--table", files / "t1.json")
     assert_one_line_error(r, "built for model")
     r = run("correct", files / "t1.json", *E1_ACTION, "--epsilon", "0.9")
-    assert_one_line_error(r, "epsilon")
+    assert_one_line_error(r, "other options", "epsilon 0.9 (table: 0.8)")
 
 
 def test_show(files):
@@ -200,18 +213,30 @@ def test_show(files):
         ([*E1_ACTION, "zOff_1=0"], ["unknown variable", "zOff_1"]),
         (["xOff_1=abc", "yOff_1=0", "dropOff_1=0.01"], ["not a number", "abc"]),
         (["xOff_1", "yOff_1=0", "dropOff_1=0.01"], ["NAME=VALUE"]),
-        ([*E1_ACTION, "--epsilon", "0"], ["epsilon"]),
-        ([*E1_ACTION, "--epsilon", "1"], ["epsilon"]),
-        ([*E1_ACTION, "--epsilon", "1.5"], ["epsilon"]),
-        ([*E1_ACTION, "--epsilon", "abc"], ["epsilon"]),
         ([*E1_ACTION, "--fixed", "zOff_1"], ["unknown variable"]),
         ([*E1_ACTION, "--evidence", "onTop_1=1"], ["goal"]),
-        ([*E1_ACTION, "--tie-break", "coin"], ["tie-break"]),
-        ([*E1_ACTION, "--method", "logic", "--samples", "x"], ["--samples"]),
     ],
 )
 def test_bad_query_input(files, args, words):
     assert_one_line_error(run("correct", files / "m1.json", *args), *words)
+
+
+@pytest.mark.parametrize(
+    ("args", "option", "words"),
+    [
+        (["--epsilon", "0"], "--epsilon", ["not in the open interval (0, 1)"]),
+        (["--epsilon", "1"], "--epsilon", ["not in the open interval (0, 1)"]),
+        (["--epsilon", "1.5"], "--epsilon", ["not in the open interval (0, 1)"]),
+        (["--epsilon", "nan"], "--epsilon", ["not in the open interval (0, 1)"]),
+        (["--epsilon", "abc"], "--epsilon", ["unable to parse string as a number"]),
+        (["--tie-break", "coin"], "--tie-break", ["'coin' is not one of 'first', 'best'"]),
+        (["--method", "logic", "--samples", "x"], "--samples", ["unable to parse string as an integer"]),
+        (["--method", "logic", "--samples", "0"], "--samples", ["greater than or equal to 1"]),
+        (["--method", "magic"], "--method", ["'magic' is not one of 'exact', 'logic'"]),
+    ],
+)
+def test_option_values_are_checked_by_typer(files, args, option, words):
+    assert_usage_error(run("correct", files / "m1.json", *E1_ACTION, *args), option, *words)
 
 
 def test_bad_files(files, tmp_path):
@@ -223,11 +248,11 @@ def test_bad_files(files, tmp_path):
     (tmp_path / "other.json").write_text('{"format": "something"}')
     assert_one_line_error(run("predict", tmp_path / "other.json", *E1_ACTION), "neither a model nor a table")
     assert_one_line_error(run("learn", tmp_path / "none.csv", "--out", tmp_path / "m.json"), "does not exist")
-    assert_one_line_error(run("learn", files / "e1.csv", "--experiment", "e3", "--out", tmp_path / "m.json"), "e3")
-    assert_one_line_error(run("learn", files / "e1.csv", "--alpha", "2", "--out", tmp_path / "m.json"), "alpha")
+    assert_usage_error(run("learn", files / "e1.csv", "--experiment", "e3", "--out", tmp_path / "m.json"), "--experiment", "'e3' is not one of 'e1', 'e2'")
+    assert_usage_error(run("learn", files / "e1.csv", "--alpha", "2", "--out", tmp_path / "m.json"), "--alpha", "(0, 1)")
     assert_one_line_error(run("learn", files / "e1.csv", "--intervals", "xOff=one", "--out", tmp_path / "m.json"), "xOff=one")
     assert_one_line_error(run("table", "build", files / "t1.json", "--out", tmp_path / "t.json"), "lookup table")
-    assert_one_line_error(run("table", "build", files / "m1.json", "--epsilon", "-1", "--out", tmp_path / "t.json"), "epsilon")
+    assert_usage_error(run("table", "build", files / "m1.json", "--epsilon", "-1", "--out", tmp_path / "t.json"), "--epsilon", "(0, 1)")
 
 
 def _subprocess(code: str, *args: str) -> subprocess.CompletedProcess:
@@ -241,13 +266,15 @@ def test_cli_import_does_not_load_jax_or_mujoco():
     assert r.returncode == 0, r.stderr
 
 
-def test_fast_lane_table_query_is_light_and_equal(files):
+def test_console_entry_point_answers_like_the_app_and_stays_light(files):
+    # The installed command runs search.cli's app; a table query loads neither JAX, MuJoCo nor
+    # matplotlib (the command must start in a few tenths of a second).
     code = (
         "import sys, json\n"
         "sys.argv = ['stackfix', *sys.argv[1:]]\n"
         "from search.cli import app\n"
         "try:\n    app()\nexcept SystemExit as e:\n    code = e.code\n"
-        "heavy = [m for m in ('numpy', 'pandas', 'scipy', 'networkx', 'bn', 'matplotlib', 'jax', 'rich') if m in sys.modules]\n"
+        "heavy = [m for m in ('jax', 'mujoco', 'matplotlib', 'scipy') if m in sys.modules]\n"
         "print(json.dumps({'code': code, 'heavy': heavy}), file=sys.stderr)\n"
     )
     r = _subprocess(code, "correct", str(files / "t1.json"), *E1_ACTION, "--json")

@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from synth import stack_frame
+from tests.search.synth import stack_frame
 
 from search.errors import InputError, ModelError
 from search.model import blacklist, default_intervals, learn, load_model, parse_intervals

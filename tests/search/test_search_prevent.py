@@ -6,7 +6,7 @@ import itertools
 
 import numpy as np
 import pytest
-from conftest import midpoint_values
+from tests.search.models import midpoint_values
 
 from search.errors import InputError
 from search.explain import change_sentence

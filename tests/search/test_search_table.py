@@ -8,7 +8,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import make_model, midpoint_values
+from tests.search.models import make_model, midpoint_values
 
 from search.errors import FingerprintError, TableError
 from search.prevent import prevent

@@ -1,0 +1,117 @@
+"""The experiments of the paper, in one registry: what is sampled, and how it is discretized.
+
+An :class:`Experiment` names a tower height, one sampling distribution per parameter and cube
+(DESIGN.md, "Sampling distributions") and the paper's interval count per treatment variable
+(its Tables 1 and 5), so that simulation (``mjxstack.rollout``) and learning
+(``stackfix learn``) read the same definition:
+
+* ``e1``: one cube; ``xOff, yOff ~ U[-0.03, 0.03]``, ``dropOff ~ U[0.005, 0.1]`` (m); 5 x/y
+  intervals, 3 for ``dropOff``.
+* ``e2``: three cubes; ``xOff, yOff ~ N(0, 0.02)`` truncated to [-0.03, 0.03],
+  ``dropOff ~ N(0.01, 0.03)`` truncated to [0.005, 0.1]; 5 x/y intervals for cubes 1-2,
+  3 from cube 3 on, 3 for every ``dropOff``.
+
+Another tower height (``--cubes``) keeps the experiment's distributions and interval rule.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mjxstack.errors import ConfigError
+from mjxstack.sampling import KINDS, Distribution, TruncNormal, Uniform, parse_dist, uniform01
+
+__all__ = ["EXPERIMENTS", "Experiment", "experiment"]
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A tower height, a distribution per parameter (and cube), an interval count per variable.
+
+    ``dists`` maps a kind (``"xOff"``) or one cube's variable (``"xOff_2"``, which wins) to its
+    distribution; ``intervals`` maps every treatment variable to its number of intervals.
+    """
+
+    name: str
+    n_cubes: int
+    dists: dict[str, Distribution] = field(hash=False)
+    intervals: dict[str, int] = field(hash=False, default_factory=dict)
+
+    @property
+    def treatments(self) -> tuple[str, ...]:
+        """``xOff_1, yOff_1, dropOff_1, xOff_2, ...``: the variables the robot sets."""
+        return tuple(f"{k}_{i}" for i in range(1, self.n_cubes + 1) for k in KINDS)
+
+    @property
+    def outcomes(self) -> tuple[str, ...]:
+        """``onTop_1 .. onTop_N``."""
+        return tuple(f"onTop_{i}" for i in range(1, self.n_cubes + 1))
+
+    def dist(self, kind: str, cube: int) -> Distribution:
+        return self.dists.get(f"{kind}_{cube}", self.dists[kind])
+
+    def describe(self) -> dict[str, str]:
+        return {f"{k}_{i}": self.dist(k, i).describe()
+                for i in range(1, self.n_cubes + 1) for k in KINDS}
+
+    def sample(self, seed: int, start: int, stop: int) -> np.ndarray:
+        """(stop - start, n_cubes, 3) parameters of samples ``start..stop-1`` (m)."""
+        index = np.arange(start, stop, dtype=np.uint64)
+        out = np.empty((stop - start, self.n_cubes, 3))
+        for i in range(1, self.n_cubes + 1):
+            for k, kind in enumerate(KINDS):
+                out[:, i - 1, k] = self.dist(kind, i).ppf(uniform01(seed, index, 3 * (i - 1) + k))
+        return out
+
+
+def _e1() -> dict[str, Distribution]:
+    return {"xOff": Uniform(-0.03, 0.03), "yOff": Uniform(-0.03, 0.03),
+            "dropOff": Uniform(0.005, 0.1)}
+
+
+def _e2() -> dict[str, Distribution]:
+    return {"xOff": TruncNormal(0.0, 0.02, -0.03, 0.03),
+            "yOff": TruncNormal(0.0, 0.02, -0.03, 0.03),
+            "dropOff": TruncNormal(0.01, 0.03, 0.005, 0.1)}
+
+
+def _e1_intervals(cube: int, kind: str) -> int:
+    return 3 if kind == "dropOff" else 5
+
+
+def _e2_intervals(cube: int, kind: str) -> int:
+    if kind == "dropOff":
+        return 3
+    return 5 if cube <= 2 else 3  # the third cube's x/y: 3 intervals (paper Table 5)
+
+
+#: name -> (default number of cubes, distributions, interval count of (cube, kind))
+EXPERIMENTS: dict[str, tuple[int, Callable[[], dict[str, Distribution]],
+                             Callable[[int, str], int]]] = {
+    "e1": (1, _e1, _e1_intervals),
+    "e2": (3, _e2, _e2_intervals),
+}
+
+
+def experiment(name: str, n_cubes: int | None = None, dists: list[str] | None = None) -> Experiment:
+    """The named experiment, optionally with another tower height and user distributions."""
+    if name not in EXPERIMENTS:
+        msg = f"unknown experiment {name!r}; known: {sorted(EXPERIMENTS)}"
+        raise ConfigError(msg)
+    default_n, factory, counts = EXPERIMENTS[name]
+    n = default_n if n_cubes is None else n_cubes
+    if not isinstance(n, int) or n < 1:
+        msg = f"cubes={n_cubes!r}: expected an integer >= 1"
+        raise ConfigError(msg)
+    table = factory()
+    for text in dists or []:
+        key, dist = parse_dist(text)
+        if "_" in key and int(key.split("_")[1]) > n:
+            msg = f"distribution {text!r}: cube {key.split('_')[1]} > cubes={n}"
+            raise ConfigError(msg)
+        table[key] = dist
+    intervals = {f"{k}_{i}": counts(i, k) for i in range(1, n + 1) for k in KINDS}
+    return Experiment(name, n, table, intervals)

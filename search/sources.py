@@ -1,0 +1,47 @@
+"""Opening the files a query can be answered from: a model file or a lookup table, by content.
+
+Commands that take "a model or a table" look at the file itself, never at its name: a model is
+a ``bn.DiscreteBN`` JSON file with search metadata, a table is a ``stackfix.table`` file.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from search.errors import InputError
+from search.table import LookupTable
+from stackfix.files import read_json
+
+__all__ = ["load_source", "require_model"]
+
+
+def load_source(path: str | os.PathLike):
+    """A :class:`search.CorrectionModel` for a model file, a :class:`LookupTable` for a table."""
+    p = Path(path)
+    d = read_json(p, "file", InputError)
+    fmt = d.get("format") if isinstance(d, dict) else None
+    if fmt == "stackfix.table":
+        return LookupTable.from_json(d, repr(str(p)))
+    if fmt == "bn.DiscreteBN":
+        import bn
+
+        from search.errors import ModelError
+        from search.model import model_from_network
+
+        try:
+            net = bn.io.model_from_dict(d, repr(str(p)))
+        except bn.BNError as exc:
+            raise ModelError(str(exc)) from None
+        return model_from_network(net, repr(str(p)))
+    msg = f"{str(p)!r} is neither a model nor a table file (format {fmt!r})"
+    raise InputError(msg)
+
+
+def require_model(path: str | os.PathLike):
+    """The model in ``path``; a lookup table there is a one-line error naming the file."""
+    src = load_source(path)
+    if isinstance(src, LookupTable):
+        msg = f"{str(path)!r} is a lookup table; this command needs a model file"
+        raise InputError(msg)
+    return src

@@ -1,0 +1,100 @@
+"""Files written atomically and JSON read with one-line errors.
+
+A file is written to a temporary file in the destination's folder, flushed to disk and renamed
+over the destination (``os.replace`` is atomic on POSIX), so a reader sees the old file or the
+new one, never a mixture, and a writer killed midway leaves no partial output (at most a hidden
+``.NAME.*.tmp`` that the next successful write of the same folder does not depend on). The
+published file gets ordinary permissions (``0666`` less the umask; ``mkstemp`` would leave it
+owner-only).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text", "file_sha256", "read_json"]
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> None:
+    """Publish the file that ``write(tmp)`` writes at the temporary path ``tmp`` as ``path``.
+
+    ``write`` may write the file any way it likes (``frame.to_parquet(tmp)``,
+    ``fig.savefig(tmp)``); if it raises, ``path`` is untouched and the temporary file removed.
+    The parent folder is created if needed.
+    """
+    p = Path(path)
+    folder = p.parent if str(p.parent) else Path(".")
+    folder.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=folder)
+    os.close(fd)
+    try:
+        write(tmp)
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, p)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically."""
+
+    def write(tmp: str) -> None:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+
+    atomic_write(path, write)
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    """Write ``text`` (UTF-8, newlines as given) to ``path`` atomically."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """Hex SHA-256 of a file's bytes, read in 1 MiB blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def read_json(path: str | os.PathLike, what: str, error: type[Exception]) -> Any:
+    """Parse ``path`` as JSON.
+
+    A missing, unreadable or damaged file raises ``error`` with one line naming the file and
+    the problem; ``what`` names the kind of file ("model file", "table file", ...).
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        msg = f"{str(p)!r}: {what} does not exist"
+        raise error(msg) from None
+    except IsADirectoryError:
+        msg = f"{str(p)!r}: {what} is a directory, not a file"
+        raise error(msg) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        msg = f"{str(p)!r}: cannot read {what} ({exc})"
+        raise error(msg) from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        msg = (f"{str(p)!r}: not valid JSON ({exc.msg} at line {exc.lineno}, column "
+               f"{exc.colno}); damaged or not a {what}")
+        raise error(msg) from None
