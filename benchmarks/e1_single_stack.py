@@ -1,21 +1,22 @@
 """Experiment 1 (paper Sec. 4, Tables 1-3, Fig. 4): predict and prevent single-stack failures.
 
-1. simulate the training set (uniform E1 drops, seed A) and learn ``1-Stack-Model_u``
-   (5 x 5 x 3 quantile intervals, PC-stable, BDeu CPTs), then its lookup table (epsilon);
-2. simulate the test set (seed B): the *no model* baseline;
-3. predict every test sample; those with ``p <= epsilon`` are corrected with the table, and the
-   corrected parameters are re-simulated (a params CSV keeping ``sample``). Samples the model
-   lets through keep their parameters, so their baseline outcome is their outcome with the model
-   (the simulation is a deterministic function of a sample's parameters);
-4. report failure rates, the share of failures prevented, the confusion matrix, the DAG and
-   intervals and the success-CPT figure beside the paper's numbers
-   (``RESULTS/e1.json``, ``RESULTS/e1.md``, ``RESULTS/e1_model.png``).
+The recipe:
 
-Every step resumes: data sets resume/skip themselves; the model, the table and the figure are
-rebuilt only when their inputs (data-set identity, options) changed.
+1. simulate the training drops (uniform E1 offsets, seed A) and learn ``1-Stack-Model_u``
+   (the paper's 5 x 5 x 3 quantile intervals, PC-stable, BDeu CPTs) and its lookup table;
+2. simulate the test drops (seed B): the *no model* baseline;
+3. ``search.evaluate``: predict every test drop, correct those predicted to fail, re-simulate
+   the corrections (MJX), score;
+4. beyond the paper, ``1-Stack-Model_u (validated intervals)``: the x/y interval count chosen
+   on held-out *training* drops, then learned on all of them and evaluated the same way;
+5. write ``RESULTS/e1.json``, ``RESULTS/e1.md`` (our figures beside the paper's) and the
+   figure ``RESULTS/e1_model.png``.
 
-    PYTHONPATH=. python benchmarks/e1_single_stack.py            # the paper's scale (40k/40k)
-    PYTHONPATH=. python benchmarks/e1_single_stack.py --train-n 2000 --test-n 2000
+Every step resumes: data sets and re-simulations resume or skip themselves; models, tables and
+the figure are rebuilt only when their inputs changed.
+
+    python benchmarks/e1_single_stack.py                       # the paper's scale (40k/40k)
+    python benchmarks/e1_single_stack.py --train-n 4000 --test-n 4000 --out-dir data/e1-small
 """
 
 from __future__ import annotations
@@ -33,18 +34,14 @@ if __package__ in (None, ""):  # run as a script: make the repository root impor
 
 from benchmarks.experiment_common import (  # noqa: E402
     cached,
+    dataset,
     dataset_identity,
-    record_dataset,
-    run_dataset,
+    pct,
     simulation_seconds,
+    simulator,
+    versions,
     write_results,
-    write_text_if_changed,
 )
-from benchmarks.experiment_common import confusion as _confusion  # noqa: E402
-from benchmarks.experiment_common import pct as _pct  # noqa: E402
-from benchmarks.experiment_common import rate as _rate  # noqa: E402
-from benchmarks.experiment_common import versions as _versions  # noqa: E402
-from search.batch import table_answers  # noqa: E402
 
 MODEL_NAME = "1-Stack-Model_u"
 VALIDATED_NAME = "1-Stack-Model_u (validated intervals)"
@@ -115,9 +112,8 @@ def _learn_model(args, train_dir: Path, intervals: dict[str, int] | None = None,
     def build():
         from mjxstack import read_dataset
 
-        model, _report = search.learn(read_dataset(train_dir), "e1", intervals=intervals,
-                                      alpha=args.alpha)
-        return model
+        return search.learn(read_dataset(train_dir), "e1", intervals=intervals,
+                            alpha=args.alpha)[0]
 
     inputs = {"step": "learn", "train": dataset_identity(train_dir), "experiment": "e1",
               "intervals": intervals, "alpha": args.alpha}
@@ -145,10 +141,12 @@ def _select_intervals(args, train_dir: Path) -> dict[str, Any]:
     """
     import numpy as np
 
+    import search
+    from search.batch import table_answers
+
     candidates = sorted({int(k) for k in str(args.candidates).split(",") if k.strip()})
 
     def build():
-        import search
         from mjxstack import read_dataset
 
         frame = read_dataset(train_dir).sort_values("sample").reset_index(drop=True)
@@ -174,27 +172,12 @@ def _select_intervals(args, train_dir: Path) -> dict[str, Any]:
     inputs = {"step": "select", "rule": f"fewest false alarms, missed <= {MAX_MISSED}",
               "train": dataset_identity(train_dir), "candidates": candidates,
               "epsilon": args.epsilon, "alpha": args.alpha}
+    from stackfix.files import atomic_write_text
+
     result, _ = cached(args.out_dir / "intervals.json", inputs, build,
-                       lambda r, p: write_text_if_changed(p, json.dumps(r, indent=2) + "\n"),
+                       lambda r, p: atomic_write_text(p, json.dumps(r, indent=2) + "\n"),
                        lambda p: json.loads(Path(p).read_text()))
     return result
-
-
-def _predict_and_correct(table, frame):
-    """Per test row: p, predicted failure, reached, and the corrected parameters."""
-    import numpy as np
-
-    ans = table_answers(table, {t: frame[t].to_numpy(dtype=np.float64) for t in TREATMENTS})
-    return ans.p, ans.needs, ans.reached, ans.corrected
-
-
-def _write_params(path: Path, frame, needs, corrected) -> int:
-    import pandas as pd
-
-    rows = pd.DataFrame({t: corrected[t][needs] for t in TREATMENTS})
-    rows["sample"] = frame["sample"].to_numpy()[needs]
-    write_text_if_changed(path, rows.to_csv(index=False))
-    return int(needs.sum())
 
 
 def _plot(args, model, results: Path) -> tuple[str | None, bool]:
@@ -209,7 +192,7 @@ def _plot(args, model, results: Path) -> tuple[str | None, bool]:
 
 
 # ----------------------------------------------------------------------------- report
-def _model_record(model, name: str = "1-Stack-Model_u") -> dict[str, Any]:
+def _model_record(model, name: str = MODEL_NAME) -> dict[str, Any]:
     net = model.network
     arcs = sorted([p, n] for n in net.nodes for p in net.parents(n))
     return {
@@ -220,103 +203,55 @@ def _model_record(model, name: str = "1-Stack-Model_u") -> dict[str, Any]:
     }
 
 
-
-
-
-
-class _Evaluator:
-    """Predict every test drop with a table, re-simulate the corrected ones, score it."""
-
-    def __init__(self, args, test, test_dir: Path, actual_ok, console, record) -> None:
-        self.args, self.test, self.test_dir = args, test, test_dir
-        self.actual_ok, self.console, self.record = actual_ok, console, record
-
-    def __call__(self, name: str, table, prefix: str):
-        import numpy as np
-
-        from mjxstack import read_dataset
-
-        args, test, actual_ok = self.args, self.test, self.actual_ok
-        n = len(test)
-        p, needs, reached, corrected = _predict_and_correct(table, test)
-        predicted_ok = ~needs
-        params_csv = args.out_dir / f"{prefix}corrected-{self.test_dir.name}.csv"
-        n_corr = _write_params(params_csv, test, needs, corrected)
-        outcome = actual_ok.copy()
-        corr_dir = args.out_dir / f"{prefix}corrected-{self.test_dir.name}"
-        if n_corr:
-            summary = run_dataset(_job(args, corr_dir, params_file=str(params_csv), force=True),
-                                  f"{prefix}corrected rollouts", self.console)
-            self.record(f"{prefix}corrected", corr_dir, summary)
-            resim = read_dataset(corr_dir)
-            by_sample = dict(zip(resim["sample"].to_numpy().tolist(),
-                                 (resim[GOAL] == 1).fillna(False).to_numpy(dtype=bool).tolist(),
-                                 strict=True))
-            idx = np.flatnonzero(needs)
-            outcome[idx] = [by_sample[int(s)] for s in test["sample"].to_numpy()[idx]]
-        fail0, fail1 = int((~actual_ok).sum()), int((~outcome).sum())
-        cond = {
-            "n": n, "failures": fail1, "failure_rate": _rate(fail1, n),
-            "failures_prevented": _rate(fail0 - fail1, fail0),
-            "corrected": n_corr,
-            "corrected_unreached": int((needs & ~reached).sum()),
-            "failures_missed": int((~actual_ok & predicted_ok).sum()),
-            "failures_after_correction": int((needs & ~outcome).sum()),
-            "new_failures": int((needs & actual_ok & ~outcome).sum()),
-        }
-        return cond, _confusion(actual_ok, predicted_ok), p
-
-
-def _targets(cond: dict[str, Any], confusion: dict[str, Any]) -> dict[str, Any]:
-    prevented, false_alarm = cond["failures_prevented"], confusion["false_alarm_rate"]
+def _targets(ev: dict[str, Any]) -> dict[str, Any]:
+    prevented, false_alarm = ev["prevented"], ev["false_alarm_rate"]
     return {
         "failures_prevented": {
-            "description": f"at least {_pct(TARGET_PREVENTED, 0)} of failures prevented",
+            "description": f"at least {pct(TARGET_PREVENTED, 0)} of failures prevented",
             "value": prevented, "met": bool(prevented >= TARGET_PREVENTED),
-            "value_text": f"ours {_pct(prevented, 2)}"},
+            "value_text": f"ours {pct(prevented, 2)}"},
         "false_alarms": {
             "description": "fewer false alarms than the paper (42% of successes)",
             "value": false_alarm, "met": bool(false_alarm < PAPER["false_alarm_rate"]),
-            "value_text": f"ours {_pct(false_alarm)}"},
+            "value_text": f"ours {pct(false_alarm)}"},
     }
 
 
 def render_markdown(r: dict[str, Any]) -> str:
-    c, pc = r["confusion"]["fractions"], PAPER["confusion"]
-    nm, wm = r["conditions"]["no_model"], r["conditions"][MODEL_NAME]
-    vm = r["conditions"][VALIDATED_NAME]
-    sizes = r["sizes"]
+    ev, vev = r["evaluations"][MODEL_NAME], r["evaluations"][VALIDATED_NAME]
+    c, pc = ev["confusion"]["fractions"], PAPER["confusion"]
+    base, sizes = ev["baseline"], r["sizes"]
     lines = [
         "# Experiment 1: single stack, predict and prevent (paper Sec. 4, Tables 1-3, Fig. 4)",
         "",
         f"Scale: {sizes['train_n']:,} training and {sizes['test_n']:,} test drops "
         f"(paper: 40,000 and 40,000); seeds train={r['seeds']['train']}, "
         f"test={r['seeds']['test']}; epsilon={r['epsilon']}; backend `{r['backend']}`; "
-        f"wall time of this run {r['wall_s']:.1f} s; "
-        f"simulating its data sets took {simulation_seconds(r['datasets']):.0f} s when they "
-        "were made.",
+        f"wall time of this run {r['wall_s']:.1f} s; simulating its data sets took "
+        f"{simulation_seconds(r['datasets']):.0f} s when they were made.",
         "",
-        f"Command: `{r['command']}`",
+        f"Command: `{r['command']}`; the closed loop is `search.evaluate` (`stackfix evaluate "
+        "MODEL_OR_TABLE TEST_DATA` gives the same figures).",
         "",
         "## Table 2: failed stacking actions",
         "",
         "| Single stack case | failure % (paper) | failure % (ours) | corrected failures (paper) "
         "| corrected failures (ours) |",
         "|---|---|---|---|---|",
-        f"| no model | {_pct(PAPER['no_model']['failure_rate'], 0)} | {_pct(nm['failure_rate'])} "
-        f"| 0% | 0% |",
-        f"| {MODEL_NAME} | {_pct(PAPER[MODEL_NAME]['failure_rate'])} | "
-        f"{_pct(wm['failure_rate'], 2)} | {_pct(PAPER[MODEL_NAME]['failures_prevented'], 0)} | "
-        f"{_pct(wm['failures_prevented'], 2)} |",
-        f"| {VALIDATED_NAME} (ours only) | - | {_pct(vm['failure_rate'], 2)} | - | "
-        f"{_pct(vm['failures_prevented'], 2)} |",
+        f"| no model | {pct(PAPER['no_model']['failure_rate'], 0)} | "
+        f"{pct(base['failure_rate'])} | 0% | 0% |",
+        f"| {MODEL_NAME} | {pct(PAPER[MODEL_NAME]['failure_rate'])} | "
+        f"{pct(ev['failure_rate'], 2)} | {pct(PAPER[MODEL_NAME]['failures_prevented'], 0)} | "
+        f"{pct(ev['prevented'], 2)} |",
+        f"| {VALIDATED_NAME} (ours only) | - | {pct(vev['failure_rate'], 2)} | - | "
+        f"{pct(vev['prevented'], 2)} |",
         "",
-        f"Ours: {nm['failures']:,} of {nm['n']:,} test drops fail without the model; "
-        f"{wm['corrected']:,} were predicted to fail and corrected (re-simulated with the "
-        f"`{r['backend']}` backend); {wm['failures']:,} fail with the model "
-        f"({wm['failures_missed']:,} failures the model let through, "
-        f"{wm['failures_after_correction']:,} corrected drops that still failed, of which "
-        f"{wm['new_failures']:,} had succeeded without correction).",
+        f"Ours: {base['failures']:,} of {ev['n']:,} test drops fail without the model; "
+        f"{ev['flagged']:,} were predicted to fail and {ev['changed']:,} corrected (re-simulated "
+        f"with the `{r['backend']}` backend); {ev['failures']:,} fail with the model "
+        f"({ev['missed_failures']:,} failures the model let through, "
+        f"{ev['failures_after_correction']:,} corrected drops that still failed, of which "
+        f"{ev['new_failures']:,} had succeeded without correction).",
         "",
         "## Table 3: confusion matrix of the success prediction (share of the test set)",
         "",
@@ -326,15 +261,15 @@ def render_markdown(r: dict[str, Any]) -> str:
     ]
     for key, name in (("actually_success", "actually correct"),
                       ("actually_failure", "actually a failure")):
-        lines.append(f"| {name} | {_pct(pc[key]['predicted_success'])} | "
-                     f"{_pct(c[key]['predicted_success'])} | {_pct(pc[key]['predicted_failure'])}"
-                     f" | {_pct(c[key]['predicted_failure'])} |")
+        lines.append(f"| {name} | {pct(pc[key]['predicted_success'])} | "
+                     f"{pct(c[key]['predicted_success'])} | {pct(pc[key]['predicted_failure'])}"
+                     f" | {pct(c[key]['predicted_failure'])} |")
     lines += [
         "",
         f"False alarms (actually successful drops predicted to fail): paper "
-        f"{_pct(PAPER['false_alarm_rate'])} (11.1/26.2), ours "
-        f"{_pct(r['confusion']['false_alarm_rate'])}. Missed failures (actual failures "
-        f"predicted to succeed): ours {_pct(r['confusion']['missed_failure_rate'], 2)}.",
+        f"{pct(PAPER['false_alarm_rate'])} (11.1/26.2), ours {pct(ev['false_alarm_rate'])}. "
+        f"Missed failures (actual failures predicted to succeed): ours "
+        f"{pct(ev['missed_failure_rate'], 2)}.",
         "",
         "## Targets",
         "",
@@ -343,9 +278,9 @@ def render_markdown(r: dict[str, Any]) -> str:
         for t in targets.values():
             lines.append(f"- {name}: {t['description']}: "
                          f"{'**met**' if t['met'] else '**not met**'} ({t['value_text']})")
-    sel, vc = r["validated"]["selection"], r["validated"]["confusion"]
-    scores = ", ".join(f"{k}: {_pct(sel['missed_failures'][k], 1)} missed / "
-                       f"{_pct(sel['false_alarms'][k], 1)} false alarms"
+    sel = r["validated"]["selection"]
+    scores = ", ".join(f"{k}: {pct(sel['missed_failures'][k], 1)} missed / "
+                       f"{pct(sel['false_alarms'][k], 1)} false alarms"
                        for k in sel["missed_failures"])
     lines += [
         "",
@@ -355,14 +290,14 @@ def render_markdown(r: dict[str, Any]) -> str:
         f"on the training set alone: every fifth training drop ({sel['held_out']:,}) is held "
         "out, a model is learned on the rest for each count and its prediction scored on the "
         f"held-out drops ({scores}); the rule is the fewest false alarms among the counts that "
-        f"let at most {_pct(sel['max_missed'], 0)} of the held-out failures through. Chosen: "
+        f"let at most {pct(sel['max_missed'], 0)} of the held-out failures through. Chosen: "
         f"**{sel['chosen']}** x/y intervals (dropOff 3), then learned on the whole training set "
         "and evaluated on the same test drops, with every correction re-simulated.",
         "",
-        f"{VALIDATED_NAME}: failure rate {_pct(vm['failure_rate'], 2)}, failures prevented "
-        f"{_pct(vm['failures_prevented'], 2)}, {vm['corrected']:,} drops corrected, false alarms "
-        f"{_pct(vc['false_alarm_rate'])} of successes (paper {_pct(PAPER['false_alarm_rate'])}),"
-        f" missed failures {_pct(vc['missed_failure_rate'], 2)} of failures.",
+        f"{VALIDATED_NAME}: failure rate {pct(vev['failure_rate'], 2)}, failures prevented "
+        f"{pct(vev['prevented'], 2)}, {vev['changed']:,} drops corrected, false alarms "
+        f"{pct(vev['false_alarm_rate'])} of successes (paper {pct(PAPER['false_alarm_rate'])}),"
+        f" missed failures {pct(vev['missed_failure_rate'], 2)} of failures.",
     ]
     m = r["model"]
     lines += [
@@ -391,9 +326,9 @@ def render_markdown(r: dict[str, Any]) -> str:
 
 
 def _notes(r: dict[str, Any]) -> list[str]:
-    nm = r["conditions"]["no_model"]["failure_rate"]
+    nm = r["evaluations"][MODEL_NAME]["baseline"]["failure_rate"]
     notes = [
-        f"Baseline failure rate: ours {_pct(nm)} vs the paper's 74%. Our simulator is MuJoCo "
+        f"Baseline failure rate: ours {pct(nm)} vs the paper's 74%. Our simulator is MuJoCo "
         "(MJX) with cubes released at rest and axis-aligned; with |xOff|, |yOff| <= 0.03 m and "
         "a 0.025 m half-size, the dropped cube's centre is over the lower cube's face for "
         "(0.05/0.06)^2 = 69% of uniform drops, so a physically faithful simulation succeeds "
@@ -409,8 +344,8 @@ def _notes(r: dict[str, Any]) -> list[str]:
         "5 x 5 x 3 intervals and epsilon = 0.8 (both fixed by the paper), this cannot be avoided; "
         "the validated model (interval count chosen on held-out training drops, never on the "
         "test seed) puts a break near the boundary and removes most false alarms.",
-        "Only the drops predicted to fail are re-simulated; the others keep their parameters "
-        "and therefore their simulated outcome (a sample's outcome depends only on its "
+        "Only the drops whose action was corrected are re-simulated; the others keep their "
+        "parameters and therefore their simulated outcome (a sample's outcome depends only on its "
         "parameters), so the with-model condition covers the same test samples as the baseline.",
     ]
     if r["sizes"]["train_n"] != 40_000 or r["sizes"]["test_n"] != 40_000:
@@ -428,45 +363,36 @@ def _notes(r: dict[str, Any]) -> list[str]:
 def print_table(r: dict[str, Any], console) -> None:
     from rich.table import Table
 
+    ev, vev = r["evaluations"][MODEL_NAME], r["evaluations"][VALIDATED_NAME]
+    c, pc = ev["confusion"]["fractions"], PAPER["confusion"]
     t = Table(title=f"Experiment 1 (test n = {r['sizes']['test_n']:,})")
     for col in ("figure", "paper", "ours"):
         t.add_column(col, justify="right" if col != "figure" else "left")
-    nm, wm = r["conditions"]["no_model"], r["conditions"][MODEL_NAME]
-    c, pc = r["confusion"]["fractions"], PAPER["confusion"]
     rows = [
-        ("failure %, no model", _pct(0.74, 0), _pct(nm["failure_rate"])),
-        (f"failure %, {MODEL_NAME}", _pct(0.019), _pct(wm["failure_rate"], 2)),
-        ("failures prevented", _pct(0.97, 0), _pct(wm["failures_prevented"], 2)),
-        ("act. ok / pred. ok", _pct(pc["actually_success"]["predicted_success"]),
-         _pct(c["actually_success"]["predicted_success"])),
-        ("act. ok / pred. fail", _pct(pc["actually_success"]["predicted_failure"]),
-         _pct(c["actually_success"]["predicted_failure"])),
-        ("act. fail / pred. ok", _pct(pc["actually_failure"]["predicted_success"]),
-         _pct(c["actually_failure"]["predicted_success"])),
-        ("act. fail / pred. fail", _pct(pc["actually_failure"]["predicted_failure"]),
-         _pct(c["actually_failure"]["predicted_failure"])),
-        ("false alarms (of successes)", _pct(PAPER["false_alarm_rate"]),
-         _pct(r["confusion"]["false_alarm_rate"])),
+        ("failure %, no model", pct(0.74, 0), pct(ev["baseline"]["failure_rate"])),
+        (f"failure %, {MODEL_NAME}", pct(0.019), pct(ev["failure_rate"], 2)),
+        ("failures prevented", pct(0.97, 0), pct(ev["prevented"], 2)),
+        ("act. ok / pred. fail", pct(pc["actually_success"]["predicted_failure"]),
+         pct(c["actually_success"]["predicted_failure"])),
+        ("act. fail / pred. ok", pct(pc["actually_failure"]["predicted_success"]),
+         pct(c["actually_failure"]["predicted_success"])),
+        ("false alarms (of successes)", pct(PAPER["false_alarm_rate"]),
+         pct(ev["false_alarm_rate"])),
+        (f"failure %, validated ({r['validated']['selection']['chosen']} x/y intervals)", "-",
+         pct(vev["failure_rate"], 2)),
+        ("failures prevented, validated", "-", pct(vev["prevented"], 2)),
+        ("false alarms, validated", "-", pct(vev["false_alarm_rate"])),
     ]
     for row in rows:
         t.add_row(*row)
-    vm, vc = r["conditions"][VALIDATED_NAME], r["validated"]["confusion"]
-    t.add_row(f"failure %, validated ({r['validated']['selection']['chosen']} x/y intervals)",
-              "-", _pct(vm["failure_rate"], 2))
-    t.add_row("failures prevented, validated", "-", _pct(vm["failures_prevented"], 2))
-    t.add_row("false alarms, validated", "-", _pct(vc["false_alarm_rate"]))
     console.print(t)
-    for name, targets in r["targets"].items():
-        for target in targets.values():
-            console.print(f"{name}: {target['description']}: "
-                          f"{'met' if target['met'] else 'NOT met'} ({target['value_text']})")
 
 
 # ----------------------------------------------------------------------------- main
 def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, Any]:
-    import numpy as np
     from rich.console import Console
 
+    import search
     from mjxstack import read_dataset
 
     console = Console(stderr=True)
@@ -476,65 +402,41 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
     results.mkdir(parents=True, exist_ok=True)
     train_dir = out / f"train-s{args.train_seed}-n{args.train_n}-{args.backend}"
     test_dir = out / f"test-s{args.test_seed}-n{args.test_n}-{args.backend}"
-    datasets: dict[str, dict[str, Any]] = {}
-
-    def record(name: str, path: Path, summary: dict[str, Any]) -> None:
-        record_dataset(datasets, name, path, summary)
-
-    # 1. training set and model
-    summary = run_dataset(_job(args, train_dir, n=args.train_n, seed=args.train_seed),
-                          "train rollouts", console)
-    record("train", train_dir, summary)
-    console.print("learning the model (PC-stable, BDeu)...")
+    datasets = {
+        "train": dataset(_job(args, train_dir, n=args.train_n, seed=args.train_seed),
+                         "train rollouts", console),
+        "test": dataset(_job(args, test_dir, n=args.test_n, seed=args.test_seed),
+                        "test rollouts", console),
+    }
+    console.print("learning the models (PC-stable, BDeu)...")
     model, model_reused = _learn_model(args, train_dir)
     table, table_reused = _build_table(args, model)
-
-    # 2. test set: the no-model baseline
-    summary = run_dataset(_job(args, test_dir, n=args.test_n, seed=args.test_seed),
-                          "test rollouts", console)
-    record("test", test_dir, summary)
-    test = read_dataset(test_dir).sort_values("sample").reset_index(drop=True)
-    n = len(test)
-    top = test[GOAL]
-    unknown = int(top.isna().sum())
-    actual_ok = (top == 1).fillna(False).to_numpy(dtype=bool)  # <NA> (non-finite) = failure
-
-    # 3. predict, correct, re-simulate the corrected drops (the paper's model)
-    fail0 = int((~actual_ok).sum())
-    evaluate = _Evaluator(args, test, test_dir, actual_ok, console, record)
-    cond, confusion, p = evaluate(MODEL_NAME, table, "")
-    # 4. beyond the paper: the x/y interval count chosen on held-out *training* drops
     selection = _select_intervals(args, train_dir)
     k = selection["chosen"]
     v_model, v_model_reused = _learn_model(
         args, train_dir, {"xOff_1": k, "yOff_1": k, "dropOff_1": 3}, "model-validated.json")
     v_table, v_table_reused = _build_table(args, v_model, "table-validated.json")
-    v_cond, v_confusion, _ = evaluate(VALIDATED_NAME, v_table, "validated-")
 
+    test = read_dataset(test_dir)
+    resims: list[dict[str, Any]] = []
+    evaluations = {}
+    for name, t in ((MODEL_NAME, table), (VALIDATED_NAME, v_table)):
+        simulate = simulator(test_dir, out / "resim", backend=args.backend, batch=args.batch,
+                             workers=args.workers, label=f"{name}: corrections",
+                             console=console, records=resims)
+        evaluations[name] = search.evaluate(t, test, simulate).to_json()
     figure, figure_reused = _plot(args, model, results)
-    conditions = {
-        "no_model": {"n": n, "failures": fail0, "failure_rate": _rate(fail0, n),
-                     "failures_prevented": 0.0},
-        MODEL_NAME: cond,
-        VALIDATED_NAME: v_cond,
-    }
-    targets = {name: _targets(c, cf) for name, c, cf in
-               ((MODEL_NAME, cond, confusion), (VALIDATED_NAME, v_cond, v_confusion))}
     cmd = argv if argv is not None else sys.argv[1:]
     r: dict[str, Any] = {
         "experiment": "e1",
-        "command": "PYTHONPATH=. python benchmarks/e1_single_stack.py " + shlex.join(cmd),
+        "command": "python benchmarks/e1_single_stack.py " + shlex.join(cmd),
         "seeds": {"train": args.train_seed, "test": args.test_seed},
-        "sizes": {"train_n": args.train_n, "test_n": args.test_n,
-                  "test_outcome_unknown": unknown},
+        "sizes": {"train_n": args.train_n, "test_n": args.test_n},
         "epsilon": args.epsilon, "alpha": args.alpha, "backend": args.backend,
         "batch": args.batch, "workers": args.workers,
-        "conditions": conditions,
-        "confusion": confusion,
-        "p_test": {"mean": float(np.mean(p)), "min": float(np.min(p)), "max": float(np.max(p))},
-        "targets": targets,
-        "validated": {"selection": selection, "confusion": v_confusion,
-                      "model": _model_record(v_model, VALIDATED_NAME),
+        "evaluations": evaluations,
+        "targets": {name: _targets(ev) for name, ev in evaluations.items()},
+        "validated": {"selection": selection, "model": _model_record(v_model, VALIDATED_NAME),
                       "reused": {"model": v_model_reused, "table": v_table_reused}},
         "model": _model_record(model),
         "table": {"path": str(out / "table.json"), "epsilon": table.epsilon,
@@ -542,8 +444,9 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         "figure": figure,
         "reused": {"model": model_reused, "table": table_reused, "figure": figure_reused},
         "datasets": datasets,
+        "resimulations": resims,
         "paper": PAPER,
-        "versions": _versions(),
+        "versions": versions(),
         "wall_s": time.perf_counter() - t0,
     }
     r["notes"] = _notes(r)
@@ -553,8 +456,7 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
-    args = parse_args(argv)
-    return run(args, argv)
+    return run(parse_args(argv), argv)
 
 
 if __name__ == "__main__":

@@ -22,7 +22,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mjxstack.errors import ConfigError
-from mjxstack.sampling import KINDS, Distribution, TruncNormal, Uniform, parse_dist, uniform01
+from mjxstack.sampling import Distribution, TruncNormal, Uniform, parse_dist, uniform01
+from stackfix.variables import KINDS, outcome_names, treatment_names
 
 __all__ = ["EXPERIMENTS", "Experiment", "experiment"]
 
@@ -43,12 +44,12 @@ class Experiment:
     @property
     def treatments(self) -> tuple[str, ...]:
         """``xOff_1, yOff_1, dropOff_1, xOff_2, ...``: the variables the robot sets."""
-        return tuple(f"{k}_{i}" for i in range(1, self.n_cubes + 1) for k in KINDS)
+        return treatment_names(self.n_cubes)
 
     @property
     def outcomes(self) -> tuple[str, ...]:
         """``onTop_1 .. onTop_N``."""
-        return tuple(f"onTop_{i}" for i in range(1, self.n_cubes + 1))
+        return outcome_names(self.n_cubes)
 
     def dist(self, kind: str, cube: int) -> Distribution:
         return self.dists.get(f"{kind}_{cube}", self.dists[kind])

@@ -16,7 +16,8 @@ import numpy as np
 import pandas as pd
 
 from mjxstack.errors import ParamsError
-from mjxstack.sampling import BOUNDS, KINDS
+from mjxstack.sampling import BOUNDS
+from stackfix.variables import KINDS, treatment_names
 
 __all__ = ["check_params", "params_from_frame", "params_sha256", "read_params"]
 
@@ -48,7 +49,7 @@ def params_from_frame(frame: pd.DataFrame, n_cubes: int | None = None,
     if n < 1:
         msg = f"{source}: no xOff_i/yOff_i/dropOff_i columns"
         raise ParamsError(msg)
-    need = [f"{k}_{i}" for i in range(1, n + 1) for k in KINDS]
+    need = list(treatment_names(n))
     missing = [c for c in need if c not in frame.columns]
     if missing:
         msg = f"{source}: missing column(s) {missing}"

@@ -18,8 +18,8 @@ import numpy as np
 from scipy import special
 
 from mjxstack.errors import ConfigError
+from stackfix.variables import KINDS
 
-KINDS = ("xOff", "yOff", "dropOff")
 #: Physically meaningful range of each parameter (m): beyond a cube width sideways the cube
 #: misses the tower entirely; drops are limited to 0.25 m.
 BOUNDS = {"xOff": (-0.05, 0.05), "yOff": (-0.05, 0.05), "dropOff": (0.0, 0.25)}

@@ -1,7 +1,8 @@
-"""search: contrastive BFS corrections, predict & prevent, explanations and lookup tables.
+"""search: contrastive BFS corrections, predict & prevent, explanations, lookup tables, and
+the closed loop that scores them.
 
-Public API (imported lazily, so ``import search.cli`` stays light: the table-query path of
-``stackfix`` must not pay for numpy, pandas or bn):
+Public API (each name is imported on first use, so that ``stackfix`` starts without loading
+numpy, pandas or bn for a command that does not need them):
 
 * models: :class:`CorrectionModel`, :func:`learn`, :func:`load_model`, :func:`blacklist`,
   :func:`default_intervals`, :func:`parse_intervals`, :class:`Goal`, :func:`parse_goal`
@@ -10,6 +11,8 @@ Public API (imported lazily, so ``import search.cli`` stays light: the table-que
   :class:`TieBreak`; Algorithm 2: :func:`prevent`, :class:`Correction`
 * explanations: :func:`explain_change`; tables: :class:`LookupTable`, :func:`build_table`,
   :func:`table_answers` (many actions at once)
+* the closed loop: :func:`evaluate` (predict, correct, re-simulate, score), :class:`Evaluation`,
+  :class:`Confusion`, :func:`evaluate_files`; :func:`load_source` (a model or a table file)
 * errors: :class:`SearchError` and subclasses
 """
 
@@ -20,10 +23,11 @@ from typing import TYPE_CHECKING
 
 __all__ = [
     "DEFAULT_EPSILON",
-    "EXPERIMENTS",
     "BFSResult",
+    "Confusion",
     "Correction",
     "CorrectionModel",
+    "Evaluation",
     "FingerprintError",
     "Goal",
     "InputError",
@@ -39,9 +43,12 @@ __all__ = [
     "build_table",
     "closest_success",
     "default_intervals",
+    "evaluate",
+    "evaluate_files",
     "explain_change",
     "learn",
     "load_model",
+    "load_source",
     "nearest_success_grid",
     "parse_goal",
     "parse_intervals",
@@ -53,9 +60,13 @@ __all__ = [
 
 _WHERE = {
     "DEFAULT_EPSILON": "search.options",
-    "EXPERIMENTS": "search.model",
     "BFSResult": "search.bfs",
+    "Confusion": "search.evaluate",
     "Correction": "search.correction",
+    "Evaluation": "search.evaluate",
+    "evaluate": "search.evaluate",
+    "evaluate_files": "search.evaluate",
+    "load_source": "search.sources",
     "CorrectionModel": "search.model",
     "FingerprintError": "search.errors",
     "Goal": "search.goal",
@@ -103,11 +114,11 @@ if TYPE_CHECKING:
     from search.bfs import BFSResult, closest_success, nearest_success_grid
     from search.correction import Correction
     from search.errors import FingerprintError, InputError, ModelError, SearchError, TableError
+    from search.evaluate import Confusion, Evaluation, evaluate, evaluate_files
     from search.explain import explain_change
     from search.goal import Goal, parse_goal
     from search.inference import sampled_probability, success_grid
     from search.model import (
-        EXPERIMENTS,
         CorrectionModel,
         LearnReport,
         blacklist,
@@ -118,5 +129,6 @@ if TYPE_CHECKING:
     )
     from search.options import DEFAULT_EPSILON, TieBreak
     from search.prevent import prevent
+    from search.sources import load_source
     from search.space import StateSpace
     from search.table import LookupTable, build_table

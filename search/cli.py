@@ -588,7 +588,7 @@ def evaluate(
     as_json: _JSON = False,
 ) -> None:
     """Closed loop: predict every test tower, correct, re-simulate the corrections, score."""
-    from search.closed_loop import evaluate_files
+    from search.evaluate import evaluate_files
 
     ev, record = evaluate_files(source, test_data, online=online,
                                 backend=backend.value if backend else None, workers=workers,

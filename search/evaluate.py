@@ -39,11 +39,11 @@ import pandas as pd
 from search.batch import TableAnswers, table_answers
 from search.errors import InputError
 from search.table import LookupTable
+from stackfix.variables import KINDS, cube_vars, treatment_names
 
 __all__ = ["MODES", "Confusion", "Evaluation", "StageDecision", "evaluate", "test_plans"]
 
 MODES = ("plan", "online", "per-cube")
-KINDS = ("xOff", "yOff", "dropOff")
 
 #: ``simulate(plans)``: plans is a frame of ``xOff_i, yOff_i, dropOff_i`` (i = 1..N) and
 #: ``sample``; the answer holds ``sample`` and ``onTop_1..N`` for exactly those samples.
@@ -52,10 +52,6 @@ Simulator = Callable[[pd.DataFrame], pd.DataFrame]
 
 def _rate(x: float, n: float) -> float:
     return float(x) / n if n else float("nan")
-
-
-def cube_vars(k: int) -> tuple[str, ...]:
-    return tuple(f"{kind}_{k}" for kind in KINDS)
 
 
 @dataclass(frozen=True)
@@ -218,7 +214,7 @@ def test_plans(frame: pd.DataFrame) -> tuple[pd.DataFrame, np.ndarray, int]:
     if n_cubes == 0:
         msg = "the test data set has no onTop_1 column: it holds no simulated outcomes"
         raise InputError(msg)
-    need = [t for k in range(1, n_cubes + 1) for t in cube_vars(k)]
+    need = list(treatment_names(n_cubes))
     missing = [c for c in need if c not in frame.columns]
     if missing:
         msg = f"the test data set lacks column(s) {missing}"
@@ -340,7 +336,7 @@ def evaluate(
         if mode not in ("plan", "online"):
             msg = f"unknown mode {mode!r}; known: {list(MODES)}"
             raise InputError(msg)
-        if sorted(names) != sorted(t for k in range(1, n_cubes + 1) for t in cube_vars(k)):
+        if sorted(names) != sorted(treatment_names(n_cubes)):
             msg = f"the model's treatments {names} are not the towers' offsets"
             raise InputError(msg)
     plan = {t: plans[t].to_numpy(dtype=np.float64) for t in plans.columns if t != "sample"}
@@ -496,8 +492,9 @@ def evaluate_files(
     unless ``backend`` says otherwise, its backend. Each re-simulated set of plans is kept in
     ``work`` (resumable, named by the plans' content) or in a temporary folder.
 
-    Returns the evaluation and a JSON record of it with its provenance (source fingerprint,
-    test data identity, simulator settings, package versions).
+    Progress goes to ``console`` (rich; stderr by default) unless ``quiet``. Returns the
+    evaluation and a JSON record of it with its provenance (source fingerprint, test data
+    identity, simulator settings, package versions).
     """
     import tempfile
     from pathlib import Path
@@ -517,9 +514,10 @@ def evaluate_files(
         folder = Path(work) if work is not None else Path(tmp)
 
         def simulate(plans: pd.DataFrame) -> pd.DataFrame:
-            return mjxstack.resimulate(plans, physics=physics, backend=backend, batch=batch,
-                                       workers=workers, out=folder, console=console,
-                                       quiet=quiet)
+            with mjxstack.rollout_progress("corrections", console, enabled=not quiet) as bar:
+                return mjxstack.resimulate(plans, physics=physics, backend=backend, batch=batch,
+                                           workers=workers, store=folder, progress=bar[0],
+                                           log=bar[1])
 
         say = (lambda text: console.print(text, highlight=False)) if console is not None \
             and not quiet else None

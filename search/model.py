@@ -18,7 +18,7 @@ import json
 import math
 import re
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
 
@@ -27,11 +27,10 @@ import numpy as np
 from search.errors import InputError, ModelError
 from search.goal import Goal
 from search.space import StateSpace
+from stackfix.variables import KINDS, cube_of
 
 __all__ = [
-    "EXPERIMENTS",
     "CorrectionModel",
-    "Experiment",
     "LearnReport",
     "blacklist",
     "default_intervals",
@@ -42,55 +41,22 @@ __all__ = [
 
 META_KEY = "search"
 META_VERSION = 1
-KINDS = ("xOff", "yOff", "dropOff")
 
 
-@dataclass(frozen=True)
-class Experiment:
-    """Which cubes a model covers and how finely each offset is discretized (Tables 1, 5)."""
+def _experiment(name: str):
+    """The experiment of :mod:`mjxstack.experiments` (one registry for simulation and models)."""
+    from mjxstack.errors import ConfigError
+    from mjxstack.experiments import experiment
 
-    name: str
-    n_cubes: int
-    intervals: dict[str, int] = field(default_factory=dict)
-
-    @property
-    def treatments(self) -> tuple[str, ...]:
-        return tuple(f"{k}_{i}" for i in range(1, self.n_cubes + 1) for k in KINDS)
-
-    @property
-    def outcomes(self) -> tuple[str, ...]:
-        return tuple(f"onTop_{i}" for i in range(1, self.n_cubes + 1))
-
-    @property
-    def goal(self) -> Goal:
-        return Goal(f"onTop_{self.n_cubes}", ("1",))
-
-
-def _e1() -> Experiment:
-    return Experiment("e1", 1, {"xOff_1": 5, "yOff_1": 5, "dropOff_1": 3})
-
-
-def _e2() -> Experiment:
-    per = {}
-    for i in (1, 2, 3):
-        xy = 3 if i == 3 else 5  # the third cube's x/y: 3 intervals (paper Table 5)
-        per |= {f"xOff_{i}": xy, f"yOff_{i}": xy, f"dropOff_{i}": 3}
-    return Experiment("e2", 3, per)
-
-
-EXPERIMENTS: dict[str, Callable[[], Experiment]] = {"e1": _e1, "e2": _e2}
+    try:
+        return experiment(name)
+    except ConfigError as exc:
+        raise InputError(str(exc)) from None
 
 
 def default_intervals(experiment: str) -> dict[str, int]:
-    """Interval counts per treatment variable, as DESIGN.md (e1: 5/5/3; e2: 5/5/3 and 3/3/3)."""
+    """The paper's interval count per treatment variable (e1: 5/5/3; e2: 5/5/3 and 3/3/3)."""
     return dict(_experiment(experiment).intervals)
-
-
-def _experiment(name: str) -> Experiment:
-    if name not in EXPERIMENTS:
-        msg = f"unknown experiment {name!r}; known: {list(EXPERIMENTS)}"
-        raise InputError(msg)
-    return EXPERIMENTS[name]()
 
 
 def parse_intervals(text: str | None, experiment: str) -> dict[str, int]:
@@ -129,11 +95,6 @@ def parse_intervals(text: str | None, experiment: str) -> dict[str, int]:
     return out
 
 
-def _cube_of(name: str) -> int:
-    m = re.fullmatch(r"[A-Za-z]+_(\d+)", name)
-    return int(m.group(1)) if m else 0
-
-
 def blacklist(treatments: Sequence[str], outcomes: Sequence[str]) -> list[tuple[str, str]]:
     """Background knowledge as forbidden arcs ``(from, to)``.
 
@@ -145,7 +106,7 @@ def blacklist(treatments: Sequence[str], outcomes: Sequence[str]) -> list[tuple[
     arcs = {(u, t) for t in treatments for u in nodes if u != t}
     for o in outcomes:
         for u in nodes:
-            if u != o and _cube_of(u) > _cube_of(o):
+            if u != o and cube_of(u) > cube_of(o):
                 arcs.add((u, o))
     order = {n: i for i, n in enumerate(nodes)}
     return sorted(arcs, key=lambda a: (order[a[0]], order[a[1]]))
@@ -382,7 +343,7 @@ def learn(
     exp = _experiment(experiment)
     per = dict(intervals) if intervals is not None else dict(exp.intervals)
     treatments, outcomes = exp.treatments, exp.outcomes
-    goal = goal or exp.goal
+    goal = goal or Goal(outcomes[-1], ("1",))
     if set(per) != set(treatments):
         msg = f"intervals must list exactly {list(treatments)}, got {sorted(per)}"
         raise InputError(msg)

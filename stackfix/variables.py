@@ -1,0 +1,38 @@
+"""The variables of a stacking experiment, named once for simulation, learning and search.
+
+For cube i = 1..N of a tower: the treatments ``xOff_i, yOff_i, dropOff_i`` (metres: horizontal
+offsets from the settled centre of cube i-1, and the gap under the released cube) that the robot
+sets, and the outcome ``onTop_i`` (the tower 0..i stands after stage i).
+"""
+
+from __future__ import annotations
+
+import re
+
+__all__ = ["KINDS", "cube_of", "cube_vars", "outcome_names", "treatment_names"]
+
+#: The treatment kinds, in the order of each cube's variables.
+KINDS = ("xOff", "yOff", "dropOff")
+
+_NAME = re.compile(r"(xOff|yOff|dropOff|onTop)_([1-9]\d*)")
+
+
+def cube_vars(cube: int) -> tuple[str, ...]:
+    """``("xOff_k", "yOff_k", "dropOff_k")`` of cube ``k``."""
+    return tuple(f"{kind}_{cube}" for kind in KINDS)
+
+
+def treatment_names(n_cubes: int) -> tuple[str, ...]:
+    """``xOff_1, yOff_1, dropOff_1, xOff_2, ...`` for a tower of ``n_cubes``."""
+    return tuple(t for i in range(1, n_cubes + 1) for t in cube_vars(i))
+
+
+def outcome_names(n_cubes: int) -> tuple[str, ...]:
+    """``onTop_1 .. onTop_N``."""
+    return tuple(f"onTop_{i}" for i in range(1, n_cubes + 1))
+
+
+def cube_of(name: str) -> int:
+    """The cube a treatment or outcome belongs to (``"xOff_2"`` -> 2); 0 for other names."""
+    m = _NAME.fullmatch(name)
+    return int(m.group(2)) if m else 0

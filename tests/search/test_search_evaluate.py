@@ -1,0 +1,210 @@
+"""The closed loop (search.evaluate) against an independent recount, with a rigid-block physics.
+
+The simulator here is a deterministic rule (a cube stays if its centre, and the centre of mass of
+the cubes above each level, lies over the face below), so every number of an evaluation can be
+recounted by hand from the plans: which towers were flagged, what they were corrected to, and
+what the rule says of the corrected plans.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import search
+from search.batch import table_answers
+from search.errors import InputError
+from search.evaluate import Evaluation, evaluate, first_failed_stage
+from stackfix.variables import cube_vars, treatment_names
+from tests.search.models import make_model
+
+HALF = 0.025
+
+
+def block_rule(plans: pd.DataFrame) -> np.ndarray:
+    """(n, N) onTop of rigid blocks: level j holds if the COM of the cubes above lies on it."""
+    n_cubes = sum(1 for c in plans.columns if c.startswith("xOff_"))
+    out = np.zeros((len(plans), n_cubes), dtype=bool)
+    ok = np.ones(len(plans), dtype=bool)
+    for k in range(1, n_cubes + 1):
+        for axis in ("xOff", "yOff"):
+            pos = np.cumsum(np.stack([plans[f"{axis}_{i}"].to_numpy() for i in range(1, k + 1)],
+                                     axis=1), axis=1)  # centre of cube i relative to cube 0
+            for j in range(k):  # cubes j+1..k rest on cube j (pos 0 for the base)
+                below = pos[:, j - 1] if j else 0.0
+                ok &= np.abs(pos[:, j:k].mean(axis=1) - below) < HALF
+        ok &= plans[f"dropOff_{k}"].to_numpy() < 0.09  # high drops fail, so dropOff matters
+        out[:, k - 1] = ok
+    return out
+
+
+class Physics:
+    """The simulator callable of the closed loop, recording what it was asked."""
+
+    def __init__(self) -> None:
+        self.calls: list[pd.DataFrame] = []
+
+    def __call__(self, plans: pd.DataFrame) -> pd.DataFrame:
+        self.calls.append(plans.copy())
+        top = block_rule(plans)
+        frame = pd.DataFrame({f"onTop_{i + 1}": pd.array(top[:, i].astype(int), dtype="Int8")
+                              for i in range(top.shape[1])})
+        frame["sample"] = plans["sample"].to_numpy()
+        return frame.iloc[::-1].reset_index(drop=True)  # any order: matched by sample
+
+
+def towers(n: int, n_cubes: int, seed: int, spread: float = 0.02) -> pd.DataFrame:
+    rng = np.random.default_rng(seed)
+    cols = {}
+    for t in treatment_names(n_cubes):
+        cols[t] = (rng.uniform(0.005, 0.1, n) if t.startswith("dropOff")
+                   else np.clip(rng.normal(0, spread, n), -0.03, 0.03))
+    frame = pd.DataFrame(cols)
+    frame["sample"] = rng.permutation(np.arange(1000, 1000 + n))
+    top = block_rule(frame)
+    for i in range(n_cubes):
+        frame[f"onTop_{i + 1}"] = pd.array(top[:, i].astype(int), dtype="Int8")
+    return frame
+
+
+@pytest.fixture(scope="module")
+def tower_models():
+    """A three-cube model learned from rigid-block towers, and a one-cube model."""
+    train3 = towers(30_000, 3, seed=1)
+    model3, _ = search.learn(train3, "e2")
+    model1, _ = search.learn(towers(20_000, 1, seed=2), "e1")
+    return model3, model1
+
+
+def _recount_plan(table, test: pd.DataFrame):
+    plan = {t: test[t].to_numpy() for t in table.space.names}
+    ans = table_answers(table, plan)
+    new = pd.DataFrame(ans.corrected)
+    new["sample"] = test["sample"].to_numpy()
+    return ans.needs, block_rule(new), ans.any_changed
+
+
+def test_plan_mode_equals_a_recount(tower_models):
+    model3, _ = tower_models
+    test = towers(3_000, 3, seed=7)
+    table = search.build_table(model3, epsilon=0.8)
+    physics = Physics()
+    ev = evaluate(table, test, physics)
+    assert isinstance(ev, Evaluation) and ev.mode == "plan" and ev.n == 3_000
+    order = np.argsort(test["sample"].to_numpy())  # evaluate sorts by sample
+    test = test.iloc[order].reset_index(drop=True)
+    flagged, after, changed = _recount_plan(table, test)
+    base = block_rule(test)
+    base_ok, ok = base.all(1), np.where(changed[:, None], after, base).all(1)
+    assert ev.flagged == int(flagged.sum()) and ev.changed == int(changed.sum())
+    assert 0 < ev.changed < ev.n
+    assert ev.baseline_failures == int((~base_ok).sum())
+    assert ev.failures == int((~ok).sum())
+    assert ev.false_alarms == int((flagged & base_ok).sum())
+    assert ev.missed_failures == int((~base_ok & ~flagged).sum())
+    assert ev.new_failures == int((changed & base_ok & ~ok).sum())
+    assert ev.prevented == pytest.approx((base_ok.size - base_ok.sum() - (~ok).sum())
+                                         / (~base_ok).sum())
+    stage = first_failed_stage(np.where(changed[:, None], after, base))
+    assert list(ev.failures_by_stage) == [int((stage == i).sum()) for i in (1, 2, 3)]
+    conf = ev.confusion
+    assert conf.success_predicted_failure == ev.false_alarms
+    assert conf.n == ev.n
+    # Only the changed towers were simulated, once, with their corrected plans.
+    assert len(physics.calls) == 1
+    asked = physics.calls[0].sort_values("sample")
+    assert asked["sample"].tolist() == test["sample"][changed].tolist()
+    towers_ = ev.towers.set_index("sample")
+    for t in treatment_names(3):
+        np.testing.assert_array_equal(asked[t].to_numpy(), towers_.loc[asked["sample"], t])
+    # The model gives the same evaluation as its table (built with the same options).
+    again = evaluate(model3, test, Physics())
+    assert again.to_json() == ev.to_json()
+
+
+def test_online_mode_moves_one_cube_at_a_time_given_the_history(tower_models):
+    model3, _ = tower_models
+    test = towers(2_000, 3, seed=8)
+    physics = Physics()
+    built = []
+
+    def build(model, **kw):
+        built.append((tuple(kw["fixed"]), dict(kw["evidence"])))
+        return search.build_table(model, epsilon=0.8, **kw)
+
+    ev = evaluate(model3, test, physics, mode="online", build_table=build)
+    assert ev.mode == "online"
+    assert built == [((), {}), (cube_vars(1), {"onTop_1": "1"}),
+                     (cube_vars(1) + cube_vars(2), {"onTop_1": "1", "onTop_2": "1"})]
+    assert [s.cube for s in ev.stages] == [1, 2, 3]
+    assert len(physics.calls) == sum(1 for s in ev.stages if s.changed)
+    # Stage k moved only cube k, and only in towers that still stood.
+    seen: dict[int, dict[str, float]] = {}
+    plan = test.set_index("sample")
+    for call, stage in zip(physics.calls, [s for s in ev.stages if s.changed], strict=True):
+        assert len(call) == stage.changed
+        for _, row in call.iterrows():
+            s = int(row["sample"])
+            prev = seen.get(s, {t: plan.loc[s, t] for t in treatment_names(3)})
+            moved = [t for t in treatment_names(3) if row[t] != prev[t]]
+            assert moved and set(moved) <= set(cube_vars(stage.cube))
+            if stage.cube > 1:  # the tower stood when cube k was about to be dropped
+                assert block_rule(pd.DataFrame([prev]))[0, stage.cube - 2]
+            seen[s] = {t: row[t] for t in treatment_names(3)}
+    # Every tower's final outcome is the rule applied to its final plan.
+    final = ev.towers.sort_values("sample")
+    np.testing.assert_array_equal(final[[f"onTop_{i}" for i in (1, 2, 3)]].to_numpy(),
+                                  block_rule(final))
+    assert ev.stages[0].standing == ev.n
+
+
+def test_a_one_cube_model_is_applied_per_cube(tower_models):
+    _, model1 = tower_models
+    test = towers(2_000, 3, seed=9)
+    table1 = search.build_table(model1, epsilon=0.8)
+    ev = evaluate(table1, test, Physics())
+    assert ev.mode == "per-cube" and [s.cube for s in ev.stages] == [1, 2, 3]
+    t = test.sort_values("sample").reset_index(drop=True)
+    needs = np.zeros(len(t), dtype=bool)
+    for k in (1, 2, 3):
+        ans = table_answers(table1, {f"{kind}_1": t[f"{kind}_{k}"].to_numpy()
+                                     for kind in ("xOff", "yOff", "dropOff")})
+        needs |= ans.needs
+        got = ev.towers.sort_values("sample")
+        for kind in ("xOff", "yOff", "dropOff"):
+            np.testing.assert_array_equal(got[f"{kind}_{k}"].to_numpy(), ans.corrected[f"{kind}_1"])
+    assert ev.flagged == int(needs.sum())
+
+
+def test_a_nonfinite_baseline_counts_as_a_failure(tower_models):
+    model3, _ = tower_models
+    test = towers(500, 3, seed=10)
+    test.loc[test.index[:7], "onTop_2"] = pd.NA
+    ev = evaluate(search.build_table(model3), test, Physics())
+    assert ev.outcome_unknown == 7
+    assert ev.baseline_failures >= 7
+
+
+def test_bad_inputs_are_one_line_errors(tower_models):
+    model3, model1 = tower_models
+    table3 = search.build_table(model3)
+    test = towers(100, 3, seed=11)
+    with pytest.raises(InputError, match="online evaluation needs the model file"):
+        evaluate(table3, test, Physics(), mode="online")
+    with pytest.raises(InputError, match="covers 3 cube"):
+        evaluate(table3, towers(100, 2, seed=12), Physics())
+    with pytest.raises(InputError, match="lacks column"):
+        evaluate(table3, test.drop(columns=["yOff_2"]), Physics())
+    with pytest.raises(InputError, match="no onTop_1"):
+        evaluate(table3, test.drop(columns=["onTop_1", "onTop_2", "onTop_3"]), Physics())
+    dup = test.copy()
+    dup.loc[dup.index[1], "sample"] = dup["sample"].iloc[0]
+    with pytest.raises(InputError, match="twice"):
+        evaluate(table3, dup, Physics())
+
+    def lossy(plans):
+        return Physics()(plans).iloc[1:]
+
+    with pytest.raises(InputError, match="exactly once"):
+        evaluate(table3, test, lossy)
