@@ -2,7 +2,7 @@
 
 Run from the repository root:
 
-    PYTHONPATH=. .venv/bin/python benchmarks/search_speed.py [--quick] [--json OUT.json]
+    python benchmarks/search_speed.py [--quick] [--json OUT.json]
 
 Models are learned from synthetic stacking data (tests/search/synth.py: no simulator needed)
 with the paper's interval counts, plus a dense hand-made E2 model (onTop_3 depends on every
@@ -23,16 +23,16 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT), str(ROOT / "tests" / "search")]
+sys.path.insert(0, str(ROOT))  # run as a script: the repository root (and its tests) importable
 
 import numpy as np  # noqa: E402
-from synth import stack_frame  # noqa: E402
 
 import bn  # noqa: E402
 from search.bfs import closest_success  # noqa: E402
 from search.goal import Goal  # noqa: E402
 from search.model import CorrectionModel, learn  # noqa: E402
 from search.table import build_table  # noqa: E402
+from tests.search.synth import stack_frame  # noqa: E402
 
 
 def timed(fn, repeat: int):

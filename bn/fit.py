@@ -6,7 +6,8 @@ n_ijk of level k under configuration j::
     theta_ijk = (n_ijk + iss / (r_i q_i)) / (n_ij + iss / q_i)
 
 so a configuration never seen gets the uniform distribution. Counting is one
-``np.bincount`` per node over a combined (parents, node) code.
+``np.bincount`` per node over a combined (parents, node) code; the counts n_ij travel with
+the model as its support (``DiscreteBN.support``).
 """
 
 from __future__ import annotations
@@ -54,12 +55,13 @@ def fit(dag: nx.DiGraph, data: DiscreteData, iss: float = 1.0, **extra) -> Discr
         )
         raise StructureError(msg)
     rank = {n: i for i, n in enumerate(data.names)}
-    parents, cpts = {}, {}
+    parents, cpts, support = {}, {}, {}
     for node in data.names:
         ps = tuple(sorted(dag.predecessors(node), key=rank.__getitem__))
         n = counts(data, node, ps).astype(np.float64)
         r = n.shape[-1]
         q = n.size // r
         cpts[node] = (n + iss / (r * q)) / (n.sum(axis=-1, keepdims=True) + iss / q)
+        support[node] = n.sum(axis=-1).astype(np.int64)
         parents[node] = ps
-    return DiscreteBN(parents, data.all_levels, cpts, iss=iss, **extra)
+    return DiscreteBN(parents, data.all_levels, cpts, iss=iss, support=support, **extra)

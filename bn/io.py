@@ -44,6 +44,8 @@ def model_to_dict(model: DiscreteBN) -> dict[str, Any]:
         "parents": {n: list(model.parents(n)) for n in model.column_order},
         "cpts": {n: model.cpt(n).tolist() for n in model.column_order},
         "iss": model.iss,
+        "support": {n: model.support(n).tolist() for n in model.column_order
+                    if model.support(n) is not None},
         "discretizer": None if model.discretizer is None else model.discretizer.to_dict(),
         "meta": model.meta or {},
     }
@@ -74,7 +76,9 @@ def model_from_dict(d: Any, source: str = "<dict>") -> DiscreteBN:
         parents = {n: d["parents"][n] for n in nodes}
         levels = {n: d["levels"][n] for n in nodes}
         cpts = {n: np.array(d["cpts"][n], dtype=np.float64) for n in nodes}
-    except (KeyError, TypeError, ValueError) as exc:
+        support = {str(n): np.asarray(v, dtype=np.int64)
+                   for n, v in (d.get("support") or {}).items()}
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
         msg = f"malformed nodes/levels/parents/cpts ({type(exc).__name__}: {exc})"
         raise bad(msg) from exc
     disc = d.get("discretizer")
@@ -85,7 +89,8 @@ def model_from_dict(d: Any, source: str = "<dict>") -> DiscreteBN:
             msg = f"'meta' must be an object, found {type(meta).__name__}"
             raise bad(msg)
         return DiscreteBN(
-            parents, levels, cpts, iss=d.get("iss"), discretizer=discretizer, meta=meta
+            parents, levels, cpts, iss=d.get("iss"), discretizer=discretizer, meta=meta,
+            support=support,
         )
     except ModelFileError:
         raise

@@ -2,13 +2,14 @@
 
 ``cpt(node)`` has one axis per parent, in ``parents(node)`` order, then the node's own
 axis last; it sums to 1 over the last axis. Nodes are kept in a topological order. A
-model may carry the :class:`~bn.discretize.Discretizer` that produced its data and a
-free-form ``meta`` dict; both travel with it through :meth:`DiscreteBN.save`.
+model may carry the :class:`~bn.discretize.Discretizer` that produced its data, the number
+of training rows behind each parent configuration of each CPT (``support(node)``, recorded
+by :func:`bn.fit`) and a free-form ``meta`` dict; all travel with it through
+:func:`bn.save`.
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -37,6 +38,10 @@ class DiscreteBN:
         ``{node: array}`` of shape ``(r_p1, ..., r_pk, r_node)``, rows summing to 1.
     iss
         Imaginary sample size used to fit it (``None`` if not fitted with a prior).
+    support
+        Optional ``{node: array}`` of shape ``(r_p1, ..., r_pk)``: the training rows behind
+        each parent configuration (a cell resting on a handful of rows is uncertain, however
+        sharp its probabilities look).
     discretizer, meta
         Optional; kept as given and saved with the model.
     """
@@ -49,6 +54,7 @@ class DiscreteBN:
         iss: float | None = None,
         discretizer=None,
         meta: dict[str, Any] | None = None,
+        support: Mapping[str, np.ndarray] | None = None,
     ) -> None:
         names = [str(n) for n in parents]
         self._parents = {n: tuple(str(p) for p in parents[n]) for n in names}
@@ -91,6 +97,18 @@ class DiscreteBN:
                 raise StructureError(msg)
             arr.flags.writeable = False
             self._cpts[n] = arr
+        self._support = {}
+        for n, arr in (support or {}).items():
+            if n not in self._cpts:
+                msg = f"support given for unknown node {n!r}"
+                raise StructureError(msg)
+            arr = np.array(arr, dtype=np.int64)
+            if arr.shape != self._cpts[n].shape[:-1] or (arr < 0).any():
+                msg = (f"support of {n!r} has shape {arr.shape}; expected non-negative counts "
+                       f"of shape {self._cpts[n].shape[:-1]}")
+                raise StructureError(msg)
+            arr.flags.writeable = False
+            self._support[n] = arr
         self.iss = None if iss is None else float(iss)
         self.discretizer = discretizer
         self.meta = dict(meta) if meta else {}
@@ -119,6 +137,10 @@ class DiscreteBN:
     def cpt(self, node: str) -> np.ndarray:
         """Read-only CPT of ``node``: axes (parents..., node), summing to 1 over the last."""
         return self._cpts[self._check(node)]
+
+    def support(self, node: str) -> np.ndarray | None:
+        """Training rows behind each parent configuration of ``node``'s CPT (or ``None``)."""
+        return self._support.get(self._check(node))
 
     @property
     def column_order(self) -> tuple[str, ...]:

@@ -16,7 +16,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -41,6 +40,12 @@ __all__ = [
 
 META_KEY = "search"
 META_VERSION = 1
+
+
+def _support(network, node: str):
+    """Rows behind each parent configuration of ``node``, if the network records them."""
+    get = getattr(network, "support", None)
+    return None if get is None else get(node)
 
 
 def _experiment(name: str):
@@ -192,6 +197,10 @@ class CorrectionModel:
         h.update(json.dumps(head, sort_keys=True).encode())
         for n in sorted(net.nodes):
             h.update(np.ascontiguousarray(net.cpt(n), dtype="<f8").tobytes())
+        for n in sorted(net.nodes):  # models without support keep their old fingerprint
+            if (s := _support(net, n)) is not None:
+                h.update(f"support:{n}".encode())
+                h.update(np.ascontiguousarray(s, dtype="<i8").tobytes())
         return h.hexdigest()
 
     @property
@@ -242,7 +251,6 @@ class CorrectionModel:
     def sampled_p(self, state, evidence=None, *, n: int, rng: np.random.Generator):
         """Logic-sampling estimate of ``P(goal | state, evidence)`` (``bn.LogicSamplingResult``)."""
         import bn
-
         from search.inference import sampled_probability
 
         assignment = {**self.assignment(state), **self.check_evidence(evidence)}
@@ -275,6 +283,7 @@ class CorrectionModel:
             iss=getattr(net, "iss", None),
             discretizer=self.discretizer,
             meta=self.meta_record(),
+            support={n: s for n in net.nodes if (s := _support(net, n)) is not None},
         )
         bn.save(out, path)
 

@@ -25,7 +25,6 @@ def load_source(path: str | os.PathLike):
         return LookupTable.from_json(d, repr(str(p)))
     if fmt == "bn.DiscreteBN":
         import bn
-
         from search.errors import ModelError
         from search.model import model_from_network
 

@@ -24,13 +24,14 @@ def main() -> None:
     net = DiscreteBayesianNetwork([tuple(a) for a in ref["arcs"]])
     for node, cpt in ref["cpts"].items():
         parents, states = cpt["parents"], cpt["states"]
-        # bnlearn: column-major, node state fastest, then the parents (first fastest).
+        # bnlearn: column-major, node state fastest, then the parents (first fastest):
+        # prob[node, p1, ..., pk].
         prob = np.asarray(cpt["prob"]).reshape(cpt["dim"], order="F")
-        # pgmpy: rows are the node's states, columns the parent configurations with the
-        # *last* evidence variable fastest.
-        values = np.moveaxis(prob, 0, -1)  # parents..., node
-        values = np.transpose(values, [*range(len(parents) - 1, -1, -1), len(parents)])
-        values = values.reshape(-1, len(states), order="F").T if parents else values[:, None]
+        # pgmpy: rows are the node's states, columns the configurations of the evidence
+        # variables with the *last* one fastest. The evidence is given in the reverse of
+        # bnlearn's parent order (so the reader must map the order), i.e. (pk, ..., p1):
+        # columns in C order over (pk, ..., p1).
+        values = np.transpose(prob, [0, *range(len(parents), 0, -1)])
         net.add_cpds(TabularCPD(
             node, len(states), values.reshape(len(states), -1),
             evidence=list(reversed(parents)) or None,

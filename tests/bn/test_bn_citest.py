@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
-from tests.bn.bnref import ref_data, ref_json
 from scipy.stats import chi2, chi2_contingency
 
 import bn
+from tests.bn.bnref import ref_data, ref_json
 
 
 def test_x2_matches_bnlearn_citest():

@@ -3,9 +3,9 @@ import gzip
 import numpy as np
 import pandas as pd
 import pytest
-from tests.bn.bnref import ref_data, ref_json, ref_path
 
 import bn
+from tests.bn.bnref import ref_data, ref_json, ref_path
 
 
 def test_reference_csv_reads_codes_with_levels():

@@ -1,8 +1,8 @@
 import networkx as nx
 import pytest
-from tests.bn.bnref import DATASETS, ref_dag, ref_data, true_cpdag
 
 import bn
+from tests.bn.bnref import DATASETS, ref_dag, ref_data, true_cpdag
 
 
 def _vstructures(g):

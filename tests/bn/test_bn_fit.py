@@ -1,11 +1,11 @@
 import networkx as nx
 import numpy as np
 import pytest
-from tests.bn.bnref import ref_data, ref_json
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import bn
+from tests.bn.bnref import ref_data, ref_json
 
 
 @pytest.mark.parametrize(

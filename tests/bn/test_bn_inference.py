@@ -3,9 +3,9 @@ import zlib
 
 import numpy as np
 import pytest
-from tests.bn.bnref import random_network, ref_dag, ref_data
 
 import bn
+from tests.bn.bnref import random_network, ref_dag, ref_data
 
 
 @pytest.fixture(scope="module")

@@ -2,9 +2,9 @@ import json
 
 import numpy as np
 import pytest
-from tests.bn.bnref import random_network, ref_dag, ref_data, ref_json, ref_path
 
 import bn
+from tests.bn.bnref import random_network, ref_dag, ref_data, ref_json, ref_path
 
 
 @pytest.fixture(scope="module")

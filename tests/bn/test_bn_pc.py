@@ -1,10 +1,10 @@
 import networkx as nx
 import pytest
-from tests.bn.bnref import DATASETS, ref_dag, ref_data, ref_json, true_cpdag
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import bn
+from tests.bn.bnref import DATASETS, ref_dag, ref_data, ref_json, true_cpdag
 
 
 @pytest.mark.parametrize("name", DATASETS)

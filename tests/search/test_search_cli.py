@@ -11,13 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tests.search.models import make_model, midpoint_values
-from tests.search.synth import stack_frame
 from typer.testing import CliRunner
 
 from search.cli import app
 from search.model import load_model
 from search.prevent import prevent
+from tests.search.models import make_model, midpoint_values
+from tests.search.synth import stack_frame
 
 ROOT = Path(__file__).resolve().parents[2]
 runner = CliRunner()

@@ -17,7 +17,6 @@ from search.batch import table_answers
 from search.errors import InputError
 from search.evaluate import Evaluation, evaluate, first_failed_stage
 from stackfix.variables import cube_vars, treatment_names
-from tests.search.models import make_model
 
 HALF = 0.025
 

@@ -6,10 +6,10 @@ import json
 
 import numpy as np
 import pytest
-from tests.search.synth import stack_frame
 
 from search.errors import InputError, ModelError
 from search.model import blacklist, default_intervals, learn, load_model, parse_intervals
+from tests.search.synth import stack_frame
 
 
 @pytest.fixture(scope="module")

@@ -6,11 +6,11 @@ import itertools
 
 import numpy as np
 import pytest
-from tests.search.models import midpoint_values
 
 from search.errors import InputError
 from search.explain import change_sentence
 from search.prevent import prevent
+from tests.search.models import midpoint_values
 
 
 def _off_centre_values(model, state, rng):

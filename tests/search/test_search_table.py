@@ -8,11 +8,11 @@ import json
 
 import numpy as np
 import pytest
-from tests.search.models import make_model, midpoint_values
 
 from search.errors import FingerprintError, TableError
 from search.prevent import prevent
 from search.table import LookupTable, build_table
+from tests.search.models import make_model, midpoint_values
 
 
 def _same(a, b):
@@ -103,7 +103,17 @@ def test_export_csv_and_json(e1_model, tmp_path):
     grid = e1_model.success_grid().reshape(-1)
     assert len(rows) == grid.size == 75
     assert [float(r["p"]) for r in rows] == grid.tolist()
-    assert all(r["reached"] == "True" for r in rows) == bool(np.all(tab.reached))
+    # Row by row: the state's intervals, its correction and distance, as a query answers them.
+    space = e1_model.space
+    for i, row in enumerate(rows):
+        state = space.unflat(i)
+        c = tab.lookup(midpoint_values(e1_model, state))
+        assert [row[n] for n in space.names] == [c.input_intervals[n] for n in space.names]
+        solution = c.solution_intervals or c.input_intervals
+        assert [row[f"solution_{n}"] for n in space.names] == [solution[n] for n in space.names]
+        assert int(row["distance"]) == c.distance and (row["reached"] == "True") == c.reached
+    assert {int(r["distance"]) for r in rows} >= {0, 1}  # successes and corrections both
     js = json.loads((tmp_path / "t.rows.json").read_text())
     assert [r["p"] for r in js["rows"]] == grid.tolist()
+    assert [r["distance"] for r in js["rows"]] == [int(r["distance"]) for r in rows]
     assert js["fingerprint"] == e1_model.fingerprint
