@@ -68,7 +68,8 @@ def network_12(seed: int = 2024) -> bn.DiscreteBN:
 def section_reference(repeat: int) -> dict:
     print("== pc_stable (x2, alpha 0.05) on bnlearn's data sets")
     print(
-        f"{'data':14s} {'rows x cols':>12s} {'first s':>8s} {'best s':>8s} {'bnlearn s':>9s} {'speed-up':>8s} {'ntests':>7s} {'same as bnlearn':>15s}"
+        f"{'data':14s} {'rows x cols':>12s} {'first s':>8s} {'best s':>8s} {'bnlearn s':>9s} "
+        f"{'speed-up':>8s} {'ntests':>7s} {'same as bnlearn':>15s}"
     )
     out = {}
     for name in ("learning.test", "asia", "alarm"):
@@ -84,7 +85,8 @@ def section_reference(repeat: int) -> dict:
         )
         ratio = BNLEARN_SECONDS[name] / best
         print(
-            f"{name:14s} {data.n_rows:>6d} x {data.n_cols:<3d} {first:8.3f} {best:8.3f} {BNLEARN_SECONDS[name]:9.3f} {ratio:7.1f}x {res.ntests:7d} {str(same):>15s}"
+            f"{name:14s} {data.n_rows:>6d} x {data.n_cols:<3d} {first:8.3f} {best:8.3f} "
+            f"{BNLEARN_SECONDS[name]:9.3f} {ratio:7.1f}x {res.ntests:7d} {str(same):>15s}"
         )
         out[name] = {
             "first_s": first,
@@ -102,13 +104,16 @@ def section_scaling(model: bn.DiscreteBN, rows: list[int], repeat: int) -> None:
     full = bn.sample(model, max(rows), np.random.default_rng(1))
     print(f"sampled {full.n_rows} x {full.n_cols} in {time.perf_counter() - t0:.2f} s")
     print(
-        f"{'rows':>8s} {'best s':>8s} {'us/row':>7s} {'ntests':>7s} {'ns/(row*test)':>13s} {'arcs':>5s} {'peak RSS MB':>11s}"
+        f"{'rows':>8s} {'best s':>8s} {'us/row':>7s} {'ntests':>7s} {'ns/(row*test)':>13s} "
+        f"{'arcs':>5s} {'peak RSS MB':>11s}"
     )
     for n in rows:
         data = full.head(n)
         res, _, best = timed(lambda data=data: bn.pc_stable(data), repeat)
         print(
-            f"{n:8d} {best:8.3f} {best / n * 1e6:7.3f} {res.ntests:7d} {best / (n * res.ntests_run) * 1e9:13.2f} {res.cpdag.number_of_edges():5d} {peak_rss_mb():11.0f}"
+            f"{n:8d} {best:8.3f} {best / n * 1e6:7.3f} {res.ntests:7d} "
+            f"{best / (n * res.ntests_run) * 1e9:13.2f} {res.cpdag.number_of_edges():5d} "
+            f"{peak_rss_mb():11.0f}"
         )
 
 
@@ -127,7 +132,8 @@ def section_sampling(model: bn.DiscreteBN, n: int) -> None:
         el = min(el, time.perf_counter() - t0)
     exact = bn.exact_query(model, event, evidence)
     print(
-        f"{n} samples in {el:.3f} s (best of 3) = {n / el / 1e6:.1f} M samples/s; p = {res.p:.5f} (exact {exact:.5f}), accepted {res.n_accepted}"
+        f"{n} samples in {el:.3f} s (best of 3) = {n / el / 1e6:.1f} M samples/s; p = {res.p:.5f} "
+        f"(exact {exact:.5f}), accepted {res.n_accepted}"
     )
 
 
@@ -156,7 +162,8 @@ def section_peers(ours: dict) -> None:
             el = time.perf_counter() - t0
             skel = {frozenset(e) for e in est.edges()}
             print(
-                f"pgmpy PC stable     {name:6s} {el:8.3f} s  ratio to ours {el / ours[name]['best_s']:6.1f}x  same skeleton: {skel == our_skel}"
+                f"pgmpy PC stable     {name:6s} {el:8.3f} s  ratio to ours "
+                f"{el / ours[name]['best_s']:6.1f}x  same skeleton: {skel == our_skel}"
             )
         except ImportError:
             print("pgmpy not installed: skipped")
@@ -177,7 +184,8 @@ def section_peers(ours: dict) -> None:
                 if g[i, j] != 0 or g[j, i] != 0
             }
             print(
-                f"causal-learn PC     {name:6s} {el:8.3f} s  ratio to ours {el / ours[name]['best_s']:6.1f}x  same skeleton: {skel == our_skel}"
+                f"causal-learn PC     {name:6s} {el:8.3f} s  ratio to ours "
+                f"{el / ours[name]['best_s']:6.1f}x  same skeleton: {skel == our_skel}"
             )
         except ImportError:
             print("causal-learn not installed: skipped")

@@ -60,10 +60,20 @@ PAPER = {
     "arcs": [["dropOff_1", "onTop_1"], ["xOff_1", "onTop_1"], ["yOff_1", "onTop_1"]],
     "intervals": {
         "dropOff_1": ["[0.005,0.037]", "(0.037,0.068]", "(0.068,0.100]"],
-        "xOff_1": ["[-0.03,-0.018]", "(-0.018,-0.006]", "(-0.006,0.0058]", "(0.0058,0.0178]",
-                   "(0.0178,0.03]"],
-        "yOff_1": ["[-0.03,-0.018]", "(-0.018,-0.006]", "(-0.006,0.006]", "(0.006,0.018]",
-                   "(0.018,0.03]"],
+        "xOff_1": [
+            "[-0.03,-0.018]",
+            "(-0.018,-0.006]",
+            "(-0.006,0.0058]",
+            "(0.0058,0.0178]",
+            "(0.0178,0.03]",
+        ],
+        "yOff_1": [
+            "[-0.03,-0.018]",
+            "(-0.018,-0.006]",
+            "(-0.006,0.006]",
+            "(0.006,0.018]",
+            "(0.018,0.03]",
+        ],
     },
 }
 TARGET_PREVENTED = 0.99
@@ -84,8 +94,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--batch", type=int, default=256)
     ap.add_argument("--workers", type=int, default=0, help="0: one per core (MJX)")
     ap.add_argument("--no-figure", action="store_true", help="skip the PNG (matplotlib)")
-    ap.add_argument("--candidates", default="5,6,8,10,12",
-                    help="x/y interval counts tried for the validated model (training data only)")
+    ap.add_argument(
+        "--candidates",
+        default="5,6,8,10,12",
+        help="x/y interval counts tried for the validated model (training data only)",
+    )
     args = ap.parse_args(argv)
     if args.train_seed == args.test_seed:
         ap.error("--train-seed and --test-seed must differ (the paper tests on another seed)")
@@ -99,12 +112,19 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def _job(args, out: Path, **kw):
     from mjxstack.run import Job
 
-    return Job(out=str(out), experiment="e1", backend=args.backend, batch=args.batch,
-               workers=args.workers, **kw)
+    return Job(
+        out=str(out),
+        experiment="e1",
+        backend=args.backend,
+        batch=args.batch,
+        workers=args.workers,
+        **kw,
+    )
 
 
-def _learn_model(args, train_dir: Path, intervals: dict[str, int] | None = None,
-                 name: str = "model.json"):
+def _learn_model(
+    args, train_dir: Path, intervals: dict[str, int] | None = None, name: str = "model.json"
+):
     import search
 
     intervals = intervals or search.default_intervals("e1")
@@ -112,11 +132,15 @@ def _learn_model(args, train_dir: Path, intervals: dict[str, int] | None = None,
     def build():
         from mjxstack import read_dataset
 
-        return search.learn(read_dataset(train_dir), "e1", intervals=intervals,
-                            alpha=args.alpha)[0]
+        return search.learn(read_dataset(train_dir), "e1", intervals=intervals, alpha=args.alpha)[0]
 
-    inputs = {"step": "learn", "train": dataset_identity(train_dir), "experiment": "e1",
-              "intervals": intervals, "alpha": args.alpha}
+    inputs = {
+        "step": "learn",
+        "train": dataset_identity(train_dir),
+        "experiment": "e1",
+        "intervals": intervals,
+        "alpha": args.alpha,
+    }
     return cached(args.out_dir / name, inputs, build, lambda m, p: m.save(p), search.load_model)
 
 
@@ -124,9 +148,13 @@ def _build_table(args, model, name: str = "table.json"):
     import search
 
     inputs = {"step": "table", "model": model.fingerprint, "epsilon": args.epsilon}
-    return cached(args.out_dir / name, inputs,
-                  lambda: search.build_table(model, epsilon=args.epsilon),
-                  lambda t, p: t.save(p), search.LookupTable.load)
+    return cached(
+        args.out_dir / name,
+        inputs,
+        lambda: search.build_table(model, epsilon=args.epsilon),
+        lambda t, p: t.save(p),
+        search.LookupTable.load,
+    )
 
 
 def _select_intervals(args, train_dir: Path) -> dict[str, Any]:
@@ -157,26 +185,44 @@ def _select_intervals(args, train_dir: Path) -> dict[str, Any]:
             intervals = {"xOff_1": k, "yOff_1": k, "dropOff_1": 3}
             model, _ = search.learn(frame[~held], "e1", intervals=intervals, alpha=args.alpha)
             table = search.build_table(model, epsilon=args.epsilon)
-            ans = table_answers(table, {t: frame.loc[held, t].to_numpy(dtype=np.float64)
-                                        for t in TREATMENTS})
+            ans = table_answers(
+                table, {t: frame.loc[held, t].to_numpy(dtype=np.float64) for t in TREATMENTS}
+            )
             pred_ok = ~ans.needs
             missed[str(k)] = float(np.mean(pred_ok[~ok])) if (~ok).any() else 0.0
             false_alarms[str(k)] = float(np.mean(~pred_ok[ok])) if ok.any() else 0.0
         safe = [k for k in candidates if missed[str(k)] <= MAX_MISSED]
-        best = (min(safe, key=lambda k: (false_alarms[str(k)], k)) if safe
-                else min(candidates, key=lambda k: (missed[str(k)], k)))
-        return {"candidates": candidates, "missed_failures": missed,
-                "false_alarms": false_alarms, "max_missed": MAX_MISSED, "chosen": best,
-                "held_out": int(held.sum())}
+        best = (
+            min(safe, key=lambda k: (false_alarms[str(k)], k))
+            if safe
+            else min(candidates, key=lambda k: (missed[str(k)], k))
+        )
+        return {
+            "candidates": candidates,
+            "missed_failures": missed,
+            "false_alarms": false_alarms,
+            "max_missed": MAX_MISSED,
+            "chosen": best,
+            "held_out": int(held.sum()),
+        }
 
-    inputs = {"step": "select", "rule": f"fewest false alarms, missed <= {MAX_MISSED}",
-              "train": dataset_identity(train_dir), "candidates": candidates,
-              "epsilon": args.epsilon, "alpha": args.alpha}
+    inputs = {
+        "step": "select",
+        "rule": f"fewest false alarms, missed <= {MAX_MISSED}",
+        "train": dataset_identity(train_dir),
+        "candidates": candidates,
+        "epsilon": args.epsilon,
+        "alpha": args.alpha,
+    }
     from stackfix.files import atomic_write_text
 
-    result, _ = cached(args.out_dir / "intervals.json", inputs, build,
-                       lambda r, p: atomic_write_text(p, json.dumps(r, indent=2) + "\n"),
-                       lambda p: json.loads(Path(p).read_text()))
+    result, _ = cached(
+        args.out_dir / "intervals.json",
+        inputs,
+        build,
+        lambda r, p: atomic_write_text(p, json.dumps(r, indent=2) + "\n"),
+        lambda p: json.loads(Path(p).read_text()),
+    )
     return result
 
 
@@ -186,8 +232,13 @@ def _plot(args, model, results: Path) -> tuple[str | None, bool]:
     from search.plots import plot_model
 
     png = results / "e1_model.png"
-    _, reused = cached(png, {"step": "figure", "model": model.fingerprint},
-                       lambda: model, lambda m, p: plot_model(m, p), lambda p: None)
+    _, reused = cached(
+        png,
+        {"step": "figure", "model": model.fingerprint},
+        lambda: model,
+        lambda m, p: plot_model(m, p),
+        lambda p: None,
+    )
     return png.name, reused
 
 
@@ -196,7 +247,9 @@ def _model_record(model, name: str = MODEL_NAME) -> dict[str, Any]:
     net = model.network
     arcs = sorted([p, n] for n in net.nodes for p in net.parents(n))
     return {
-        "name": name, "fingerprint": model.fingerprint, "arcs": arcs,
+        "name": name,
+        "fingerprint": model.fingerprint,
+        "arcs": arcs,
         "intervals": {t: list(model.discretizer.labels(t)) for t in TREATMENTS},
         "edges": {t: [float(v) for v in model.discretizer.edges(t)] for t in TREATMENTS},
         "meta": dict(model.meta),
@@ -208,12 +261,16 @@ def _targets(ev: dict[str, Any]) -> dict[str, Any]:
     return {
         "failures_prevented": {
             "description": f"at least {pct(TARGET_PREVENTED, 0)} of failures prevented",
-            "value": prevented, "met": bool(prevented >= TARGET_PREVENTED),
-            "value_text": f"ours {pct(prevented, 2)}"},
+            "value": prevented,
+            "met": bool(prevented >= TARGET_PREVENTED),
+            "value_text": f"ours {pct(prevented, 2)}",
+        },
         "false_alarms": {
             "description": "fewer false alarms than the paper (42% of successes)",
-            "value": false_alarm, "met": bool(false_alarm < PAPER["false_alarm_rate"]),
-            "value_text": f"ours {pct(false_alarm)}"},
+            "value": false_alarm,
+            "met": bool(false_alarm < PAPER["false_alarm_rate"]),
+            "value_text": f"ours {pct(false_alarm)}",
+        },
     }
 
 
@@ -259,11 +316,15 @@ def render_markdown(r: dict[str, Any]) -> str:
         "| predicted failure (ours) |",
         "|---|---|---|---|---|",
     ]
-    for key, name in (("actually_success", "actually correct"),
-                      ("actually_failure", "actually a failure")):
-        lines.append(f"| {name} | {pct(pc[key]['predicted_success'])} | "
-                     f"{pct(c[key]['predicted_success'])} | {pct(pc[key]['predicted_failure'])}"
-                     f" | {pct(c[key]['predicted_failure'])} |")
+    for key, name in (
+        ("actually_success", "actually correct"),
+        ("actually_failure", "actually a failure"),
+    ):
+        lines.append(
+            f"| {name} | {pct(pc[key]['predicted_success'])} | "
+            f"{pct(c[key]['predicted_success'])} | {pct(pc[key]['predicted_failure'])}"
+            f" | {pct(c[key]['predicted_failure'])} |"
+        )
     lines += [
         "",
         f"False alarms (actually successful drops predicted to fail): paper "
@@ -276,12 +337,16 @@ def render_markdown(r: dict[str, Any]) -> str:
     ]
     for name, targets in r["targets"].items():
         for t in targets.values():
-            lines.append(f"- {name}: {t['description']}: "
-                         f"{'**met**' if t['met'] else '**not met**'} ({t['value_text']})")
+            lines.append(
+                f"- {name}: {t['description']}: "
+                f"{'**met**' if t['met'] else '**not met**'} ({t['value_text']})"
+            )
     sel = r["validated"]["selection"]
-    scores = ", ".join(f"{k}: {pct(sel['missed_failures'][k], 1)} missed / "
-                       f"{pct(sel['false_alarms'][k], 1)} false alarms"
-                       for k in sel["missed_failures"])
+    scores = ", ".join(
+        f"{k}: {pct(sel['missed_failures'][k], 1)} missed / "
+        f"{pct(sel['false_alarms'][k], 1)} false alarms"
+        for k in sel["missed_failures"]
+    )
     lines += [
         "",
         "## Beyond the paper: the interval count chosen on training data",
@@ -313,15 +378,28 @@ def render_markdown(r: dict[str, Any]) -> str:
     for t in ("dropOff_1", "xOff_1", "yOff_1"):
         lines.append(f"| {t} | {' '.join(PAPER['intervals'][t])} | {' '.join(m['intervals'][t])} |")
     if r.get("figure"):
-        lines += ["", "## Fig. 4: success CPT", "",
-                  f"![DAG and P(onTop_1 = 1 | xOff_1, yOff_1, dropOff_1)]({r['figure']})"]
+        lines += [
+            "",
+            "## Fig. 4: success CPT",
+            "",
+            f"![DAG and P(onTop_1 = 1 | xOff_1, yOff_1, dropOff_1)]({r['figure']})",
+        ]
     lines += ["", "## Where we differ from the paper, and why", ""]
     lines += [f"- {note}" for note in r["notes"]]
-    lines += ["", "## Provenance", "",
-              "Package versions: " + ", ".join(f"{k} {v}" for k, v in r["versions"].items()) + ".",
-              "", "Data sets: " + "; ".join(f"{k}: `{v['path']}` ({v['rows']:,} rows, "
-                                            f"{v['simulated_rows']:,} simulated this run)"
-                                            for k, v in r["datasets"].items()) + ".", ""]
+    lines += [
+        "",
+        "## Provenance",
+        "",
+        "Package versions: " + ", ".join(f"{k} {v}" for k, v in r["versions"].items()) + ".",
+        "",
+        "Data sets: "
+        + "; ".join(
+            f"{k}: `{v['path']}` ({v['rows']:,} rows, {v['simulated_rows']:,} simulated this run)"
+            for k, v in r["datasets"].items()
+        )
+        + ".",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -349,14 +427,18 @@ def _notes(r: dict[str, Any]) -> list[str]:
         "parameters), so the with-model condition covers the same test samples as the baseline.",
     ]
     if r["sizes"]["train_n"] != 40_000 or r["sizes"]["test_n"] != 40_000:
-        notes.append(f"This run used {r['sizes']['train_n']:,} training and "
-                     f"{r['sizes']['test_n']:,} test drops, not the paper's 40,000 each.")
+        notes.append(
+            f"This run used {r['sizes']['train_n']:,} training and "
+            f"{r['sizes']['test_n']:,} test drops, not the paper's 40,000 each."
+        )
     if r["backend"] != "mjx":
         notes.append(f"Simulated with the `{r['backend']}` backend (MuJoCo C), not MJX.")
     if ["dropOff_1", "onTop_1"] not in r["model"]["arcs"]:
-        notes.append("Our PC-stable found no dropOff_1 -> onTop_1 arc: in our physics the drop "
-                     "height (<= 0.1 m, released at rest) hardly changes the outcome, unlike the "
-                     "paper's Fig. 3/4 where larger drops fail more often.")
+        notes.append(
+            "Our PC-stable found no dropOff_1 -> onTop_1 arc: in our physics the drop "
+            "height (<= 0.1 m, released at rest) hardly changes the outcome, unlike the "
+            "paper's Fig. 3/4 where larger drops fail more often."
+        )
     return notes
 
 
@@ -372,14 +454,26 @@ def print_table(r: dict[str, Any], console) -> None:
         ("failure %, no model", pct(0.74, 0), pct(ev["baseline"]["failure_rate"])),
         (f"failure %, {MODEL_NAME}", pct(0.019), pct(ev["failure_rate"], 2)),
         ("failures prevented", pct(0.97, 0), pct(ev["prevented"], 2)),
-        ("act. ok / pred. fail", pct(pc["actually_success"]["predicted_failure"]),
-         pct(c["actually_success"]["predicted_failure"])),
-        ("act. fail / pred. ok", pct(pc["actually_failure"]["predicted_success"]),
-         pct(c["actually_failure"]["predicted_success"])),
-        ("false alarms (of successes)", pct(PAPER["false_alarm_rate"]),
-         pct(ev["false_alarm_rate"])),
-        (f"failure %, validated ({r['validated']['selection']['chosen']} x/y intervals)", "-",
-         pct(vev["failure_rate"], 2)),
+        (
+            "act. ok / pred. fail",
+            pct(pc["actually_success"]["predicted_failure"]),
+            pct(c["actually_success"]["predicted_failure"]),
+        ),
+        (
+            "act. fail / pred. ok",
+            pct(pc["actually_failure"]["predicted_success"]),
+            pct(c["actually_failure"]["predicted_success"]),
+        ),
+        (
+            "false alarms (of successes)",
+            pct(PAPER["false_alarm_rate"]),
+            pct(ev["false_alarm_rate"]),
+        ),
+        (
+            f"failure %, validated ({r['validated']['selection']['chosen']} x/y intervals)",
+            "-",
+            pct(vev["failure_rate"], 2),
+        ),
         ("failures prevented, validated", "-", pct(vev["prevented"], 2)),
         ("false alarms, validated", "-", pct(vev["false_alarm_rate"])),
     ]
@@ -403,10 +497,12 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
     train_dir = out / f"train-s{args.train_seed}-n{args.train_n}-{args.backend}"
     test_dir = out / f"test-s{args.test_seed}-n{args.test_n}-{args.backend}"
     datasets = {
-        "train": dataset(_job(args, train_dir, n=args.train_n, seed=args.train_seed),
-                         "train rollouts", console),
-        "test": dataset(_job(args, test_dir, n=args.test_n, seed=args.test_seed),
-                        "test rollouts", console),
+        "train": dataset(
+            _job(args, train_dir, n=args.train_n, seed=args.train_seed), "train rollouts", console
+        ),
+        "test": dataset(
+            _job(args, test_dir, n=args.test_n, seed=args.test_seed), "test rollouts", console
+        ),
     }
     console.print("learning the models (PC-stable, BDeu)...")
     model, model_reused = _learn_model(args, train_dir)
@@ -414,16 +510,24 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
     selection = _select_intervals(args, train_dir)
     k = selection["chosen"]
     v_model, v_model_reused = _learn_model(
-        args, train_dir, {"xOff_1": k, "yOff_1": k, "dropOff_1": 3}, "model-validated.json")
+        args, train_dir, {"xOff_1": k, "yOff_1": k, "dropOff_1": 3}, "model-validated.json"
+    )
     v_table, v_table_reused = _build_table(args, v_model, "table-validated.json")
 
     test = read_dataset(test_dir)
     resims: list[dict[str, Any]] = []
     evaluations = {}
     for name, t in ((MODEL_NAME, table), (VALIDATED_NAME, v_table)):
-        simulate = simulator(test_dir, out / "resim", backend=args.backend, batch=args.batch,
-                             workers=args.workers, label=f"{name}: corrections",
-                             console=console, records=resims)
+        simulate = simulator(
+            test_dir,
+            out / "resim",
+            backend=args.backend,
+            batch=args.batch,
+            workers=args.workers,
+            label=f"{name}: corrections",
+            console=console,
+            records=resims,
+        )
         evaluations[name] = search.evaluate(t, test, simulate).to_json()
     figure, figure_reused = _plot(args, model, results)
     cmd = argv if argv is not None else sys.argv[1:]
@@ -432,15 +536,24 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         "command": "python benchmarks/e1_single_stack.py " + shlex.join(cmd),
         "seeds": {"train": args.train_seed, "test": args.test_seed},
         "sizes": {"train_n": args.train_n, "test_n": args.test_n},
-        "epsilon": args.epsilon, "alpha": args.alpha, "backend": args.backend,
-        "batch": args.batch, "workers": args.workers,
+        "epsilon": args.epsilon,
+        "alpha": args.alpha,
+        "backend": args.backend,
+        "batch": args.batch,
+        "workers": args.workers,
         "evaluations": evaluations,
         "targets": {name: _targets(ev) for name, ev in evaluations.items()},
-        "validated": {"selection": selection, "model": _model_record(v_model, VALIDATED_NAME),
-                      "reused": {"model": v_model_reused, "table": v_table_reused}},
+        "validated": {
+            "selection": selection,
+            "model": _model_record(v_model, VALIDATED_NAME),
+            "reused": {"model": v_model_reused, "table": v_table_reused},
+        },
         "model": _model_record(model),
-        "table": {"path": str(out / "table.json"), "epsilon": table.epsilon,
-                  "n_states": table.n_states},
+        "table": {
+            "path": str(out / "table.json"),
+            "epsilon": table.epsilon,
+            "n_states": table.n_states,
+        },
         "figure": figure,
         "reused": {"model": model_reused, "table": table_reused, "figure": figure_reused},
         "datasets": datasets,

@@ -62,12 +62,21 @@ GOAL = "onTop_3"
 
 # The paper's figures (Tables 4-6), fractions. Stage shares are of the failures.
 PAPER = {
-    "no_correction": {"failure_rate": 0.81, "failures_prevented": 0.0,
-                      "share_by_stage": [0.21, 0.42, 0.36]},
-    MODEL1: {"failure_rate": 0.18, "failures_prevented": 0.78,
-             "share_by_stage": [0.04, 0.12, 0.83]},
-    MODEL3: {"failure_rate": 0.20, "failures_prevented": 0.75,
-             "share_by_stage": [0.115, 0.055, 0.83]},
+    "no_correction": {
+        "failure_rate": 0.81,
+        "failures_prevented": 0.0,
+        "share_by_stage": [0.21, 0.42, 0.36],
+    },
+    MODEL1: {
+        "failure_rate": 0.18,
+        "failures_prevented": 0.78,
+        "share_by_stage": [0.04, 0.12, 0.83],
+    },
+    MODEL3: {
+        "failure_rate": 0.20,
+        "failures_prevented": 0.75,
+        "share_by_stage": [0.115, 0.055, 0.83],
+    },
     ONLINE: None,
     "confusion": {
         "actually_success": {"predicted_success": 0.018, "predicted_failure": 0.173},
@@ -76,35 +85,63 @@ PAPER = {
     "false_alarm_rate": 0.173 / 0.191,
     "intervals": {
         "dropOff": ["[0.005,0.019]", "(0.019,0.036]", "(0.036,0.1]"],
-        "x/yOff_1,2": ["[-0.03,-0.014]", "(-0.014,-0.004]", "(-0.004,0.004]", "(0.004,0.014]",
-                       "(0.014,0.03]"],
+        "x/yOff_1,2": [
+            "[-0.03,-0.014]",
+            "(-0.014,-0.004]",
+            "(-0.004,0.004]",
+            "(0.004,0.014]",
+            "(0.014,0.03]",
+        ],
         "x/yOff_3": ["[-0.03,-0.007]", "(-0.007,0.007]", "(0.007,0.03]"],
     },
     "examples": {
-        "example_1": {"p_current": 0.36, "p_solution": 0.97,
-                      "changed": {"xOff_1": "x5 -> x4", "yOff_1": "y3 -> y4 (as printed)"},
-                      "explanation": "The first cube was stacked too far to the right."},
-        "example_2": {"p_current": 0.40, "p_solution": 0.88, "changed": {"xOff_1": "x4 -> x3"},
-                      "explanation": "The first cube was stacked too far to the right."},
+        "example_1": {
+            "p_current": 0.36,
+            "p_solution": 0.97,
+            "changed": {"xOff_1": "x5 -> x4", "yOff_1": "y3 -> y4 (as printed)"},
+            "explanation": "The first cube was stacked too far to the right.",
+        },
+        "example_2": {
+            "p_current": 0.40,
+            "p_solution": 0.88,
+            "changed": {"xOff_1": "x4 -> x3"},
+            "explanation": "The first cube was stacked too far to the right.",
+        },
     },
 }
 EXAMPLES = {
-    "example_1": {"xOff_1": 0.02, "yOff_1": 0.0, "dropOff_1": 0.01,
-                  "xOff_2": 0.01, "yOff_2": 0.0, "dropOff_2": 0.01,
-                  "xOff_3": 0.0, "yOff_3": 0.0, "dropOff_3": 0.01},
-    "example_2": {f"{k}_{i}": v for i in (1, 2, 3)
-                  for k, v in (("xOff", 0.01), ("yOff", -0.01), ("dropOff", 0.01))},
+    "example_1": {
+        "xOff_1": 0.02,
+        "yOff_1": 0.0,
+        "dropOff_1": 0.01,
+        "xOff_2": 0.01,
+        "yOff_2": 0.0,
+        "dropOff_2": 0.01,
+        "xOff_3": 0.0,
+        "yOff_3": 0.0,
+        "dropOff_3": 0.01,
+    },
+    "example_2": {
+        f"{k}_{i}": v
+        for i in (1, 2, 3)
+        for k, v in (("xOff", 0.01), ("yOff", -0.01), ("dropOff", 0.01))
+    },
 }
 TARGET_PREVENTED = 0.90
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--train-n", type=int, default=800_000,
-                    help="training towers (the paper: 800,000)")
+    ap.add_argument(
+        "--train-n", type=int, default=800_000, help="training towers (the paper: 800,000)"
+    )
     ap.add_argument("--test-n", type=int, default=40_000)
-    ap.add_argument("--one-stack-n", type=int, default=40_000,
-                    help="first training towers whose first stack trains 1-Stack-Model_g")
+    ap.add_argument(
+        "--one-stack-n",
+        type=int,
+        default=40_000,
+        help="first training towers whose first stack trains 1-Stack-Model_g",
+    )
     ap.add_argument("--train-seed", type=int, default=3)
     ap.add_argument("--test-seed", type=int, default=4)
     ap.add_argument("--epsilon", type=float, default=0.8)
@@ -130,8 +167,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def _job(args, out: Path, **kw):
     from mjxstack.run import Job
 
-    return Job(out=str(out), experiment="e2", backend=args.backend, batch=args.batch,
-               workers=args.workers, **kw)
+    return Job(
+        out=str(out),
+        experiment="e2",
+        backend=args.backend,
+        batch=args.batch,
+        workers=args.workers,
+        **kw,
+    )
 
 
 def _train_frame(train_dir: Path, rows: int):
@@ -157,9 +200,15 @@ def _learn(args, train_dir: Path, name: str):
             frame = frame[[*cube_vars(1), "onTop_1"]]
         return search.learn(frame, experiment, alpha=args.alpha)[0]
 
-    inputs = {"step": "learn", "model": name, "train": dataset_identity(train_dir),
-              "experiment": experiment, "intervals": search.default_intervals(experiment),
-              "alpha": args.alpha, "rows": rows}
+    inputs = {
+        "step": "learn",
+        "model": name,
+        "train": dataset_identity(train_dir),
+        "experiment": experiment,
+        "intervals": search.default_intervals(experiment),
+        "alpha": args.alpha,
+        "rows": rows,
+    }
     path = args.out_dir / ("model_3stack.json" if three else "model_1stack.json")
     model, reused = cached(path, inputs, build, lambda m, p: m.save(p), search.load_model)
     return model, reused, path
@@ -170,8 +219,13 @@ def _table(args, model, filename: str):
 
     inputs = {"step": "table", "model": model.fingerprint, "epsilon": args.epsilon}
     path = args.out_dir / filename
-    table, reused = cached(path, inputs, lambda: search.build_table(model, epsilon=args.epsilon),
-                           lambda t, p: t.save(p), search.LookupTable.load)
+    table, reused = cached(
+        path,
+        inputs,
+        lambda: search.build_table(model, epsilon=args.epsilon),
+        lambda t, p: t.save(p),
+        search.LookupTable.load,
+    )
     return table, reused, path
 
 
@@ -182,16 +236,25 @@ def _table_stats(table) -> dict[str, Any]:
     from search.batch import table_array
 
     p = table_array(table, "p", np.float64)
-    return {"n_states": table.n_states, "p_max": float(np.nanmax(p)),
-            "share_above_epsilon": float(np.mean(p > table.epsilon))}
+    return {
+        "n_states": table.n_states,
+        "p_max": float(np.nanmax(p)),
+        "share_above_epsilon": float(np.mean(p > table.epsilon)),
+    }
 
 
 def _cli(args: list[str]) -> dict[str, Any]:
     """Run ``stackfix`` (``python -m search.cli``) and parse its ``--json`` answer."""
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT), *filter(None, [env.get("PYTHONPATH")])])
-    done = subprocess.run([sys.executable, "-m", "search.cli", *args], capture_output=True,
-                          text=True, env=env, cwd=ROOT, check=False)
+    done = subprocess.run(
+        [sys.executable, "-m", "search.cli", *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        check=False,
+    )
     if done.returncode != 0:
         msg = f"stackfix {' '.join(args)} failed ({done.returncode}): {done.stderr.strip()}"
         raise RuntimeError(msg)
@@ -211,13 +274,27 @@ def _examples(args, paths, simulate) -> dict[str, Any]:
         c3 = _cli(argv3)
         per_cube = []
         for k in range(1, N_CUBES + 1):
-            c1 = _cli(["correct", str(paths["table1"]),
-                       *[f"{kind}_1={values[f'{kind}_{k}']!r}" for kind in KINDS], "--json"])
-            per_cube.append({"cube": k, "p_current": c1["p_current"],
-                             "needs_correction": c1["needs_correction"],
-                             "input_intervals": c1["input_intervals"]})
-        out[name] = {"command": "stackfix " + shlex.join(argv3), "stackfix": c3,
-                     "one_stack_per_cube": per_cube}
+            c1 = _cli(
+                [
+                    "correct",
+                    str(paths["table1"]),
+                    *[f"{kind}_1={values[f'{kind}_{k}']!r}" for kind in KINDS],
+                    "--json",
+                ]
+            )
+            per_cube.append(
+                {
+                    "cube": k,
+                    "p_current": c1["p_current"],
+                    "needs_correction": c1["needs_correction"],
+                    "input_intervals": c1["input_intervals"],
+                }
+            )
+        out[name] = {
+            "command": "stackfix " + shlex.join(argv3),
+            "stackfix": c3,
+            "one_stack_per_cube": per_cube,
+        }
         rows += [{"sample": len(rows), **values}, {"sample": len(rows) + 1, **c3["corrected"]}]
     sim = simulate(pd.DataFrame(rows)).set_index("sample")
     for i, name in enumerate(EXAMPLES):
@@ -225,7 +302,8 @@ def _examples(args, paths, simulate) -> dict[str, Any]:
             r = sim.loc[2 * i + j]
             out[name][f"simulated_{which}"] = {
                 f"onTop_{k}": None if pd.isna(r[f"onTop_{k}"]) else int(r[f"onTop_{k}"])
-                for k in range(1, N_CUBES + 1)}
+                for k in range(1, N_CUBES + 1)
+            }
     return out
 
 
@@ -237,9 +315,13 @@ def _plots(args, models: dict[str, Any], results: Path) -> tuple[dict[str, str],
     names, all_reused = {}, True
     for name, filename in ((MODEL1, "e2_1stack_model.png"), (MODEL3, "e2_3stack_model.png")):
         png = results / filename
-        _, reused = cached(png, {"step": "figure", "model": models[name].fingerprint},
-                           lambda m=models[name]: m, lambda m, p: plot_model(m, p),
-                           lambda p: None)
+        _, reused = cached(
+            png,
+            {"step": "figure", "model": models[name].fingerprint},
+            lambda m=models[name]: m,
+            lambda m, p: plot_model(m, p),
+            lambda p: None,
+        )
         names[name] = png.name
         all_reused &= reused
     return names, all_reused
@@ -250,7 +332,9 @@ def _model_record(model, name: str) -> dict[str, Any]:
     net = model.network
     arcs = sorted([p, n] for n in net.nodes for p in net.parents(n))
     return {
-        "name": name, "fingerprint": model.fingerprint, "arcs": arcs,
+        "name": name,
+        "fingerprint": model.fingerprint,
+        "arcs": arcs,
         "goal": str(model.goal),
         "intervals": {t: list(model.discretizer.labels(t)) for t in model.treatments},
         "edges": {t: [float(v) for v in model.discretizer.edges(t)] for t in model.treatments},
@@ -283,11 +367,14 @@ def _notes(r: dict[str, Any]) -> list[str]:
         "interval, a fixed box rule rather than a prediction.",
     ]
     if r["sizes"]["train_n"] != 800_000:
-        notes.append(f"This run used {r['sizes']['train_n']:,} training towers, not the "
-                     "paper's 800,000.")
+        notes.append(
+            f"This run used {r['sizes']['train_n']:,} training towers, not the paper's 800,000."
+        )
     if r["sizes"]["test_n"] != 40_000 or r["sizes"]["one_stack_n"] != 40_000:
-        notes.append(f"Test towers: {r['sizes']['test_n']:,}; 1-stack training rows: "
-                     f"{r['sizes']['one_stack_n']:,} (paper: 40,000 each).")
+        notes.append(
+            f"Test towers: {r['sizes']['test_n']:,}; 1-stack training rows: "
+            f"{r['sizes']['one_stack_n']:,} (paper: 40,000 each)."
+        )
     if r["backend"] != "mjx":
         notes.append(f"Simulated with the `{r['backend']}` backend (MuJoCo C), not MJX.")
     return notes
@@ -325,22 +412,40 @@ def render_markdown(r: dict[str, Any]) -> str:
         pf = pct(paper["failure_rate"], 0) if paper else "-"
         pp = pct(paper["failures_prevented"], 0) if paper else "-"
         ps = " / ".join(pct(s) for s in paper["share_by_stage"]) if paper else "-"
-        lines.append(f"| {name} | {pf} | {pct(ours['failure_rate'])} | {pp} | "
-                     f"{pct(ours['prevented'])} | {ps} | "
-                     f"{' / '.join(pct(s) for s in ours['share_by_stage'])} |")
-    lines += ["", "Towers re-simulated (plan changed): " + "; ".join(
-        f"{name}: {ev[name]['changed']:,}" for name in CONDITIONS) + "; new failures "
-        "(baseline success, failure after correction): " + "; ".join(
-        f"{name}: {ev[name]['new_failures']:,}" for name in CONDITIONS) + "; false alarms "
-        "(successful towers flagged): " + "; ".join(
-        f"{name}: {pct(ev[name]['false_alarm_rate'])}" for name in CONDITIONS) + ".", ""]
-    lines += ["Online variant per stage: " + "; ".join(
-        f"cube {s['cube']}: {s['standing']:,} standing, {s['flagged']:,} predicted to fail, "
-        f"{s['changed']:,} corrected" for s in ev[ONLINE]["stages"]) + ".", ""]
+        lines.append(
+            f"| {name} | {pf} | {pct(ours['failure_rate'])} | {pp} | "
+            f"{pct(ours['prevented'])} | {ps} | "
+            f"{' / '.join(pct(s) for s in ours['share_by_stage'])} |"
+        )
+    lines += [
+        "",
+        "Towers re-simulated (plan changed): "
+        + "; ".join(f"{name}: {ev[name]['changed']:,}" for name in CONDITIONS)
+        + "; new failures "
+        "(baseline success, failure after correction): "
+        + "; ".join(f"{name}: {ev[name]['new_failures']:,}" for name in CONDITIONS)
+        + "; false alarms "
+        "(successful towers flagged): "
+        + "; ".join(f"{name}: {pct(ev[name]['false_alarm_rate'])}" for name in CONDITIONS)
+        + ".",
+        "",
+    ]
+    lines += [
+        "Online variant per stage: "
+        + "; ".join(
+            f"cube {s['cube']}: {s['standing']:,} standing, {s['flagged']:,} predicted to fail, "
+            f"{s['changed']:,} corrected"
+            for s in ev[ONLINE]["stages"]
+        )
+        + ".",
+        "",
+    ]
     cf, pc = ev[MODEL3]["confusion"]["fractions"], PAPER["confusion"]
     cc = ev[MODEL3]["confusion"]["counts"]
-    count = {"actually_success": ("success_predicted_success", "success_predicted_failure"),
-             "actually_failure": ("failure_predicted_success", "failure_predicted_failure")}
+    count = {
+        "actually_success": ("success_predicted_success", "success_predicted_failure"),
+        "actually_failure": ("failure_predicted_success", "failure_predicted_failure"),
+    }
     lines += [
         f"## Table 5: confusion matrix of {MODEL3} on the no-correction test towers",
         "",
@@ -348,13 +453,17 @@ def render_markdown(r: dict[str, Any]) -> str:
         "| predicted failure (ours) |",
         "|---|---|---|---|---|",
     ]
-    for row, label in (("actually_success", "actually correct"),
-                       ("actually_failure", "actually a failure")):
+    for row, label in (
+        ("actually_success", "actually correct"),
+        ("actually_failure", "actually a failure"),
+    ):
         ok_key, fail_key = count[row]
-        lines.append(f"| {label} | {pct(pc[row]['predicted_success'])} | "
-                     f"{pct(cf[row]['predicted_success'])} ({cc[ok_key]:,}) | "
-                     f"{pct(pc[row]['predicted_failure'])} | {pct(cf[row]['predicted_failure'])}"
-                     f" ({cc[fail_key]:,}) |")
+        lines.append(
+            f"| {label} | {pct(pc[row]['predicted_success'])} | "
+            f"{pct(cf[row]['predicted_success'])} ({cc[ok_key]:,}) | "
+            f"{pct(pc[row]['predicted_failure'])} | {pct(cf[row]['predicted_failure'])}"
+            f" ({cc[fail_key]:,}) |"
+        )
     lines += [
         "",
         f"False alarms (successful towers predicted to fail): paper "
@@ -369,8 +478,9 @@ def render_markdown(r: dict[str, Any]) -> str:
         "",
     ]
     for t in r["targets"].values():
-        lines.append(f"- {t['description']}: {'met' if t['met'] else '**not met**'} "
-                     f"({t['value_text']}).")
+        lines.append(
+            f"- {t['description']}: {'met' if t['met'] else '**not met**'} ({t['value_text']})."
+        )
     lines += ["", "## Fig. 5: the DAGs", ""]
     for name in (MODEL1, MODEL3):
         m = r["models"][name]
@@ -381,22 +491,29 @@ def render_markdown(r: dict[str, Any]) -> str:
     lines += ["| variable | paper intervals | our intervals |", "|---|---|---|"]
     m3 = r["models"][MODEL3]["intervals"]
     for t in TREATMENTS:
-        key = "dropOff" if t.startswith("dropOff") else ("x/yOff_3" if t.endswith("3")
-                                                           else "x/yOff_1,2")
+        key = (
+            "dropOff"
+            if t.startswith("dropOff")
+            else ("x/yOff_3" if t.endswith("3") else "x/yOff_1,2")
+        )
         lines.append(f"| {t} | {' '.join(PAPER['intervals'][key])} | {' '.join(m3[t])} |")
     lines += ["", "## Table 6: the paper's examples through `stackfix correct`", ""]
     for name, ex in (r.get("examples") or {}).items():
         s, p = ex["stackfix"], PAPER["examples"][name]
         sol = s["solution_intervals"] or {}
         lines += [
-            f"### {name.replace('_', ' ')}", "",
-            f"`{ex['command']}`", "",
+            f"### {name.replace('_', ' ')}",
+            "",
+            f"`{ex['command']}`",
+            "",
             "| variable | input | input interval | solution interval | corrected |",
             "|---|---|---|---|---|",
         ]
         for t in TREATMENTS:
-            lines.append(f"| {t} | {s['input'][t]:g} | {s['input_intervals'][t]} | "
-                         f"{sol.get(t, s['input_intervals'][t])} | {s['corrected'][t]:.4g} |")
+            lines.append(
+                f"| {t} | {s['input'][t]:g} | {s['input_intervals'][t]} | "
+                f"{sol.get(t, s['input_intervals'][t])} | {s['corrected'][t]:.4g} |"
+            )
         p_sol = "n/a" if s["p_solution"] is None else f"{s['p_solution']:.3f}"
         p_cur = "n/a" if s["p_current"] is None else f"{s['p_current']:.3f}"
         so, sc = ex["simulated_original"], ex["simulated_corrected"]
@@ -404,24 +521,39 @@ def render_markdown(r: dict[str, Any]) -> str:
             "",
             f"- p(current): paper {p['p_current']}, ours {p_cur}; p(solution): paper "
             f"{p['p_solution']}, ours {p_sol}.",
-            f"- Explanation: paper \"{p['explanation']}\"; ours \"{s['explanation']}\"",
-            f"- {MODEL1} on each cube alone: " + ", ".join(
+            f'- Explanation: paper "{p["explanation"]}"; ours "{s["explanation"]}"',
+            f"- {MODEL1} on each cube alone: "
+            + ", ".join(
                 f"cube {q['cube']} p = {q['p_current']:.3f}"
                 + (" (fail)" if q["needs_correction"] else " (ok)")
-                for q in ex["one_stack_per_cube"]) + ".",
-            "- Simulated onTop_1..3: original " + "/".join(str(so[f'onTop_{k}'])
-                                                          for k in (1, 2, 3))
-            + ", corrected " + "/".join(str(sc[f'onTop_{k}']) for k in (1, 2, 3)) + ".",
+                for q in ex["one_stack_per_cube"]
+            )
+            + ".",
+            "- Simulated onTop_1..3: original "
+            + "/".join(str(so[f"onTop_{k}"]) for k in (1, 2, 3))
+            + ", corrected "
+            + "/".join(str(sc[f"onTop_{k}"]) for k in (1, 2, 3))
+            + ".",
             "",
         ]
     lines += ["## Where we differ from the paper, and why", ""]
     lines += [f"- {note}" for note in r["notes"]]
-    lines += ["", "## Provenance", "",
-              "Package versions: " + ", ".join(f"{k} {v}" for k, v in r["versions"].items()) + ".",
-              "", "Data sets: " + "; ".join(f"{k}: `{v['path']}` ({v['rows']:,} rows, "
-                                            f"{v['simulated_rows']:,} simulated this run, "
-                                            f"{v['sim_wall_s']:.1f} s)"
-                                            for k, v in r["datasets"].items()) + ".", ""]
+    lines += [
+        "",
+        "## Provenance",
+        "",
+        "Package versions: " + ", ".join(f"{k} {v}" for k, v in r["versions"].items()) + ".",
+        "",
+        "Data sets: "
+        + "; ".join(
+            f"{k}: `{v['path']}` ({v['rows']:,} rows, "
+            f"{v['simulated_rows']:,} simulated this run, "
+            f"{v['sim_wall_s']:.1f} s)"
+            for k, v in r["datasets"].items()
+        )
+        + ".",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -429,16 +561,20 @@ def print_table(r: dict[str, Any], console) -> None:
     from rich.table import Table
 
     t = Table(title=f"Experiment 2 (test n = {r['sizes']['test_n']:,})")
-    for col in ("case", "failure % paper", "ours", "prevented paper", "ours ",
-                "false alarms"):
+    for col in ("case", "failure % paper", "ours", "prevented paper", "ours ", "false alarms"):
         t.add_column(col)
     base = r["evaluations"][MODEL3]["baseline"]
     t.add_row("no correction", "81%", pct(base["failure_rate"]), "0%", "0%", "-")
     for name in CONDITIONS:
         p, o = PAPER[name], r["evaluations"][name]
-        t.add_row(name, pct(p["failure_rate"], 0) if p else "-", pct(o["failure_rate"]),
-                  pct(p["failures_prevented"], 0) if p else "-", pct(o["prevented"]),
-                  pct(o["false_alarm_rate"]))
+        t.add_row(
+            name,
+            pct(p["failure_rate"], 0) if p else "-",
+            pct(o["failure_rate"]),
+            pct(p["failures_prevented"], 0) if p else "-",
+            pct(o["prevented"]),
+            pct(o["false_alarm_rate"]),
+        )
     console.print(t)
 
 
@@ -457,36 +593,56 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
     train_dir = out / f"train-s{args.train_seed}-n{args.train_n}-{args.backend}"
     test_dir = out / f"test-s{args.test_seed}-n{args.test_n}-{args.backend}"
     datasets = {
-        "train": dataset(_job(args, train_dir, n=args.train_n, seed=args.train_seed),
-                         "train rollouts", console),
-        "test": dataset(_job(args, test_dir, n=args.test_n, seed=args.test_seed),
-                        "test rollouts", console),
+        "train": dataset(
+            _job(args, train_dir, n=args.train_n, seed=args.train_seed), "train rollouts", console
+        ),
+        "test": dataset(
+            _job(args, test_dir, n=args.test_n, seed=args.test_seed), "test rollouts", console
+        ),
     }
     console.print("learning the models (PC-stable, BDeu)...")
     model3, model3_reused, model3_path = _learn(args, train_dir, MODEL3)
     model1, model1_reused, model1_path = _learn(args, train_dir, MODEL1)
     table3, table3_reused, table3_path = _table(args, model3, "table_3stack.json")
     table1, table1_reused, table1_path = _table(args, model1, "table_1stack.json")
-    tables = {"3stack": {"path": str(table3_path), **_table_stats(table3)},
-              "1stack": {"path": str(table1_path), **_table_stats(table1)}}
+    tables = {
+        "3stack": {"path": str(table3_path), **_table_stats(table3)},
+        "1stack": {"path": str(table1_path), **_table_stats(table1)},
+    }
 
     test = read_dataset(test_dir)
     resims: list[dict[str, Any]] = []
 
     def sim(label: str):
-        return simulator(test_dir, out / "resim", backend=args.backend, batch=args.batch,
-                         workers=args.workers, label=label, console=console, records=resims)
+        return simulator(
+            test_dir,
+            out / "resim",
+            backend=args.backend,
+            batch=args.batch,
+            workers=args.workers,
+            label=label,
+            console=console,
+            records=resims,
+        )
 
     evaluations = {
         MODEL1: search.evaluate(table1, test, sim(f"{MODEL1}: corrections")),
         MODEL3: search.evaluate(table3, test, sim(f"{MODEL3}: corrections")),
-        ONLINE: search.evaluate(model3, test, sim(f"{ONLINE}: corrections"), mode="online",
-                                build_table=lambda m, **kw: search.build_table(
-                                    m, epsilon=args.epsilon, **kw)),
+        ONLINE: search.evaluate(
+            model3,
+            test,
+            sim(f"{ONLINE}: corrections"),
+            mode="online",
+            build_table=lambda m, **kw: search.build_table(m, epsilon=args.epsilon, **kw),
+        ),
     }
     evaluations = {k: v.to_json() for k, v in evaluations.items()}
-    paths = {"model3": model3_path, "model1": model1_path, "table3": table3_path,
-             "table1": table1_path}
+    paths = {
+        "model3": model3_path,
+        "model1": model1_path,
+        "table3": table3_path,
+        "table1": table1_path,
+    }
     examples = _examples(args, paths, sim("examples"))
     figures, figures_reused = _plots(args, {MODEL1: model1, MODEL3: model3}, results)
     prevented = evaluations[MODEL3]["prevented"]
@@ -496,31 +652,42 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         "experiment": "e2",
         "command": "python benchmarks/e2_three_stack.py " + shlex.join(cmd),
         "seeds": {"train": args.train_seed, "test": args.test_seed},
-        "sizes": {"train_n": args.train_n, "one_stack_n": args.one_stack_n,
-                  "test_n": args.test_n},
-        "epsilon": args.epsilon, "alpha": args.alpha, "backend": args.backend,
-        "batch": args.batch, "workers": args.workers,
+        "sizes": {"train_n": args.train_n, "one_stack_n": args.one_stack_n, "test_n": args.test_n},
+        "epsilon": args.epsilon,
+        "alpha": args.alpha,
+        "backend": args.backend,
+        "batch": args.batch,
+        "workers": args.workers,
         "evaluations": evaluations,
         "targets": {
             "failures_prevented": {
                 "description": f"at least {pct(TARGET_PREVENTED, 0)} of failures prevented by "
-                               f"{MODEL3} (paper 75%)",
-                "value": prevented, "met": bool(prevented >= TARGET_PREVENTED),
+                f"{MODEL3} (paper 75%)",
+                "value": prevented,
+                "met": bool(prevented >= TARGET_PREVENTED),
                 "value_text": f"ours {pct(prevented)}; {MODEL1} "
-                              f"{pct(evaluations[MODEL1]['prevented'])}; online "
-                              f"{pct(evaluations[ONLINE]['prevented'])}"},
+                f"{pct(evaluations[MODEL1]['prevented'])}; online "
+                f"{pct(evaluations[ONLINE]['prevented'])}",
+            },
             "false_alarms": {
                 "description": f"fewer false alarms than the paper "
-                               f"({pct(PAPER['false_alarm_rate'])} of successful towers)",
-                "value": false_alarm, "met": bool(false_alarm < PAPER["false_alarm_rate"]),
-                "value_text": f"ours {pct(false_alarm)}"},
+                f"({pct(PAPER['false_alarm_rate'])} of successful towers)",
+                "value": false_alarm,
+                "met": bool(false_alarm < PAPER["false_alarm_rate"]),
+                "value_text": f"ours {pct(false_alarm)}",
+            },
         },
         "models": {MODEL3: _model_record(model3, MODEL3), MODEL1: _model_record(model1, MODEL1)},
         "tables": tables,
         "examples": examples,
         "figures": figures,
-        "reused": {"model3": model3_reused, "model1": model1_reused, "table3": table3_reused,
-                   "table1": table1_reused, "figures": figures_reused},
+        "reused": {
+            "model3": model3_reused,
+            "model1": model1_reused,
+            "table3": table3_reused,
+            "table1": table1_reused,
+            "figures": figures_reused,
+        },
         "datasets": datasets,
         "resimulations": resims,
         "paper": PAPER,

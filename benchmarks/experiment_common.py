@@ -23,8 +23,16 @@ from stackfix.files import atomic_write_text
 
 T = TypeVar("T")
 
-__all__ = ["cached", "dataset", "dataset_identity", "identity_hash", "pct", "simulator",
-           "versions", "write_results"]
+__all__ = [
+    "cached",
+    "dataset",
+    "dataset_identity",
+    "identity_hash",
+    "pct",
+    "simulator",
+    "versions",
+    "write_results",
+]
 
 
 def identity_hash(obj: Any) -> str:
@@ -44,8 +52,13 @@ def dataset_identity(path: str | os.PathLike) -> str:
     return identity_sha256(manifest["identity"])
 
 
-def cached(path: str | os.PathLike, inputs: dict[str, Any], build: Callable[[], T],
-           save: Callable[[T, Path], None], load: Callable[[Path], T]) -> tuple[T, bool]:
+def cached(
+    path: str | os.PathLike,
+    inputs: dict[str, Any],
+    build: Callable[[], T],
+    save: Callable[[T, Path], None],
+    load: Callable[[Path], T],
+) -> tuple[T, bool]:
     """Load ``path`` if it was made from ``inputs``, else ``build()`` and ``save`` it.
 
     Returns ``(value, reused)``. The sidecar is written after the output, so an interrupted
@@ -65,8 +78,11 @@ def cached(path: str | os.PathLike, inputs: dict[str, Any], build: Callable[[], 
     p.parent.mkdir(parents=True, exist_ok=True)
     side.unlink(missing_ok=True)
     save(value, p)
-    atomic_write_text(side, json.dumps({"inputs_sha256": key, "inputs": inputs}, indent=2,
-                                       sort_keys=True, default=str) + "\n")
+    atomic_write_text(
+        side,
+        json.dumps({"inputs_sha256": key, "inputs": inputs}, indent=2, sort_keys=True, default=str)
+        + "\n",
+    )
     return value, False
 
 
@@ -81,15 +97,28 @@ def dataset(job, label: str, console=None) -> dict[str, Any]:
 
     with rollout_progress(label, console) as (progress, log):
         summary = execute(*prepare(job), progress=progress, log=log)
-    return {"path": str(job.out), "rows": summary["rows"],
-            "simulated_rows": summary["simulated_rows"], "failure_rate": summary["failure_rate"],
-            "sim_wall_s": summary["wall_s"], "made_in_s": read_manifest(job.out).get("wall_s"),
-            "identity_sha256": dataset_identity(job.out)}
+    return {
+        "path": str(job.out),
+        "rows": summary["rows"],
+        "simulated_rows": summary["simulated_rows"],
+        "failure_rate": summary["failure_rate"],
+        "sim_wall_s": summary["wall_s"],
+        "made_in_s": read_manifest(job.out).get("wall_s"),
+        "identity_sha256": dataset_identity(job.out),
+    }
 
 
-def simulator(test_dir: str | os.PathLike, store: str | os.PathLike, *, backend: str,
-              batch: int, workers: int, label: str, console=None,
-              records: list[dict[str, Any]] | None = None):
+def simulator(
+    test_dir: str | os.PathLike,
+    store: str | os.PathLike,
+    *,
+    backend: str,
+    batch: int,
+    workers: int,
+    label: str,
+    console=None,
+    records: list[dict[str, Any]] | None = None,
+):
     """``simulate(plans)`` for ``search.evaluate``: the test data's physics, kept in ``store``.
 
     Each call appends ``{"label", "rows", "wall_s"}`` to ``records`` (``wall_s`` is about 0 when
@@ -104,11 +133,20 @@ def simulator(test_dir: str | os.PathLike, store: str | os.PathLike, *, backend:
     def simulate(plans):
         t0 = time.perf_counter()
         with rollout_progress(label, console) as (progress, log):
-            frame = resimulate(plans, physics=physics, backend=backend, batch=batch,
-                               workers=workers, store=store, progress=progress, log=log)
+            frame = resimulate(
+                plans,
+                physics=physics,
+                backend=backend,
+                batch=batch,
+                workers=workers,
+                store=store,
+                progress=progress,
+                log=log,
+            )
         if records is not None:
-            records.append({"label": label, "rows": len(plans),
-                            "wall_s": round(time.perf_counter() - t0, 3)})
+            records.append(
+                {"label": label, "rows": len(plans), "wall_s": round(time.perf_counter() - t0, 3)}
+            )
         return frame
 
     return simulate
@@ -117,9 +155,9 @@ def simulator(test_dir: str | os.PathLike, store: str | os.PathLike, *, backend:
 def write_results(results: Path, name: str, record: dict[str, Any], markdown: str) -> None:
     """Write ``NAME.json`` (with the hash of its inputs) and ``NAME.md`` atomically."""
     record["inputs_sha256"] = identity_hash(
-        {k: record[k] for k in ("seeds", "sizes", "epsilon", "alpha", "backend")})
-    atomic_write_text(results / f"{name}.json",
-                      json.dumps(record, indent=2, allow_nan=True) + "\n")
+        {k: record[k] for k in ("seeds", "sizes", "epsilon", "alpha", "backend")}
+    )
+    atomic_write_text(results / f"{name}.json", json.dumps(record, indent=2, allow_nan=True) + "\n")
     atomic_write_text(results / f"{name}.md", markdown)
 
 

@@ -81,8 +81,13 @@ def per_state_exact(model: CorrectionModel, k: int, rng) -> dict:
     t0 = time.perf_counter()
     queries = [closest_success(lambda s: p[s], shape, s0, 0.8).n_queries for s0 in starts]
     dt = time.perf_counter() - t0
-    return {"states": k, "seconds": dt, "mean_queries": float(np.mean(queries)),
-            "median_queries": float(np.median(queries)), "max_queries": int(np.max(queries))}
+    return {
+        "states": k,
+        "seconds": dt,
+        "mean_queries": float(np.mean(queries)),
+        "median_queries": float(np.median(queries)),
+        "max_queries": int(np.max(queries)),
+    }
 
 
 def paper_way(model: CorrectionModel, n_states: int, n_samples: int, rng) -> dict:
@@ -95,8 +100,9 @@ def paper_way(model: CorrectionModel, n_states: int, n_samples: int, rng) -> dic
     def p_of(state):
         calls["n"] += 1
         try:
-            return bn.logic_sampling(model.network, goal, evidence=model.assignment(state),
-                                     n=n_samples, rng=rng).p
+            return bn.logic_sampling(
+                model.network, goal, evidence=model.assignment(state), n=n_samples, rng=rng
+            ).p
         except bn.InferenceError:
             calls["rejected"] += 1
             return 0.0
@@ -106,9 +112,14 @@ def paper_way(model: CorrectionModel, n_states: int, n_samples: int, rng) -> dic
     for s0 in starts:
         closest_success(p_of, shape, s0, 0.8)
     dt = time.perf_counter() - t0
-    return {"states": n_states, "n_samples": n_samples, "queries": calls["n"],
-            "queries_without_accepted_sample": calls["rejected"], "seconds": dt,
-            "seconds_per_query": dt / calls["n"]}
+    return {
+        "states": n_states,
+        "n_samples": n_samples,
+        "queries": calls["n"],
+        "queries_without_accepted_sample": calls["rejected"],
+        "seconds": dt,
+        "seconds_per_query": dt / calls["n"],
+    }
 
 
 def cli_bench(args: list[str], repeat: int) -> dict:
@@ -116,8 +127,14 @@ def cli_bench(args: list[str], repeat: int) -> dict:
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        r = subprocess.run([sys.executable, "-m", "search.cli", *args], env=env, cwd=ROOT,
-                           capture_output=True, text=True, check=False)
+        r = subprocess.run(
+            [sys.executable, "-m", "search.cli", *args],
+            env=env,
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            check=False,
+        )
         times.append(time.perf_counter() - t0)
         if r.returncode != 0:
             msg = f"stackfix {' '.join(args)} failed: {r.stderr}"
@@ -136,22 +153,32 @@ def main() -> None:
 
     t0 = time.perf_counter()
     e1, _ = learn(stack_frame(10_000 if opts.quick else 40_000, 1, np.random.default_rng(1)), "e1")
-    e2, rep2 = learn(stack_frame(50_000 if opts.quick else 200_000, 3, np.random.default_rng(2)), "e2")
+    e2, rep2 = learn(
+        stack_frame(50_000 if opts.quick else 200_000, 3, np.random.default_rng(2)), "e2"
+    )
     out["learn_s"] = time.perf_counter() - t0
     out["e2_arcs"] = len(rep2.arcs)
     e2d = dense_e2(e2)
 
-    out["tables"] = [table_bench("e1", e1, repeat), table_bench("e2 learned", e2, repeat),
-                     table_bench("e2 dense", e2d, repeat)]
+    out["tables"] = [
+        table_bench("e1", e1, repeat),
+        table_bench("e2 learned", e2, repeat),
+        table_bench("e2 dense", e2d, repeat),
+    ]
     for row in out["tables"]:
-        print(f"table {row['model']:<11} {row['states']:>7} states: first {row['first_s']:.3f} s, "
-              f"steady {row['steady_s']:.3f} s")
+        print(
+            f"table {row['model']:<11} {row['states']:>7} states: first {row['first_s']:.3f} s, "
+            f"steady {row['steady_s']:.3f} s"
+        )
 
     ps = per_state_exact(e2d, 200 if opts.quick else 2000, rng)
     ps["extrapolated_all_states_s"] = ps["seconds"] / ps["states"] * e2d.space.size
     out["per_state_exact_bfs"] = ps
-    print(f"per-state BFS (exact lookups), {ps['states']} states: {ps['seconds']:.2f} s, "
-          f"mean {ps['mean_queries']:.0f} queries/state -> all states ~{ps['extrapolated_all_states_s']:.0f} s")
+    print(
+        f"per-state BFS (exact lookups), {ps['states']} states: {ps['seconds']:.2f} s, "
+        f"mean {ps['mean_queries']:.0f} queries/state -> all states "
+        f"~{ps['extrapolated_all_states_s']:.0f} s"
+    )
 
     ls = paper_way(e2d, 2 if opts.quick else 3, 50_000, rng)
     est = ps["mean_queries"] * e2d.space.size * ls["seconds_per_query"]
@@ -166,18 +193,32 @@ def main() -> None:
     ls["n_for_100_accepted"] = n_100
     ls["extrapolated_100_accepted_h"] = est * n_100 / ls["n_samples"] / 3600
     out["paper_way_logic_sampling"] = ls
-    print(f"paper's way (BFS + logic sampling, n={ls['n_samples']}/query): {ls['seconds_per_query'] * 1e3:.1f} ms/query, "
-          f"{ls['queries_without_accepted_sample']}/{ls['queries']} queries had no accepted sample; "
-          f"all states ~{ls['extrapolated_all_states_h']:.1f} h = {ls['ratio_vs_table']:.0f}x the table build; "
-          f"with ~100 accepted samples per query (n ~{n_100:.2g}) ~{ls['extrapolated_100_accepted_h']:.0f} h")
+    print(
+        f"paper's way (BFS + logic sampling, n={ls['n_samples']}/query): "
+        f"{ls['seconds_per_query'] * 1e3:.1f} ms/query, "
+        f"{ls['queries_without_accepted_sample']}/{ls['queries']} queries had no accepted sample; "
+        f"all states ~{ls['extrapolated_all_states_h']:.1f} h = {ls['ratio_vs_table']:.0f}x the "
+        "table build; "
+        f"with ~100 accepted samples per query (n ~{n_100:.2g}) "
+        f"~{ls['extrapolated_100_accepted_h']:.0f} h"
+    )
 
     tmp = ROOT / "benchmarks" / "results"
     tmp.mkdir(parents=True, exist_ok=True)
     model_path, table_path = tmp / ".bench_e2_model.json", tmp / ".bench_e2_table.json"
     e2d.save(model_path)
     build_table(e2d, epsilon=0.8).save(table_path)
-    action = ["xOff_1=0.02", "yOff_1=0", "dropOff_1=0.01", "xOff_2=0.01", "yOff_2=0", "dropOff_2=0.01",
-              "xOff_3=0", "yOff_3=0", "dropOff_3=0.01"]
+    action = [
+        "xOff_1=0.02",
+        "yOff_1=0",
+        "dropOff_1=0.01",
+        "xOff_2=0.01",
+        "yOff_2=0",
+        "dropOff_2=0.01",
+        "xOff_3=0",
+        "yOff_3=0",
+        "dropOff_3=0.01",
+    ]
     reps = 5 if opts.quick else 15
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     t0 = time.perf_counter()
@@ -188,11 +229,16 @@ def main() -> None:
         "python_start_s": bare,
         "correct_table_json": cli_bench(["correct", str(table_path), *action, "--json"], reps),
         "correct_table_text": cli_bench(["correct", str(table_path), *action], reps),
-        "correct_model_json": cli_bench(["correct", str(model_path), *action, "--json"], max(3, reps // 3)),
+        "correct_model_json": cli_bench(
+            ["correct", str(model_path), *action, "--json"], max(3, reps // 3)
+        ),
     }
     for k, v in out["cli"].items():
         if isinstance(v, dict):
-            print(f"stackfix {k:<20} median {v['median_s']:.3f} s (min {v['min_s']:.3f}, max {v['max_s']:.3f})")
+            print(
+                f"stackfix {k:<20} median {v['median_s']:.3f} s (min {v['min_s']:.3f}, max "
+                f"{v['max_s']:.3f})"
+            )
     print(f"python -c pass: {bare:.3f} s")
     model_path.unlink()
     table_path.unlink()

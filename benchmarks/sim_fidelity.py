@@ -37,8 +37,12 @@ def main() -> None:
         exp = experiment(name)
         params = exp.sample(2024, 0, n)
         ref = simulate(params, ref_cfg, backend="native", batch=1024)
-        row = {"experiment": name, "n": n, "friction": args.friction,
-               "reference_success": float((ref[f"onTop_{exp.n_cubes}"] == 1).mean())}
+        row = {
+            "experiment": name,
+            "n": n,
+            "friction": args.friction,
+            "reference_success": float((ref[f"onTop_{exp.n_cubes}"] == 1).mean()),
+        }
         for backend in ("native", "mjx"):
             got = simulate(params, default, backend=backend, batch=1024)
             row[f"{backend}_default_agreement"] = agreement(got, ref, exp.n_cubes)

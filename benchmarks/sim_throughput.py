@@ -27,8 +27,9 @@ from mjxstack.simulate import runner, simulate
 
 
 def steps_of(frame, n_cubes, physics):
-    return float(sum(np.nansum(frame[f"stageTime_{i}"]) for i in range(1, n_cubes + 1))
-                 / physics.timestep)
+    return float(
+        sum(np.nansum(frame[f"stageTime_{i}"]) for i in range(1, n_cubes + 1)) / physics.timestep
+    )
 
 
 def measure(name, n, backend, batch, physics):
@@ -46,23 +47,48 @@ def measure(name, n, backend, batch, physics):
     frame = simulate(params, physics, backend=backend, batch=batch)
     wall = time.perf_counter() - t0
     steps = steps_of(frame, exp.n_cubes, physics)
-    return {"experiment": name, "backend": backend, "n": n, "batch": batch,
-            "compile_or_warmup_s": round(compile_s, 2), "wall_s": round(wall, 2),
-            "rollouts_per_s": round(n / wall, 1), "env_steps_per_s": round(steps / wall),
-            "mean_steps_per_tower": round(steps / n, 1),
-            "success": float((frame[f"onTop_{exp.n_cubes}"] == 1).mean())}
+    return {
+        "experiment": name,
+        "backend": backend,
+        "n": n,
+        "batch": batch,
+        "compile_or_warmup_s": round(compile_s, 2),
+        "wall_s": round(wall, 2),
+        "rollouts_per_s": round(n / wall, 1),
+        "env_steps_per_s": round(steps / wall),
+        "mean_steps_per_tower": round(steps / n, 1),
+        "success": float((frame[f"onTop_{exp.n_cubes}"] == 1).mean()),
+    }
 
 
 def cli_run(n, workers):
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        cmd = [sys.executable, "-m", "mjxstack.rollout", "--experiment", "e1", "--n", str(n),
-               "--seed", "1", "--out", f"{tmp}/e1", "--json", "--workers", str(workers)]
+        cmd = [
+            sys.executable,
+            "-m",
+            "mjxstack.rollout",
+            "--experiment",
+            "e1",
+            "--n",
+            str(n),
+            "--seed",
+            "1",
+            "--out",
+            f"{tmp}/e1",
+            "--json",
+            "--workers",
+            str(workers),
+        ]
         out = subprocess.run(cmd, capture_output=True, text=True, check=True)
         wall = time.perf_counter() - t0
-        summary = json.loads(out.stdout[out.stdout.index("{"):])
-    return {"command": " ".join(cmd[1:]).replace(tmp, "TMP"), "wall_s_including_start": round(wall, 1),
-            "rollouts_per_s": round(n / wall, 1), "env_steps_per_s": round(summary["env_steps"] / wall)}
+        summary = json.loads(out.stdout[out.stdout.index("{") :])
+    return {
+        "command": " ".join(cmd[1:]).replace(tmp, "TMP"),
+        "wall_s_including_start": round(wall, 1),
+        "rollouts_per_s": round(n / wall, 1),
+        "env_steps_per_s": round(summary["env_steps"] / wall),
+    }
 
 
 def main() -> None:
@@ -81,8 +107,11 @@ def main() -> None:
             rows.append(r)
             print(json.dumps(r), flush=True)
         mjx_, nat = rows[-1], rows[-2]
-        print(f"{name}: MJX/native throughput ratio {mjx_['rollouts_per_s'] / nat['rollouts_per_s']:.3f}",
-              flush=True)
+        print(
+            f"{name}: MJX/native throughput ratio "
+            f"{mjx_['rollouts_per_s'] / nat['rollouts_per_s']:.3f}",
+            flush=True,
+        )
     if args.cli:
         print(json.dumps(cli_run(args.e1_n, args.workers)), flush=True)
     print(f"cpus: {len(os.sched_getaffinity(0))}")

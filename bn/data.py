@@ -164,14 +164,20 @@ class DiscreteData:
                 codes = s.cat.codes.to_numpy()
                 if (codes < 0).any():
                     row = int(np.flatnonzero(codes < 0)[0])
-                    msg = f"column {key!r} has {int((codes < 0).sum())} missing value(s) (first at row {row})"
+                    msg = (
+                        f"column {key!r} has {int((codes < 0).sum())} missing value(s) (first "
+                        f"at row {row})"
+                    )
                     raise DataError(msg)
                 if key in levels:
                     want = _check_levels(key, levels[key])
                     pos = {lab: i for i, lab in enumerate(want)}
                     extra = [c for c in cats if c not in pos]
                     if extra:
-                        msg = f"column {key!r}: categories {extra} are not among the declared levels {list(want)}"
+                        msg = (
+                            f"column {key!r}: categories {extra} are not among the declared "
+                            f"levels {list(want)}"
+                        )
                         raise DataError(msg)
                     codes = np.array([pos[c] for c in cats], dtype=np.int64)[codes]
                     cats = list(want)
@@ -183,7 +189,10 @@ class DiscreteData:
             else:
                 if s.isna().any():
                     row = int(np.flatnonzero(s.isna().to_numpy())[0])
-                    msg = f"column {key!r} has {int(s.isna().sum())} missing value(s) (first at row {row})"
+                    msg = (
+                        f"column {key!r} has {int(s.isna().sum())} missing value(s) (first at "
+                        f"row {row})"
+                    )
                     raise DataError(msg)
                 labels = s.astype(str).to_numpy()
                 if key in levels:
@@ -197,7 +206,10 @@ class DiscreteData:
                 pos = {lab: i for i, lab in enumerate(want)}
                 extra = [u for u in uniq.tolist() if u not in pos]
                 if extra:
-                    msg = f"column {key!r}: value(s) {extra[:5]} are not among the levels {list(want)}"
+                    msg = (
+                        f"column {key!r}: value(s) {extra[:5]} are not among the levels "
+                        f"{list(want)}"
+                    )
                     raise DataError(msg)
                 mapping = np.array([pos[u] for u in uniq.tolist()], dtype=np.int64)
                 out_levels[key], cols[key] = want, mapping[inv.reshape(-1)]

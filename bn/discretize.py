@@ -77,7 +77,8 @@ class Discretizer:
             if same.size:
                 j = int(same[0])
                 msg = (
-                    f"variable {name!r}: breaks {arr[j]!r} and {arr[j + 1]!r} (intervals {j} and {j + 1}) "
+                    f"variable {name!r}: breaks {arr[j]!r} and {arr[j + 1]!r} (intervals {j} and "
+                    f"{j + 1}) "
                     "give a zero-length or reversed interval; the values have too many ties for "
                     f"{arr.size - 1} quantile intervals, use fewer"
                 )
@@ -183,7 +184,10 @@ class Discretizer:
             msg = f"not a discretizer description (format {got!r}, expected {_FORMAT!r})"
             raise DiscretizationError(msg)
         if d.get("schema_version") != _VERSION:
-            msg = f"unsupported discretizer schema_version {d.get('schema_version')!r}; expected {_VERSION}"
+            msg = (
+                f"unsupported discretizer schema_version {d.get('schema_version')!r}; expected "
+                f"{_VERSION}"
+            )
             raise DiscretizationError(msg)
         try:
             vs = d["variables"]

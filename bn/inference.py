@@ -59,7 +59,10 @@ def _states(model: DiscreteBN, var: str, spec) -> np.ndarray:
             raise InferenceError(msg)
         if isinstance(s, int | np.integer):
             if not 0 <= s < len(levels):
-                msg = f"state code {int(s)} of {var!r} is outside 0 .. {len(levels) - 1} (levels {list(levels)})"
+                msg = (
+                    f"state code {int(s)} of {var!r} is outside 0 .. {len(levels) - 1} (levels "
+                    f"{list(levels)})"
+                )
                 raise InferenceError(msg)
             mask[int(s)] = True
         elif isinstance(s, str):
@@ -142,7 +145,10 @@ class _Sampler:
 def _rng(rng) -> np.random.Generator:
     if isinstance(rng, np.random.Generator):
         return rng
-    msg = f"rng must be a numpy.random.Generator (e.g. np.random.default_rng(seed)), got {type(rng).__name__}"
+    msg = (
+        "rng must be a numpy.random.Generator (e.g. np.random.default_rng(seed)), got "
+        f"{type(rng).__name__}"
+    )
     raise InferenceError(msg)
 
 
@@ -299,6 +305,9 @@ def exact_query(model: DiscreteBN, event: Mapping, evidence: Mapping | None = No
         both[v] = both[v] & m if v in both else m
     p_evidence = joint(evi) if evi else 1.0
     if p_evidence <= 0:
-        msg = f"the evidence {dict(evidence or {})} has probability zero; P(event | evidence) is undefined"
+        msg = (
+            f"the evidence {dict(evidence or {})} has probability zero; P(event | evidence) is "
+            "undefined"
+        )
         raise InferenceError(msg)
     return min(1.0, max(0.0, joint(both) / p_evidence))

@@ -44,8 +44,9 @@ def model_to_dict(model: DiscreteBN) -> dict[str, Any]:
         "parents": {n: list(model.parents(n)) for n in model.column_order},
         "cpts": {n: model.cpt(n).tolist() for n in model.column_order},
         "iss": model.iss,
-        "support": {n: model.support(n).tolist() for n in model.column_order
-                    if model.support(n) is not None},
+        "support": {
+            n: model.support(n).tolist() for n in model.column_order if model.support(n) is not None
+        },
         "discretizer": None if model.discretizer is None else model.discretizer.to_dict(),
         "meta": model.meta or {},
     }
@@ -65,7 +66,10 @@ def model_from_dict(d: Any, source: str = "<dict>") -> DiscreteBN:
         msg = f"not a bn model file (format {d.get('format')!r}, expected {FORMAT!r})"
         raise bad(msg)
     if d.get("schema_version") != SCHEMA_VERSION:
-        msg = f"unsupported schema_version {d.get('schema_version')!r}; this version reads {SCHEMA_VERSION}"
+        msg = (
+            f"unsupported schema_version {d.get('schema_version')!r}; this version reads "
+            f"{SCHEMA_VERSION}"
+        )
         raise bad(msg)
     for key in ("nodes", "levels", "parents", "cpts"):
         if key not in d:
@@ -76,8 +80,9 @@ def model_from_dict(d: Any, source: str = "<dict>") -> DiscreteBN:
         parents = {n: d["parents"][n] for n in nodes}
         levels = {n: d["levels"][n] for n in nodes}
         cpts = {n: np.array(d["cpts"][n], dtype=np.float64) for n in nodes}
-        support = {str(n): np.asarray(v, dtype=np.int64)
-                   for n, v in (d.get("support") or {}).items()}
+        support = {
+            str(n): np.asarray(v, dtype=np.int64) for n, v in (d.get("support") or {}).items()
+        }
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
         msg = f"malformed nodes/levels/parents/cpts ({type(exc).__name__}: {exc})"
         raise bad(msg) from exc
@@ -89,7 +94,12 @@ def model_from_dict(d: Any, source: str = "<dict>") -> DiscreteBN:
             msg = f"'meta' must be an object, found {type(meta).__name__}"
             raise bad(msg)
         return DiscreteBN(
-            parents, levels, cpts, iss=d.get("iss"), discretizer=discretizer, meta=meta,
+            parents,
+            levels,
+            cpts,
+            iss=d.get("iss"),
+            discretizer=discretizer,
+            meta=meta,
             support=support,
         )
     except ModelFileError:
@@ -212,7 +222,10 @@ def read_bif(path: str | os.PathLike) -> DiscreteBN:
         body = m.group(3)
         where = f"{src}: probability of {node!r}"
         if node not in levels or any(q not in levels for q in ps):
-            msg = f"{where} refers to undeclared variable(s) {[v for v in [node, *ps] if v not in levels]}"
+            msg = (
+                f"{where} refers to undeclared variable(s) "
+                f"{[v for v in [node, *ps] if v not in levels]}"
+            )
             raise ModelFileError(msg)
         r = len(levels[node])
         shape = [len(levels[q]) for q in ps] + [r]
@@ -231,7 +244,10 @@ def read_bif(path: str | os.PathLike) -> DiscreteBN:
             for row in _ROW.finditer(body):
                 labs = [s.strip() for s in row.group(1).split(",")]
                 if len(labs) != len(ps):
-                    msg = f"{where}: row ({row.group(1)}) names {len(labs)} parent states, expected {len(ps)}"
+                    msg = (
+                        f"{where}: row ({row.group(1)}) names {len(labs)} parent states, "
+                        f"expected {len(ps)}"
+                    )
                     raise ModelFileError(msg)
                 try:
                     idx = tuple(levels[q].index(lab) for q, lab in zip(ps, labs, strict=True))

@@ -86,14 +86,20 @@ class DiscreteBN:
             arr = np.array(cpts[n], dtype=np.float64)
             want = tuple(len(self._levels[p]) for p in self._parents[n]) + (len(self._levels[n]),)
             if arr.shape != want:
-                msg = f"CPT of {n!r} has shape {arr.shape}; expected {want} (parents {list(self._parents[n])}, then {n!r})"
+                msg = (
+                    f"CPT of {n!r} has shape {arr.shape}; expected {want} (parents "
+                    f"{list(self._parents[n])}, then {n!r})"
+                )
                 raise StructureError(msg)
             if not np.all(np.isfinite(arr)) or (arr < 0).any():
                 msg = f"CPT of {n!r} has negative or non-finite entries"
                 raise StructureError(msg)
             sums = arr.sum(axis=-1)
             if np.abs(sums - 1).max(initial=0) > _SUM_TOL:
-                msg = f"CPT of {n!r} does not sum to 1 over {n!r} (worst row sums to {sums.flat[np.abs(sums - 1).argmax()]!r})"
+                msg = (
+                    f"CPT of {n!r} does not sum to 1 over {n!r} (worst row sums to "
+                    f"{sums.flat[np.abs(sums - 1).argmax()]!r})"
+                )
                 raise StructureError(msg)
             arr.flags.writeable = False
             self._cpts[n] = arr
@@ -104,8 +110,10 @@ class DiscreteBN:
                 raise StructureError(msg)
             arr = np.array(arr, dtype=np.int64)
             if arr.shape != self._cpts[n].shape[:-1] or (arr < 0).any():
-                msg = (f"support of {n!r} has shape {arr.shape}; expected non-negative counts "
-                       f"of shape {self._cpts[n].shape[:-1]}")
+                msg = (
+                    f"support of {n!r} has shape {arr.shape}; expected non-negative counts "
+                    f"of shape {self._cpts[n].shape[:-1]}"
+                )
                 raise StructureError(msg)
             arr.flags.writeable = False
             self._support[n] = arr
@@ -159,4 +167,7 @@ class DiscreteBN:
         return node
 
     def __repr__(self) -> str:
-        return f"DiscreteBN({len(self._nodes)} nodes, {self._dag.number_of_edges()} arcs, {self.nparams} parameters)"
+        return (
+            f"DiscreteBN({len(self._nodes)} nodes, {self._dag.number_of_edges()} arcs, "
+            f"{self.nparams} parameters)"
+        )

@@ -56,8 +56,8 @@ class PCResult:
     ``cpdag`` has a directed arc once and an undirected edge as both directions.
     ``sepsets`` maps ``frozenset({x, y})`` of each separated pair to its :class:`Sepset`
     (pairs removed by the blacklist have none). ``ntests`` is bnlearn's count, in which a
-    marginal test counts twice; ``ntests_run`` is the number of tests actually run. ``skipped`` lists the v-structures not
-    applied because they conflicted with stronger ones.
+    marginal test counts twice; ``ntests_run`` is the number of tests actually run.
+    ``skipped`` lists the v-structures not applied because they conflicted with stronger ones.
     """
 
     nodes: tuple[str, ...]
@@ -101,7 +101,10 @@ class _NamedTest:
         try:
             return float(p)
         except (TypeError, ValueError):
-            msg = f"CI test returned {out!r} for ({n[x]}, {n[y]} | {[n[k] for k in z]}); expected a p-value"
+            msg = (
+                f"CI test returned {out!r} for ({n[x]}, {n[y]} | {[n[k] for k in z]}); expected "
+                "a p-value"
+            )
             raise BNError(msg) from None
 
 
@@ -278,7 +281,10 @@ def pc_stable(
     elif callable(test) and not isinstance(data, str | bytes):
         names = tuple(str(v) for v in data)
     else:
-        msg = f"data must be a DiscreteData (or variable names with a callable test), got {type(data).__name__}"
+        msg = (
+            "data must be a DiscreteData (or variable names with a callable test), got "
+            f"{type(data).__name__}"
+        )
         raise DataError(msg)
     if len(set(names)) != len(names):
         msg = f"duplicate variable names in {list(names)}"

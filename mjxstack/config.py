@@ -73,15 +73,27 @@ class PhysicsConfig:
                 msg = f"physics option {name}={value!r}: expected a positive finite number"
                 raise ConfigError(msg)
 
-        for name in ("cube_size", "cube_mass", "timestep", "time_limit", "settle_lin",
-                     "settle_ang", "settle_window", "on_top_tol", "upright_deg"):
+        for name in (
+            "cube_size",
+            "cube_mass",
+            "timestep",
+            "time_limit",
+            "settle_lin",
+            "settle_ang",
+            "settle_window",
+            "on_top_tol",
+            "upright_deg",
+        ):
             positive(name)
         if not (math.isfinite(self.friction) and self.friction >= 0):
             msg = f"physics option friction={self.friction!r}: expected a finite number >= 0"
             raise ConfigError(msg)
         for name, allowed in (("solver", SOLVERS), ("cone", CONES), ("integrator", INTEGRATORS)):
             if getattr(self, name) not in allowed:
-                msg = f"physics option {name}={getattr(self, name)!r}: expected one of {list(allowed)}"
+                msg = (
+                    f"physics option {name}={getattr(self, name)!r}: expected one of "
+                    f"{list(allowed)}"
+                )
                 raise ConfigError(msg)
         if self.condim not in (1, 3, 4, 6):
             msg = f"physics option condim={self.condim!r}: expected one of [1, 3, 4, 6]"
@@ -92,8 +104,10 @@ class PhysicsConfig:
                 msg = f"physics option {name}={value!r}: expected an integer >= 1"
                 raise ConfigError(msg)
         if self.settle_window >= self.time_limit:
-            msg = (f"physics option settle_window={self.settle_window!r}: expected less than "
-                   f"time_limit={self.time_limit!r}")
+            msg = (
+                f"physics option settle_window={self.settle_window!r}: expected less than "
+                f"time_limit={self.time_limit!r}"
+            )
             raise ConfigError(msg)
 
     @property

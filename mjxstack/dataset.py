@@ -49,8 +49,7 @@ def identity_sha256(identity: dict[str, Any]) -> str:
 
 def package_versions() -> dict[str, str]:
     out = {}
-    for name in ("stackfix", "mujoco", "mujoco-mjx", "jax", "jaxlib", "numpy", "pandas",
-                 "pyarrow"):
+    for name in ("stackfix", "mujoco", "mujoco-mjx", "jax", "jaxlib", "numpy", "pandas", "pyarrow"):
         try:
             out[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
@@ -92,16 +91,23 @@ class DatasetWriter:
             old = read_manifest(self.out)
             if old.get("identity") != self.identity:
                 if not force:
-                    diff = sorted(k for k in set(old.get("identity", {})) | set(self.identity)
-                                  if old.get("identity", {}).get(k) != self.identity.get(k))
-                    msg = (f"{str(self.out)!r} holds a data set of a different command "
-                           f"(differs in {', '.join(diff)}); use another --out or --force to "
-                           "replace it")
+                    diff = sorted(
+                        k
+                        for k in set(old.get("identity", {})) | set(self.identity)
+                        if old.get("identity", {}).get(k) != self.identity.get(k)
+                    )
+                    msg = (
+                        f"{str(self.out)!r} holds a data set of a different command "
+                        f"(differs in {', '.join(diff)}); use another --out or --force to "
+                        "replace it"
+                    )
                     raise DatasetError(msg)
                 self._clear()
         elif self.out.exists() and any(self.out.iterdir()) and not force:
-            msg = (f"{str(self.out)!r} is a non-empty directory without a manifest; refusing to "
-                   "write into it (use another --out or --force)")
+            msg = (
+                f"{str(self.out)!r} is a non-empty directory without a manifest; refusing to "
+                "write into it (use another --out or --force)"
+            )
             raise DatasetError(msg)
         try:
             self.out.mkdir(parents=True, exist_ok=True)
@@ -111,7 +117,10 @@ class DatasetWriter:
         except OSError as exc:
             msg = f"cannot write to {str(self.out)!r}: {exc.strerror or exc}"
             raise DatasetError(msg) from None
-        if not self.manifest_path.exists() or read_manifest(self.out).get("identity") != self.identity:
+        if (
+            not self.manifest_path.exists()
+            or read_manifest(self.out).get("identity") != self.identity
+        ):
             self._write_manifest({"status": "running", "rows": 0, "created": _now()})
 
     def _clear(self) -> None:
@@ -120,8 +129,12 @@ class DatasetWriter:
             (self.out / name).unlink(missing_ok=True)
 
     def _write_manifest(self, fields: dict[str, Any]) -> None:
-        body = {"schema": SCHEMA, "identity": self.identity, "packages": package_versions(),
-                **fields}
+        body = {
+            "schema": SCHEMA,
+            "identity": self.identity,
+            "packages": package_versions(),
+            **fields,
+        }
         atomic_write_bytes(self.manifest_path, (json.dumps(body, indent=2) + "\n").encode())
 
     # -- parts --------------------------------------------------------------------------------
@@ -171,11 +184,21 @@ class DatasetWriter:
             write_frame(self.out / "data.csv", frame, "csv")
             shutil.rmtree(self.out / "parts", ignore_errors=True)
         old = read_manifest(self.out)
-        columns = list(frame.columns) if frame is not None else list(
-            pd.read_parquet(self.part_path(0)).columns)
-        self._write_manifest({"status": "complete", "rows": self.n, "columns": columns,
-                              "created": old.get("created", _now()), "finished": _now(),
-                              **fields})
+        columns = (
+            list(frame.columns)
+            if frame is not None
+            else list(pd.read_parquet(self.part_path(0)).columns)
+        )
+        self._write_manifest(
+            {
+                "status": "complete",
+                "rows": self.n,
+                "columns": columns,
+                "created": old.get("created", _now()),
+                "finished": _now(),
+                **fields,
+            }
+        )
 
 
 def _count_rows(path: Path, fmt: str) -> int:
@@ -238,8 +261,10 @@ def read_dataset(path: str | Path) -> pd.DataFrame:
         if path.is_dir():
             manifest = read_manifest(path)
             if manifest.get("status") != "complete":
-                msg = (f"data set {str(path)!r} is incomplete ({manifest.get('status')}); rerun "
-                       "the command that made it to finish it")
+                msg = (
+                    f"data set {str(path)!r} is incomplete ({manifest.get('status')}); rerun "
+                    "the command that made it to finish it"
+                )
                 raise DatasetError(msg)
             fmt = manifest["identity"]["format"]
             if fmt == "csv":

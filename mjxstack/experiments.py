@@ -55,8 +55,11 @@ class Experiment:
         return self.dists.get(f"{kind}_{cube}", self.dists[kind])
 
     def describe(self) -> dict[str, str]:
-        return {f"{k}_{i}": self.dist(k, i).describe()
-                for i in range(1, self.n_cubes + 1) for k in KINDS}
+        return {
+            f"{k}_{i}": self.dist(k, i).describe()
+            for i in range(1, self.n_cubes + 1)
+            for k in KINDS
+        }
 
     def sample(self, seed: int, start: int, stop: int) -> np.ndarray:
         """(stop - start, n_cubes, 3) parameters of samples ``start..stop-1`` (m)."""
@@ -69,14 +72,19 @@ class Experiment:
 
 
 def _e1() -> dict[str, Distribution]:
-    return {"xOff": Uniform(-0.03, 0.03), "yOff": Uniform(-0.03, 0.03),
-            "dropOff": Uniform(0.005, 0.1)}
+    return {
+        "xOff": Uniform(-0.03, 0.03),
+        "yOff": Uniform(-0.03, 0.03),
+        "dropOff": Uniform(0.005, 0.1),
+    }
 
 
 def _e2() -> dict[str, Distribution]:
-    return {"xOff": TruncNormal(0.0, 0.02, -0.03, 0.03),
-            "yOff": TruncNormal(0.0, 0.02, -0.03, 0.03),
-            "dropOff": TruncNormal(0.01, 0.03, 0.005, 0.1)}
+    return {
+        "xOff": TruncNormal(0.0, 0.02, -0.03, 0.03),
+        "yOff": TruncNormal(0.0, 0.02, -0.03, 0.03),
+        "dropOff": TruncNormal(0.01, 0.03, 0.005, 0.1),
+    }
 
 
 def _e1_intervals(cube: int, kind: str) -> int:
@@ -90,8 +98,9 @@ def _e2_intervals(cube: int, kind: str) -> int:
 
 
 #: name -> (default number of cubes, distributions, interval count of (cube, kind))
-EXPERIMENTS: dict[str, tuple[int, Callable[[], dict[str, Distribution]],
-                             Callable[[int, str], int]]] = {
+EXPERIMENTS: dict[
+    str, tuple[int, Callable[[], dict[str, Distribution]], Callable[[int, str], int]]
+] = {
     "e1": (1, _e1, _e1_intervals),
     "e2": (3, _e2, _e2_intervals),
 }

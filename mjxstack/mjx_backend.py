@@ -58,8 +58,19 @@ class Lanes(NamedTuple):
     qvel: Any
 
 
-def _lane_chunk(mx: Any, template: Any, lane: Lanes, reset: Any, qpos0: Any, qvel0: Any,
-                limits: Limits, *, n_upper: int, free_base: bool, steps: int) -> Lanes:
+def _lane_chunk(
+    mx: Any,
+    template: Any,
+    lane: Lanes,
+    reset: Any,
+    qpos0: Any,
+    qvel0: Any,
+    limits: Limits,
+    *,
+    n_upper: int,
+    free_base: bool,
+    steps: int,
+) -> Lanes:
     """One lane: optional reset, then ``steps`` physics steps with the status test.
 
     The physics keeps stepping after the stage is decided (a vmapped lane costs the same either
@@ -72,16 +83,25 @@ def _lane_chunk(mx: Any, template: Any, lane: Lanes, reset: Any, qpos0: Any, qve
         counter=jnp.where(reset, 0, lane.counter),
         steps=jnp.where(reset, 0, lane.steps),
         status=jnp.where(reset, Status.RUNNING, lane.status).astype(jnp.int8),
-        qpos=lane.qpos, qvel=lane.qvel)
+        qpos=lane.qpos,
+        qvel=lane.qvel,
+    )
 
     def body(lane: Lanes, _: None) -> tuple[Lanes, None]:
         d = mjx.step(mx, lane.data)
         was_running = lane.status == Status.RUNNING
-        counter, nstep, status = step_status(jnp, d.qpos, d.qvel, lane.counter, lane.steps,
-                                             lane.status, n_upper, free_base, limits)
+        counter, nstep, status = step_status(
+            jnp, d.qpos, d.qvel, lane.counter, lane.steps, lane.status, n_upper, free_base, limits
+        )
         decided = was_running & (status != Status.RUNNING)
-        return Lanes(d, counter, nstep, status, jnp.where(decided, d.qpos, lane.qpos),
-                     jnp.where(decided, d.qvel, lane.qvel)), None
+        return Lanes(
+            d,
+            counter,
+            nstep,
+            status,
+            jnp.where(decided, d.qpos, lane.qpos),
+            jnp.where(decided, d.qvel, lane.qvel),
+        ), None
 
     lane, _ = jax.lax.scan(body, lane, None, length=steps)
     return lane
@@ -115,16 +135,24 @@ class MjxStageRunner:
     def _fresh_lanes(self) -> Lanes:
         b = self.batch
         data = jax.tree.map(lambda x: jnp.broadcast_to(x, (b, *x.shape)).copy(), self.template)
-        return Lanes(data, jnp.zeros(b, jnp.int32), jnp.zeros(b, jnp.int32),
-                     jnp.full(b, Status.IDLE, jnp.int8), jnp.zeros((b, self.nq)),
-                     jnp.zeros((b, self.nv)))
+        return Lanes(
+            data,
+            jnp.zeros(b, jnp.int32),
+            jnp.zeros(b, jnp.int32),
+            jnp.full(b, Status.IDLE, jnp.int8),
+            jnp.zeros((b, self.nq)),
+            jnp.zeros((b, self.nv)),
+        )
 
     def run(self, qpos0: np.ndarray, qvel0: np.ndarray, progress=None) -> StageResult:
         n, batch = len(qpos0), self.batch
         out = StageResult(
-            qpos=np.zeros((n, self.nq)), qvel=np.zeros((n, self.nv)),
-            status=np.zeros(n, np.int8), steps=np.zeros(n, np.int32),
-            rest_steps=np.zeros(n, np.int32))
+            qpos=np.zeros((n, self.nq)),
+            qvel=np.zeros((n, self.nv)),
+            status=np.zeros(n, np.int8),
+            steps=np.zeros(n, np.int32),
+            rest_steps=np.zeros(n, np.int32),
+        )
         job = np.full(batch, -1, np.int64)
         next_job = 0
         lanes = self._fresh_lanes()
@@ -137,12 +165,19 @@ class MjxStageRunner:
             reset[take] = True
             q0 = np.zeros((batch, self.nq))
             v0 = np.zeros((batch, self.nv))
-            q0[take] = qpos0[next_job: next_job + len(take)]
-            v0[take] = qvel0[next_job: next_job + len(take)]
+            q0[take] = qpos0[next_job : next_job + len(take)]
+            v0[take] = qvel0[next_job : next_job + len(take)]
             job[take] = np.arange(next_job, next_job + len(take))
             next_job += len(take)
-            lanes = self._chunk(self.mx, self.template, lanes, jnp.asarray(reset),
-                                jnp.asarray(q0), jnp.asarray(v0), self.limits)
+            lanes = self._chunk(
+                self.mx,
+                self.template,
+                lanes,
+                jnp.asarray(reset),
+                jnp.asarray(q0),
+                jnp.asarray(v0),
+                self.limits,
+            )
             status = np.asarray(lanes.status)
             done = np.flatnonzero((job >= 0) & (status != Status.RUNNING))
             if len(done):

@@ -25,8 +25,9 @@ from mjxstack.tower import Limits, Status, step_status
 class NativeStageRunner:
     """Runs stages of towers with ``n_upper`` cubes in C MuJoCo, ``batch`` lanes at a time."""
 
-    def __init__(self, n_upper: int, physics: PhysicsConfig, batch: int = 1024,
-                 threads: int | None = None) -> None:
+    def __init__(
+        self, n_upper: int, physics: PhysicsConfig, batch: int = 1024, threads: int | None = None
+    ) -> None:
         if batch < 1:
             msg = f"batch={batch!r}: expected an integer >= 1"
             raise ValueError(msg)
@@ -46,9 +47,12 @@ class NativeStageRunner:
         p, k = self.physics, self.physics.chunk_steps
         limits = Limits.of(p)
         out = StageResult(
-            qpos=np.zeros((n, nq)), qvel=np.zeros((n, nv)),
-            status=np.zeros(n, np.int8), steps=np.zeros(n, np.int32),
-            rest_steps=np.zeros(n, np.int32))
+            qpos=np.zeros((n, nq)),
+            qvel=np.zeros((n, nv)),
+            status=np.zeros(n, np.int8),
+            steps=np.zeros(n, np.int32),
+            rest_steps=np.zeros(n, np.int32),
+        )
         ids = np.zeros(0, np.int64)
         state = np.zeros((0, self.nstate))
         counter = np.zeros(0, np.int32)
@@ -58,30 +62,37 @@ class NativeStageRunner:
             take = min(self.batch - len(ids), n - next_job)
             if take > 0:
                 new = np.zeros((take, self.nstate))
-                new[:, 1: 1 + nq] = qpos0[next_job: next_job + take]
-                new[:, 1 + nq:] = qvel0[next_job: next_job + take]
+                new[:, 1 : 1 + nq] = qpos0[next_job : next_job + take]
+                new[:, 1 + nq :] = qvel0[next_job : next_job + take]
                 ids = np.concatenate([ids, np.arange(next_job, next_job + take)])
                 state = np.concatenate([state, new])
                 counter = np.concatenate([counter, np.zeros(take, np.int32)])
                 steps = np.concatenate([steps, np.zeros(take, np.int32)])
                 next_job += take
-            traj, _ = rollout.rollout(self.model, self.datas, state, nstep=k,
-                                      persistent_pool=True)
+            traj, _ = rollout.rollout(self.model, self.datas, state, nstep=k, persistent_pool=True)
             status = np.full(len(ids), Status.RUNNING, np.int8)
             final = traj[:, -1].copy()
             for t in range(k):
                 was_running = status == Status.RUNNING
                 s = traj[:, t]
                 counter, steps, status = step_status(
-                    np, s[:, 1: 1 + nq], s[:, 1 + nq:], counter, steps, status, self.n_upper,
-                    p.free_base, limits)
+                    np,
+                    s[:, 1 : 1 + nq],
+                    s[:, 1 + nq :],
+                    counter,
+                    steps,
+                    status,
+                    self.n_upper,
+                    p.free_base,
+                    limits,
+                )
                 decided = was_running & (status != Status.RUNNING)
                 final[decided] = s[decided]
             done = status != Status.RUNNING
             if np.any(done):
                 d_ids = ids[done]
-                out.qpos[d_ids] = final[done, 1: 1 + nq]
-                out.qvel[d_ids] = final[done, 1 + nq:]
+                out.qpos[d_ids] = final[done, 1 : 1 + nq]
+                out.qvel[d_ids] = final[done, 1 + nq :]
                 out.status[d_ids] = status[done]
                 out.steps[d_ids] = steps[done]
                 out.rest_steps[d_ids] = counter[done]

@@ -40,11 +40,17 @@ def read_params(path: str | Path, n_cubes: int | None = None) -> tuple[np.ndarra
     return params_from_frame(frame, n_cubes, f"params file {str(path)!r}")
 
 
-def params_from_frame(frame: pd.DataFrame, n_cubes: int | None = None,
-                      source: str = "params") -> tuple[np.ndarray, np.ndarray]:
+def params_from_frame(
+    frame: pd.DataFrame, n_cubes: int | None = None, source: str = "params"
+) -> tuple[np.ndarray, np.ndarray]:
     """``(params, sample)`` of a frame of ``xOff_i, yOff_i, dropOff_i`` (and ``sample``)."""
-    cubes = sorted({int(m.group(1)) for c in frame.columns
-                    if (m := re.fullmatch(r"(?:xOff|yOff|dropOff)_(\d+)", str(c)))})
+    cubes = sorted(
+        {
+            int(m.group(1))
+            for c in frame.columns
+            if (m := re.fullmatch(r"(?:xOff|yOff|dropOff)_(\d+)", str(c)))
+        }
+    )
     n = n_cubes if n_cubes is not None else (max(cubes) if cubes else 0)
     if n < 1:
         msg = f"{source}: no xOff_i/yOff_i/dropOff_i columns"
@@ -65,8 +71,10 @@ def params_from_frame(frame: pd.DataFrame, n_cubes: int | None = None,
             bad = ~np.isfinite(values)
             if bad.any():
                 row = int(np.flatnonzero(bad)[0])
-                msg = (f"{source}: {col} in row {row + 1} is {frame[col].iloc[row]!r}; "
-                       "expected a finite number")
+                msg = (
+                    f"{source}: {col} in row {row + 1} is {frame[col].iloc[row]!r}; "
+                    "expected a finite number"
+                )
                 raise ParamsError(msg)
             out[:, i - 1, k] = values
     labels = None
@@ -94,14 +102,19 @@ def check_params(params, labels=None, source: str = "params") -> tuple[np.ndarra
         bad = ~np.isfinite(values) | (values < lo) | (values > hi)
         if bad.any():
             row, cube = (int(v) for v in np.argwhere(bad)[0])
-            msg = (f"{source}: {kind}_{cube + 1}={float(values[row, cube])!r} in row {row + 1} "
-                   f"is not a finite number in its range [{lo}, {hi}] m")
+            msg = (
+                f"{source}: {kind}_{cube + 1}={float(values[row, cube])!r} in row {row + 1} "
+                f"is not a finite number in its range [{lo}, {hi}] m"
+            )
             raise ParamsError(msg)
     if labels is None:
         labels = np.arange(len(params), dtype=np.int64)
     labels = np.asarray(labels, dtype=np.int64)
     if labels.shape != (len(params),):
-        msg = f"{source}: {labels.shape[0] if labels.ndim else 0} sample labels for {len(params)} rows"
+        msg = (
+            f"{source}: {labels.shape[0] if labels.ndim else 0} sample labels for {len(params)} "
+            "rows"
+        )
         raise ParamsError(msg)
     return params, labels
 

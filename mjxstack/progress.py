@@ -16,8 +16,9 @@ __all__ = ["rollout_progress"]
 
 
 @contextmanager
-def rollout_progress(label: str = "rollouts", console=None, *, enabled: bool = True
-                     ) -> Iterator[tuple[Callable[[int, int], None], Callable[[str], None]]]:
+def rollout_progress(
+    label: str = "rollouts", console=None, *, enabled: bool = True
+) -> Iterator[tuple[Callable[[int, int], None], Callable[[str], None]]]:
     """``(progress, log)``: the callback for the simulator and a way to print above the bar.
 
     With ``enabled=False`` both do nothing (quiet runs, JSON output).
@@ -36,9 +37,16 @@ def rollout_progress(label: str = "rollouts", console=None, *, enabled: bool = T
     )
 
     console = console or Console(stderr=True)
-    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TimeRemainingColumn(),
-                  console=console, transient=False) as bar:
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[rate]}"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=console,
+        transient=False,
+    ) as bar:
         task = bar.add_task(label, total=0, rate="")
 
         def progress(done: int, added: int) -> None:

@@ -59,8 +59,17 @@ def resimulate(
         params, labels = params_from_frame(plans, None, "plans")
     else:
         params, labels = check_params(plans, None, "plans")
-    job = Job(out="", params=params, labels=labels, physics=physics or PhysicsConfig(),
-              backend=backend, batch=batch, workers=workers, part_size=PART_SIZE, force=False)
+    job = Job(
+        out="",
+        params=params,
+        labels=labels,
+        physics=physics or PhysicsConfig(),
+        backend=backend,
+        batch=batch,
+        workers=workers,
+        part_size=PART_SIZE,
+        force=False,
+    )
     name = "resim-" + identity_sha256(plan(job).identity)[:20]
     with tempfile.TemporaryDirectory(prefix="mjxstack-resim-") as tmp:
         folder = Path(store) if store is not None else Path(tmp)

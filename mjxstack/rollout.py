@@ -26,8 +26,11 @@ from mjxstack.errors import SimError
 from mjxstack.progress import rollout_progress
 from mjxstack.run import Job, execute, prepare
 
-app = typer.Typer(add_completion=False, pretty_exceptions_enable=False,
-                  help="Simulate cube-stacking data sets with MuJoCo MJX (or native MuJoCo).")
+app = typer.Typer(
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    help="Simulate cube-stacking data sets with MuJoCo MJX (or native MuJoCo).",
+)
 err = Console(stderr=True)
 
 
@@ -39,38 +42,65 @@ def fail(message: str) -> None:
 @app.command()
 def main(
     out: Annotated[Path, typer.Option(help="Output data set directory.")] = Path("data/e1"),
-    experiment: Annotated[str, typer.Option(help="Sampling design: e1 (single stack) or e2 "
-                                                 "(three-cube tower).")] = "e1",
+    experiment: Annotated[
+        str, typer.Option(help="Sampling design: e1 (single stack) or e2 (three-cube tower).")
+    ] = "e1",
     n: Annotated[int, typer.Option(help="Number of samples (towers).")] = 1000,
     seed: Annotated[int, typer.Option(help="Seed; sample i depends only on (seed, i).")] = 0,
-    cubes: Annotated[int | None, typer.Option(help="Upper cubes per tower (default: the "
-                                                   "experiment's, 1 for e1, 3 for e2).")] = None,
-    dist: Annotated[list[str] | None, typer.Option(
-        help="Override a distribution, e.g. 'xOff=normal(0,0.01)' or "
-             "'dropOff_2=uniform(0.005,0.05)'. Repeatable.")] = None,
-    params: Annotated[Path | None, typer.Option(
-        help="CSV/Parquet of offsets to simulate (columns xOff_i, yOff_i, dropOff_i[, sample]) "
-             "instead of sampling.")] = None,
+    cubes: Annotated[
+        int | None,
+        typer.Option(help="Upper cubes per tower (default: the experiment's, 1 for e1, 3 for e2)."),
+    ] = None,
+    dist: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="Override a distribution, e.g. 'xOff=normal(0,0.01)' or "
+            "'dropOff_2=uniform(0.005,0.05)'. Repeatable."
+        ),
+    ] = None,
+    params: Annotated[
+        Path | None,
+        typer.Option(
+            help="CSV/Parquet of offsets to simulate (columns xOff_i, yOff_i, dropOff_i[, sample]) "
+            "instead of sampling."
+        ),
+    ] = None,
     backend: Annotated[str, typer.Option(help="mjx or native.")] = "mjx",
-    batch: Annotated[int, typer.Option(help="Lanes simulated together (256 measured fastest here).")] = 256,
+    batch: Annotated[
+        int, typer.Option(help="Lanes simulated together (256 measured fastest here).")
+    ] = 256,
     part_size: Annotated[int, typer.Option(help="Rows per written part.")] = 4096,
     fmt: Annotated[str, typer.Option("--format", help="parquet or csv.")] = "parquet",
     workers: Annotated[int, typer.Option(help="Worker processes (0: one per core).")] = 0,
     friction: Annotated[float, typer.Option(help="Cube friction coefficient.")] = 0.6,
     time_limit: Annotated[float, typer.Option(help="Seconds per stage at most.")] = 3.0,
-    free_base: Annotated[bool, typer.Option(help="Make CubeDown a free body on the table.")] = False,
-    force: Annotated[bool, typer.Option(help="Replace an existing data set of another "
-                                             "command.")] = False,
+    free_base: Annotated[
+        bool, typer.Option(help="Make CubeDown a free body on the table.")
+    ] = False,
+    force: Annotated[
+        bool, typer.Option(help="Replace an existing data set of another command.")
+    ] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
 ) -> None:
     """Simulate a data set and print its summary."""
     try:
         physics = PhysicsConfig(friction=friction, time_limit=time_limit, free_base=free_base)
-        job = Job(out=str(out), experiment=experiment, n=None if params else n, seed=seed,
-                  cubes=cubes, dists=tuple(dist or ()),
-                  params_file=str(params) if params else None, physics=physics,
-                  backend=backend, batch=batch, part_size=part_size, fmt=fmt, workers=workers,
-                  force=force)
+        job = Job(
+            out=str(out),
+            experiment=experiment,
+            n=None if params else n,
+            seed=seed,
+            cubes=cubes,
+            dists=tuple(dist or ()),
+            params_file=str(params) if params else None,
+            physics=physics,
+            backend=backend,
+            batch=batch,
+            part_size=part_size,
+            fmt=fmt,
+            workers=workers,
+            force=force,
+        )
         prepared = prepare(job)
         with rollout_progress("rollouts", err) as (progress, log):
             summary = execute(*prepared, progress=progress, log=log)
@@ -88,19 +118,36 @@ def main(
 def print_summary(s: dict, out: Path) -> None:
     console = Console()
     table = Table(title=f"{s['rows']} towers of {s['cubes']} cube(s) in {out}")
-    for col in ("stage", "reached", "onTop=1", "success rate", "conditional", "share of failures",
-                "unsettled", "non-finite"):
+    for col in (
+        "stage",
+        "reached",
+        "onTop=1",
+        "success rate",
+        "conditional",
+        "share of failures",
+        "unsettled",
+        "non-finite",
+    ):
         table.add_column(col, justify="right")
     for st in s["stages"]:
-        table.add_row(str(st["stage"]), str(st["reached"]), str(st["success"]),
-                      f"{st['success_rate']:.1%}", f"{st['conditional_success_rate']:.1%}",
-                      f"{st['share_of_failures']:.1%}", str(st["unsettled"]), str(st["nonfinite"]))
+        table.add_row(
+            str(st["stage"]),
+            str(st["reached"]),
+            str(st["success"]),
+            f"{st['success_rate']:.1%}",
+            f"{st['conditional_success_rate']:.1%}",
+            f"{st['share_of_failures']:.1%}",
+            str(st["unsettled"]),
+            str(st["nonfinite"]),
+        )
     console.print(table)
     console.print(f"failure rate (tower not complete): {s['failure_rate']:.1%}")
     if s["simulated_rows"]:
-        console.print(f"simulated {s['simulated_rows']} towers in {s['wall_s']:.1f} s: "
-                      f"{s['rollouts_per_s']:,.0f} towers/s, {s['env_steps_per_s']:,.0f} "
-                      "env-steps/s (compilation included)")
+        console.print(
+            f"simulated {s['simulated_rows']} towers in {s['wall_s']:.1f} s: "
+            f"{s['rollouts_per_s']:,.0f} towers/s, {s['env_steps_per_s']:,.0f} "
+            "env-steps/s (compilation included)"
+        )
     else:
         console.print("nothing to simulate: the data set was already complete")
 

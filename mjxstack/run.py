@@ -68,7 +68,9 @@ class Job:
             raise ConfigError(msg)
         for name in ("batch", "part_size"):
             if getattr(self, name) < 1:
-                msg = f"--{name.replace('_', '-')}={getattr(self, name)!r}: expected an integer >= 1"
+                msg = (
+                    f"--{name.replace('_', '-')}={getattr(self, name)!r}: expected an integer >= 1"
+                )
                 raise ConfigError(msg)
         if self.workers < 0:
             msg = f"--workers={self.workers!r}: expected 0 (one per core) or a positive integer"
@@ -100,7 +102,9 @@ def plan(job: Job) -> Plan:
     """Validate a job and resolve its parameters and data-set identity."""
     job.validate()
     identity: dict[str, Any] = {
-        "physics": job.physics.to_dict(), "backend": job.backend, "part_size": job.part_size,
+        "physics": job.physics.to_dict(),
+        "backend": job.backend,
+        "part_size": job.part_size,
         "format": job.fmt,
     }
     if job.params_file is not None or job.params is not None:
@@ -108,27 +112,44 @@ def plan(job: Job) -> Plan:
             params, labels = read_params(job.params_file, job.cubes)
         else:
             params, labels = check_params(job.params, job.labels)
-        identity.update({"experiment": "params", "params_sha256": params_sha256(params, labels),
-                         "n": len(params), "cubes": params.shape[1]})
+        identity.update(
+            {
+                "experiment": "params",
+                "params_sha256": params_sha256(params, labels),
+                "n": len(params),
+                "cubes": params.shape[1],
+            }
+        )
         return Plan(job, len(params), params.shape[1], identity, params, labels)
     exp = make_experiment(job.experiment, job.cubes, list(job.dists))
-    identity.update({"experiment": exp.name, "n": job.n, "seed": job.seed, "cubes": exp.n_cubes,
-                     "distributions": exp.describe()})
+    identity.update(
+        {
+            "experiment": exp.name,
+            "n": job.n,
+            "seed": job.seed,
+            "cubes": exp.n_cubes,
+            "distributions": exp.describe(),
+        }
+    )
     return Plan(job, int(job.n), exp.n_cubes, identity)
 
 
-def simulate_part(pl: Plan, writer: DatasetWriter, p: int,
-                  progress: Callable[[int, int], None] | None = None) -> dict[str, float]:
+def simulate_part(
+    pl: Plan, writer: DatasetWriter, p: int, progress: Callable[[int, int], None] | None = None
+) -> dict[str, float]:
     """Simulate part ``p`` and write it; returns its env-steps and wall time."""
     start, stop = writer.part_range(p)
     params, labels = pl.parameters(start, stop)
     t0 = time.perf_counter()
-    frame = simulate(params, pl.job.physics, backend=pl.job.backend, batch=pl.job.batch,
-                     progress=progress)
+    frame = simulate(
+        params, pl.job.physics, backend=pl.job.backend, batch=pl.job.batch, progress=progress
+    )
     frame["sample"] = labels
     writer.write_part(p, frame)
-    return {"env_steps": env_steps(frame, pl.n_cubes, pl.job.physics),
-            "wall_s": time.perf_counter() - t0}
+    return {
+        "env_steps": env_steps(frame, pl.n_cubes, pl.job.physics),
+        "wall_s": time.perf_counter() - t0,
+    }
 
 
 def env_steps(frame: pd.DataFrame, n_cubes: int, physics: PhysicsConfig) -> float:
@@ -149,7 +170,9 @@ def _worker(job: Job, tasks: Any, cpu: int | None, q: Any, wid: int) -> None:
             except queue.Empty:
                 break
             q.put(("start", wid, p))
-            stats = simulate_part(pl, writer, p, progress=lambda d, t: q.put(("progress", wid, d, t)))
+            stats = simulate_part(
+                pl, writer, p, progress=lambda d, t: q.put(("progress", wid, d, t))
+            )
             q.put(("part", wid, p, stats))
         q.put(("done", wid))
     except BaseException as exc:  # reported to the parent, which prints one line
@@ -162,8 +185,12 @@ def prepare(job: Job) -> tuple[Plan, DatasetWriter]:
     return pl, DatasetWriter(Path(job.out), pl.identity, force=job.force)
 
 
-def execute(pl: Plan, writer: DatasetWriter, progress: Callable[[int, int], None] | None = None,
-            log: Callable[[str], None] | None = None) -> dict[str, Any]:
+def execute(
+    pl: Plan,
+    writer: DatasetWriter,
+    progress: Callable[[int, int], None] | None = None,
+    log: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
     """Simulate the missing parts of a prepared job and finalize its data set."""
     job = pl.job
     todo = writer.missing_parts()
@@ -188,18 +215,26 @@ def execute(pl: Plan, writer: DatasetWriter, progress: Callable[[int, int], None
         previous = read_manifest(job.out)
     else:
         steps = sum(s["env_steps"] for s in stats)
-        writer.finalize(wall_s=round(wall, 3), env_steps=steps, workers=workers,
-                        batch=job.batch)
+        writer.finalize(wall_s=round(wall, 3), env_steps=steps, workers=workers, batch=job.batch)
     frame = read_dataset(job.out)
-    return summarize(frame, pl.n_cubes, wall=wall, env_steps=sum(s["env_steps"] for s in stats),
-                     simulated_rows=sum(writer.part_range(p)[1] - writer.part_range(p)[0]
-                                        for p in todo),
-                     previous=previous)
+    return summarize(
+        frame,
+        pl.n_cubes,
+        wall=wall,
+        env_steps=sum(s["env_steps"] for s in stats),
+        simulated_rows=sum(writer.part_range(p)[1] - writer.part_range(p)[0] for p in todo),
+        previous=previous,
+    )
 
 
-def _run_parallel(job: Job, todo: list[int], workers: int, cpus: list[int],
-                  progress: Callable[[int, int], None] | None,
-                  log: Callable[[str], None] | None) -> list[dict[str, float]]:
+def _run_parallel(
+    job: Job,
+    todo: list[int],
+    workers: int,
+    cpus: list[int],
+    progress: Callable[[int, int], None] | None,
+    log: Callable[[str], None] | None,
+) -> list[dict[str, float]]:
     """Share the parts among worker processes (a part goes to whichever worker is free)."""
     ctx = mp.get_context("spawn")
     q, tasks = ctx.Queue(), ctx.Queue()
@@ -212,8 +247,9 @@ def _run_parallel(job: Job, todo: list[int], workers: int, cpus: list[int],
     stats: list[dict[str, float]] = []
 
     def start(w: int) -> None:
-        proc = ctx.Process(target=_worker, args=(job, tasks, cpus[w % len(cpus)], q, w),
-                           daemon=True)
+        proc = ctx.Process(
+            target=_worker, args=(job, tasks, cpus[w % len(cpus)], q, w), daemon=True
+        )
         proc.start()
         procs[w], last_seen[w], in_flight[w] = proc, time.monotonic(), None
 
@@ -252,8 +288,10 @@ def _run_parallel(job: Job, todo: list[int], workers: int, cpus: list[int],
                         raise SimError(text)
                     restarts[w] += 1
                     if log:
-                        log(f"worker {w} made no progress for {now - last_seen[w]:.0f} s; "
-                            "restarting it")
+                        log(
+                            f"worker {w} made no progress for {now - last_seen[w]:.0f} s; "
+                            "restarting it"
+                        )
                     if in_flight[w] is not None:
                         tasks.put(in_flight[w])
                     start(w)
@@ -265,8 +303,15 @@ def _run_parallel(job: Job, todo: list[int], workers: int, cpus: list[int],
     return stats
 
 
-def summarize(frame: pd.DataFrame, n_cubes: int, *, wall: float, env_steps: float,
-              simulated_rows: int, previous: dict[str, Any] | None = None) -> dict[str, Any]:
+def summarize(
+    frame: pd.DataFrame,
+    n_cubes: int,
+    *,
+    wall: float,
+    env_steps: float,
+    simulated_rows: int,
+    previous: dict[str, Any] | None = None,
+) -> dict[str, Any]:
     """Counts, success rates per stage, failures by stage, diagnostics and throughput."""
     n = len(frame)
     stages = []
@@ -276,24 +321,35 @@ def summarize(frame: pd.DataFrame, n_cubes: int, *, wall: float, env_steps: floa
         top = frame[f"onTop_{i}"]
         ok = int((top == 1).sum())
         unknown = int(top.isna().sum())
-        failed_here = max(0, reached - ok - unknown) if i == 1 else \
-            int(((frame[f"onTop_{i - 1}"] == 1) & (top == 0)).sum())
-        stages.append({
-            "stage": i, "reached": int(reached), "success": ok,
-            "success_rate": ok / n if n else float("nan"),
-            "conditional_success_rate": ok / reached if reached else float("nan"),
-            "failed_here": failed_here,
-            "unsettled": int(frame[f"unsettled_{i}"].sum()),
-            "nonfinite": int(frame[f"nonfinite_{i}"].sum()),
-        })
+        failed_here = (
+            max(0, reached - ok - unknown)
+            if i == 1
+            else int(((frame[f"onTop_{i - 1}"] == 1) & (top == 0)).sum())
+        )
+        stages.append(
+            {
+                "stage": i,
+                "reached": int(reached),
+                "success": ok,
+                "success_rate": ok / n if n else float("nan"),
+                "conditional_success_rate": ok / reached if reached else float("nan"),
+                "failed_here": failed_here,
+                "unsettled": int(frame[f"unsettled_{i}"].sum()),
+                "nonfinite": int(frame[f"nonfinite_{i}"].sum()),
+            }
+        )
         failed_total += failed_here
         reached = ok
     for s in stages:
         s["share_of_failures"] = s["failed_here"] / failed_total if failed_total else 0.0
     out = {
-        "rows": n, "cubes": n_cubes, "stages": stages,
+        "rows": n,
+        "cubes": n_cubes,
+        "stages": stages,
         "failure_rate": 1 - stages[-1]["success"] / n if n else float("nan"),
-        "simulated_rows": simulated_rows, "wall_s": wall, "env_steps": env_steps,
+        "simulated_rows": simulated_rows,
+        "wall_s": wall,
+        "env_steps": env_steps,
         "rollouts_per_s": simulated_rows / wall if wall > 0 and simulated_rows else None,
         "env_steps_per_s": env_steps / wall if wall > 0 and simulated_rows else None,
     }

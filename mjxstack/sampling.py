@@ -80,7 +80,10 @@ class TruncNormal:
             raise ConfigError(msg)
 
     def _mass(self) -> float:
-        a, b = special.ndtr((self.lo - self.mean) / self.sd), special.ndtr((self.hi - self.mean) / self.sd)
+        a, b = (
+            special.ndtr((self.lo - self.mean) / self.sd),
+            special.ndtr((self.hi - self.mean) / self.sd),
+        )
         return float(b - a)
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
@@ -112,13 +115,18 @@ def parse_dist(text: str) -> tuple[str, Distribution]:
     """
     m = _DIST_RE.match(text)
     if not m:
-        msg = (f"distribution {text!r}: expected NAME=uniform(lo,hi) or "
-               f"NAME=normal(mean,sd[,lo,hi]) with NAME one of {list(KINDS)} or e.g. xOff_2")
+        msg = (
+            f"distribution {text!r}: expected NAME=uniform(lo,hi) or "
+            f"NAME=normal(mean,sd[,lo,hi]) with NAME one of {list(KINDS)} or e.g. xOff_2"
+        )
         raise ConfigError(msg)
     name, kind, args = m.groups()
     base = name.split("_")[0]
     if base not in KINDS or (name != base and not re.fullmatch(rf"{base}_[1-9]\d*", name)):
-        msg = f"distribution {text!r}: unknown variable {name!r}; known: {list(KINDS)} (optionally _i)"
+        msg = (
+            f"distribution {text!r}: unknown variable {name!r}; known: {list(KINDS)} "
+            "(optionally _i)"
+        )
         raise ConfigError(msg)
     try:
         values = [float(a) for a in args.split(",")]

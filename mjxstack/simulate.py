@@ -78,8 +78,11 @@ def simulate(
     unknown = np.zeros((n, n_cubes), dtype=bool)
     diag: dict[str, np.ndarray] = {}
     alive = np.arange(n)
-    qpos = np.tile(np.array([0, 0, physics.half, 1, 0, 0, 0.0]), (n, 1)) if physics.free_base \
+    qpos = (
+        np.tile(np.array([0, 0, physics.half, 1, 0, 0, 0.0]), (n, 1))
+        if physics.free_base
         else np.zeros((n, 0))
+    )
     qvel = np.zeros((n, 6 if physics.free_base else 0))
     for i in range(1, n_cubes + 1):
         pose = np.full((n, 7), np.nan)
@@ -90,12 +93,17 @@ def simulate(
             if progress is not None:
                 progress(0, len(alive))
             below = cube_poses(qpos[alive], i - 1, physics)[:, i - 1]
-            q0 = np.concatenate([qpos[alive], release_pose(below, params[alive, i - 1], physics)], 1)
+            q0 = np.concatenate(
+                [qpos[alive], release_pose(below, params[alive, i - 1], physics)], 1
+            )
             v0 = np.concatenate([qvel[alive], np.zeros((len(alive), 6))], 1)
             run = runner(backend, i, physics, batch)
             res = run.run(q0, v0, progress=(lambda k: progress(k, 0)) if progress else None)
-            ok = (standing(res.qpos, i, physics) & (res.status != Status.FELL)
-                  & (res.status != Status.NONFINITE))
+            ok = (
+                standing(res.qpos, i, physics)
+                & (res.status != Status.FELL)
+                & (res.status != Status.NONFINITE)
+            )
             on_top[alive, i - 1] = ok
             unknown[alive, i - 1] = res.status == Status.NONFINITE
             pose[alive] = cube_poses(res.qpos, i, physics)[:, i]
@@ -122,15 +130,28 @@ def simulate(
     # A non-finite stage leaves this and every later outcome unknown.
     unknown = np.cumsum(unknown, axis=1) > 0
     for i in range(1, n_cubes + 1):
-        cols[f"onTop_{i}"] = pd.array(np.where(unknown[:, i - 1], pd.NA, on_top[:, i - 1]),
-                                      dtype="Int8")
+        cols[f"onTop_{i}"] = pd.array(
+            np.where(unknown[:, i - 1], pd.NA, on_top[:, i - 1]), dtype="Int8"
+        )
     for i in range(1, n_cubes + 1):
-        for name in ("x", "y", "z", "qw", "qx", "qy", "qz", "tilt", "status", "settleTime",
-                     "stageTime"):
+        for name in (
+            "x",
+            "y",
+            "z",
+            "qw",
+            "qx",
+            "qy",
+            "qz",
+            "tilt",
+            "status",
+            "settleTime",
+            "stageTime",
+        ):
             cols[f"{name}_{i}"] = diag[f"{name}_{i}"]
         cols[f"unsettled_{i}"] = diag[f"_timeout_{i}"]
-        cols[f"nonfinite_{i}"] = np.asarray(diag[f"status_{i}"] == Status.NONFINITE.label,
-                                            dtype=bool)
+        cols[f"nonfinite_{i}"] = np.asarray(
+            diag[f"status_{i}"] == Status.NONFINITE.label, dtype=bool
+        )
     frame = pd.DataFrame(cols)
     for i in range(1, n_cubes + 1):
         frame[f"status_{i}"] = frame[f"status_{i}"].astype("string")

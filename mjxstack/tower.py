@@ -51,8 +51,13 @@ class Limits(NamedTuple):
 
     @classmethod
     def of(cls, physics: PhysicsConfig) -> Limits:
-        return cls(physics.half, physics.settle_lin, physics.settle_ang, physics.window_steps,
-                   physics.max_steps)
+        return cls(
+            physics.half,
+            physics.settle_lin,
+            physics.settle_ang,
+            physics.window_steps,
+            physics.max_steps,
+        )
 
 
 def n_bodies(n_upper: int, free_base: bool) -> int:
@@ -101,16 +106,25 @@ def step_status(
     finite = xp.all(xp.isfinite(qpos), axis=-1) & xp.all(xp.isfinite(qvel), axis=-1)
     fell = xp.zeros(qpos.shape[:-1], dtype=bool)
     for j in range(1, n_upper + 1):
-        fell = fell | (centre_z(xp, qpos, j, free_base, limits.half)
-                       < centre_z(xp, qpos, j - 1, free_base, limits.half))
+        fell = fell | (
+            centre_z(xp, qpos, j, free_base, limits.half)
+            < centre_z(xp, qpos, j - 1, free_base, limits.half)
+        )
     new_counter = xp.where(at_rest, counter + 1, 0)
     new_steps = steps + 1
     new_status = xp.where(
-        ~finite, Status.NONFINITE,
-        xp.where(fell, Status.FELL,
-                 xp.where(new_counter >= limits.window_steps, Status.SETTLED,
-                          xp.where(new_steps >= limits.max_steps, Status.TIMEOUT,
-                                   Status.RUNNING))))
+        ~finite,
+        Status.NONFINITE,
+        xp.where(
+            fell,
+            Status.FELL,
+            xp.where(
+                new_counter >= limits.window_steps,
+                Status.SETTLED,
+                xp.where(new_steps >= limits.max_steps, Status.TIMEOUT, Status.RUNNING),
+            ),
+        ),
+    )
     return (
         xp.where(running, new_counter, counter),
         xp.where(running, new_steps, steps),
@@ -129,8 +143,9 @@ def up_axis_cos(quat: np.ndarray) -> np.ndarray:
 def cube_poses(qpos: np.ndarray, n_upper: int, physics: PhysicsConfig) -> np.ndarray:
     """(..., n_upper + 1, 7) world poses (x, y, z, qw, qx, qy, qz) of cubes 0..n_upper."""
     lead = qpos.shape[:-1]
-    base = np.broadcast_to(np.array([0, 0, physics.half, 1, 0, 0, 0], dtype=qpos.dtype),
-                           lead + (7,))
+    base = np.broadcast_to(
+        np.array([0, 0, physics.half, 1, 0, 0, 0], dtype=qpos.dtype), lead + (7,)
+    )
     q = qpos.reshape(lead + (-1, 7))
     if physics.free_base:
         return q[..., : n_upper + 1, :]

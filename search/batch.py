@@ -70,4 +70,3 @@ def table_answers(table, values: dict[str, Any]) -> TableAnswers:
         mids = np.asarray(space.midpoints[i], dtype=np.float64)
         corrected[name] = np.where(changed[:, i], mids[sol_state[:, i]], vals[name])
     return TableAnswers(p, ~ok, reached, changed, corrected, space.names)
-

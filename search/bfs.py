@@ -89,7 +89,7 @@ def closest_success(
             k = node[a] + step
             if not 0 <= k < shape[a]:
                 continue
-            child = (*node[:a], k, *node[a + 1:])
+            child = (*node[:a], k, *node[a + 1 :])
             if child in visited:
                 continue
             visited.add(child)
@@ -118,7 +118,9 @@ def _counts(coords: np.ndarray, s: np.ndarray, t: np.ndarray) -> np.ndarray:
     return out
 
 
-def _first_found_before(coords: np.ndarray, s: np.ndarray, t1: np.ndarray, t2: np.ndarray) -> np.ndarray:
+def _first_found_before(
+    coords: np.ndarray, s: np.ndarray, t1: np.ndarray, t2: np.ndarray
+) -> np.ndarray:
     """Whether BFS from s meets t1 before t2 (same distance): larger move counts first."""
     diff = _counts(coords, s, t1) - _counts(coords, s, t2)
     nz = diff != 0

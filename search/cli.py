@@ -95,26 +95,54 @@ def _positive(ctx: typer.Context, param: typer.CallbackParam, value: float):
 
 
 # ---------------------------------------------------------------- shared options
-_EPSILON = Annotated[float | None, typer.Option(
-    "--epsilon", "-e", callback=_open_unit,
-    help="Success threshold in (0, 1): a plan with P(goal) <= epsilon is corrected; "
-         "default 0.8, or the table's.")]
-_FIXED = Annotated[list[str] | None, typer.Option(
-    "--fixed", help="Variables that may not change (already executed), comma-separated.")]
-_EVIDENCE = Annotated[list[str] | None, typer.Option(
-    "--evidence", help="Observed outcomes, e.g. onTop_1=1.")]
-_TIE = Annotated[TieBreak | None, typer.Option(
-    "--tie-break", help="Among equally close solutions: 'first' (paper) or 'best' (highest p).")]
-_METHOD = Annotated[Method, typer.Option(
-    "--method", help="'exact' (vectorised) or 'logic' (logic sampling, as the paper).")]
-_SAMPLES = Annotated[int, typer.Option(
-    "--samples", min=1, help="Logic sampling: forward samples per query.")]
+_EPSILON = Annotated[
+    float | None,
+    typer.Option(
+        "--epsilon",
+        "-e",
+        callback=_open_unit,
+        help="Success threshold in (0, 1): a plan with P(goal) <= epsilon is corrected; "
+        "default 0.8, or the table's.",
+    ),
+]
+_FIXED = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--fixed", help="Variables that may not change (already executed), comma-separated."
+    ),
+]
+_EVIDENCE = Annotated[
+    list[str] | None, typer.Option("--evidence", help="Observed outcomes, e.g. onTop_1=1.")
+]
+_TIE = Annotated[
+    TieBreak | None,
+    typer.Option(
+        "--tie-break", help="Among equally close solutions: 'first' (paper) or 'best' (highest p)."
+    ),
+]
+_METHOD = Annotated[
+    Method,
+    typer.Option(
+        "--method", help="'exact' (vectorised) or 'logic' (logic sampling, as the paper)."
+    ),
+]
+_SAMPLES = Annotated[
+    int, typer.Option("--samples", min=1, help="Logic sampling: forward samples per query.")
+]
 _SEED = Annotated[int, typer.Option("--seed", min=0, help="Logic sampling: seed of the generator.")]
 _JSON = Annotated[bool, typer.Option("--json", help="Print one JSON object instead of a table.")]
-_VALUES = Annotated[list[str] | None, typer.Argument(
-    help="The action: NAME=VALUE pairs in metres, e.g. xOff_1=0.02.", show_default=False)]
-_TABLE = Annotated[Path | None, typer.Option(
-    "--table", help="Answer from this lookup table (refused if built for another model).")]
+_VALUES = Annotated[
+    list[str] | None,
+    typer.Argument(
+        help="The action: NAME=VALUE pairs in metres, e.g. xOff_1=0.02.", show_default=False
+    ),
+]
+_TABLE = Annotated[
+    Path | None,
+    typer.Option(
+        "--table", help="Answer from this lookup table (refused if built for another model)."
+    ),
+]
 _SOURCE = Annotated[Path, typer.Argument(help="Model or table file.")]
 
 
@@ -154,8 +182,14 @@ def _steps(total: int, quiet: bool):
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     console = _stderr_console()
-    with Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(),
-                  console=console, transient=True, disable=not console.is_terminal) as prog:
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+        disable=not console.is_terminal,
+    ) as prog:
         task = prog.add_task("starting", total=total)
         started = [False]
 
@@ -169,14 +203,21 @@ def _steps(total: int, quiet: bool):
         prog.update(task, completed=total)
 
 
-def _text_table(title: str, headers: list[str], rows: list[list[str]],
-                right: frozenset[int] = frozenset()) -> str:
+def _text_table(
+    title: str, headers: list[str], rows: list[list[str]], right: frozenset[int] = frozenset()
+) -> str:
     """A plain box table: query output stays greppable and the same at any terminal width."""
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
 
     def line(cells):
-        return "| " + " | ".join(c.rjust(w) if i in right else c.ljust(w)
-                                 for i, (c, w) in enumerate(zip(cells, widths, strict=True))) + " |"
+        return (
+            "| "
+            + " | ".join(
+                c.rjust(w) if i in right else c.ljust(w)
+                for i, (c, w) in enumerate(zip(cells, widths, strict=True))
+            )
+            + " |"
+        )
 
     rule = "+" + "+".join("-" * (w + 2) for w in widths) + "+"
     return "\n".join([title, rule, line(headers), rule, *(line(r) for r in rows), rule])
@@ -185,9 +226,19 @@ def _text_table(title: str, headers: list[str], rows: list[list[str]],
 class _Query:
     """The options a query shares between predict, correct and explain."""
 
-    def __init__(self, source: Path, *, epsilon=None, fixed=None, evidence=None,
-                 tie_break=None, method=Method.EXACT, samples=100_000, seed=0,
-                 table: Path | None = None) -> None:
+    def __init__(
+        self,
+        source: Path,
+        *,
+        epsilon=None,
+        fixed=None,
+        evidence=None,
+        tie_break=None,
+        method=Method.EXACT,
+        samples=100_000,
+        seed=0,
+        table: Path | None = None,
+    ) -> None:
         self.source = load_source(source)
         self.method = Method(method)
         self.epsilon = epsilon
@@ -206,8 +257,12 @@ class _Query:
             if self.method is not Method.EXACT:
                 msg = "a lookup table holds exact answers; --method logic needs the model file"
                 raise InputError(msg)
-            self.source.check_options(epsilon=self.epsilon, fixed=self.fixed,
-                                      evidence=self.evidence, tie_break=self.tie_break)
+            self.source.check_options(
+                epsilon=self.epsilon,
+                fixed=self.fixed,
+                evidence=self.evidence,
+                tie_break=self.tie_break,
+            )
 
     @property
     def space(self):
@@ -237,20 +292,32 @@ class _Query:
 @app.command()
 @_guard
 def learn(
-    data: Annotated[Path, typer.Argument(
-        help="Data set: mjxstack.rollout directory, .csv(.gz) or .parquet.")],
+    data: Annotated[
+        Path, typer.Argument(help="Data set: mjxstack.rollout directory, .csv(.gz) or .parquet.")
+    ],
     out: Annotated[Path, typer.Option("--out", "-o", help="Model file to write (JSON).")],
-    experiment: Annotated[Experiment, typer.Option(
-        "--experiment", help="e1 (single stack) or e2 (three-cube tower).")] = Experiment.E1,
-    intervals: Annotated[str | None, typer.Option(
-        "--intervals", help="Interval counts, e.g. 'xOff=5,yOff=5,dropOff=3,xOff_3=3'.")] = None,
-    alpha: Annotated[float, typer.Option(
-        "--alpha", callback=_open_unit,
-        help="PC-stable significance level in (0, 1).")] = 0.05,
-    iss: Annotated[float, typer.Option(
-        "--iss", callback=_positive, help="BDeu imaginary sample size (> 0).")] = 1.0,
-    goal: Annotated[str | None, typer.Option(
-        "--goal", help="Success, e.g. onTop_3=1; default: the last cube on top.")] = None,
+    experiment: Annotated[
+        Experiment, typer.Option("--experiment", help="e1 (single stack) or e2 (three-cube tower).")
+    ] = Experiment.E1,
+    intervals: Annotated[
+        str | None,
+        typer.Option(
+            "--intervals", help="Interval counts, e.g. 'xOff=5,yOff=5,dropOff=3,xOff_3=3'."
+        ),
+    ] = None,
+    alpha: Annotated[
+        float,
+        typer.Option(
+            "--alpha", callback=_open_unit, help="PC-stable significance level in (0, 1)."
+        ),
+    ] = 0.05,
+    iss: Annotated[
+        float, typer.Option("--iss", callback=_positive, help="BDeu imaginary sample size (> 0).")
+    ] = 1.0,
+    goal: Annotated[
+        str | None,
+        typer.Option("--goal", help="Success, e.g. onTop_3=1; default: the last cube on top."),
+    ] = None,
     as_json: _JSON = False,
 ) -> None:
     """Learn a correction model: discretize, PC-stable, extend to a DAG, fit the CPTs."""
@@ -263,20 +330,34 @@ def learn(
     with _steps(5, as_json) as step:
         step("reading data set")
         frame = mjxstack.read_dataset(data)
-        model, report = learn_model(frame, experiment.value, intervals=per, alpha=alpha, iss=iss,
-                                    goal=goal_obj, progress=step)
+        model, report = learn_model(
+            frame,
+            experiment.value,
+            intervals=per,
+            alpha=alpha,
+            iss=iss,
+            goal=goal_obj,
+            progress=step,
+        )
         model.save(out)
     summary = {
-        "model": str(out), "experiment": experiment.value, "rows": report.n_rows,
-        "dropped_rows": report.n_dropped, "intervals": report.intervals,
-        "arcs": [list(a) for a in report.arcs], "ntests": report.ntests,
-        "goal": str(model.goal), "fingerprint": model.fingerprint,
+        "model": str(out),
+        "experiment": experiment.value,
+        "rows": report.n_rows,
+        "dropped_rows": report.n_dropped,
+        "intervals": report.intervals,
+        "arcs": [list(a) for a in report.arcs],
+        "ntests": report.ntests,
+        "goal": str(model.goal),
+        "fingerprint": model.fingerprint,
     }
     if as_json:
         typer.echo(json.dumps(summary))
         return
-    typer.echo(f"learned {experiment.value} model from {report.n_rows} rows "
-               f"({report.n_dropped} dropped: non-finite simulations) -> {out}")
+    typer.echo(
+        f"learned {experiment.value} model from {report.n_rows} rows "
+        f"({report.n_dropped} dropped: non-finite simulations) -> {out}"
+    )
     typer.echo(f"arcs ({len(report.arcs)}): " + ", ".join(f"{u} -> {v}" for u, v in report.arcs))
     typer.echo(f"goal: {model.goal}; fingerprint {model.fingerprint[:12]}")
 
@@ -298,8 +379,12 @@ def predict(
     q = _Query(source, evidence=evidence, method=method, samples=samples, seed=seed, table=table)
     vals = q.space.parse_values(_values(values))
     state = q.space.state_of(vals)
-    out = {"input": vals, "input_intervals": q.space.interval_labels(state),
-           "method": q.method.value, "goal": str(q.source.goal)}
+    out = {
+        "input": vals,
+        "input_intervals": q.space.interval_labels(state),
+        "method": q.method.value,
+        "goal": str(q.source.goal),
+    }
     if isinstance(q.source, LookupTable):
         p = float(q.source.p[q.space.flat(state)])
         out |= {"p": None if math.isnan(p) else p, "evidence": q.source.evidence}
@@ -307,8 +392,13 @@ def predict(
         import numpy as np
 
         res = q.source.sampled_p(state, q.evidence, n=samples, rng=np.random.default_rng(seed))
-        out |= {"p": res.p, "n_samples": res.n, "n_accepted": res.n_accepted,
-                "standard_error": res.standard_error, "evidence": q.evidence or {}}
+        out |= {
+            "p": res.p,
+            "n_samples": res.n,
+            "n_accepted": res.n_accepted,
+            "standard_error": res.standard_error,
+            "evidence": q.evidence or {},
+        }
     else:
         p = float(q.source.success_grid(q.evidence)[state])
         out |= {"p": None if math.isnan(p) else p, "evidence": q.evidence or {}}
@@ -316,10 +406,14 @@ def predict(
         typer.echo(json.dumps(out))
         return
     rows = [[n, f"{vals[n]:g}", out["input_intervals"][n]] for n in q.space.names]
-    typer.echo(_text_table(f"P({out['goal']})", ["variable", "value", "interval"], rows,
-                           frozenset({1})))
-    extra = (f" ({out['n_accepted']} of {out['n_samples']} samples accepted)"
-             if q.method is Method.LOGIC else "")
+    typer.echo(
+        _text_table(f"P({out['goal']})", ["variable", "value", "interval"], rows, frozenset({1}))
+    )
+    extra = (
+        f" ({out['n_accepted']} of {out['n_samples']} samples accepted)"
+        if q.method is Method.LOGIC
+        else ""
+    )
     typer.echo(f"P({out['goal']}) = {_fmt_p(out['p'])} [{q.method.value}]{extra}")
 
 
@@ -329,13 +423,16 @@ def _print_correction(c, title: str) -> None:
     for n in c.input:
         sol = c.solution_intervals[n] if c.solution_intervals else c.input_intervals[n]
         mark = "*" if n in c.changed else ""
-        rows.append([f"{n}{mark}", f"{c.input[n]:g}", c.input_intervals[n], sol,
-                     f"{c.corrected[n]:.6g}"])
+        rows.append(
+            [f"{n}{mark}", f"{c.input[n]:g}", c.input_intervals[n], sol, f"{c.corrected[n]:.6g}"]
+        )
     headers = ["variable", "input", "input interval", "solution interval", "corrected"]
     typer.echo(_text_table(title, headers, rows, frozenset({1, 4})))
     moves = f"{c.distance} interval move(s){'' if c.reached else ', epsilon not reached'}"
-    typer.echo(f"current p = {_fmt_p(c.p_current)}; expected p = {_fmt_p(c.p_solution)} "
-               f"(epsilon {c.epsilon:g}, {moves})")
+    typer.echo(
+        f"current p = {_fmt_p(c.p_current)}; expected p = {_fmt_p(c.p_solution)} "
+        f"(epsilon {c.epsilon:g}, {moves})"
+    )
     typer.echo("Explanation: " + " ".join(c.explanation))
 
 
@@ -345,9 +442,16 @@ def _params_csv(names, rows) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["sample", *names, "p_current", "p_solution", "changed", "reached"])
     for sample, c in rows:
-        w.writerow([sample, *(repr(c.corrected[n]) for n in names),
-                    _fmt_p(c.p_current), _fmt_p(c.p_solution), ";".join(c.changed),
-                    int(c.reached)])
+        w.writerow(
+            [
+                sample,
+                *(repr(c.corrected[n]) for n in names),
+                _fmt_p(c.p_current),
+                _fmt_p(c.p_solution),
+                ";".join(c.changed),
+                int(c.reached),
+            ]
+        )
     return buf.getvalue()
 
 
@@ -394,16 +498,30 @@ def correct(
     samples: _SAMPLES = 100_000,
     seed: _SEED = 0,
     table: _TABLE = None,
-    input_csv: Annotated[Path | None, typer.Option(
-        "--input", help="CSV of many actions (xOff_i, yOff_i, dropOff_i[, sample]).")] = None,
-    out: Annotated[Path | None, typer.Option(
-        "--out", "-o", help="Write corrected actions as a CSV for `mjxstack.rollout --params`.")
+    input_csv: Annotated[
+        Path | None,
+        typer.Option("--input", help="CSV of many actions (xOff_i, yOff_i, dropOff_i[, sample])."),
+    ] = None,
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out", "-o", help="Write corrected actions as a CSV for `mjxstack.rollout --params`."
+        ),
     ] = None,
     as_json: _JSON = False,
 ) -> None:
     """Predict and prevent (Algorithm 2): the closest correction that makes the action succeed."""
-    q = _Query(source, epsilon=epsilon, fixed=fixed, evidence=evidence, tie_break=tie_break,
-               method=method, samples=samples, seed=seed, table=table)
+    q = _Query(
+        source,
+        epsilon=epsilon,
+        fixed=fixed,
+        evidence=evidence,
+        tie_break=tie_break,
+        method=method,
+        samples=samples,
+        seed=seed,
+        table=table,
+    )
     names = q.space.names
     if input_csv is not None:
         if values:
@@ -421,11 +539,18 @@ def correct(
                 raise InputError(msg) from None
         atomic_write_text(out, _params_csv(names, rows))
         n_fix = sum(1 for _, c in rows if c.changed)
-        summary = {"rows": len(rows), "corrected": n_fix,
-                   "unreached": sum(1 for _, c in rows if not c.reached), "out": str(out)}
-        typer.echo(json.dumps(summary) if as_json else
-                   f"{len(rows)} actions, {n_fix} corrected, {summary['unreached']} cannot "
-                   f"reach epsilon -> {out}")
+        summary = {
+            "rows": len(rows),
+            "corrected": n_fix,
+            "unreached": sum(1 for _, c in rows if not c.reached),
+            "out": str(out),
+        }
+        typer.echo(
+            json.dumps(summary)
+            if as_json
+            else f"{len(rows)} actions, {n_fix} corrected, {summary['unreached']} cannot "
+            f"reach epsilon -> {out}"
+        )
         return
     c = q.correct(_values(values))
     if out is not None:
@@ -449,17 +574,27 @@ def explain(
     as_json: _JSON = False,
 ) -> None:
     """Contrastive explanation of a failed action: what differs from the closest success."""
-    q = _Query(source, epsilon=epsilon, fixed=fixed, evidence=evidence, tie_break=tie_break,
-               table=table)
+    q = _Query(
+        source, epsilon=epsilon, fixed=fixed, evidence=evidence, tie_break=tie_break, table=table
+    )
     c = q.correct(_values(values))
-    keys = ("input", "input_intervals", "p_current", "solution_intervals", "p_solution",
-            "changed", "explanation")
+    keys = (
+        "input",
+        "input_intervals",
+        "p_current",
+        "solution_intervals",
+        "p_solution",
+        "changed",
+        "explanation",
+    )
     obj = {k: v for k, v in c.to_json().items() if k in keys}
     if not c.needs_correction:
         # A failure the model predicted to succeed: there is no contrast to draw.
-        obj["explanation"] = (f"The model expected this action to succeed (P({c.goal}) = "
-                              f"{_fmt_p(c.p_current)} > {c.epsilon:g}); it cannot explain the "
-                              "failure.")
+        obj["explanation"] = (
+            f"The model expected this action to succeed (P({c.goal}) = "
+            f"{_fmt_p(c.p_current)} > {c.epsilon:g}); it cannot explain the "
+            "failure."
+        )
     typer.echo(json.dumps(obj) if as_json else obj["explanation"])
 
 
@@ -469,13 +604,15 @@ def explain(
 def table_build(
     model_path: Annotated[Path, typer.Argument(metavar="MODEL", help="Model file.")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Table file to write.")],
-    epsilon: Annotated[float, typer.Option(
-        "--epsilon", "-e", callback=_open_unit,
-        help="Success threshold in (0, 1).")] = DEFAULT_EPSILON,
+    epsilon: Annotated[
+        float,
+        typer.Option("--epsilon", "-e", callback=_open_unit, help="Success threshold in (0, 1)."),
+    ] = DEFAULT_EPSILON,
     fixed: _FIXED = None,
     evidence: _EVIDENCE = None,
-    tie_break: Annotated[TieBreak, typer.Option(
-        "--tie-break", help="'first' (paper) or 'best'.")] = TieBreak.FIRST,
+    tie_break: Annotated[
+        TieBreak, typer.Option("--tie-break", help="'first' (paper) or 'best'.")
+    ] = TieBreak.FIRST,
     as_json: _JSON = False,
 ) -> None:
     """Build the lookup table: p, correction, its p and distance for every treatment state."""
@@ -485,28 +622,47 @@ def table_build(
     with _steps(4, as_json) as step:
         step("loading model")
         model = require_model(model_path)
-        tab = build_table(model, epsilon=epsilon, fixed=_names(fixed), evidence=ev,
-                          tie_break=tie_break, progress=step)
+        tab = build_table(
+            model,
+            epsilon=epsilon,
+            fixed=_names(fixed),
+            evidence=ev,
+            tie_break=tie_break,
+            progress=step,
+        )
         step("writing table")
         tab.save(out)
     n_ok = sum(1 for i in range(tab.n_states) if tab.distance[i] == 0 and tab.reached[i])
     n_unreached = tab.n_states - sum(tab.reached)
-    summary = {"table": str(out), "states": tab.n_states, "successful": n_ok,
-               "unreached": n_unreached, "epsilon": epsilon, "fixed": list(tab.fixed),
-               "evidence": tab.evidence, "tie_break": tie_break.value}
-    typer.echo(json.dumps(summary) if as_json else
-               f"{tab.n_states} states ({n_ok} above epsilon {epsilon:g}, {n_unreached} cannot "
-               f"reach it) -> {out}")
+    summary = {
+        "table": str(out),
+        "states": tab.n_states,
+        "successful": n_ok,
+        "unreached": n_unreached,
+        "epsilon": epsilon,
+        "fixed": list(tab.fixed),
+        "evidence": tab.evidence,
+        "tie_break": tie_break.value,
+    }
+    typer.echo(
+        json.dumps(summary)
+        if as_json
+        else f"{tab.n_states} states ({n_ok} above epsilon {epsilon:g}, {n_unreached} cannot "
+        f"reach it) -> {out}"
+    )
 
 
 @table_app.command("export")
 @_guard
 def table_export(
     table_path: Annotated[Path, typer.Argument(metavar="TABLE", help="Table file.")],
-    fmt: Annotated[ExportFormat, typer.Option(
-        "--format", "-f", help="csv or json (one object per state).")] = ExportFormat.CSV,
-    out: Annotated[Path | None, typer.Option(
-        "--out", "-o", help="Output file; default: TABLE with .csv / .rows.json.")] = None,
+    fmt: Annotated[
+        ExportFormat, typer.Option("--format", "-f", help="csv or json (one object per state).")
+    ] = ExportFormat.CSV,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", "-o", help="Output file; default: TABLE with .csv / .rows.json."),
+    ] = None,
 ) -> None:
     """Export a table as CSV or row-wise JSON."""
     tab = LookupTable.load(table_path)
@@ -520,8 +676,10 @@ def table_export(
 @_guard
 def show(
     model_path: Annotated[Path, typer.Argument(metavar="MODEL", help="Model file.")],
-    plot: Annotated[Path | None, typer.Option(
-        "--plot", help="Write a PNG of the DAG and the success CPT (paper Fig. 4).")] = None,
+    plot: Annotated[
+        Path | None,
+        typer.Option("--plot", help="Write a PNG of the DAG and the success CPT (paper Fig. 4)."),
+    ] = None,
     as_json: _JSON = False,
 ) -> None:
     """Variables and intervals, the DAG, and optionally a figure."""
@@ -567,33 +725,60 @@ def show(
 @_guard
 def evaluate(
     source: _SOURCE,
-    test_data: Annotated[Path, typer.Argument(
-        metavar="TEST_DATA", help="Test towers: mjxstack.rollout directory, .csv or .parquet.")],
-    online: Annotated[bool, typer.Option(
-        "--online", help="Correct cube by cube, given the cubes placed and their outcomes "
-                         "(needs the model file).")] = False,
-    backend: Annotated[Backend | None, typer.Option(
-        "--backend", help="Simulator of the corrections; default: the test data's.")] = None,
-    workers: Annotated[int, typer.Option(
-        "--workers", min=0, help="Simulation processes (0: one per core).")] = 0,
+    test_data: Annotated[
+        Path,
+        typer.Argument(
+            metavar="TEST_DATA", help="Test towers: mjxstack.rollout directory, .csv or .parquet."
+        ),
+    ],
+    online: Annotated[
+        bool,
+        typer.Option(
+            "--online",
+            help="Correct cube by cube, given the cubes placed and their outcomes "
+            "(needs the model file).",
+        ),
+    ] = False,
+    backend: Annotated[
+        Backend | None,
+        typer.Option("--backend", help="Simulator of the corrections; default: the test data's."),
+    ] = None,
+    workers: Annotated[
+        int, typer.Option("--workers", min=0, help="Simulation processes (0: one per core).")
+    ] = 0,
     batch: Annotated[int, typer.Option("--batch", min=1, help="Lanes simulated together.")] = 256,
-    work: Annotated[Path | None, typer.Option(
-        "--work", help="Keep the re-simulated data sets here (resumable); default: a "
-                       "temporary folder.")] = None,
-    out: Annotated[Path | None, typer.Option(
-        "--out", "-o", help="Write the results as JSON.")] = None,
-    towers: Annotated[Path | None, typer.Option(
-        "--towers", help="Write one row per test tower (flag, corrected plan, outcomes) as CSV.")
+    work: Annotated[
+        Path | None,
+        typer.Option(
+            "--work",
+            help="Keep the re-simulated data sets here (resumable); default: a temporary folder.",
+        ),
+    ] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Write the results as JSON.")
+    ] = None,
+    towers: Annotated[
+        Path | None,
+        typer.Option(
+            "--towers", help="Write one row per test tower (flag, corrected plan, outcomes) as CSV."
+        ),
     ] = None,
     as_json: _JSON = False,
 ) -> None:
     """Closed loop: predict every test tower, correct, re-simulate the corrections, score."""
     from search.evaluate import evaluate_files
 
-    ev, record = evaluate_files(source, test_data, online=online,
-                                backend=backend.value if backend else None, workers=workers,
-                                batch=batch, work=work, console=None if as_json else
-                                _stderr_console(), quiet=as_json)
+    ev, record = evaluate_files(
+        source,
+        test_data,
+        online=online,
+        backend=backend.value if backend else None,
+        workers=workers,
+        batch=batch,
+        work=work,
+        console=None if as_json else _stderr_console(),
+        quiet=as_json,
+    )
     if out is not None:
         atomic_write_text(out, json.dumps(record, indent=2) + "\n")
     if towers is not None:
@@ -618,11 +803,13 @@ def _print_evaluation(ev, record) -> None:
     t.add_row("failures by stage", stages, " / ".join(str(c) for c in ev.failures_by_stage))
     con = Console(highlight=False, soft_wrap=True)
     con.print(t)
-    con.print(f"failures prevented: {_pct(ev.prevented)}; flagged {ev.flagged:,} towers, "
-              f"re-simulated {ev.changed:,}; false alarms {ev.false_alarms:,} "
-              f"({_pct(ev.false_alarm_rate)} of the towers that stood); missed failures "
-              f"{ev.missed_failures:,} ({_pct(ev.missed_failure_rate)}); new failures "
-              f"{ev.new_failures:,}; unreached {ev.unreached:,}")
+    con.print(
+        f"failures prevented: {_pct(ev.prevented)}; flagged {ev.flagged:,} towers, "
+        f"re-simulated {ev.changed:,}; false alarms {ev.false_alarms:,} "
+        f"({_pct(ev.false_alarm_rate)} of the towers that stood); missed failures "
+        f"{ev.missed_failures:,} ({_pct(ev.missed_failure_rate)}); new failures "
+        f"{ev.new_failures:,}; unreached {ev.unreached:,}"
+    )
 
 
 def main() -> None:  # pragma: no cover - console entry for `python -m search.cli`

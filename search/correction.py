@@ -59,7 +59,9 @@ class Correction:
             "input_intervals": dict(self.input_intervals),
             "p_current": _num(self.p_current),
             "needs_correction": self.needs_correction,
-            "solution_intervals": None if self.solution_intervals is None else dict(self.solution_intervals),
+            "solution_intervals": None
+            if self.solution_intervals is None
+            else dict(self.solution_intervals),
             "p_solution": _num(self.p_solution),
             "distance": self.distance,
             "reached": self.reached,
@@ -113,14 +115,18 @@ def make_correction(
     for i, name in enumerate(space.names):
         # Algorithm 2, line 8: only the variables blamed for the failure move (to the middle of
         # their new interval); the others keep the robot's own continuous value.
-        corrected[name] = space.midpoints[i][solution[i]] if name in changed else float(values[name])
+        corrected[name] = (
+            space.midpoints[i][solution[i]] if name in changed else float(values[name])
+        )
     if ok:
         text = [f"No correction needed: P({goal}) = {_fmt(p_current)} > {epsilon:g}."]
     else:
         text = explain_change(space, state, solution)
         if not reached:
-            head = (f"No reachable state has P({goal}) > {epsilon:g}; the best reachable one "
-                    f"has p = {_fmt(p_solution)}.")
+            head = (
+                f"No reachable state has P({goal}) > {epsilon:g}; the best reachable one "
+                f"has p = {_fmt(p_solution)}."
+            )
             text = [head, *text] if changed else [head, "No change improves on the current action."]
     return Correction(
         goal=goal,

@@ -66,37 +66,55 @@ class Confusion:
     @classmethod
     def of(cls, actual_ok: np.ndarray, predicted_ok: np.ndarray) -> Confusion:
         a, p = np.asarray(actual_ok, bool), np.asarray(predicted_ok, bool)
-        return cls(int((a & p).sum()), int((a & ~p).sum()), int((~a & p).sum()),
-                   int((~a & ~p).sum()))
+        return cls(
+            int((a & p).sum()), int((a & ~p).sum()), int((~a & p).sum()), int((~a & ~p).sum())
+        )
 
     @property
     def n(self) -> int:
-        return (self.success_predicted_success + self.success_predicted_failure
-                + self.failure_predicted_success + self.failure_predicted_failure)
+        return (
+            self.success_predicted_success
+            + self.success_predicted_failure
+            + self.failure_predicted_success
+            + self.failure_predicted_failure
+        )
 
     @property
     def false_alarm_rate(self) -> float:
         """Share of the towers that stood without correction that were predicted to fail."""
-        return _rate(self.success_predicted_failure,
-                     self.success_predicted_success + self.success_predicted_failure)
+        return _rate(
+            self.success_predicted_failure,
+            self.success_predicted_success + self.success_predicted_failure,
+        )
 
     @property
     def missed_failure_rate(self) -> float:
         """Share of the towers that failed without correction that were predicted to stand."""
-        return _rate(self.failure_predicted_success,
-                     self.failure_predicted_success + self.failure_predicted_failure)
+        return _rate(
+            self.failure_predicted_success,
+            self.failure_predicted_success + self.failure_predicted_failure,
+        )
 
     def fractions(self) -> dict[str, dict[str, float]]:
         n = self.n
-        return {"actually_success": {"predicted_success": _rate(self.success_predicted_success, n),
-                                     "predicted_failure": _rate(self.success_predicted_failure, n)},
-                "actually_failure": {"predicted_success": _rate(self.failure_predicted_success, n),
-                                     "predicted_failure": _rate(self.failure_predicted_failure, n)}}
+        return {
+            "actually_success": {
+                "predicted_success": _rate(self.success_predicted_success, n),
+                "predicted_failure": _rate(self.success_predicted_failure, n),
+            },
+            "actually_failure": {
+                "predicted_success": _rate(self.failure_predicted_success, n),
+                "predicted_failure": _rate(self.failure_predicted_failure, n),
+            },
+        }
 
     def to_json(self) -> dict[str, Any]:
-        return {"counts": asdict(self), "fractions": self.fractions(),
-                "false_alarm_rate": _nan_none(self.false_alarm_rate),
-                "missed_failure_rate": _nan_none(self.missed_failure_rate)}
+        return {
+            "counts": asdict(self),
+            "fractions": self.fractions(),
+            "false_alarm_rate": _nan_none(self.false_alarm_rate),
+            "missed_failure_rate": _nan_none(self.missed_failure_rate),
+        }
 
 
 @dataclass(frozen=True)
@@ -170,16 +188,23 @@ class Evaluation:
         share = [_rate(c, self.failures) for c in self.failures_by_stage]
         base_share = [_rate(c, self.baseline_failures) for c in self.baseline_failures_by_stage]
         return {
-            "mode": self.mode, "n": self.n, "n_cubes": self.n_cubes,
-            "baseline": {"failures": self.baseline_failures,
-                         "failure_rate": _nan_none(self.baseline_failure_rate),
-                         "failures_by_stage": list(self.baseline_failures_by_stage),
-                         "share_by_stage": [_nan_none(s) for s in base_share]},
-            "failures": self.failures, "failure_rate": _nan_none(self.failure_rate),
+            "mode": self.mode,
+            "n": self.n,
+            "n_cubes": self.n_cubes,
+            "baseline": {
+                "failures": self.baseline_failures,
+                "failure_rate": _nan_none(self.baseline_failure_rate),
+                "failures_by_stage": list(self.baseline_failures_by_stage),
+                "share_by_stage": [_nan_none(s) for s in base_share],
+            },
+            "failures": self.failures,
+            "failure_rate": _nan_none(self.failure_rate),
             "failures_by_stage": list(self.failures_by_stage),
             "share_by_stage": [_nan_none(s) for s in share],
             "prevented": _nan_none(self.prevented),
-            "flagged": self.flagged, "changed": self.changed, "unreached": self.unreached,
+            "flagged": self.flagged,
+            "changed": self.changed,
+            "unreached": self.unreached,
             "false_alarms": self.false_alarms,
             "false_alarm_rate": _nan_none(self.false_alarm_rate),
             "missed_failures": self.missed_failures,
@@ -242,8 +267,13 @@ def test_plans(frame: pd.DataFrame) -> tuple[pd.DataFrame, np.ndarray, int]:
 
 
 def _on_top(frame: pd.DataFrame, n_cubes: int) -> np.ndarray:
-    return np.stack([(frame[f"onTop_{i}"] == 1).fillna(False).to_numpy(dtype=bool)
-                     for i in range(1, n_cubes + 1)], axis=1)
+    return np.stack(
+        [
+            (frame[f"onTop_{i}"] == 1).fillna(False).to_numpy(dtype=bool)
+            for i in range(1, n_cubes + 1)
+        ],
+        axis=1,
+    )
 
 
 def first_failed_stage(on_top: np.ndarray) -> np.ndarray:
@@ -270,8 +300,10 @@ class _Tables:
         if key not in self._cache:
             if isinstance(self.source, LookupTable):
                 if fixed or evidence:
-                    msg = ("online evaluation needs the model file: a lookup table answers only "
-                           "the options it was built with (no fixed cubes, no evidence)")
+                    msg = (
+                        "online evaluation needs the model file: a lookup table answers only "
+                        "the options it was built with (no fixed cubes, no evidence)"
+                    )
                     raise InputError(msg)
                 self._cache[key] = self.source
             else:
@@ -328,8 +360,10 @@ def evaluate(
             raise InputError(msg)
         mode = "per-cube"
     elif src_cubes != n_cubes:
-        msg = (f"the model covers {src_cubes} cube(s) but the test towers have {n_cubes}; "
-               "use a model of the same height, or a one-cube model per cube")
+        msg = (
+            f"the model covers {src_cubes} cube(s) but the test towers have {n_cubes}; "
+            "use a model of the same height, or a one-cube model per cube"
+        )
         raise InputError(msg)
     else:
         mode = mode or "plan"
@@ -358,11 +392,19 @@ def evaluate(
         after = resim(new_plan, _changed(plan, new_plan), base)
     else:
         new_plan, after, flagged, first, unreached, stages = _online(
-            tables, plan, base, n_cubes, resim, step)
+            tables, plan, base, n_cubes, resim, step
+        )
     changed = _changed(plan, new_plan)
     base_ok, ok = base.all(axis=1), after.all(axis=1)
-    towers = pd.DataFrame({"sample": samples, "flagged": flagged, "changed": changed,
-                           "baseline_ok": base_ok, "ok": ok})
+    towers = pd.DataFrame(
+        {
+            "sample": samples,
+            "flagged": flagged,
+            "changed": changed,
+            "baseline_ok": base_ok,
+            "ok": ok,
+        }
+    )
     for i in range(n_cubes):
         towers[f"baseline_onTop_{i + 1}"] = base[:, i]
         towers[f"onTop_{i + 1}"] = after[:, i]
@@ -371,17 +413,22 @@ def evaluate(
     unknown = int(test[[f"onTop_{i}" for i in range(1, n_cubes + 1)]].isna().any(axis=1).sum())
     stage0, stage1 = first_failed_stage(base), first_failed_stage(after)
     return Evaluation(
-        mode=mode, n=n, n_cubes=n_cubes,
+        mode=mode,
+        n=n,
+        n_cubes=n_cubes,
         baseline_failures_by_stage=tuple(int((stage0 == i).sum()) for i in range(1, n_cubes + 1)),
         failures_by_stage=tuple(int((stage1 == i).sum()) for i in range(1, n_cubes + 1)),
-        flagged=int(flagged.sum()), changed=int(changed.sum()), unreached=unreached,
+        flagged=int(flagged.sum()),
+        changed=int(changed.sum()),
+        unreached=unreached,
         false_alarms=int((flagged & base_ok).sum()),
         new_failures=int((changed & base_ok & ~ok).sum()),
         failures_after_correction=int((changed & ~ok).sum()),
         missed_failures=int((~base_ok & ~flagged).sum()),
         outcome_unknown=unknown,
         confusion=Confusion.of(base_ok, first),
-        stages=stages, towers=towers,
+        stages=stages,
+        towers=towers,
     )
 
 
@@ -398,8 +445,9 @@ class _Resimulator:
     def __init__(self, simulate: Simulator, samples: np.ndarray, n_cubes: int) -> None:
         self.simulate, self.samples, self.n_cubes = simulate, samples, n_cubes
 
-    def __call__(self, new: Mapping[str, np.ndarray], rows: np.ndarray,
-                 known: np.ndarray) -> np.ndarray:
+    def __call__(
+        self, new: Mapping[str, np.ndarray], rows: np.ndarray, known: np.ndarray
+    ) -> np.ndarray:
         """Outcomes ``known`` with the towers at ``rows`` (bool mask) simulated under ``new``."""
         out = known.copy()
         rows = np.flatnonzero(rows)
@@ -429,14 +477,16 @@ def _per_cube(table: LookupTable, plan: dict[str, np.ndarray], n_cubes: int):
     unreached = 0
     for k in range(1, n_cubes + 1):
         ans: TableAnswers = table_answers(
-            table, {f"{kind}_1": plan[f"{kind}_{k}"] for kind in KINDS})
+            table, {f"{kind}_1": plan[f"{kind}_{k}"] for kind in KINDS}
+        )
         for kind in KINDS:
             new[f"{kind}_{k}"] = ans.corrected[f"{kind}_1"]
         flagged |= ans.needs
         u = int((ans.needs & ~ans.reached).sum())
         unreached += u
-        stages.append(StageDecision(k, len(flagged), int(ans.needs.sum()),
-                                    int(ans.any_changed.sum()), u))
+        stages.append(
+            StageDecision(k, len(flagged), int(ans.needs.sum()), int(ans.any_changed.sum()), u)
+        )
     return new, flagged, ~flagged, unreached, tuple(stages)
 
 
@@ -507,26 +557,42 @@ def evaluate_files(
     frame = mjxstack.read_dataset(test_path)
     manifest = mjxstack.read_manifest(test_path) if test_path.is_dir() else None
     identity = (manifest or {}).get("identity", {})
-    physics = mjxstack.PhysicsConfig.from_dict(identity["physics"]) if "physics" in identity \
+    physics = (
+        mjxstack.PhysicsConfig.from_dict(identity["physics"])
+        if "physics" in identity
         else mjxstack.default_physics()
+    )
     backend = backend or identity.get("backend", "mjx")
     with tempfile.TemporaryDirectory(prefix="stackfix-evaluate-") as tmp:
         folder = Path(work) if work is not None else Path(tmp)
 
         def simulate(plans: pd.DataFrame) -> pd.DataFrame:
             with mjxstack.rollout_progress("corrections", console, enabled=not quiet) as bar:
-                return mjxstack.resimulate(plans, physics=physics, backend=backend, batch=batch,
-                                           workers=workers, store=folder, progress=bar[0],
-                                           log=bar[1])
+                return mjxstack.resimulate(
+                    plans,
+                    physics=physics,
+                    backend=backend,
+                    batch=batch,
+                    workers=workers,
+                    store=folder,
+                    progress=bar[0],
+                    log=bar[1],
+                )
 
-        say = (lambda text: console.print(text, highlight=False)) if console is not None \
-            and not quiet else None
+        say = (
+            (lambda text: console.print(text, highlight=False))
+            if console is not None and not quiet
+            else None
+        )
         ev = evaluate(src, frame, simulate, mode="online" if online else None, progress=say)
     kind = "table" if isinstance(src, LookupTable) else "model"
     record = {
         "source": {"path": str(source_path), "kind": kind, "fingerprint": src.fingerprint},
-        "test_data": {"path": str(test_path), "rows": len(frame),
-                      "identity_sha256": mjxstack.identity_sha256(identity) if identity else None},
+        "test_data": {
+            "path": str(test_path),
+            "rows": len(frame),
+            "identity_sha256": mjxstack.identity_sha256(identity) if identity else None,
+        },
         "simulator": {"backend": backend, "physics": physics.to_dict()},
         "evaluation": ev.to_json(),
         "versions": mjxstack.package_versions(),

@@ -16,8 +16,18 @@ from search.space import StateSpace
 
 __all__ = ["change_sentence", "explain_change", "ordinal"]
 
-_ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "ninth",
-             "tenth")
+_ORDINALS = (
+    "first",
+    "second",
+    "third",
+    "fourth",
+    "fifth",
+    "sixth",
+    "seventh",
+    "eighth",
+    "ninth",
+    "tenth",
+)
 _TREATMENT = re.compile(r"(xOff|yOff|dropOff)_(\d+)")
 
 # (kind, current is above the solution) -> what went wrong

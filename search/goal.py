@@ -23,7 +23,10 @@ class Goal:
 
     def __post_init__(self) -> None:
         if not self.variable or not self.levels:
-            msg = f"a goal needs a variable and at least one level, got {self.variable!r}={self.levels!r}"
+            msg = (
+                "a goal needs a variable and at least one level, got "
+                f"{self.variable!r}={self.levels!r}"
+            )
             raise InputError(msg)
 
     def __str__(self) -> str:

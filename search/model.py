@@ -159,15 +159,20 @@ class CorrectionModel:
             raise ModelError(msg)
         bad_goal = [v for v in goal.levels if v not in network.levels(goal.variable)]
         if bad_goal:
-            msg = f"goal level(s) {bad_goal} are not levels of {goal.variable}: {list(network.levels(goal.variable))}"
+            msg = (
+                f"goal level(s) {bad_goal} are not levels of {goal.variable}: "
+                f"{list(network.levels(goal.variable))}"
+            )
             raise ModelError(msg)
         for t in self.treatments:
             if t not in discretizer.variables:
                 msg = f"the discretizer has no intervals for treatment {t!r}"
                 raise ModelError(msg)
             if tuple(discretizer.labels(t)) != tuple(network.levels(t)):
-                msg = (f"{t}: discretizer intervals {list(discretizer.labels(t))} differ from the "
-                       f"network's levels {list(network.levels(t))}")
+                msg = (
+                    f"{t}: discretizer intervals {list(discretizer.labels(t))} differ from the "
+                    f"network's levels {list(network.levels(t))}"
+                )
                 raise ModelError(msg)
         self._grids: dict[tuple, np.ndarray] = {}
 
@@ -179,7 +184,9 @@ class CorrectionModel:
             self.treatments,
             tuple(tuple(float(v) for v in d.edges(t)) for t in self.treatments),
             tuple(tuple(d.labels(t)) for t in self.treatments),
-            tuple(tuple(d.midpoint(t, k) for k in range(d.n_intervals(t))) for t in self.treatments),
+            tuple(
+                tuple(d.midpoint(t, k) for k in range(d.n_intervals(t))) for t in self.treatments
+            ),
         )
 
     @cached_property
@@ -229,7 +236,7 @@ class CorrectionModel:
 
     # -------------------------------------------------------------- inference
     def success_grid(self, evidence: Mapping[str, str] | None = None) -> np.ndarray:
-        """``P(goal | state, evidence)`` for every state, shape ``space.shape`` (cached, read-only)."""
+        """P(goal | state, evidence) of every state, shape ``space.shape`` (cached, read-only)."""
         from search.inference import success_grid
 
         evidence = self.check_evidence(evidence)
@@ -303,12 +310,16 @@ def model_from_network(net, source: str = "<model>") -> CorrectionModel:
     """The correction model carried by a loaded ``bn.DiscreteBN`` (its ``meta['search']``)."""
     rec = (net.meta or {}).get(META_KEY)
     if not isinstance(rec, dict) or net.discretizer is None:
-        msg = (f"{source} is a bn model without search metadata (treatments, goal, "
-               "discretizer); learn it with `stackfix learn`")
+        msg = (
+            f"{source} is a bn model without search metadata (treatments, goal, "
+            "discretizer); learn it with `stackfix learn`"
+        )
         raise ModelError(msg)
     if rec.get("version") != META_VERSION:
-        msg = (f"{source}: unsupported search metadata version {rec.get('version')!r}; "
-               f"expected {META_VERSION}")
+        msg = (
+            f"{source}: unsupported search metadata version {rec.get('version')!r}; "
+            f"expected {META_VERSION}"
+        )
         raise ModelError(msg)
     try:
         treatments = [str(t) for t in rec["treatments"]]

@@ -49,18 +49,36 @@ def plot_model(model, path: str | os.PathLike) -> None:
     x, y, z, goal = f"xOff_{cube}", f"yOff_{cube}", f"dropOff_{cube}", Goal(f"onTop_{cube}", ("1",))
     have_cpt = all(v in net.nodes for v in (x, y, z, goal.variable))
     nz = len(net.levels(z)) if have_cpt else 0
-    fig, axes = plt.subplots(1, 1 + nz, figsize=(5 + 4.2 * nz, 5.4), squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(
+        1, 1 + nz, figsize=(5 + 4.2 * nz, 5.4), squeeze=False, layout="constrained"
+    )
     ax = axes[0, 0]
     pos = _positions(net)
     for n in net.nodes:
         for p in net.parents(n):
-            ax.annotate("", xy=pos[n], xytext=pos[p],
-                        arrowprops={"arrowstyle": "->", "color": "0.4", "shrinkA": 12, "shrinkB": 12,
-                                    "connectionstyle": "arc3,rad=0.15"})
+            ax.annotate(
+                "",
+                xy=pos[n],
+                xytext=pos[p],
+                arrowprops={
+                    "arrowstyle": "->",
+                    "color": "0.4",
+                    "shrinkA": 12,
+                    "shrinkB": 12,
+                    "connectionstyle": "arc3,rad=0.15",
+                },
+            )
     for n, (px, py) in pos.items():
         color = "#cde" if n in model.treatments else "#fdc"
-        ax.text(px, py, n, ha="center", va="center", fontsize=7,
-                bbox={"boxstyle": "round", "fc": color, "ec": "0.3"})
+        ax.text(
+            px,
+            py,
+            n,
+            ha="center",
+            va="center",
+            fontsize=7,
+            bbox={"boxstyle": "round", "fc": color, "ec": "0.3"},
+        )
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1)
     ax.axis("off")
@@ -86,5 +104,3 @@ def plot_model(model, path: str | os.PathLike) -> None:
         atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
     finally:
         plt.close(fig)
-
-

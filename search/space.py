@@ -40,10 +40,14 @@ class StateSpace:
         if len(set(self.names)) != len(self.names):
             msg = f"duplicate treatment variables in {list(self.names)}"
             raise InputError(msg)
-        for name, e, lab, mid in zip(self.names, self.edges, self.labels, self.midpoints, strict=True):
+        for name, e, lab, mid in zip(
+            self.names, self.edges, self.labels, self.midpoints, strict=True
+        ):
             if len(e) < 3 or len(lab) != len(e) - 1 or len(mid) != len(e) - 1:
-                msg = (f"{name}: {len(e)} edges, {len(lab)} labels and {len(mid)} midpoints do not "
-                       "describe at least two intervals")
+                msg = (
+                    f"{name}: {len(e)} edges, {len(lab)} labels and {len(mid)} midpoints do not "
+                    "describe at least two intervals"
+                )
                 raise InputError(msg)
         object.__setattr__(self, "_pos", {n: i for i, n in enumerate(self.names)})
 
@@ -115,7 +119,9 @@ class StateSpace:
         return tuple(reversed(out))
 
     def interval_labels(self, state: Sequence[int]) -> dict[str, str]:
-        return {n: self.labels[i][k] for i, (n, k) in enumerate(zip(self.names, state, strict=True))}
+        return {
+            n: self.labels[i][k] for i, (n, k) in enumerate(zip(self.names, state, strict=True))
+        }
 
     # ------------------------------------------------------------------- JSON
     def to_json(self) -> dict:

@@ -34,7 +34,12 @@ __all__ = ["FORMAT", "SCHEMA_VERSION", "LookupTable", "build_table"]
 FORMAT = "stackfix.table"
 SCHEMA_VERSION = 1
 # name -> (array typecode, numpy dtype): numpy is not needed to read a table.
-_ARRAYS = {"p": ("d", "<f8"), "solution": ("i", "<i4"), "distance": ("h", "<i2"), "reached": ("B", "|u1")}
+_ARRAYS = {
+    "p": ("d", "<f8"),
+    "solution": ("i", "<i4"),
+    "distance": ("h", "<i2"),
+    "reached": ("B", "|u1"),
+}
 
 
 def _encode(values, typecode: str) -> dict:
@@ -76,7 +81,7 @@ class _Base64Array:
             return self._full[i]
         start, stop = i * self._size, (i + 1) * self._size
         a, b = start // 3 * 4, -(-stop // 3) * 4
-        raw = base64.b64decode(self._text[a:b])[start - start // 3 * 3:][: self._size]
+        raw = base64.b64decode(self._text[a:b])[start - start // 3 * 3 :][: self._size]
         out = array(self._typecode, raw)
         if sys.byteorder == "big":
             out.byteswap()
@@ -150,7 +155,10 @@ class LookupTable:
         n = space.size
         for name in _ARRAYS:
             if len(getattr(self, name)) != n:
-                msg = f"table array {name!r} has {len(getattr(self, name))} entries, expected {n} states"
+                msg = (
+                    f"table array {name!r} has {len(getattr(self, name))} entries, expected {n} "
+                    "states"
+                )
                 raise TableError(msg)
 
     @property
@@ -186,8 +194,10 @@ class LookupTable:
     def check_model(self, model) -> None:
         """Refuse a model other than the one this table was built for."""
         if model.fingerprint != self.fingerprint:
-            msg = (f"table was built for model {self.fingerprint[:12]}, not for this model "
-                   f"({model.fingerprint[:12]}); rebuild it with `stackfix table build`")
+            msg = (
+                f"table was built for model {self.fingerprint[:12]}, not for this model "
+                f"({model.fingerprint[:12]}); rebuild it with `stackfix table build`"
+            )
             raise FingerprintError(msg)
 
     def check_options(
@@ -207,9 +217,15 @@ class LookupTable:
         if evidence is not None and dict(evidence) != self.evidence:
             diffs.append(f"evidence {dict(evidence)} (table: {self.evidence})")
         if tie_break is not None and TieBreak.parse(tie_break) is not self.tie_break:
-            diffs.append(f"tie-break {TieBreak.parse(tie_break).value} (table: {self.tie_break.value})")
+            diffs.append(
+                f"tie-break {TieBreak.parse(tie_break).value} (table: {self.tie_break.value})"
+            )
         if diffs:
-            msg = "table was built with other options: " + "; ".join(diffs) + "; rebuild it or query the model"
+            msg = (
+                "table was built with other options: "
+                + "; ".join(diffs)
+                + "; rebuild it or query the model"
+            )
             raise FingerprintError(msg)
 
     # -------------------------------------------------------------------- I/O
@@ -239,11 +255,17 @@ class LookupTable:
             msg = f"{source}: not a stackfix table (format {got!r}, expected {FORMAT!r})"
             raise TableError(msg)
         if d.get("schema_version") != SCHEMA_VERSION:
-            msg = f"{source}: unsupported table schema_version {d.get('schema_version')!r}; this version reads {SCHEMA_VERSION}"
+            msg = (
+                f"{source}: unsupported table schema_version {d.get('schema_version')!r}; this "
+                f"version reads {SCHEMA_VERSION}"
+            )
             raise TableError(msg)
         try:
             space = StateSpace.from_json(d["space"])
-            arrays = {k: _decode(d["arrays"][k], tc, space.size, k, source) for k, (tc, _) in _ARRAYS.items()}
+            arrays = {
+                k: _decode(d["arrays"][k], tc, space.size, k, source)
+                for k, (tc, _) in _ARRAYS.items()
+            }
             return cls(
                 fingerprint=str(d["fingerprint"]),
                 goal=Goal.from_json(d["goal"]),
@@ -278,9 +300,15 @@ class LookupTable:
             j = int(solution[i])
             sol = self.space.unflat(j)
             row: dict = {"state": i}
-            row |= {n: self.space.labels[a][k] for a, (n, k) in enumerate(zip(names, state, strict=True))}
+            row |= {
+                n: self.space.labels[a][k]
+                for a, (n, k) in enumerate(zip(names, state, strict=True))
+            }
             row["p"] = _nan_none(p[i])
-            row |= {f"solution_{n}": self.space.labels[a][k] for a, (n, k) in enumerate(zip(names, sol, strict=True))}
+            row |= {
+                f"solution_{n}": self.space.labels[a][k]
+                for a, (n, k) in enumerate(zip(names, sol, strict=True))
+            }
             row["p_solution"] = _nan_none(p[j])
             row["distance"] = int(distance[i])
             row["reached"] = bool(reached[i])
@@ -338,7 +366,9 @@ def build_table(
     step("exact inference over all states")
     grid = model.success_grid(evidence)
     step("multi-source BFS")
-    solution, distance, reached = nearest_success_grid(grid, eps, fixed_axes=fixed_axes, tie_break=tie)
+    solution, distance, reached = nearest_success_grid(
+        grid, eps, fixed_axes=fixed_axes, tie_break=tie
+    )
     return LookupTable(
         fingerprint=model.fingerprint,
         goal=model.goal,

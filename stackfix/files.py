@@ -95,6 +95,8 @@ def read_json(path: str | os.PathLike, what: str, error: type[Exception]) -> Any
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
-        msg = (f"{str(p)!r}: not valid JSON ({exc.msg} at line {exc.lineno}, column "
-               f"{exc.colno}); damaged or not a {what}")
+        msg = (
+            f"{str(p)!r}: not valid JSON ({exc.msg} at line {exc.lineno}, column "
+            f"{exc.colno}); damaged or not a {what}"
+        )
         raise error(msg) from None

@@ -16,8 +16,18 @@ from benchmarks import e1_single_stack as e1
 from benchmarks.experiment_common import cached
 from search.cli import app
 
-ARGS = ["--train-n", "600", "--test-n", "300", "--backend", "native", "--train-seed", "1",
-        "--test-seed", "2"]
+ARGS = [
+    "--train-n",
+    "600",
+    "--test-n",
+    "300",
+    "--backend",
+    "native",
+    "--train-seed",
+    "1",
+    "--test-seed",
+    "2",
+]
 
 
 def _mtimes(root):
@@ -74,7 +84,8 @@ def test_validated_intervals_are_chosen_on_training_data(first_run):
     safe = [k for k in sel["candidates"] if sel["missed_failures"][str(k)] <= sel["max_missed"]]
     if safe:
         assert sel["false_alarms"][str(sel["chosen"])] == min(
-            sel["false_alarms"][str(k)] for k in safe)
+            sel["false_alarms"][str(k)] for k in safe
+        )
     else:
         assert sel["missed_failures"][str(sel["chosen"])] == min(sel["missed_failures"].values())
     assert len(r["validated"]["model"]["intervals"]["xOff_1"]) == sel["chosen"]

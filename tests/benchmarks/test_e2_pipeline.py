@@ -12,8 +12,20 @@ from benchmarks import e2_three_stack as e2
 from search.cli import app
 
 TRAIN_N, ONE_N, TEST_N = 2400, 1200, 300
-ARGS = ["--train-n", str(TRAIN_N), "--one-stack-n", str(ONE_N), "--test-n", str(TEST_N),
-        "--backend", "native", "--train-seed", "3", "--test-seed", "4"]
+ARGS = [
+    "--train-n",
+    str(TRAIN_N),
+    "--one-stack-n",
+    str(ONE_N),
+    "--test-n",
+    str(TEST_N),
+    "--backend",
+    "native",
+    "--train-seed",
+    "3",
+    "--test-seed",
+    "4",
+]
 
 
 def _mtimes(root):
@@ -37,8 +49,11 @@ def test_results_files_and_fields(first_run):
     for png in ("e2_1stack_model.png", "e2_3stack_model.png"):
         assert (res / png).stat().st_size > 1000
     assert list(saved["evaluations"]) == list(e2.CONDITIONS)
-    assert [saved["evaluations"][c]["mode"] for c in e2.CONDITIONS] == ["per-cube", "plan",
-                                                                         "online"]
+    assert [saved["evaluations"][c]["mode"] for c in e2.CONDITIONS] == [
+        "per-cube",
+        "plan",
+        "online",
+    ]
     assert saved["seeds"] == {"train": 3, "test": 4}
     assert saved["sizes"] == {"train_n": TRAIN_N, "one_stack_n": ONE_N, "test_n": TEST_N}
     assert saved["datasets"]["train"]["simulated_rows"] == TRAIN_N
@@ -53,9 +68,11 @@ def test_the_figures_are_what_stackfix_evaluate_says(first_run):
     root, _, r = first_run
     data = root / "data"
     test = str(data / f"test-s4-n{TEST_N}-native")
-    runs = {e2.MODEL1: ["evaluate", str(data / "table_1stack.json"), test],
-            e2.MODEL3: ["evaluate", str(data / "table_3stack.json"), test],
-            e2.ONLINE: ["evaluate", str(data / "model_3stack.json"), test, "--online"]}
+    runs = {
+        e2.MODEL1: ["evaluate", str(data / "table_1stack.json"), test],
+        e2.MODEL3: ["evaluate", str(data / "table_3stack.json"), test],
+        e2.ONLINE: ["evaluate", str(data / "model_3stack.json"), test, "--online"],
+    }
     for name, argv in runs.items():
         out = CliRunner().invoke(app, [*argv, "--json"])
         assert out.exit_code == 0, out.output
@@ -76,8 +93,9 @@ def test_examples_through_stackfix(first_run):
         for which, plan in (("original", s["input"]), ("corrected", s["corrected"])):
             params = np.array([[[plan[f"{k}_{i}"] for k in e2.KINDS] for i in (1, 2, 3)]])
             frame = simulate(params, PhysicsConfig(), backend="native")
-            assert ex[f"simulated_{which}"] == {f"onTop_{i}": int(frame[f"onTop_{i}"].iloc[0])
-                                                for i in (1, 2, 3)}
+            assert ex[f"simulated_{which}"] == {
+                f"onTop_{i}": int(frame[f"onTop_{i}"].iloc[0]) for i in (1, 2, 3)
+            }
 
 
 def test_rerun_resimulates_nothing(first_run):

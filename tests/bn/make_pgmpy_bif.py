@@ -32,11 +32,16 @@ def main() -> None:
         # bnlearn's parent order (so the reader must map the order), i.e. (pk, ..., p1):
         # columns in C order over (pk, ..., p1).
         values = np.transpose(prob, [0, *range(len(parents), 0, -1)])
-        net.add_cpds(TabularCPD(
-            node, len(states), values.reshape(len(states), -1),
-            evidence=list(reversed(parents)) or None,
-            evidence_card=[len(cpt["parent.states"][p]) for p in reversed(parents)] or None,
-            state_names={node: states, **{p: cpt["parent.states"][p] for p in parents}}))
+        net.add_cpds(
+            TabularCPD(
+                node,
+                len(states),
+                values.reshape(len(states), -1),
+                evidence=list(reversed(parents)) or None,
+                evidence_card=[len(cpt["parent.states"][p]) for p in reversed(parents)] or None,
+                state_names={node: states, **{p: cpt["parent.states"][p] for p in parents}},
+            )
+        )
     net.check_model()
     BIFWriter(net).write_bif(str(DATA / "asia.pgmpy.bif"))
 

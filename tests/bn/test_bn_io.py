@@ -60,8 +60,8 @@ def test_save_overwrites_atomically(tmp_path, alarm):
         ),
         ("[1, 2]", "expected a JSON object"),
         (
-            '{"format": "bn.DiscreteBN", "schema_version": 1, "nodes": ["A"], "levels": {"A": ["a", "b"]},'
-            ' "parents": {"A": []}, "cpts": {"A": [0.9, 0.3]}}',
+            '{"format": "bn.DiscreteBN", "schema_version": 1, "nodes": ["A"], '
+            '"levels": {"A": ["a", "b"]}, "parents": {"A": []}, "cpts": {"A": [0.9, 0.3]}}',
             "does not sum to 1",
         ),
     ],
@@ -112,11 +112,13 @@ probability ( B | A ) { table 0.1, 0.2, 0.7, 0.3, 0.3, 0.4; }
         ),
         ("network x { }\nvariable A { type discrete [ 2 ] { a, b }; }\n", "no probability block"),
         (
-            "network x { }\nvariable A { type discrete [ 2 ] { a, b }; }\nprobability ( A | Z ) { (a) 0.5, 0.5; }\n",
+            "network x { }\nvariable A { type discrete [ 2 ] { a, b }; }\nprobability ( A | Z ) "
+            "{ (a) 0.5, 0.5; }\n",
             "undeclared variable",
         ),
         (
-            "network x { }\nvariable A { type discrete [ 2 ] { a, b }; }\nprobability ( A ) { table 0.5, 0.6; }\n",
+            "network x { }\nvariable A { type discrete [ 2 ] { a, b }; }\nprobability ( A ) "
+            "{ table 0.5, 0.6; }\n",
             "does not sum to 1",
         ),
     ],

@@ -16,6 +16,7 @@ pytestmark = pytest.mark.peers
 
 def test_pgmpy_reads_our_bif_and_we_read_pgmpy(tmp_path):
     from pgmpy import readwrite as pgmpy_bif
+
     alarm = bn.fit(ref_dag("asia"), ref_data("asia"))  # small: pgmpy's parser is slow
     path = tmp_path / "asia.bif"
     bn.write_bif(alarm, path)

@@ -30,10 +30,23 @@ def assert_one_line_error(result, *needles):
 
 def test_native_csv_data_set_reads_in_pandas(tmp_path):
     out = tmp_path / "e1"
-    r = invoke("--n", 40, "--seed", 3, "--out", out, "--backend", "native", "--format", "csv",
-               "--part-size", 16, "--json")
+    r = invoke(
+        "--n",
+        40,
+        "--seed",
+        3,
+        "--out",
+        out,
+        "--backend",
+        "native",
+        "--format",
+        "csv",
+        "--part-size",
+        16,
+        "--json",
+    )
     assert r.exit_code == 0, r.output
-    summary = json.loads(r.stdout[r.stdout.index("{"):])
+    summary = json.loads(r.stdout[r.stdout.index("{") :])
     frame = pd.read_csv(out / "data.csv")
     assert len(frame) == 40 == summary["rows"]
     assert list(frame.columns[:4]) == ["xOff_1", "yOff_1", "dropOff_1", "onTop_1"]
@@ -52,8 +65,22 @@ def test_native_csv_data_set_reads_in_pandas(tmp_path):
 
 
 def test_resume_after_interruption_equals_an_uninterrupted_run(tmp_path, monkeypatch):
-    args = ["--experiment", "e2", "--cubes", 2, "--n", 80, "--seed", 9, "--batch", 64,
-            "--part-size", 32, "--workers", 1]
+    args = [
+        "--experiment",
+        "e2",
+        "--cubes",
+        2,
+        "--n",
+        80,
+        "--seed",
+        9,
+        "--batch",
+        64,
+        "--part-size",
+        32,
+        "--workers",
+        1,
+    ]
     full = invoke(*args, "--out", tmp_path / "full")
     assert full.exit_code == 0, full.output
 
@@ -83,8 +110,9 @@ def test_resume_after_interruption_equals_an_uninterrupted_run(tmp_path, monkeyp
 
 
 def test_params_table_is_simulated_row_by_row(tmp_path):
-    table = pd.DataFrame({"xOff_1": [0.0, 0.04], "yOff_1": [0.0, 0.0], "dropOff_1": [0.01, 0.01],
-                          "sample": [7, 9]})
+    table = pd.DataFrame(
+        {"xOff_1": [0.0, 0.04], "yOff_1": [0.0, 0.0], "dropOff_1": [0.01, 0.01], "sample": [7, 9]}
+    )
     table.to_csv(tmp_path / "p.csv", index=False)
     r = invoke("--params", tmp_path / "p.csv", "--out", tmp_path / "out", "--backend", "native")
     assert r.exit_code == 0, r.output
@@ -106,28 +134,37 @@ def test_a_different_command_is_refused_without_force(tmp_path):
     assert read_manifest(out)["identity"]["seed"] == 1
 
 
-@pytest.mark.parametrize("args, needles", [
-    (["--n", 0], ["--n=0", ">= 1"]),
-    (["--n", -5], ["--n=-5"]),
-    (["--experiment", "e3"], ["unknown experiment 'e3'", "['e1', 'e2']"]),
-    (["--backend", "gpu"], ["unknown backend 'gpu'"]),
-    (["--format", "xlsx"], ["format='xlsx'"]),
-    (["--dist", "xOff=uniform(-1,1)"], ["valid range"]),
-    (["--friction", "-1"], ["friction"]),
-])
+@pytest.mark.parametrize(
+    "args, needles",
+    [
+        (["--n", 0], ["--n=0", ">= 1"]),
+        (["--n", -5], ["--n=-5"]),
+        (["--experiment", "e3"], ["unknown experiment 'e3'", "['e1', 'e2']"]),
+        (["--backend", "gpu"], ["unknown backend 'gpu'"]),
+        (["--format", "xlsx"], ["format='xlsx'"]),
+        (["--dist", "xOff=uniform(-1,1)"], ["valid range"]),
+        (["--friction", "-1"], ["friction"]),
+    ],
+)
 def test_bad_options_are_one_line_errors(tmp_path, args, needles):
-    assert_one_line_error(invoke(*args, "--out", tmp_path / "x", "--backend", "native")
-                          if "--backend" not in args else invoke(*args, "--out", tmp_path / "x"),
-                          *needles)
+    assert_one_line_error(
+        invoke(*args, "--out", tmp_path / "x", "--backend", "native")
+        if "--backend" not in args
+        else invoke(*args, "--out", tmp_path / "x"),
+        *needles,
+    )
     assert not (tmp_path / "x" / "manifest.json").exists()
 
 
-@pytest.mark.parametrize("body, needles", [
-    ("xOff_1,yOff_1,dropOff_1\n0.0,0.0,0.2\n0.3,0.0,0.01\n", ["xOff_1=0.3", "row 2", "range"]),
-    ("xOff_1,yOff_1,dropOff_1\n0.0,nan,0.01\n", ["yOff_1", "row 1", "finite"]),
-    ("xOff_1,yOff_1\n0.0,0.0\n", ["missing column", "dropOff_1"]),
-    ("xOff_1,yOff_1,dropOff_1\n0.0,abc,0.01\n", ["yOff_1", "'abc'"]),
-])
+@pytest.mark.parametrize(
+    "body, needles",
+    [
+        ("xOff_1,yOff_1,dropOff_1\n0.0,0.0,0.2\n0.3,0.0,0.01\n", ["xOff_1=0.3", "row 2", "range"]),
+        ("xOff_1,yOff_1,dropOff_1\n0.0,nan,0.01\n", ["yOff_1", "row 1", "finite"]),
+        ("xOff_1,yOff_1\n0.0,0.0\n", ["missing column", "dropOff_1"]),
+        ("xOff_1,yOff_1,dropOff_1\n0.0,abc,0.01\n", ["yOff_1", "'abc'"]),
+    ],
+)
 def test_bad_params_files_are_one_line_errors(tmp_path, body, needles):
     (tmp_path / "p.csv").write_text(body)
     r = invoke("--params", tmp_path / "p.csv", "--out", tmp_path / "o", "--backend", "native")
@@ -140,8 +177,9 @@ def test_unwritable_and_missing_paths_are_one_line_errors(tmp_path):
     assert_one_line_error(invoke("--out", blocker, "--backend", "native"), "not a directory")
     assert blocker.read_text() == "not a directory"
     assert_one_line_error(invoke("--out", blocker / "sub", "--backend", "native"), "cannot write")
-    assert_one_line_error(invoke("--params", tmp_path / "none.csv", "--out", tmp_path / "o"),
-                          "does not exist")
+    assert_one_line_error(
+        invoke("--params", tmp_path / "none.csv", "--out", tmp_path / "o"), "does not exist"
+    )
 
 
 def test_two_worker_processes_give_the_same_data_as_one(tmp_path):

@@ -23,8 +23,9 @@ def test_e1_is_uniform_on_the_paper_ranges():
     assert x.shape == (20000, 1, 3)
     assert x[..., :2].min() >= -0.03 and x[..., :2].max() <= 0.03
     assert x[..., 2].min() >= 0.005 and x[..., 2].max() <= 0.1
-    np.testing.assert_allclose(np.quantile(x[:, 0, 0], [0.2, 0.4, 0.6, 0.8]),
-                               [-0.018, -0.006, 0.006, 0.018], atol=1.5e-3)
+    np.testing.assert_allclose(
+        np.quantile(x[:, 0, 0], [0.2, 0.4, 0.6, 0.8]), [-0.018, -0.006, 0.006, 0.018], atol=1.5e-3
+    )
 
 
 def test_e2_quantiles_match_the_papers_discretization():
@@ -32,8 +33,9 @@ def test_e2_quantiles_match_the_papers_discretization():
     # +-0.03 (+-0.004, +-0.014; +-0.007) and dropOff breaks 0.019 / 0.036 of N(0.01, 0.03)
     # truncated to [0.005, 0.1].
     x = experiment("e2").sample(3, 0, 100000)
-    np.testing.assert_allclose(np.quantile(x[:, 0, 0], [0.2, 0.4, 0.6, 0.8]),
-                               [-0.014, -0.004, 0.004, 0.014], atol=1e-3)
+    np.testing.assert_allclose(
+        np.quantile(x[:, 0, 0], [0.2, 0.4, 0.6, 0.8]), [-0.014, -0.004, 0.004, 0.014], atol=1e-3
+    )
     np.testing.assert_allclose(np.quantile(x[:, 2, 1], [1 / 3, 2 / 3]), [-0.007, 0.007], atol=1e-3)
     np.testing.assert_allclose(np.quantile(x[:, 1, 2], [1 / 3, 2 / 3]), [0.019, 0.036], atol=1.5e-3)
 
@@ -48,14 +50,17 @@ def test_user_distributions_and_cube_count():
     assert e.describe()["xOff_2"] == "uniform(0, 0.01)"
 
 
-@pytest.mark.parametrize("text, match", [
-    ("xOff=gauss(0,1)", "expected NAME="),
-    ("zOff=uniform(0,1)", "unknown variable"),
-    ("xOff=uniform(0.01,0)", "lo < hi"),
-    ("xOff=uniform(-1,1)", "valid range"),
-    ("xOff=normal(0,-1)", "sd > 0"),
-    ("xOff=uniform(a,b)", "numbers"),
-])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("xOff=gauss(0,1)", "expected NAME="),
+        ("zOff=uniform(0,1)", "unknown variable"),
+        ("xOff=uniform(0.01,0)", "lo < hi"),
+        ("xOff=uniform(-1,1)", "valid range"),
+        ("xOff=normal(0,-1)", "sd > 0"),
+        ("xOff=uniform(a,b)", "numbers"),
+    ],
+)
 def test_bad_distributions_are_clear_errors(text, match):
     with pytest.raises(ConfigError, match=match):
         parse_dist(text)

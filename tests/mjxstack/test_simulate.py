@@ -45,9 +45,10 @@ def test_one_tower_alone_equals_it_in_a_full_batch(e1_params, e1_mjx):
     # Each lane is independent of the others sharing its batch: simulate a few towers one at a
     # time (the other lanes idle) and compare with the full-batch run.
     for k in (0, 17, 101):
-        alone = simulate(e1_params[k:k + 1], P, backend="mjx", batch=BATCH)
-        pd.testing.assert_frame_equal(alone.reset_index(drop=True),
-                                      e1_mjx.iloc[k:k + 1].reset_index(drop=True))
+        alone = simulate(e1_params[k : k + 1], P, backend="mjx", batch=BATCH)
+        pd.testing.assert_frame_equal(
+            alone.reset_index(drop=True), e1_mjx.iloc[k : k + 1].reset_index(drop=True)
+        )
 
 
 def test_results_do_not_depend_on_the_batch_size(e1_params, e1_mjx):
@@ -94,12 +95,16 @@ def test_mjx_agrees_with_native_mujoco(e1_params, e1_mjx, towers):
     agree = (native["onTop_1"] == e1_mjx["onTop_1"]).mean()
     assert agree >= 0.97, f"onTop agreement {agree:.3f}"
     both = (native["onTop_1"] == 1) & (e1_mjx["onTop_1"] == 1)
-    dx = np.abs(native.loc[both, ["x_1", "y_1", "z_1"]].to_numpy()
-                - e1_mjx.loc[both, ["x_1", "y_1", "z_1"]].to_numpy())
+    dx = np.abs(
+        native.loc[both, ["x_1", "y_1", "z_1"]].to_numpy()
+        - e1_mjx.loc[both, ["x_1", "y_1", "z_1"]].to_numpy()
+    )
     assert np.median(dx) < 1e-3
     params, mjx_towers = towers
     native_towers = simulate(params, P, backend="native", batch=BATCH)
-    tower_agree = (outcome_columns(native_towers, 2) == outcome_columns(mjx_towers, 2)).all(1).mean()
+    tower_agree = (
+        (outcome_columns(native_towers, 2) == outcome_columns(mjx_towers, 2)).all(1).mean()
+    )
     assert tower_agree >= 0.95, f"tower outcome agreement {tower_agree:.3f}"
 
 
@@ -138,9 +143,13 @@ class _NanRunner:
         from mjxstack.stage import StageResult
 
         n = len(qpos0)
-        return StageResult(qpos=np.full_like(qpos0, np.nan), qvel=np.full_like(qvel0, np.nan),
-                           status=np.full(n, Status.NONFINITE, np.int8), steps=np.ones(n, np.int32),
-                           rest_steps=np.zeros(n, np.int32))
+        return StageResult(
+            qpos=np.full_like(qpos0, np.nan),
+            qvel=np.full_like(qvel0, np.nan),
+            status=np.full(n, Status.NONFINITE, np.int8),
+            steps=np.ones(n, np.int32),
+            rest_steps=np.zeros(n, np.int32),
+        )
 
 
 def test_a_nonfinite_state_is_never_a_silent_outcome(monkeypatch):

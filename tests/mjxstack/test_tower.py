@@ -44,9 +44,17 @@ def test_release_pose_is_relative_to_the_settled_cube_below():
 
 
 def _status(qpos, qvel, counter=0, steps=0, status=Status.RUNNING, physics=P):
-    c, s, st = step_status(np, np.atleast_2d(qpos), np.atleast_2d(qvel), np.array([counter]),
-                           np.array([steps]), np.array([status], np.int8), 1, physics.free_base,
-                           Limits.of(physics))
+    c, s, st = step_status(
+        np,
+        np.atleast_2d(qpos),
+        np.atleast_2d(qvel),
+        np.array([counter]),
+        np.array([steps]),
+        np.array([status], np.int8),
+        1,
+        physics.free_base,
+        Limits.of(physics),
+    )
     return int(c[0]), int(s[0]), int(st[0])
 
 
@@ -55,7 +63,11 @@ def test_step_status_transitions():
     still = np.zeros(6)
     moving = np.array([0.0, 0.0, -0.5, 0, 0, 0])
     assert _status(rest, moving) == (0, 1, Status.RUNNING)
-    assert _status(rest, still, counter=P.window_steps - 2) == (P.window_steps - 1, 1, Status.RUNNING)
+    assert _status(rest, still, counter=P.window_steps - 2) == (
+        P.window_steps - 1,
+        1,
+        Status.RUNNING,
+    )
     assert _status(rest, still, counter=P.window_steps - 1)[2] == Status.SETTLED
     assert _status(pose(0.05, 0, 0.02), moving)[2] == Status.FELL
     assert _status(np.full(7, np.nan), still)[2] == Status.NONFINITE
@@ -71,14 +83,28 @@ def test_tilt_of_identity_is_zero():
     assert tilt_deg(np.array([1.0, 0, 0, 0])) == pytest.approx(0.0)
 
 
-@pytest.mark.parametrize("change", [{"timestep": 0}, {"solver": "magic"}, {"condim": 2},
-                                    {"iterations": 0}, {"friction": float("nan")},
-                                    {"settle_window": 5.0}])
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"timestep": 0},
+        {"solver": "magic"},
+        {"condim": 2},
+        {"iterations": 0},
+        {"friction": float("nan")},
+        {"settle_window": 5.0},
+    ],
+)
 def test_physics_config_rejects_bad_values(change):
     with pytest.raises(ConfigError, match=next(iter(change))):
         PhysicsConfig(**change)
 
 
 def test_status_labels_are_the_data_set_names():
-    assert [s.label for s in Status] == ["running", "settled", "fell", "nonfinite", "timeout",
-                                         "idle"]
+    assert [s.label for s in Status] == [
+        "running",
+        "settled",
+        "fell",
+        "nonfinite",
+        "timeout",
+        "idle",
+    ]

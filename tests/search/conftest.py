@@ -17,5 +17,3 @@ def e1_model() -> CorrectionModel:
 def tower_model() -> CorrectionModel:
     # xOff_1 -> onTop_3: the paper's "timely shifted" effect of the first cube on the third.
     return make_model(3, TOWER_SIZES, seed=5, extra_arcs={"onTop_3": ("xOff_1",)})
-
-

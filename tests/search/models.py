@@ -42,7 +42,9 @@ def make_model(
     for i in range(1, n_cubes + 1):
         ps = (f"xOff_{i}", f"yOff_{i}", f"dropOff_{i}") + ((f"onTop_{i - 1}",) if i > 1 else ())
         parents[f"onTop_{i}"] = ps + tuple((extra_arcs or {}).get(f"onTop_{i}", ()))
-    levels = {t: disc.labels(t) for t in treatments} | {f"onTop_{i}": ("0", "1") for i in range(1, n_cubes + 1)}
+    levels = {t: disc.labels(t) for t in treatments} | {
+        f"onTop_{i}": ("0", "1") for i in range(1, n_cubes + 1)
+    }
     cpts = {}
     for node, ps in parents.items():
         shape = tuple(len(levels[p]) for p in ps) + (len(levels[node]),)
@@ -62,11 +64,20 @@ def make_model(
 
 E1_SIZES = {"xOff_1": 5, "yOff_1": 5, "dropOff_1": 3}
 TOWER_SIZES = {
-    "xOff_1": 3, "yOff_1": 2, "dropOff_1": 2,
-    "xOff_2": 3, "yOff_2": 2, "dropOff_2": 2,
-    "xOff_3": 2, "yOff_3": 2, "dropOff_3": 2,
+    "xOff_1": 3,
+    "yOff_1": 2,
+    "dropOff_1": 2,
+    "xOff_2": 3,
+    "yOff_2": 2,
+    "dropOff_2": 2,
+    "xOff_3": 2,
+    "yOff_3": 2,
+    "dropOff_3": 2,
 }
 
 
 def midpoint_values(model: CorrectionModel, state) -> dict[str, float]:
-    return {n: model.space.midpoints[i][k] for i, (n, k) in enumerate(zip(model.space.names, state, strict=True))}
+    return {
+        n: model.space.midpoints[i][k]
+        for i, (n, k) in enumerate(zip(model.space.names, state, strict=True))
+    }

@@ -11,8 +11,9 @@ import numpy as np
 import pandas as pd
 
 
-def stack_frame(n: int, n_cubes: int, rng: np.random.Generator, *, noise: float = 0.03,
-                n_nan: int = 0) -> pd.DataFrame:
+def stack_frame(
+    n: int, n_cubes: int, rng: np.random.Generator, *, noise: float = 0.03, n_nan: int = 0
+) -> pd.DataFrame:
     cols = {}
     standing = np.ones(n, dtype=bool)
     cum_x = np.zeros(n)

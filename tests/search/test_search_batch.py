@@ -11,8 +11,10 @@ def test_table_answers_equal_lookup_for_every_row(tower_model):
     names = table.space.names
     rng = np.random.default_rng(0)
     n = 400
-    vals = {t: rng.uniform(-0.04, 0.04, n) if not t.startswith("dropOff")
-            else rng.uniform(0.0, 0.11, n) for t in names}
+    vals = {
+        t: rng.uniform(-0.04, 0.04, n) if not t.startswith("dropOff") else rng.uniform(0.0, 0.11, n)
+        for t in names
+    }
     i = table.space.position(names[0])
     vals[names[0]][:5] = table.space.edges[i][1]  # exactly on a break: the lower interval
     ans = table_answers(table, vals)

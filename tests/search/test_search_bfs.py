@@ -21,7 +21,7 @@ def bfs_order(shape, start, fixed_axes=()):
         for a, step in moves(len(shape), fixed_axes):
             k = node[a] + step
             if 0 <= k < shape[a]:
-                child = (*node[:a], k, *node[a + 1:])
+                child = (*node[:a], k, *node[a + 1 :])
                 if child not in seen:
                     seen.add(child)
                     order.append((child, d + 1))
@@ -57,7 +57,9 @@ def check_all(p, eps, fixed_axes, tie, brute_every=1):
     shape = p.shape
     sol, dist, reached = nearest_success_grid(p, eps, fixed_axes=fixed_axes, tie_break=tie)
     for i, start in enumerate(itertools.product(*map(range, shape))):
-        res = closest_success(lambda s: p[s], shape, start, eps, fixed_axes=fixed_axes, tie_break=tie)
+        res = closest_success(
+            lambda s: p[s], shape, start, eps, fixed_axes=fixed_axes, tie_break=tie
+        )
         got = (res.state, res.distance, res.reached)
         assert (tuple(np.unravel_index(sol[i], shape)), dist[i], bool(reached[i])) == got, start
         if i % brute_every == 0:

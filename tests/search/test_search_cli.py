@@ -22,7 +22,17 @@ from tests.search.synth import stack_frame
 ROOT = Path(__file__).resolve().parents[2]
 runner = CliRunner()
 E1_ACTION = ["xOff_1=0.025", "yOff_1=0", "dropOff_1=0.01"]
-TOWER = ["xOff_1", "yOff_1", "dropOff_1", "xOff_2", "yOff_2", "dropOff_2", "xOff_3", "yOff_3", "dropOff_3"]
+TOWER = [
+    "xOff_1",
+    "yOff_1",
+    "dropOff_1",
+    "xOff_2",
+    "yOff_2",
+    "dropOff_2",
+    "xOff_3",
+    "yOff_3",
+    "dropOff_3",
+]
 
 
 def run(*args):
@@ -64,7 +74,9 @@ def assert_usage_error(r, option, *words):
 
 
 def test_learn_reports_dropped_rows_and_arcs(files):
-    r = run("learn", files / "e1.csv", "--experiment", "e1", "--out", files / "again.json", "--json")
+    r = run(
+        "learn", files / "e1.csv", "--experiment", "e1", "--out", files / "again.json", "--json"
+    )
     assert r.exit_code == 0, r.output
     out = json.loads(r.stdout)
     assert out["dropped_rows"] == 3 and out["rows"] == 20_000 - 3
@@ -81,7 +93,16 @@ def test_predict_text_and_json(files):
     r = run("predict", files / "m1.json", *E1_ACTION, "--json")
     out = json.loads(r.stdout)
     assert out["p"] == want and set(out["input_intervals"]) == {"xOff_1", "yOff_1", "dropOff_1"}
-    r = run("predict", files / "m1.json", *E1_ACTION, "--method", "logic", "--samples", "50000", "--json")
+    r = run(
+        "predict",
+        files / "m1.json",
+        *E1_ACTION,
+        "--method",
+        "logic",
+        "--samples",
+        "50000",
+        "--json",
+    )
     out = json.loads(r.stdout)
     assert out["n_samples"] == 50_000 and abs(out["p"] - want) < 4 * out["standard_error"] + 0.02
 
@@ -92,8 +113,15 @@ def test_correct_json_matches_library_and_table(files):
     r = run("correct", files / "m1.json", *E1_ACTION, "--json")
     assert r.exit_code == 0, r.output
     got = json.loads(r.stdout)
-    for key in ("input", "input_intervals", "p_current", "solution_intervals", "p_solution",
-                "corrected", "explanation"):
+    for key in (
+        "input",
+        "input_intervals",
+        "p_current",
+        "solution_intervals",
+        "p_solution",
+        "corrected",
+        "explanation",
+    ):
         assert got[key] == want[key], key
     assert "first cube" in got["explanation"] and "right" in got["explanation"]
     r = run("correct", files / "t1.json", *E1_ACTION, "--json")
@@ -123,12 +151,23 @@ def test_history_aware_correction_of_a_tower(files):
     state = (2, 0, 0, 2, 0, 0, 2, 0, 0)
     vals = midpoint_values(model, state)
     args = [f"{n}={v!r}" for n, v in vals.items()]
-    r = run("correct", files / "tower.json", *args, "--fixed", "xOff_1,yOff_1,dropOff_1",
-            "--evidence", "onTop_1=1", "--epsilon", "0.5", "--json")
+    r = run(
+        "correct",
+        files / "tower.json",
+        *args,
+        "--fixed",
+        "xOff_1,yOff_1,dropOff_1",
+        "--evidence",
+        "onTop_1=1",
+        "--epsilon",
+        "0.5",
+        "--json",
+    )
     assert r.exit_code == 0, r.output
     out = json.loads(r.stdout)
-    want = prevent(model, vals, epsilon=0.5, fixed=["xOff_1", "yOff_1", "dropOff_1"],
-                   evidence={"onTop_1": "1"})
+    want = prevent(
+        model, vals, epsilon=0.5, fixed=["xOff_1", "yOff_1", "dropOff_1"], evidence={"onTop_1": "1"}
+    )
     assert out["corrected"] == want.corrected
     assert all(out["corrected"][n] == vals[n] for n in ("xOff_1", "yOff_1", "dropOff_1"))
     assert out["fixed"] == ["xOff_1", "yOff_1", "dropOff_1"] and out["evidence"] == {"onTop_1": "1"}
@@ -147,13 +186,29 @@ def test_corrected_csv_is_simulator_input(files):
 
 def test_batch_correction(files):
     rng = np.random.default_rng(7)
-    rows = [{"sample": 100 + i, "xOff_1": rng.uniform(-0.03, 0.03), "yOff_1": rng.uniform(-0.03, 0.03),
-             "dropOff_1": rng.uniform(0.005, 0.1), "onTop_1": 0} for i in range(40)]
+    rows = [
+        {
+            "sample": 100 + i,
+            "xOff_1": rng.uniform(-0.03, 0.03),
+            "yOff_1": rng.uniform(-0.03, 0.03),
+            "dropOff_1": rng.uniform(0.005, 0.1),
+            "onTop_1": 0,
+        }
+        for i in range(40)
+    ]
     with (files / "batch.csv").open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    r = run("correct", files / "t1.json", "--input", files / "batch.csv", "--out", files / "fixed.csv", "--json")
+    r = run(
+        "correct",
+        files / "t1.json",
+        "--input",
+        files / "batch.csv",
+        "--out",
+        files / "fixed.csv",
+        "--json",
+    )
     assert r.exit_code == 0, r.output
     summary = json.loads(r.stdout)
     assert summary["rows"] == 40 and 0 < summary["corrected"] <= 40
@@ -164,7 +219,9 @@ def test_batch_correction(files):
     model = load_model(files / "m1.json")
     for k, row in enumerate(rows):
         c = prevent(model, {n: row[n] for n in ("xOff_1", "yOff_1", "dropOff_1")})
-        assert params[k, 0].tolist() == pytest.approx([c.corrected[n] for n in ("xOff_1", "yOff_1", "dropOff_1")], abs=0)
+        assert params[k, 0].tolist() == pytest.approx(
+            [c.corrected[n] for n in ("xOff_1", "yOff_1", "dropOff_1")], abs=0
+        )
 
 
 def test_explain(files):
@@ -180,14 +237,21 @@ def test_table_export(files):
     assert r.exit_code == 0, r.output
     with (files / "t1.csv").open() as fh:
         assert len(list(csv.DictReader(fh))) == 75
-    r = run("table", "export", files / "t1.json", "--format", "json", "--out", files / "t1.rows.json")
+    r = run(
+        "table", "export", files / "t1.json", "--format", "json", "--out", files / "t1.rows.json"
+    )
     assert len(json.loads((files / "t1.rows.json").read_text())["rows"]) == 75
-    assert_usage_error(run("table", "export", files / "t1.json", "--format", "xml"), "--format",
-                       "'xml' is not one of")
+    assert_usage_error(
+        run("table", "export", files / "t1.json", "--format", "xml"),
+        "--format",
+        "'xml' is not one of",
+    )
 
 
 def test_table_for_another_model_is_refused(files):
-    r = run("correct", files / "tower.json", *[f"{n}=0.01" for n in TOWER], "--table", files / "t1.json")
+    r = run(
+        "correct", files / "tower.json", *[f"{n}=0.01" for n in TOWER], "--table", files / "t1.json"
+    )
     assert_one_line_error(r, "built for model")
     r = run("correct", files / "t1.json", *E1_ACTION, "--epsilon", "0.9")
     assert_one_line_error(r, "other options", "epsilon 0.9 (table: 0.8)")
@@ -230,7 +294,11 @@ def test_bad_query_input(files, args, words):
         (["--epsilon", "nan"], "--epsilon", ["not in the open interval (0, 1)"]),
         (["--epsilon", "abc"], "--epsilon", ["unable to parse string as a number"]),
         (["--tie-break", "coin"], "--tie-break", ["'coin' is not one of 'first', 'best'"]),
-        (["--method", "logic", "--samples", "x"], "--samples", ["unable to parse string as an integer"]),
+        (
+            ["--method", "logic", "--samples", "x"],
+            "--samples",
+            ["unable to parse string as an integer"],
+        ),
         (["--method", "logic", "--samples", "0"], "--samples", ["greater than or equal to 1"]),
         (["--method", "magic"], "--method", ["'magic' is not one of 'exact', 'logic'"]),
     ],
@@ -246,23 +314,53 @@ def test_bad_files(files, tmp_path):
     (tmp_path / "cut_t.json").write_text((files / "t1.json").read_text()[:-300])
     assert_one_line_error(run("predict", tmp_path / "cut_t.json", *E1_ACTION), "not valid JSON")
     (tmp_path / "other.json").write_text('{"format": "something"}')
-    assert_one_line_error(run("predict", tmp_path / "other.json", *E1_ACTION), "neither a model nor a table")
-    assert_one_line_error(run("learn", tmp_path / "none.csv", "--out", tmp_path / "m.json"), "does not exist")
-    assert_usage_error(run("learn", files / "e1.csv", "--experiment", "e3", "--out", tmp_path / "m.json"), "--experiment", "'e3' is not one of 'e1', 'e2'")
-    assert_usage_error(run("learn", files / "e1.csv", "--alpha", "2", "--out", tmp_path / "m.json"), "--alpha", "(0, 1)")
-    assert_one_line_error(run("learn", files / "e1.csv", "--intervals", "xOff=one", "--out", tmp_path / "m.json"), "xOff=one")
-    assert_one_line_error(run("table", "build", files / "t1.json", "--out", tmp_path / "t.json"), "lookup table")
-    assert_usage_error(run("table", "build", files / "m1.json", "--epsilon", "-1", "--out", tmp_path / "t.json"), "--epsilon", "(0, 1)")
+    assert_one_line_error(
+        run("predict", tmp_path / "other.json", *E1_ACTION), "neither a model nor a table"
+    )
+    assert_one_line_error(
+        run("learn", tmp_path / "none.csv", "--out", tmp_path / "m.json"), "does not exist"
+    )
+    assert_usage_error(
+        run("learn", files / "e1.csv", "--experiment", "e3", "--out", tmp_path / "m.json"),
+        "--experiment",
+        "'e3' is not one of 'e1', 'e2'",
+    )
+    assert_usage_error(
+        run("learn", files / "e1.csv", "--alpha", "2", "--out", tmp_path / "m.json"),
+        "--alpha",
+        "(0, 1)",
+    )
+    assert_one_line_error(
+        run("learn", files / "e1.csv", "--intervals", "xOff=one", "--out", tmp_path / "m.json"),
+        "xOff=one",
+    )
+    assert_one_line_error(
+        run("table", "build", files / "t1.json", "--out", tmp_path / "t.json"), "lookup table"
+    )
+    assert_usage_error(
+        run("table", "build", files / "m1.json", "--epsilon", "-1", "--out", tmp_path / "t.json"),
+        "--epsilon",
+        "(0, 1)",
+    )
 
 
 def _subprocess(code: str, *args: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
-                          env=env, cwd=ROOT, timeout=60, check=False)
+    return subprocess.run(
+        [sys.executable, "-c", code, *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
+        timeout=60,
+        check=False,
+    )
 
 
 def test_cli_import_does_not_load_jax_or_mujoco():
-    r = _subprocess("import search.cli, sys; assert 'jax' not in sys.modules and 'mujoco' not in sys.modules")
+    r = _subprocess(
+        "import search.cli, sys; assert 'jax' not in sys.modules and 'mujoco' not in sys.modules"
+    )
     assert r.returncode == 0, r.stderr
 
 
@@ -280,8 +378,12 @@ def test_console_entry_point_answers_like_the_app_and_stays_light(files):
     r = _subprocess(code, "correct", str(files / "t1.json"), *E1_ACTION, "--json")
     info = json.loads(r.stderr.strip().splitlines()[-1])
     assert info == {"code": 0, "heavy": []}
-    assert json.loads(r.stdout) == json.loads(run("correct", files / "t1.json", *E1_ACTION, "--json").stdout)
-    r = _subprocess(code, "correct", str(files / "t1.json"), "xOff_1=abc", "yOff_1=0", "dropOff_1=0.01")
+    assert json.loads(r.stdout) == json.loads(
+        run("correct", files / "t1.json", *E1_ACTION, "--json").stdout
+    )
+    r = _subprocess(
+        code, "correct", str(files / "t1.json"), "xOff_1=abc", "yOff_1=0", "dropOff_1=0.01"
+    )
     assert json.loads(r.stderr.strip().splitlines()[-1])["code"] == 2
     assert r.stderr.splitlines()[0] == "error: xOff_1='abc' is not a number"
 

@@ -28,8 +28,9 @@ def block_rule(plans: pd.DataFrame) -> np.ndarray:
     ok = np.ones(len(plans), dtype=bool)
     for k in range(1, n_cubes + 1):
         for axis in ("xOff", "yOff"):
-            pos = np.cumsum(np.stack([plans[f"{axis}_{i}"].to_numpy() for i in range(1, k + 1)],
-                                     axis=1), axis=1)  # centre of cube i relative to cube 0
+            pos = np.cumsum(
+                np.stack([plans[f"{axis}_{i}"].to_numpy() for i in range(1, k + 1)], axis=1), axis=1
+            )  # centre of cube i relative to cube 0
             for j in range(k):  # cubes j+1..k rest on cube j (pos 0 for the base)
                 below = pos[:, j - 1] if j else 0.0
                 ok &= np.abs(pos[:, j:k].mean(axis=1) - below) < HALF
@@ -47,8 +48,12 @@ class Physics:
     def __call__(self, plans: pd.DataFrame) -> pd.DataFrame:
         self.calls.append(plans.copy())
         top = block_rule(plans)
-        frame = pd.DataFrame({f"onTop_{i + 1}": pd.array(top[:, i].astype(int), dtype="Int8")
-                              for i in range(top.shape[1])})
+        frame = pd.DataFrame(
+            {
+                f"onTop_{i + 1}": pd.array(top[:, i].astype(int), dtype="Int8")
+                for i in range(top.shape[1])
+            }
+        )
         frame["sample"] = plans["sample"].to_numpy()
         return frame.iloc[::-1].reset_index(drop=True)  # any order: matched by sample
 
@@ -57,8 +62,11 @@ def towers(n: int, n_cubes: int, seed: int, spread: float = 0.02) -> pd.DataFram
     rng = np.random.default_rng(seed)
     cols = {}
     for t in treatment_names(n_cubes):
-        cols[t] = (rng.uniform(0.005, 0.1, n) if t.startswith("dropOff")
-                   else np.clip(rng.normal(0, spread, n), -0.03, 0.03))
+        cols[t] = (
+            rng.uniform(0.005, 0.1, n)
+            if t.startswith("dropOff")
+            else np.clip(rng.normal(0, spread, n), -0.03, 0.03)
+        )
     frame = pd.DataFrame(cols)
     frame["sample"] = rng.permutation(np.arange(1000, 1000 + n))
     top = block_rule(frame)
@@ -103,8 +111,9 @@ def test_plan_mode_equals_a_recount(tower_models):
     assert ev.false_alarms == int((flagged & base_ok).sum())
     assert ev.missed_failures == int((~base_ok & ~flagged).sum())
     assert ev.new_failures == int((changed & base_ok & ~ok).sum())
-    assert ev.prevented == pytest.approx((base_ok.size - base_ok.sum() - (~ok).sum())
-                                         / (~base_ok).sum())
+    assert ev.prevented == pytest.approx(
+        (base_ok.size - base_ok.sum() - (~ok).sum()) / (~base_ok).sum()
+    )
     stage = first_failed_stage(np.where(changed[:, None], after, base))
     assert list(ev.failures_by_stage) == [int((stage == i).sum()) for i in (1, 2, 3)]
     conf = ev.confusion
@@ -134,8 +143,11 @@ def test_online_mode_moves_one_cube_at_a_time_given_the_history(tower_models):
 
     ev = evaluate(model3, test, physics, mode="online", build_table=build)
     assert ev.mode == "online"
-    assert built == [((), {}), (cube_vars(1), {"onTop_1": "1"}),
-                     (cube_vars(1) + cube_vars(2), {"onTop_1": "1", "onTop_2": "1"})]
+    assert built == [
+        ((), {}),
+        (cube_vars(1), {"onTop_1": "1"}),
+        (cube_vars(1) + cube_vars(2), {"onTop_1": "1", "onTop_2": "1"}),
+    ]
     assert [s.cube for s in ev.stages] == [1, 2, 3]
     assert len(physics.calls) == sum(1 for s in ev.stages if s.changed)
     # Stage k moved only cube k, and only in towers that still stood.
@@ -153,8 +165,9 @@ def test_online_mode_moves_one_cube_at_a_time_given_the_history(tower_models):
             seen[s] = {t: row[t] for t in treatment_names(3)}
     # Every tower's final outcome is the rule applied to its final plan.
     final = ev.towers.sort_values("sample")
-    np.testing.assert_array_equal(final[[f"onTop_{i}" for i in (1, 2, 3)]].to_numpy(),
-                                  block_rule(final))
+    np.testing.assert_array_equal(
+        final[[f"onTop_{i}" for i in (1, 2, 3)]].to_numpy(), block_rule(final)
+    )
     assert ev.stages[0].standing == ev.n
 
 
@@ -167,8 +180,10 @@ def test_a_one_cube_model_is_applied_per_cube(tower_models):
     t = test.sort_values("sample").reset_index(drop=True)
     needs = np.zeros(len(t), dtype=bool)
     for k in (1, 2, 3):
-        ans = table_answers(table1, {f"{kind}_1": t[f"{kind}_{k}"].to_numpy()
-                                     for kind in ("xOff", "yOff", "dropOff")})
+        ans = table_answers(
+            table1,
+            {f"{kind}_1": t[f"{kind}_{k}"].to_numpy() for kind in ("xOff", "yOff", "dropOff")},
+        )
         needs |= ans.needs
         got = ev.towers.sort_values("sample")
         for kind in ("xOff", "yOff", "dropOff"):

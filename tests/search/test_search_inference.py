@@ -52,8 +52,9 @@ def test_impossible_evidence_is_nan_not_zero(tower_model):
     net = tower_model.network
     cpts = {n: np.array(net.cpt(n)) for n in net.nodes}
     cpts["onTop_1"][0] = [1.0, 0.0]  # xOff_1 in its first interval: cube 1 always falls
-    broken = bn.DiscreteBN({n: net.parents(n) for n in net.nodes},
-                           {n: net.levels(n) for n in net.nodes}, cpts)
+    broken = bn.DiscreteBN(
+        {n: net.parents(n) for n in net.nodes}, {n: net.levels(n) for n in net.nodes}, cpts
+    )
     grid = success_grid(broken, Goal("onTop_3"), tower_model.treatments, {"onTop_1": "1"})
     assert np.isnan(grid[0]).all()
     assert not np.isnan(grid[1:]).any()

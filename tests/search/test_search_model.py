@@ -27,7 +27,11 @@ def e2_learned():
 def test_e1_learns_the_three_causes(e1_learned):
     model, report = e1_learned
     assert report.n_dropped == 9 and report.n_rows == 20_000 - 9
-    assert set(report.arcs) == {("xOff_1", "onTop_1"), ("yOff_1", "onTop_1"), ("dropOff_1", "onTop_1")}
+    assert set(report.arcs) == {
+        ("xOff_1", "onTop_1"),
+        ("yOff_1", "onTop_1"),
+        ("dropOff_1", "onTop_1"),
+    }
     assert model.space.shape == (5, 5, 3)
     # Centre of the cube, low drop: the synthetic rule says success.
     assert model.p({"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01}) > 0.8

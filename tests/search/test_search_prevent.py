@@ -72,12 +72,21 @@ def test_explanations_name_cube_and_direction(tower_model):
         kind, cube = name.split("_")
         higher = state[i] > c.solution_state[i]
         ordinal = {"1": "first", "2": "second", "3": "third"}[cube]
-        words = {("xOff", True): "right", ("xOff", False): "left", ("yOff", True): "+y",
-                 ("yOff", False): "-y", ("dropOff", True): "too high", ("dropOff", False): "too low"}
+        words = {
+            ("xOff", True): "right",
+            ("xOff", False): "left",
+            ("yOff", True): "+y",
+            ("yOff", False): "-y",
+            ("dropOff", True): "too high",
+            ("dropOff", False): "too low",
+        }
         (sentence,) = c.explanation
         assert sentence.startswith(f"The {ordinal} cube was")
         assert words[kind, higher] in sentence
-        assert f"{name} in {c.input_intervals[name]} instead of {c.solution_intervals[name]}" in sentence
+        assert (
+            f"{name} in {c.input_intervals[name]} instead of {c.solution_intervals[name]}"
+            in sentence
+        )
         seen.add((kind, higher))
     assert len(seen) >= 3
 
@@ -113,8 +122,13 @@ def test_unreachable_is_said_not_silent(e1_model):
 def test_logic_method_reports_samples(e1_model):
     p = e1_model.success_grid()
     state = tuple(int(k) for k in np.argwhere(p < 0.5)[0])
-    c = prevent(e1_model, midpoint_values(e1_model, state), method="logic", n_samples=60_000,
-                rng=np.random.default_rng(1))
+    c = prevent(
+        e1_model,
+        midpoint_values(e1_model, state),
+        method="logic",
+        n_samples=60_000,
+        rng=np.random.default_rng(1),
+    )
     assert c.method == "logic" and c.n_samples == 60_000
     assert abs(c.p_current - p[state]) < 0.1
 
@@ -159,16 +173,29 @@ def _paper_tower():
     from search.goal import Goal
     from search.model import CorrectionModel
 
-    xy5, xy3, z3 = [-0.03, -0.014, -0.004, 0.004, 0.014, 0.03], [-0.03, -0.007, 0.007, 0.03], [0.005, 0.019, 0.036, 0.1]
+    xy5, xy3, z3 = (
+        [-0.03, -0.014, -0.004, 0.004, 0.014, 0.03],
+        [-0.03, -0.007, 0.007, 0.03],
+        [0.005, 0.019, 0.036, 0.1],
+    )
     edges = {}
     for i in (1, 2, 3):
-        edges |= {f"xOff_{i}": xy5 if i < 3 else xy3, f"yOff_{i}": xy5 if i < 3 else xy3, f"dropOff_{i}": z3}
+        edges |= {
+            f"xOff_{i}": xy5 if i < 3 else xy3,
+            f"yOff_{i}": xy5 if i < 3 else xy3,
+            f"dropOff_{i}": z3,
+        }
     disc = bn.Discretizer(edges)
     treatments = list(edges)
     parents = dict.fromkeys(treatments, ())
-    parents |= {"onTop_1": ("xOff_1", "yOff_1", "dropOff_1"), "onTop_2": ("onTop_1",),
-                "onTop_3": ("xOff_1", "xOff_2", "xOff_3", "onTop_2")}
-    levels = {t: disc.labels(t) for t in treatments} | dict.fromkeys(("onTop_1", "onTop_2", "onTop_3"), ("0", "1"))
+    parents |= {
+        "onTop_1": ("xOff_1", "yOff_1", "dropOff_1"),
+        "onTop_2": ("onTop_1",),
+        "onTop_3": ("xOff_1", "xOff_2", "xOff_3", "onTop_2"),
+    }
+    levels = {t: disc.labels(t) for t in treatments} | dict.fromkeys(
+        ("onTop_1", "onTop_2", "onTop_3"), ("0", "1")
+    )
     cpts = {t: np.full(len(levels[t]), 1 / len(levels[t])) for t in treatments}
     cpts["onTop_1"] = np.broadcast_to([0.05, 0.95], (5, 5, 3, 2)).copy()
     cpts["onTop_2"] = np.array([[1.0, 0.0], [0.05, 0.95]])
@@ -184,18 +211,34 @@ def _paper_tower():
 def test_paper_table6_examples():
     model = _paper_tower()
     # Example 1: the first cube too far right; the tower only falls later.
-    ex1 = {"xOff_1": 0.02, "yOff_1": 0.0, "dropOff_1": 0.01, "xOff_2": 0.0, "yOff_2": 0.0,
-           "dropOff_2": 0.01, "xOff_3": 0.0, "yOff_3": 0.0, "dropOff_3": 0.01}
+    ex1 = {
+        "xOff_1": 0.02,
+        "yOff_1": 0.0,
+        "dropOff_1": 0.01,
+        "xOff_2": 0.0,
+        "yOff_2": 0.0,
+        "dropOff_2": 0.01,
+        "xOff_3": 0.0,
+        "yOff_3": 0.0,
+        "dropOff_3": 0.01,
+    }
     c = prevent(model, ex1)
     assert c.p_current < 0.8 < c.p_solution
     assert c.changed == ("xOff_1",)
-    assert c.input_intervals["xOff_1"] == "(0.014,0.03]" and c.solution_intervals["xOff_1"] == "(0.004,0.014]"
+    assert (
+        c.input_intervals["xOff_1"] == "(0.014,0.03]"
+        and c.solution_intervals["xOff_1"] == "(0.004,0.014]"
+    )
     assert c.corrected["xOff_1"] == pytest.approx(0.009)
-    assert c.explanation == ["The first cube was stacked too far to the right (+x): "
-                             "xOff_1 in (0.014,0.03] instead of (0.004,0.014]."]
+    assert c.explanation == [
+        "The first cube was stacked too far to the right (+x): "
+        "xOff_1 in (0.014,0.03] instead of (0.004,0.014]."
+    ]
     # Example 2: every cube a little to the right; each alone is fine, together they fall,
     # and the first found fix moves the first cube.
-    ex2 = {k: (0.01 if k.startswith("xOff") else -0.01 if k.startswith("yOff") else 0.01) for k in ex1}
+    ex2 = {
+        k: (0.01 if k.startswith("xOff") else -0.01 if k.startswith("yOff") else 0.01) for k in ex1
+    }
     c = prevent(model, ex2)
     assert c.p_current < 0.8 < c.p_solution
     assert c.changed == ("xOff_1",)

@@ -28,7 +28,9 @@ def test_every_state_of_e1_model(e1_model, tie, tmp_path):
     loaded = LookupTable.load(tmp_path / "t.json")
     rng = np.random.default_rng(0)
     for state in itertools.product(*map(range, e1_model.space.shape)):
-        vals = {n: v + rng.uniform(-1e-4, 1e-4) for n, v in midpoint_values(e1_model, state).items()}
+        vals = {
+            n: v + rng.uniform(-1e-4, 1e-4) for n, v in midpoint_values(e1_model, state).items()
+        }
         want = prevent(e1_model, vals, epsilon=0.8, tie_break=tie)
         _same(tab.lookup(vals), want)
         _same(loaded.lookup(vals), want)
@@ -48,7 +50,9 @@ def test_interval_rule_matches_discretizer(tower_model):
     d, space = tower_model.discretizer, tower_model.space
     for i, name in enumerate(space.names):
         e = np.asarray(space.edges[i])
-        values = np.concatenate([e, e - 1e-12, e + 1e-12, [-1.0, 1.0], np.linspace(e[0], e[-1], 50)])
+        values = np.concatenate(
+            [e, e - 1e-12, e + 1e-12, [-1.0, 1.0], np.linspace(e[0], e[-1], 50)]
+        )
         want = d.interval_index(name, values)
         assert [space.interval(name, float(v)) for v in values] == want.tolist()
 
