@@ -1,43 +1,35 @@
 """Answers of a lookup table for many actions at once (numpy arrays over rows).
 
-:meth:`search.LookupTable.lookup` answers one action with the standard library only (the fast
-path of ``stackfix correct``); experiments and batch corrections ask for tens of thousands, so
-:func:`table_answers` does the same interval lookup, state indexing and mid-interval correction
-vectorised. The two are tested to agree row by row.
+:meth:`search.LookupTable.lookup` answers one action; experiments, the closed loop and batch
+corrections ask for tens of thousands, so :func:`table_answers` does the same interval lookup,
+state indexing and mid-interval correction vectorised. The two are tested to agree row by row.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["TableAnswers", "table_answers", "table_array"]
+__all__ = ["TableAnswers", "correct_frame", "table_answers"]
 
 
 class TableAnswers:
     """:meth:`search.LookupTable.lookup` for many rows at once (numpy arrays over rows).
 
     ``p`` (current success probability), ``needs`` (``not p > epsilon``), ``reached``,
-    ``changed`` (per variable, rows x variables) and ``corrected`` (name -> values: changed
-    variables at the middle of their new interval, the others as given).
+    ``changed`` (per variable, rows x variables), ``corrected`` (name -> values: changed
+    variables at the middle of their new interval, the others as given), ``p_solution`` and
+    ``support`` (p and training rows of the action that will run: the correction of a flagged
+    plan, else the plan itself; support -1 where the model records none).
     """
 
-    def __init__(self, p, needs, reached, changed, corrected, names) -> None:
+    def __init__(self, p, needs, reached, changed, corrected, names, p_solution, support):
         self.p, self.needs, self.reached = p, needs, reached
         self.changed, self.corrected, self.names = changed, corrected, tuple(names)
+        self.p_solution, self.support = p_solution, support
 
     @property
     def any_changed(self):
         return self.changed.any(axis=1)
-
-
-def table_array(table, name: str, dtype):
-    """One of a lookup table's flat arrays (``p``, ``solution``, ...) as a numpy array."""
-    import numpy as np
-
-    arr = getattr(table, name)
-    if hasattr(arr, "materialize"):
-        arr = arr.materialize()
-    return np.frombuffer(arr, dtype=dtype) if not isinstance(arr, np.ndarray) else arr
 
 
 def table_answers(table, values: dict[str, Any]) -> TableAnswers:
@@ -57,16 +49,76 @@ def table_answers(table, values: dict[str, Any]) -> TableAnswers:
         inner = np.asarray(space.edges[i][1:-1], dtype=np.float64)
         state[:, i] = np.searchsorted(inner, vals[name], side="left")
     flat = np.ravel_multi_index(tuple(state.T), space.shape)
-    p = table_array(table, "p", np.float64)[flat]
-    solution = table_array(table, "solution", np.int32)[flat]
-    reached = table_array(table, "reached", np.uint8)[flat].astype(bool)
+    p = np.asarray(table.p)[flat]
+    solution = np.asarray(table.solution)[flat]
+    reached = np.asarray(table.reached)[flat].astype(bool)
     ok = p > table.epsilon
+    solution = np.where(ok, flat, solution)
     sol_state = np.stack(np.unravel_index(solution, space.shape), axis=1)
-    sol_state[ok] = state[ok]
     reached = reached | ok
     changed = sol_state != state
     corrected = {}
     for i, name in enumerate(space.names):
         mids = np.asarray(space.midpoints[i], dtype=np.float64)
         corrected[name] = np.where(changed[:, i], mids[sol_state[:, i]], vals[name])
-    return TableAnswers(p, ~ok, reached, changed, corrected, space.names)
+    return TableAnswers(
+        p,
+        ~ok,
+        reached,
+        changed,
+        corrected,
+        space.names,
+        np.asarray(table.p)[solution],
+        np.asarray(table.support)[solution],
+    )
+
+
+def correct_frame(table, frame):
+    """Correct many actions at once: a frame with every treatment column (metres) and
+    optionally ``sample``; returns ``sample``, the corrected treatments, ``p_current``,
+    ``p_solution``, ``changed`` (the changed variables, ``;``-separated) and ``reached``.
+
+    The output is the input of ``python -m mjxstack.rollout --params``. A value that is not a
+    finite number is an :class:`search.InputError` naming its row and column.
+    """
+    import numpy as np
+    import pandas as pd
+
+    from search.errors import InputError
+
+    names = table.space.names
+    missing = [n for n in names if n not in frame.columns]
+    if missing:
+        msg = f"missing column(s) {missing}"
+        raise InputError(msg)
+    if len(frame) == 0:
+        msg = "no rows"
+        raise InputError(msg)
+    values = {}
+    for n in names:
+        v = pd.to_numeric(frame[n], errors="coerce").to_numpy(dtype=np.float64)
+        bad = ~np.isfinite(v)
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            msg = f"row {row + 1}: {n}={frame[n].iloc[row]!r} is not a finite number"
+            raise InputError(msg)
+        values[n] = v
+    if "sample" in frame.columns:
+        sample = pd.to_numeric(frame["sample"], errors="coerce")
+        if sample.isna().any() or (sample % 1 != 0).any():
+            row = int(np.flatnonzero((sample.isna() | (sample % 1 != 0)).to_numpy())[0])
+            msg = f"row {row + 1}: sample {frame['sample'].iloc[row]!r} is not an integer"
+            raise InputError(msg)
+        sample = sample.to_numpy(dtype=np.int64)
+    else:
+        sample = np.arange(len(frame), dtype=np.int64)
+    ans = table_answers(table, values)
+    out = pd.DataFrame({"sample": sample})
+    for n in names:
+        out[n] = ans.corrected[n]
+    out["p_current"] = ans.p
+    out["p_solution"] = ans.p_solution
+    labels = np.array(names, dtype=object)
+    out["changed"] = [";".join(labels[row]) for row in ans.changed]
+    out["reached"] = ans.reached.astype(int)
+    return out

@@ -10,9 +10,7 @@ Python API (:class:`search.LookupTable`), not this command line.
 
 from __future__ import annotations
 
-import csv
 import functools
-import io
 import json
 import math
 import sys
@@ -25,7 +23,7 @@ import typer
 
 from search.errors import InputError
 from search.goal import parse_assignments, parse_goal
-from search.options import DEFAULT_EPSILON, TieBreak
+from search.options import TieBreak
 from search.sources import load_source, require_model
 from search.table import LookupTable
 from stackfix.errors import StackfixError
@@ -57,6 +55,11 @@ class Experiment(StrEnum):
 class ExportFormat(StrEnum):
     CSV = "csv"
     JSON = "json"
+
+
+class TableFormat(StrEnum):
+    JSON = "json"
+    BINARY = "binary"
 
 
 class Backend(StrEnum):
@@ -103,6 +106,24 @@ _EPSILON = Annotated[
         callback=_open_unit,
         help="Success threshold in (0, 1): a plan with P(goal) <= epsilon is corrected; "
         "default 0.8, or the table's.",
+    ),
+]
+_TARGET = Annotated[
+    float | None,
+    typer.Option(
+        "--target",
+        callback=_open_unit,
+        help="Correct a flagged plan to the closest state with P(goal) > target (>= epsilon); "
+        "default: the model's, or epsilon.",
+    ),
+]
+_MIN_SUPPORT = Annotated[
+    int | None,
+    typer.Option(
+        "--min-support",
+        min=0,
+        help="Correct only to states whose CPT cells rest on at least this many training "
+        "rows; default: the model's, or 0.",
     ),
 ]
 _FIXED = Annotated[
@@ -231,6 +252,8 @@ class _Query:
         source: Path,
         *,
         epsilon=None,
+        target=None,
+        min_support=None,
         fixed=None,
         evidence=None,
         tie_break=None,
@@ -241,7 +264,7 @@ class _Query:
     ) -> None:
         self.source = load_source(source)
         self.method = Method(method)
-        self.epsilon = epsilon
+        self.epsilon, self.target, self.min_support = epsilon, target, min_support
         self.fixed = _names(fixed) if fixed else None
         self.evidence = parse_assignments(evidence, what="evidence") if evidence else None
         self.tie_break = tie_break
@@ -259,6 +282,8 @@ class _Query:
                 raise InputError(msg)
             self.source.check_options(
                 epsilon=self.epsilon,
+                target=self.target,
+                min_support=self.min_support,
                 fixed=self.fixed,
                 evidence=self.evidence,
                 tie_break=self.tie_break,
@@ -267,6 +292,25 @@ class _Query:
     @property
     def space(self):
         return self.source.space
+
+    def batch_table(self) -> LookupTable:
+        """The lookup table that answers this query's options (built when given a model)."""
+        if isinstance(self.source, LookupTable):
+            return self.source
+        if self.method is not Method.EXACT:
+            msg = "batch correction reads exact answers; --method logic takes one action"
+            raise InputError(msg)
+        from search.table import build_table
+
+        return build_table(
+            self.source,
+            epsilon=self.epsilon,
+            target=self.target,
+            min_support=self.min_support,
+            tie_break=self.tie_break,
+            fixed=self.fixed or (),
+            evidence=self.evidence,
+        )
 
     def correct(self, values):
         if isinstance(self.source, LookupTable):
@@ -278,10 +322,12 @@ class _Query:
         return prevent(
             self.source,
             values,
-            epsilon=DEFAULT_EPSILON if self.epsilon is None else self.epsilon,
+            epsilon=self.epsilon,
+            target=self.target,
+            min_support=self.min_support,
             fixed=self.fixed or (),
             evidence=self.evidence,
-            tie_break=self.tie_break or TieBreak.FIRST,
+            tie_break=self.tie_break,
             method=self.method.value,
             n_samples=self.samples,
             rng=np.random.default_rng(self.seed),
@@ -436,53 +482,25 @@ def _print_correction(c, title: str) -> None:
     typer.echo("Explanation: " + " ".join(c.explanation))
 
 
-def _params_csv(names, rows) -> str:
-    """CSV for ``python -m mjxstack.rollout --params``: sample, offsets, then diagnostics."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["sample", *names, "p_current", "p_solution", "changed", "reached"])
-    for sample, c in rows:
-        w.writerow(
-            [
-                sample,
-                *(repr(c.corrected[n]) for n in names),
-                _fmt_p(c.p_current),
-                _fmt_p(c.p_solution),
-                ";".join(c.changed),
-                int(c.reached),
-            ]
-        )
-    return buf.getvalue()
+def _read_csv(path: Path):
+    """A CSV of actions as a pandas frame (one-line errors for missing or unreadable files)."""
+    import pandas as pd
 
-
-def _read_batch(path: Path, names) -> list[tuple[int, dict[str, str]]]:
     try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            reader = csv.DictReader(fh)
-            header = reader.fieldnames or []
-            missing = [n for n in names if n not in header]
-            if missing:
-                msg = f"{str(path)!r}: missing column(s) {missing}"
-                raise InputError(msg)
-            rows = []
-            for i, row in enumerate(reader):
-                raw = row.get("sample")
-                try:
-                    sample = int(raw) if raw not in (None, "") else i
-                except ValueError:
-                    msg = f"{str(path)!r}: sample {raw!r} in row {i + 1} is not an integer"
-                    raise InputError(msg) from None
-                rows.append((sample, {n: row[n] for n in names}))
+        frame = pd.read_csv(path)
     except FileNotFoundError:
         msg = f"input file {str(path)!r} does not exist"
         raise InputError(msg) from None
-    except (UnicodeDecodeError, csv.Error) as exc:
-        msg = f"cannot read {str(path)!r} as CSV ({exc})"
+    except (UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        msg = f"cannot read {str(path)!r} as CSV ({str(exc).splitlines()[0]})"
         raise InputError(msg) from None
-    if not rows:
-        msg = f"{str(path)!r} has no rows"
-        raise InputError(msg)
-    return rows
+    return frame
+
+
+def _frame_of(row: dict):
+    import pandas as pd
+
+    return pd.DataFrame([row])
 
 
 @app.command()
@@ -491,6 +509,8 @@ def correct(
     source: _SOURCE,
     values: _VALUES = None,
     epsilon: _EPSILON = None,
+    target: _TARGET = None,
+    min_support: _MIN_SUPPORT = None,
     fixed: _FIXED = None,
     evidence: _EVIDENCE = None,
     tie_break: _TIE = None,
@@ -514,6 +534,8 @@ def correct(
     q = _Query(
         source,
         epsilon=epsilon,
+        target=target,
+        min_support=min_support,
         fixed=fixed,
         evidence=evidence,
         tie_break=tie_break,
@@ -522,7 +544,6 @@ def correct(
         seed=seed,
         table=table,
     )
-    names = q.space.names
     if input_csv is not None:
         if values:
             msg = "give either NAME=VALUE pairs or --input FILE.csv, not both"
@@ -530,31 +551,38 @@ def correct(
         if out is None:
             msg = "--input needs --out FILE.csv for the corrected actions"
             raise InputError(msg)
-        rows = []
-        for i, (sample, raw) in enumerate(_read_batch(input_csv, names)):
-            try:
-                rows.append((sample, q.correct(raw)))
-            except InputError as exc:
-                msg = f"{str(input_csv)!r} row {i + 1}: {exc}"
-                raise InputError(msg) from None
-        atomic_write_text(out, _params_csv(names, rows))
-        n_fix = sum(1 for _, c in rows if c.changed)
+        from search.batch import correct_frame
+
+        try:
+            fixed_frame = correct_frame(q.batch_table(), _read_csv(input_csv))
+        except InputError as exc:
+            msg = f"{str(input_csv)!r}: {exc}"
+            raise InputError(msg) from None
+        atomic_write_text(out, fixed_frame.to_csv(index=False, float_format="%.17g"))
         summary = {
-            "rows": len(rows),
-            "corrected": n_fix,
-            "unreached": sum(1 for _, c in rows if not c.reached),
+            "rows": len(fixed_frame),
+            "corrected": int((fixed_frame["changed"] != "").sum()),
+            "unreached": int((fixed_frame["reached"] == 0).sum()),
             "out": str(out),
         }
         typer.echo(
             json.dumps(summary)
             if as_json
-            else f"{len(rows)} actions, {n_fix} corrected, {summary['unreached']} cannot "
-            f"reach epsilon -> {out}"
+            else f"{summary['rows']} actions, {summary['corrected']} corrected, "
+            f"{summary['unreached']} cannot reach the target -> {out}"
         )
         return
     c = q.correct(_values(values))
     if out is not None:
-        atomic_write_text(out, _params_csv(names, [(0, c)]))
+        row = {
+            "sample": 0,
+            **c.corrected,
+            "p_current": c.p_current,
+            "p_solution": c.p_solution,
+            "changed": ";".join(c.changed),
+            "reached": int(c.reached),
+        }
+        atomic_write_text(out, _frame_of(row).to_csv(index=False, float_format="%.17g"))
     if as_json:
         typer.echo(json.dumps(c.to_json()))
     else:
@@ -567,6 +595,8 @@ def explain(
     source: _SOURCE,
     values: _VALUES = None,
     epsilon: _EPSILON = None,
+    target: _TARGET = None,
+    min_support: _MIN_SUPPORT = None,
     fixed: _FIXED = None,
     evidence: _EVIDENCE = None,
     tie_break: _TIE = None,
@@ -575,7 +605,14 @@ def explain(
 ) -> None:
     """Contrastive explanation of a failed action: what differs from the closest success."""
     q = _Query(
-        source, epsilon=epsilon, fixed=fixed, evidence=evidence, tie_break=tie_break, table=table
+        source,
+        epsilon=epsilon,
+        target=target,
+        min_support=min_support,
+        fixed=fixed,
+        evidence=evidence,
+        tie_break=tie_break,
+        table=table,
     )
     c = q.correct(_values(values))
     keys = (
@@ -604,18 +641,25 @@ def explain(
 def table_build(
     model_path: Annotated[Path, typer.Argument(metavar="MODEL", help="Model file.")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Table file to write.")],
-    epsilon: Annotated[
-        float,
-        typer.Option("--epsilon", "-e", callback=_open_unit, help="Success threshold in (0, 1)."),
-    ] = DEFAULT_EPSILON,
+    epsilon: _EPSILON = None,
+    target: _TARGET = None,
+    min_support: _MIN_SUPPORT = None,
     fixed: _FIXED = None,
     evidence: _EVIDENCE = None,
-    tie_break: Annotated[
-        TieBreak, typer.Option("--tie-break", help="'first' (paper) or 'best'.")
-    ] = TieBreak.FIRST,
+    tie_break: _TIE = None,
+    fmt: Annotated[
+        TableFormat | None,
+        typer.Option(
+            "--format",
+            help="json or binary (memory-mapped); default: binary above 250,000 states.",
+        ),
+    ] = None,
     as_json: _JSON = False,
 ) -> None:
-    """Build the lookup table: p, correction, its p and distance for every treatment state."""
+    """Build the lookup table: p, correction, its p and distance for every treatment state.
+
+    Options left out are the model's own (the ones chosen for it when it was learned).
+    """
     from search.table import build_table
 
     ev = parse_assignments(evidence, what="evidence")
@@ -625,30 +669,34 @@ def table_build(
         tab = build_table(
             model,
             epsilon=epsilon,
+            target=target,
+            min_support=min_support,
             fixed=_names(fixed),
             evidence=ev,
             tie_break=tie_break,
             progress=step,
         )
         step("writing table")
-        tab.save(out)
-    n_ok = sum(1 for i in range(tab.n_states) if tab.distance[i] == 0 and tab.reached[i])
-    n_unreached = tab.n_states - sum(tab.reached)
+        written = tab.save(out, fmt.value if fmt else None)
+    import numpy as np
+
+    n_ok = int(np.sum(np.asarray(tab.p) > tab.epsilon))
+    n_unreached = int(tab.n_states - np.count_nonzero(tab.reached))
     summary = {
         "table": str(out),
+        "format": written,
         "states": tab.n_states,
-        "successful": n_ok,
+        "above_epsilon": n_ok,
         "unreached": n_unreached,
-        "epsilon": epsilon,
+        "options": tab.options.to_json(),
         "fixed": list(tab.fixed),
         "evidence": tab.evidence,
-        "tie_break": tie_break.value,
     }
     typer.echo(
         json.dumps(summary)
         if as_json
-        else f"{tab.n_states} states ({n_ok} above epsilon {epsilon:g}, {n_unreached} cannot "
-        f"reach it) -> {out}"
+        else f"{tab.n_states:,} states ({n_ok:,} above epsilon {tab.epsilon:g}, {n_unreached:,} "
+        f"cannot reach target {tab.target:g}) -> {out} ({written})"
     )
 
 

@@ -22,8 +22,12 @@ class Correction:
     """One parametrization, its prediction and (if needed) its correction.
 
     ``solution_state`` is ``None`` when no change is needed (``p_current > epsilon``).
-    ``reached`` is False when no state within reach beats epsilon; the solution is then the
-    best reachable state (highest p, then closest), never a silent non-answer.
+    A plan that needs a change is corrected to the closest state with ``p > target`` (target
+    >= epsilon; the paper's rule is target = epsilon) whose CPT cells rest on at least
+    ``min_support`` training rows. ``reached`` is False when no state within reach is such a
+    success; the solution is then the best reachable state (highest p, then closest), never a
+    silent non-answer. ``support`` is the training rows behind the solution's cells (None if
+    the model records none).
     ``corrected`` holds every treatment variable (metres): changed variables sit at the middle
     of their new interval, the others keep their input value.
     """
@@ -46,6 +50,9 @@ class Correction:
     evidence: dict[str, str] = field(default_factory=dict)
     method: str = "exact"
     n_samples: int | None = None
+    target: float | None = None
+    min_support: int = 0
+    support: int | None = None
 
     @property
     def needs_correction(self) -> bool:
@@ -55,6 +62,9 @@ class Correction:
         return {
             "goal": self.goal,
             "epsilon": self.epsilon,
+            "target": self.epsilon if self.target is None else self.target,
+            "min_support": self.min_support,
+            "support": self.support,
             "input": dict(self.input),
             "input_intervals": dict(self.input_intervals),
             "p_current": _num(self.p_current),
@@ -99,6 +109,9 @@ def make_correction(
     evidence: Mapping[str, str] | None = None,
     method: str = "exact",
     n_samples: int | None = None,
+    target: float | None = None,
+    min_support: int = 0,
+    support: int | None = None,
 ) -> Correction:
     """Assemble a :class:`Correction` (Algorithm 2's lines 3-8) from a search result.
 
@@ -123,8 +136,10 @@ def make_correction(
     else:
         text = explain_change(space, state, solution)
         if not reached:
+            bar = epsilon if target is None else target
+            rows = f" on at least {min_support} training rows" if min_support else ""
             head = (
-                f"No reachable state has P({goal}) > {epsilon:g}; the best reachable one "
+                f"No reachable state has P({goal}) > {bar:g}{rows}; the best reachable one "
                 f"has p = {_fmt(p_solution)}."
             )
             text = [head, *text] if changed else [head, "No change improves on the current action."]
@@ -147,4 +162,7 @@ def make_correction(
         evidence=dict(evidence or {}),
         method=method,
         n_samples=n_samples,
+        target=None if target is None else float(target),
+        min_support=int(min_support),
+        support=None if support is None else int(support),
     )

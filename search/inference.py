@@ -25,7 +25,7 @@ from bn.dag import ancestral_nodes
 from search.errors import InputError
 from search.goal import Goal
 
-__all__ = ["sampled_probability", "success_grid"]
+__all__ = ["sampled_probability", "success_grid", "support_grid"]
 
 _EINSUM_AXES = 52  # numpy's limit on distinct sublist labels
 
@@ -120,3 +120,59 @@ def sampled_probability(
     return bn.logic_sampling(
         network, {goal.variable: goal.levels[0]}, evidence=dict(assignment), n=n, rng=rng
     )
+
+
+def support_grid(
+    network, goal: Goal, over: Sequence[str], evidence: Mapping[str, str] | None = None
+) -> np.ndarray | None:
+    """The training rows behind each state's way to the goal, for every state of ``over``.
+
+    For each node on the goal's side (the goal and its ancestors that are not treatments), a
+    state selects one parent configuration of its CPT; the state's support is the smallest
+    number of training rows behind those configurations (``network.support(node)``). An
+    outcome parent is taken at its evidence level, else at its success level ``"1"`` (a tower
+    reaches stage k only through onTop_{k-1} = 1), else at its least supported level.
+    Returns an int64 array of shape (levels of over[0], ...), or None when the network
+    records no support.
+    """
+    evidence = dict(evidence or {})
+    over = list(over)
+    check_query(network, goal, over, evidence)
+    get = getattr(network, "support", None)
+    if get is None:
+        return None
+    axis = {n: i for i, n in enumerate(over)}
+    shape = [len(network.levels(n)) for n in over]
+    out = np.full(shape, np.iinfo(np.int64).max, dtype=np.int64)
+    found = False
+    for node in ancestral_nodes(network, [goal.variable]):
+        if node in axis:
+            continue
+        s = get(node)
+        if s is None:
+            return None
+        found = True
+        s = np.asarray(s, dtype=np.int64)
+        parents = list(network.parents(node))
+        keep = []
+        for k in range(len(parents) - 1, -1, -1):  # index from the last axis down
+            par = parents[k]
+            if par in axis:
+                keep.append(par)
+                continue
+            levels = [str(v) for v in network.levels(par)]
+            if par in evidence:
+                s = np.take(s, levels.index(str(evidence[par])), axis=k)
+            elif "1" in levels:
+                s = np.take(s, levels.index("1"), axis=k)
+            else:
+                s = s.min(axis=k)
+        keep.reverse()
+        # s now has the treatment parents' axes in parents order; place them on the grid.
+        order = sorted(range(len(keep)), key=lambda i: axis[keep[i]])
+        s = np.transpose(s, order)
+        view = [1] * len(over)
+        for i in order:
+            view[axis[keep[i]]] = shape[axis[keep[i]]]
+        out = np.minimum(out, s.reshape(view))
+    return out if found else None

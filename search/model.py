@@ -25,6 +25,7 @@ import numpy as np
 
 from search.errors import InputError, ModelError
 from search.goal import Goal
+from search.options import SearchOptions
 from search.space import StateSpace
 from stackfix.variables import KINDS, cube_of
 
@@ -129,11 +130,13 @@ class LearnReport:
 
 
 class CorrectionModel:
-    """A fitted network plus what the search needs: discretizer, treatments and goal.
+    """A fitted network plus what the search needs: discretizer, treatments, goal, options.
 
     ``network`` is a ``bn.DiscreteBN`` (or any object with ``nodes``, ``parents``, ``cpt``,
-    ``levels``); ``discretizer`` a ``bn.Discretizer`` knowing every treatment variable, whose
-    interval labels are the network's level labels for that variable.
+    ``levels`` and optionally ``support``); ``discretizer`` a ``bn.Discretizer`` knowing every
+    treatment variable, whose interval labels are the network's level labels for that
+    variable. ``options`` are the search options chosen for this model (stored in its file,
+    the defaults of tables built from it); they are not part of the fingerprint.
     """
 
     def __init__(
@@ -143,12 +146,14 @@ class CorrectionModel:
         treatments: Sequence[str],
         goal: Goal,
         meta: Mapping[str, Any] | None = None,
+        options: SearchOptions | None = None,
     ) -> None:
         self.network = network
         self.discretizer = discretizer
         self.treatments = tuple(treatments)
         self.goal = goal
         self.meta = dict(meta or {})
+        self.options = options or SearchOptions()
         nodes = set(network.nodes)
         missing = [t for t in (*self.treatments, goal.variable) if t not in nodes]
         if missing:
@@ -175,6 +180,7 @@ class CorrectionModel:
                 )
                 raise ModelError(msg)
         self._grids: dict[tuple, np.ndarray] = {}
+        self._supports: dict[tuple, np.ndarray | None] = {}
 
     # ---------------------------------------------------------------- derived
     @cached_property
@@ -247,6 +253,30 @@ class CorrectionModel:
             self._grids[key] = grid
         return self._grids[key]
 
+    def support_grid(self, evidence: Mapping[str, str] | None = None) -> np.ndarray | None:
+        """Training rows behind each state's CPT cells (see :func:`search.support_grid`)."""
+        from search.inference import support_grid
+
+        evidence = self.check_evidence(evidence)
+        key = tuple(sorted(evidence.items()))
+        if key not in self._supports:
+            grid = support_grid(self.network, self.goal, self.treatments, evidence)
+            if grid is not None:
+                grid.flags.writeable = False
+            self._supports[key] = grid
+        return self._supports[key]
+
+    def with_options(self, **changes) -> CorrectionModel:
+        """The same model with other search options (``epsilon``, ``target``, ...)."""
+        return CorrectionModel(
+            self.network,
+            self.discretizer,
+            self.treatments,
+            self.goal,
+            self.meta,
+            self.options.replace(**changes),
+        )
+
     def p(self, values: Mapping[str, object], evidence: Mapping[str, str] | None = None) -> float:
         """Exact success probability of one continuous parametrization (metres)."""
         state = self.space.state_of(self.space.parse_values(values))
@@ -275,6 +305,7 @@ class CorrectionModel:
                 "treatments": list(self.treatments),
                 "goal": self.goal.to_json(),
                 "fingerprint": self.fingerprint,
+                "options": self.options.to_json(),
             },
         }
 
@@ -324,11 +355,12 @@ def model_from_network(net, source: str = "<model>") -> CorrectionModel:
     try:
         treatments = [str(t) for t in rec["treatments"]]
         goal = Goal.from_json(rec["goal"])
+        options = SearchOptions.from_json(rec.get("options"))
     except (KeyError, TypeError, InputError) as exc:
         msg = f"{source}: malformed search metadata ({exc})"
         raise ModelError(msg) from None
     meta = {k: v for k, v in net.meta.items() if k != META_KEY}
-    model = CorrectionModel(net, net.discretizer, treatments, goal, meta)
+    model = CorrectionModel(net, net.discretizer, treatments, goal, meta, options)
     if rec.get("fingerprint") != model.fingerprint:
         msg = f"{source}: content does not match its fingerprint (the file was modified)"
         raise ModelError(msg)

@@ -2,7 +2,8 @@
 
 The continuous parametrization is mapped to its intervals and ``p = P(goal | state)`` is
 queried; at ``p > epsilon`` the action goes ahead unchanged. Otherwise Algorithm 1 finds the
-closest successful state and the changed variables move to the middle of their new
+closest state that succeeds with ``p > target`` on enough training rows (the two thresholds of
+:class:`search.SearchOptions`) and the changed variables move to the middle of their new
 intervals, while the others keep their continuous values. The paper's pseudo-code returns
 ``x_current``; its evident intent, implemented here, is to return the corrected ``x_success``.
 
@@ -20,7 +21,7 @@ import numpy as np
 from search.bfs import closest_success
 from search.correction import Correction, make_correction
 from search.errors import InputError
-from search.options import DEFAULT_EPSILON, TieBreak, check_epsilon
+from search.options import TieBreak
 
 __all__ = ["METHODS", "prevent"]
 
@@ -31,22 +32,28 @@ def prevent(
     model,
     values: Mapping[str, object],
     *,
-    epsilon: float = DEFAULT_EPSILON,
+    epsilon: float | None = None,
+    target: float | None = None,
+    min_support: int | None = None,
+    tie_break: TieBreak | str | None = None,
     fixed: Sequence[str] = (),
     evidence: Mapping[str, str] | None = None,
-    tie_break: TieBreak | str = TieBreak.FIRST,
     method: str = "exact",
     n_samples: int = 100_000,
     rng: np.random.Generator | None = None,
 ) -> Correction:
     """Predict and prevent the failure of one parametrization with a :class:`CorrectionModel`.
 
-    ``values`` maps every treatment variable to metres (strings are parsed). ``method="logic"``
-    queries every state the BFS visits by logic sampling with ``n_samples`` forward samples
-    each (the paper's way; needs ``rng``); ``"exact"`` reads the vectorised exact grid.
+    ``values`` maps every treatment variable to metres (strings are parsed). The plan is
+    flagged when ``p <= epsilon`` and then corrected to the closest state with ``p > target``
+    on at least ``min_support`` training rows (options left at None are the model's).
+    ``method="logic"`` queries every state the BFS visits by logic sampling with
+    ``n_samples`` forward samples each (the paper's way; needs ``rng``); ``"exact"`` reads the
+    vectorised exact grid.
     """
-    eps = check_epsilon(epsilon)
-    tie_break = TieBreak.parse(tie_break)
+    options = model.options.replace(
+        epsilon=epsilon, target=target, min_support=min_support, tie_break=tie_break
+    )
     space = model.space
     vals = space.parse_values(values)
     fixed_axes = space.axes(fixed)
@@ -74,19 +81,48 @@ def prevent(
     else:
         msg = f"unknown method {method!r}; known: {list(METHODS)}"
         raise InputError(msg)
-    res = closest_success(p_of, space.shape, start, eps, fixed_axes=fixed_axes, tie_break=tie_break)
+    support = model.support_grid(evidence)
+    if support is None and options.min_support > 0:
+        msg = (
+            f"min_support={options.min_support} needs a model that records its training rows "
+            "per CPT cell; learn it again with this version"
+        )
+        raise InputError(msg)
+    eligible = None
+    if support is not None and options.min_support:
+
+        def eligible(state):
+            return bool(support[state] >= options.min_support)
+
+    p0 = p_of(start)
+    if p0 > options.epsilon:  # not flagged: no search (the answer is the action itself)
+        res_state, res_p, res_d, res_reached = start, p0, 0, True
+    else:
+        res = closest_success(
+            p_of,
+            space.shape,
+            start,
+            options.target,
+            fixed_axes=fixed_axes,
+            tie_break=options.tie_break,
+            eligible=eligible,
+        )
+        res_state, res_p, res_d, res_reached = res.state, res.p, res.distance, res.reached
     return make_correction(
         space,
         vals,
-        p_of(start),
-        res.state,
-        res.p,
-        res.distance,
-        res.reached,
-        epsilon=eps,
+        p0,
+        res_state,
+        res_p,
+        res_d,
+        res_reached,
+        epsilon=options.epsilon,
         goal=str(model.goal),
         fixed=tuple(space.names[a] for a in fixed_axes),
         evidence=evidence,
         method=method,
         n_samples=n_used,
+        target=options.target,
+        min_support=options.min_support,
+        support=None if support is None else int(support[res_state]),
     )

@@ -1,12 +1,29 @@
 """The lookup table: every treatment state's p, its correction, the correction's p and distance.
 
-Built once per model and search options (epsilon, fixed variables, evidence, tie-break) by
-one vectorised pass (exact grid + multi-source BFS), then queried in O(1): a query maps the
-continuous values to a state and reads its row, so the table-query path of ``stackfix``
-imports only the standard library. The file is versioned JSON; its arrays are little-endian
-binary in base64 (with a SHA-256 each), which parses in milliseconds even for the E2 tower's
-151,875 states. It carries the model's fingerprint, so a table built for another model is
-refused. Export to CSV or to row-wise JSON for other tools.
+Built once per model and search options (flag threshold epsilon, correction target, least
+support, fixed variables, evidence, tie-break) by one vectorised pass (exact grid, support grid,
+multi-source BFS), then queried in O(1): a query maps the continuous values to a state and reads
+its row. It carries the model's fingerprint, so a table built for another model is refused.
+
+Two file formats, recognised by their content (never by the file's name):
+
+* **JSON** (schema 2; schema 1 is still read): versioned JSON whose arrays are little-endian
+  binary in base64 with a SHA-256 each. Small tables (E1, the paper's E2 model).
+* **binary**, for large tables (tens of millions of states)::
+
+      magic  b"STACKFIX-TABLE\\n\\x00"                         16 bytes
+      header length H (uint64, little-endian)                8 bytes
+      SHA-256 of the header                                  32 bytes
+      header: JSON (the same fields as the JSON table, and each array's offset and dtype)
+      zero padding; each array 64-byte aligned: p <f8, solution <i4, distance <i2,
+      reached |u1, support <i8
+      SHA-256 of every byte before it                        32 bytes
+
+  :meth:`LookupTable.open` checks the magic, the header checksum and the file size and
+  memory-maps the arrays (O(1) in the table's size); :meth:`LookupTable.verify` checks the
+  whole-file checksum, as every ``stackfix`` command and ``LookupTable.load`` do.
+
+Export to CSV or to row-wise JSON for other tools.
 """
 
 from __future__ import annotations
@@ -14,108 +31,33 @@ from __future__ import annotations
 import base64
 import csv
 import hashlib
+import io
 import json
 import math
 import os
-import sys
-from array import array
+import struct
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
+
+import numpy as np
 
 from search.correction import Correction, make_correction
 from search.errors import FingerprintError, InputError, TableError
 from search.goal import Goal
-from search.options import DEFAULT_EPSILON, TieBreak, check_epsilon
+from search.options import SearchOptions, TieBreak
 from search.space import StateSpace
-from stackfix.files import atomic_write_text, read_json
+from stackfix.files import atomic_write, atomic_write_text
 
-__all__ = ["FORMAT", "SCHEMA_VERSION", "LookupTable", "build_table"]
+__all__ = ["FORMAT", "FORMATS", "SCHEMA_VERSION", "LookupTable", "build_table"]
 
 FORMAT = "stackfix.table"
-SCHEMA_VERSION = 1
-# name -> (array typecode, numpy dtype): numpy is not needed to read a table.
-_ARRAYS = {
-    "p": ("d", "<f8"),
-    "solution": ("i", "<i4"),
-    "distance": ("h", "<i2"),
-    "reached": ("B", "|u1"),
-}
-
-
-def _encode(values, typecode: str) -> dict:
-    arr = array(typecode, values) if not isinstance(values, array) else array(typecode, values)
-    if sys.byteorder == "big":
-        arr.byteswap()
-    text = base64.b64encode(arr.tobytes()).decode("ascii")
-    return {"data": text, "sha256": hashlib.sha256(text.encode("ascii")).hexdigest()}
-
-
-class _Base64Array:
-    """A read-only little-endian array kept as base64 text: an element is decoded on access.
-
-    A query reads one element of each array, so decoding the whole table (tens of ms for
-    the E2 tower) would dominate the command's run time; base64 maps every 3 bytes to 4
-    characters, so element i comes from a short aligned slice of the text.
-    """
-
-    _DECODE_ALL_AFTER = 32  # many queries (batch correction): decode once instead
-
-    def __init__(self, text: str, typecode: str, n: int) -> None:
-        self._text, self._typecode, self._n = text, typecode, n
-        self._size = array(typecode).itemsize
-        self._hits = 0
-        self._full: array | None = None
-
-    def __len__(self) -> int:
-        return self._n
-
-    def __getitem__(self, i: int):
-        i = int(i)
-        if not 0 <= i < self._n:
-            raise IndexError(i)
-        if self._full is not None:
-            return self._full[i]
-        self._hits += 1
-        if self._hits > self._DECODE_ALL_AFTER:
-            self._full = self.materialize()
-            return self._full[i]
-        start, stop = i * self._size, (i + 1) * self._size
-        a, b = start // 3 * 4, -(-stop // 3) * 4
-        raw = base64.b64decode(self._text[a:b])[start - start // 3 * 3 :][: self._size]
-        out = array(self._typecode, raw)
-        if sys.byteorder == "big":
-            out.byteswap()
-        return out[0]
-
-    def __iter__(self):
-        return iter(self.materialize())
-
-    def materialize(self) -> array:
-        out = array(self._typecode, base64.b64decode(self._text))
-        if sys.byteorder == "big":
-            out.byteswap()
-        return out
-
-
-def _decode(obj, typecode: str, n: int, name: str, source: str) -> _Base64Array:
-    try:
-        text, digest = obj["data"], obj["sha256"]
-        if not isinstance(text, str):
-            msg = "data is not a string"
-            raise TypeError(msg)
-        raw_text = text.encode("ascii")
-    except (KeyError, TypeError, ValueError) as exc:
-        msg = f"{source}: array {name!r} is damaged ({exc})"
-        raise TableError(msg) from None
-    # The checksum covers the base64 text, so verifying it needs no decoding.
-    if hashlib.sha256(raw_text).hexdigest() != digest:
-        msg = f"{source}: array {name!r} does not match its checksum (damaged file)"
-        raise TableError(msg)
-    size = array(typecode).itemsize
-    if len(text) != -(-n * size // 3) * 4:
-        msg = f"{source}: array {name!r} has {len(text)} base64 characters, expected {n} values"
-        raise TableError(msg)
-    return _Base64Array(text, typecode, n)
+SCHEMA_VERSION = 2
+FORMATS = ("json", "binary")
+MAGIC = b"STACKFIX-TABLE\n\x00"
+#: Tables with more states than this are written in the binary format unless told otherwise.
+BINARY_ABOVE = 250_000
+_ARRAYS = {"p": "<f8", "solution": "<i4", "distance": "<i2", "reached": "|u1", "support": "<i8"}
+_ALIGN = 64
 
 
 class LookupTable:
@@ -123,8 +65,9 @@ class LookupTable:
 
     Arrays are flat over the state grid (C order of ``space.names``): ``p`` (success
     probability, NaN where undefined), ``solution`` (flat index of the closest successful or
-    best reachable state), ``distance`` (interval moves to it) and ``reached`` (1 if it beats
-    epsilon).
+    best reachable state), ``distance`` (interval moves to it), ``reached`` (1 if it is a
+    success: ``p > target`` on at least ``min_support`` rows) and ``support`` (training rows
+    behind the state's CPT cells; -1 where the model records none).
     """
 
     def __init__(
@@ -132,32 +75,35 @@ class LookupTable:
         *,
         fingerprint: str,
         goal: Goal,
-        epsilon: float,
-        tie_break: TieBreak,
+        options: SearchOptions,
         fixed: Sequence[str],
         evidence: Mapping[str, str],
         space: StateSpace,
-        p: Sequence[float],
-        solution: Sequence[int],
-        distance: Sequence[int],
-        reached: Sequence[int],
+        p,
+        solution,
+        distance,
+        reached,
+        support=None,
         method: str = "exact",
     ) -> None:
         self.fingerprint = fingerprint
         self.goal = goal
-        self.epsilon = float(epsilon)
-        self.tie_break = TieBreak(tie_break)
+        self.options = options
         self.fixed = tuple(fixed)
         self.evidence = dict(evidence)
         self.space = space
-        self.p, self.solution, self.distance, self.reached = p, solution, distance, reached
-        self.method = method
         n = space.size
+        if support is None:
+            support = np.full(n, -1, dtype=np.int64)
+        self.p, self.solution, self.distance = p, solution, distance
+        self.reached, self.support = reached, support
+        self.method = method
+        self._path: Path | None = None
         for name in _ARRAYS:
             if len(getattr(self, name)) != n:
                 msg = (
-                    f"table array {name!r} has {len(getattr(self, name))} entries, expected {n} "
-                    "states"
+                    f"table array {name!r} has {len(getattr(self, name))} entries, expected "
+                    f"{n} states"
                 )
                 raise TableError(msg)
 
@@ -165,9 +111,21 @@ class LookupTable:
     def n_states(self) -> int:
         return self.space.size
 
-    def _full(self, name: str):
-        arr = getattr(self, name)
-        return arr.materialize() if isinstance(arr, _Base64Array) else arr
+    @property
+    def epsilon(self) -> float:
+        return self.options.epsilon
+
+    @property
+    def target(self) -> float:
+        return self.options.target
+
+    @property
+    def min_support(self) -> int:
+        return self.options.min_support
+
+    @property
+    def tie_break(self) -> TieBreak:
+        return self.options.tie_break
 
     # ------------------------------------------------------------------ query
     def lookup(self, values: Mapping[str, object]) -> Correction:
@@ -176,10 +134,12 @@ class LookupTable:
         vals = space.parse_values(values)
         i = space.flat(space.state_of(vals))
         j = int(self.solution[i])
+        p_i = float(self.p[i])
+        sup = int(self.support[i if p_i > self.epsilon else j])  # the action that will run
         return make_correction(
             space,
             vals,
-            float(self.p[i]),
+            p_i,
             space.unflat(j),
             float(self.p[j]),
             int(self.distance[i]),
@@ -189,6 +149,9 @@ class LookupTable:
             fixed=self.fixed,
             evidence=self.evidence,
             method="table",
+            target=self.target,
+            min_support=self.min_support,
+            support=None if sup < 0 else sup,
         )
 
     def check_model(self, model) -> None:
@@ -204,6 +167,8 @@ class LookupTable:
         self,
         *,
         epsilon: float | None = None,
+        target: float | None = None,
+        min_support: int | None = None,
         fixed: Sequence[str] | None = None,
         evidence: Mapping[str, str] | None = None,
         tie_break: TieBreak | str | None = None,
@@ -212,6 +177,10 @@ class LookupTable:
         diffs = []
         if epsilon is not None and not math.isclose(float(epsilon), self.epsilon, abs_tol=1e-12):
             diffs.append(f"epsilon {epsilon} (table: {self.epsilon})")
+        if target is not None and not math.isclose(float(target), self.target, abs_tol=1e-12):
+            diffs.append(f"target {target} (table: {self.target})")
+        if min_support is not None and int(min_support) != self.min_support:
+            diffs.append(f"min-support {min_support} (table: {self.min_support})")
         if fixed is not None and set(fixed) != set(self.fixed):
             diffs.append(f"fixed {sorted(fixed)} (table: {sorted(self.fixed)})")
         if evidence is not None and dict(evidence) != self.evidence:
@@ -229,12 +198,14 @@ class LookupTable:
             raise FingerprintError(msg)
 
     # -------------------------------------------------------------------- I/O
-    def to_json(self) -> dict:
+    def header(self) -> dict:
+        """Every field of the table but its arrays."""
         return {
             "format": FORMAT,
             "schema_version": SCHEMA_VERSION,
             "fingerprint": self.fingerprint,
             "goal": self.goal.to_json(),
+            "options": self.options.to_json(),
             "epsilon": self.epsilon,
             "tie_break": self.tie_break.value,
             "fixed": list(self.fixed),
@@ -242,83 +213,197 @@ class LookupTable:
             "method": self.method,
             "n_states": self.n_states,
             "space": self.space.to_json(),
-            "arrays": {k: _encode(self._full(k), tc) for k, (tc, _) in _ARRAYS.items()},
         }
 
-    def save(self, path: str | os.PathLike) -> None:
-        atomic_write_text(path, json.dumps(self.to_json(), allow_nan=True) + "\n")
+    def save(self, path: str | os.PathLike, fmt: str | None = None) -> str:
+        """Write the table atomically; ``fmt`` "json" or "binary" (default: by its size).
+
+        Returns the format written.
+        """
+        fmt = fmt or ("binary" if self.n_states > BINARY_ABOVE else "json")
+        if fmt == "json":
+            d = self.header() | {
+                "arrays": {
+                    k: _encode(np.asarray(getattr(self, k)), dt) for k, dt in _ARRAYS.items()
+                }
+            }
+            atomic_write_text(path, json.dumps(d, allow_nan=True) + "\n")
+        elif fmt == "binary":
+            atomic_write(path, self._write_binary)
+        else:
+            msg = f"unknown table format {fmt!r}; known: {list(FORMATS)}"
+            raise InputError(msg)
+        return fmt
+
+    def _write_binary(self, tmp: str) -> None:
+        arrays = {k: np.ascontiguousarray(getattr(self, k), dtype=dt) for k, dt in _ARRAYS.items()}
+        head = self.header()
+        layout = {}
+        # The header holds the offsets, which depend on its own length: fix a length first.
+        for _ in range(3):
+            text = json.dumps(head | {"arrays": layout}, allow_nan=True).encode("utf-8")
+            offset = _aligned(len(MAGIC) + 8 + 32 + len(text))
+            new = {}
+            for k, arr in arrays.items():
+                new[k] = {"offset": offset, "dtype": _ARRAYS[k], "count": int(arr.size)}
+                offset = _aligned(offset + arr.nbytes)
+            if new == layout:
+                break
+            layout = new
+        text = json.dumps(head | {"arrays": layout}, allow_nan=True).encode("utf-8")
+        h = hashlib.sha256()
+        with open(tmp, "wb") as fh:
+
+            def put(b: bytes) -> None:
+                fh.write(b)
+                h.update(b)
+
+            put(MAGIC + struct.pack("<Q", len(text)) + hashlib.sha256(text).digest() + text)
+            pos = len(MAGIC) + 8 + 32 + len(text)
+            for k, arr in arrays.items():
+                put(b"\0" * (layout[k]["offset"] - pos))
+                put(memoryview(arr).cast("B"))
+                pos = layout[k]["offset"] + arr.nbytes
+            fh.write(h.digest())
 
     @classmethod
     def from_json(cls, d, source: str = "<table>") -> LookupTable:
-        if not isinstance(d, dict) or d.get("format") != FORMAT:
-            got = d.get("format") if isinstance(d, dict) else type(d).__name__
-            msg = f"{source}: not a stackfix table (format {got!r}, expected {FORMAT!r})"
-            raise TableError(msg)
-        if d.get("schema_version") != SCHEMA_VERSION:
-            msg = (
-                f"{source}: unsupported table schema_version {d.get('schema_version')!r}; this "
-                f"version reads {SCHEMA_VERSION}"
-            )
-            raise TableError(msg)
+        """A table from the parsed JSON format (schema 1 or 2)."""
+        _check_head(d, source)
         try:
             space = StateSpace.from_json(d["space"])
             arrays = {
-                k: _decode(d["arrays"][k], tc, space.size, k, source)
-                for k, (tc, _) in _ARRAYS.items()
+                k: _decode(d["arrays"][k], dt, space.size, k, source)
+                for k, dt in _ARRAYS.items()
+                if k in d["arrays"] or k != "support"
             }
-            return cls(
-                fingerprint=str(d["fingerprint"]),
-                goal=Goal.from_json(d["goal"]),
-                epsilon=float(d["epsilon"]),
-                tie_break=TieBreak(d["tie_break"]),
-                fixed=tuple(str(v) for v in d["fixed"]),
-                evidence={str(k): str(v) for k, v in d["evidence"].items()},
-                space=space,
-                method=str(d.get("method", "exact")),
-                **arrays,
-            )
+            return cls(space=space, **_head_fields(d), **arrays)
         except TableError:
             raise
-        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        except (KeyError, TypeError, ValueError, AttributeError, InputError) as exc:
             msg = f"{source}: malformed table ({type(exc).__name__}: {exc})"
             raise TableError(msg) from None
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> LookupTable:
+    def open(cls, path: str | os.PathLike, *, verify: bool = False) -> LookupTable:
+        """Open a table file of either format (recognised by its content).
+
+        A binary table is memory-mapped: the magic, the header checksum and the file size are
+        checked, not the arrays' bytes unless ``verify`` (see :meth:`verify`). A JSON table is
+        parsed and its arrays' checksums are always checked.
+        """
         p = Path(path)
-        d = read_json(p, "table file", TableError)
-        return cls.from_json(d, repr(str(p)))
+        source = repr(str(p))
+        try:
+            with open(p, "rb") as fh:
+                start = fh.read(len(MAGIC))
+                if start != MAGIC:
+                    text = start + fh.read()
+                    return cls.from_json(_parse_json(text, source), source)
+                head_len, digest = struct.unpack("<Q32s", fh.read(40))
+                if head_len > 1 << 30:
+                    msg = f"{source}: damaged binary table (header length {head_len})"
+                    raise TableError(msg)
+                text = fh.read(head_len)
+                size = os.fstat(fh.fileno()).st_size
+        except FileNotFoundError:
+            msg = f"{source}: table file does not exist"
+            raise TableError(msg) from None
+        except IsADirectoryError:
+            msg = f"{source}: table file is a directory, not a file"
+            raise TableError(msg) from None
+        except OSError as exc:
+            msg = f"{source}: cannot read table file ({exc})"
+            raise TableError(msg) from None
+        except struct.error:
+            msg = f"{source}: damaged binary table (truncated header)"
+            raise TableError(msg) from None
+        if len(text) != head_len or hashlib.sha256(text).digest() != digest:
+            msg = f"{source}: binary table header does not match its checksum (damaged file)"
+            raise TableError(msg)
+        d = _parse_json(text, source)
+        _check_head(d, source)
+        try:
+            space = StateSpace.from_json(d["space"])
+            layout = d["arrays"]
+            end = max(
+                v["offset"] + v["count"] * np.dtype(v["dtype"]).itemsize for v in layout.values()
+            )
+            if size != end + 32:
+                msg = f"{source}: binary table has {size} bytes, expected {end + 32} (truncated?)"
+                raise TableError(msg)
+            arrays = {}
+            for k, dt in _ARRAYS.items():
+                v = layout[k]
+                if v["dtype"] != dt or v["count"] != space.size:
+                    msg = f"{source}: array {k!r} is {v['count']} x {v['dtype']}, expected {dt}"
+                    raise TableError(msg)
+                arrays[k] = np.memmap(
+                    p, dtype=dt, mode="r", offset=v["offset"], shape=(space.size,)
+                )
+            table = cls(space=space, **_head_fields(d), **arrays)
+        except TableError:
+            raise
+        except (KeyError, TypeError, ValueError, AttributeError, InputError) as exc:
+            msg = f"{source}: malformed table header ({type(exc).__name__}: {exc})"
+            raise TableError(msg) from None
+        table._path = p
+        if verify:
+            table.verify()
+        return table
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> LookupTable:
+        """:meth:`open` with the whole-file checksum verified (what the CLI uses)."""
+        return cls.open(path, verify=True)
+
+    def verify(self) -> None:
+        """Check a binary table's whole-file SHA-256 (a JSON table's arrays are checked on
+        reading); a damaged file raises :class:`TableError`."""
+        if self._path is None:
+            return
+        h = hashlib.sha256()
+        with open(self._path, "rb") as fh:
+            size = os.fstat(fh.fileno()).st_size
+            left = size - 32
+            while left > 0:
+                block = fh.read(min(left, 1 << 22))
+                if not block:
+                    break
+                h.update(block)
+                left -= len(block)
+            if h.digest() != fh.read(32):
+                msg = f"{str(self._path)!r}: table content does not match its checksum (damaged)"
+                raise TableError(msg)
 
     # ----------------------------------------------------------------- export
     def rows(self) -> Iterator[dict]:
-        """One dict per state: its intervals, p, the solution's intervals, p and distance."""
+        """One dict per state: its intervals, p, support, the solution's intervals, p and
+        distance."""
         names = self.space.names
-        p, solution = self._full("p"), self._full("solution")
-        distance, reached = self._full("distance"), self._full("reached")
         for i in range(self.n_states):
             state = self.space.unflat(i)
-            j = int(solution[i])
+            j = int(self.solution[i])
             sol = self.space.unflat(j)
             row: dict = {"state": i}
             row |= {
                 n: self.space.labels[a][k]
                 for a, (n, k) in enumerate(zip(names, state, strict=True))
             }
-            row["p"] = _nan_none(p[i])
+            row["p"] = _nan_none(self.p[i])
+            row["support"] = _support_none(self.support[i])
             row |= {
                 f"solution_{n}": self.space.labels[a][k]
                 for a, (n, k) in enumerate(zip(names, sol, strict=True))
             }
-            row["p_solution"] = _nan_none(p[j])
-            row["distance"] = int(distance[i])
-            row["reached"] = bool(reached[i])
+            row["p_solution"] = _nan_none(self.p[j])
+            row["distance"] = int(self.distance[i])
+            row["reached"] = bool(self.reached[i])
             yield row
 
     def export(self, path: str | os.PathLike, fmt: str) -> None:
         """Write the rows as CSV or as a JSON object (header fields + ``rows``), atomically."""
         if fmt == "csv":
-            import io
-
             buf = io.StringIO()
             rows = self.rows()
             first = next(rows)
@@ -328,7 +413,7 @@ class LookupTable:
             w.writerows(rows)
             atomic_write_text(path, buf.getvalue())
         elif fmt == "json":
-            head = {k: v for k, v in self.to_json().items() if k not in ("arrays", "format")}
+            head = self.header()
             head["format"] = FORMAT + ".rows"
             head["rows"] = list(self.rows())
             atomic_write_text(path, json.dumps(head, indent=None) + "\n")
@@ -337,48 +422,141 @@ class LookupTable:
             raise InputError(msg)
 
 
-def _nan_none(x: float) -> float | None:
+def _aligned(n: int) -> int:
+    return -(-n // _ALIGN) * _ALIGN
+
+
+def _nan_none(x) -> float | None:
     x = float(x)
     return None if math.isnan(x) else x
+
+
+def _support_none(x) -> int | None:
+    x = int(x)
+    return None if x < 0 else x
+
+
+def _parse_json(raw: bytes, source: str):
+    try:
+        return json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        msg = f"{source}: neither a JSON nor a binary table (not UTF-8 text, no table magic)"
+        raise TableError(msg) from None
+    except json.JSONDecodeError as exc:
+        msg = f"{source}: not valid JSON ({exc.msg} at line {exc.lineno}); damaged table file?"
+        raise TableError(msg) from None
+
+
+def _check_head(d, source: str) -> None:
+    if not isinstance(d, dict) or d.get("format") != FORMAT:
+        got = d.get("format") if isinstance(d, dict) else type(d).__name__
+        msg = f"{source}: not a stackfix table (format {got!r}, expected {FORMAT!r})"
+        raise TableError(msg)
+    if d.get("schema_version") not in (1, SCHEMA_VERSION):
+        msg = (
+            f"{source}: unsupported table schema_version {d.get('schema_version')!r}; this "
+            f"version reads 1 and {SCHEMA_VERSION}"
+        )
+        raise TableError(msg)
+
+
+def _head_fields(d) -> dict:
+    """Constructor arguments from a header (schema 1 had epsilon and tie_break only)."""
+    opts = d.get("options") or {"epsilon": d["epsilon"], "tie_break": d["tie_break"]}
+    return {
+        "fingerprint": str(d["fingerprint"]),
+        "goal": Goal.from_json(d["goal"]),
+        "options": SearchOptions.from_json(opts),
+        "fixed": tuple(str(v) for v in d["fixed"]),
+        "evidence": {str(k): str(v) for k, v in d["evidence"].items()},
+        "method": str(d.get("method", "exact")),
+    }
+
+
+def _encode(values: np.ndarray, dtype: str) -> dict:
+    text = base64.b64encode(np.ascontiguousarray(values, dtype=dtype).tobytes()).decode("ascii")
+    return {"data": text, "sha256": hashlib.sha256(text.encode("ascii")).hexdigest()}
+
+
+def _decode(obj, dtype: str, n: int, name: str, source: str) -> np.ndarray:
+    try:
+        text, digest = obj["data"], obj["sha256"]
+        if not isinstance(text, str):
+            msg = "data is not a string"
+            raise TypeError(msg)
+        raw_text = text.encode("ascii")
+    except (KeyError, TypeError, ValueError) as exc:
+        msg = f"{source}: array {name!r} is damaged ({exc})"
+        raise TableError(msg) from None
+    # The checksum covers the base64 text, so verifying it needs no decoding.
+    if hashlib.sha256(raw_text).hexdigest() != digest:
+        msg = f"{source}: array {name!r} does not match its checksum (damaged file)"
+        raise TableError(msg)
+    raw = base64.b64decode(raw_text)
+    if len(raw) != n * np.dtype(dtype).itemsize:
+        msg = f"{source}: array {name!r} has {len(raw)} bytes, expected {n} values of {dtype}"
+        raise TableError(msg)
+    arr = np.frombuffer(raw, dtype=dtype)
+    arr.flags.writeable = False
+    return arr
 
 
 def build_table(
     model,
     *,
-    epsilon: float = DEFAULT_EPSILON,
+    epsilon: float | None = None,
+    target: float | None = None,
+    min_support: int | None = None,
+    tie_break: TieBreak | str | None = None,
     fixed: Sequence[str] = (),
     evidence: Mapping[str, str] | None = None,
-    tie_break: TieBreak | str = TieBreak.FIRST,
     progress: Callable[[str], None] | None = None,
 ) -> LookupTable:
-    """Build the table of a :class:`CorrectionModel`: exact p of every state, then one
-    multi-source BFS for every state's correction."""
-    import numpy as np
+    """Build the table of a :class:`CorrectionModel`: exact p and support of every state, then
+    one multi-source BFS for every state's correction.
 
+    Options left at ``None`` are the model's (``model.options``: the ones chosen for it).
+    """
     from search.bfs import nearest_success_grid
 
     step = progress or (lambda _name: None)
-    eps = check_epsilon(epsilon)
-    tie = TieBreak.parse(tie_break)
+    options = model.options.replace(
+        epsilon=epsilon, target=target, min_support=min_support, tie_break=tie_break
+    )
     space = model.space
     fixed_axes = space.axes(fixed)
     evidence = model.check_evidence(evidence)
     step("exact inference over all states")
     grid = model.success_grid(evidence)
+    support = model.support_grid(evidence)
+    if support is None and options.min_support > 0:
+        msg = (
+            f"min_support={options.min_support} needs a model that records its training rows "
+            "per CPT cell; learn it again with this version"
+        )
+        raise InputError(msg)
     step("multi-source BFS")
+    eligible = (
+        None if support is None or not options.min_support else support >= options.min_support
+    )
     solution, distance, reached = nearest_success_grid(
-        grid, eps, fixed_axes=fixed_axes, tie_break=tie
+        grid, options.target, fixed_axes=fixed_axes, tie_break=options.tie_break, eligible=eligible
+    )
+    sup = (
+        np.full(space.size, -1, dtype=np.int64)
+        if support is None
+        else np.ascontiguousarray(support, dtype=np.int64).reshape(-1)
     )
     return LookupTable(
         fingerprint=model.fingerprint,
         goal=model.goal,
-        epsilon=eps,
-        tie_break=tie,
+        options=options,
         fixed=tuple(space.names[a] for a in fixed_axes),
         evidence=evidence,
         space=space,
-        p=array("d", np.ascontiguousarray(grid, dtype=np.float64).reshape(-1).tobytes()),
-        solution=array("i", solution.astype(np.int32).tobytes()),
-        distance=array("h", distance.astype(np.int16).tobytes()),
-        reached=array("B", reached.astype(np.uint8).tobytes()),
+        p=np.ascontiguousarray(grid, dtype=np.float64).reshape(-1),
+        solution=solution.astype(np.int32),
+        distance=distance.astype(np.int16),
+        reached=reached.astype(np.uint8),
+        support=sup,
     )
