@@ -233,9 +233,7 @@ def _table_stats(table) -> dict[str, Any]:
     """Largest p over the states and the share of states above epsilon (no correction)."""
     import numpy as np
 
-    from search.batch import table_array
-
-    p = table_array(table, "p", np.float64)
+    p = np.asarray(table.p)
     return {
         "n_states": table.n_states,
         "p_max": float(np.nanmax(p)),

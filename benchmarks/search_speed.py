@@ -30,7 +30,8 @@ import numpy as np  # noqa: E402
 import bn  # noqa: E402
 from search.bfs import closest_success  # noqa: E402
 from search.goal import Goal  # noqa: E402
-from search.model import CorrectionModel, learn  # noqa: E402
+from search.learning import learn  # noqa: E402
+from search.model import CorrectionModel  # noqa: E402
 from search.table import build_table  # noqa: E402
 from tests.search.synth import stack_frame  # noqa: E402
 

@@ -10,7 +10,13 @@ independence tests (:func:`ci_test`), structure learning (:func:`pc_stable`,
 from bn.citest import CITestResult, ci_test
 from bn.dag import ancestral_nodes, modelstring, parse_modelstring, topological_order
 from bn.data import DiscreteData, read_csv
-from bn.discretize import Discretizer, discretize
+from bn.discretize import (
+    Discretizer,
+    discretize,
+    interval_breaks,
+    quantile_breaks,
+    supervised_breaks,
+)
 from bn.errors import (
     BNError,
     DataError,
@@ -23,11 +29,13 @@ from bn.extend import cextend
 from bn.fit import fit
 from bn.inference import LogicSamplingResult, exact_query, logic_sampling, sample
 from bn.io import load, read_bif, save, write_bif
+from bn.latent import AndGate, fit_and_gate
 from bn.model import DiscreteBN
 from bn.oracle import dseparation_test
 from bn.pc import PCResult, Sepset, pc_stable
 
 __all__ = [
+    "AndGate",
     "BNError",
     "CITestResult",
     "DataError",
@@ -48,15 +56,19 @@ __all__ = [
     "dseparation_test",
     "exact_query",
     "fit",
+    "fit_and_gate",
+    "interval_breaks",
     "load",
     "logic_sampling",
     "modelstring",
     "parse_modelstring",
     "pc_stable",
+    "quantile_breaks",
     "read_bif",
     "read_csv",
     "sample",
     "save",
+    "supervised_breaks",
     "topological_order",
     "write_bif",
 ]

@@ -1,7 +1,18 @@
-"""Quantile discretization of continuous variables, as bnlearn's ``discretize(method="quantile")``.
+"""Discretization of continuous variables: bnlearn's quantile and interval methods, and a
+supervised one.
 
-The breaks of a variable cut into k intervals are its type-7 sample quantiles at
-probabilities ``0, 1/k, ..., 1`` (computed as R does: ``(1 - h) x[lo] + h x[hi]``).
+* ``"quantile"`` (the default, as bnlearn's ``discretize(method="quantile")``): the breaks of a
+  variable cut into k intervals are its type-7 sample quantiles at probabilities
+  ``0, 1/k, ..., 1`` (computed as R does: ``(1 - h) x[lo] + h x[hi]``).
+* ``"interval"`` (bnlearn's ``method="interval"``): k intervals of equal width between the
+  smallest and the largest value.
+* ``"supervised"``: the k intervals whose labels tell the most about a discrete ``target``
+  (e.g. the stage at which a tower fell): the inner breaks are chosen among ``candidates``
+  quantile points so as to minimise the conditional entropy of the target given the interval
+  (equivalently, maximise their mutual information), exactly, by dynamic programming over the
+  candidate points (O(k m^2) for m candidates). The outer breaks are the smallest and largest
+  values, as for the other methods.
+
 Intervals are ``[c0, c1], (c1, c2], ..., (c_{k-1}, c_k]``; at transform time values below
 c0 fall in the first interval and values above c_k in the last. Heavy ties that make two
 breaks equal would give a zero-length interval: that is an error, as in bnlearn.
@@ -18,7 +29,16 @@ import numpy as np
 from bn.data import DiscreteData
 from bn.errors import DataError, DiscretizationError
 
-__all__ = ["Discretizer", "discretize", "quantile_breaks"]
+__all__ = [
+    "METHODS",
+    "Discretizer",
+    "discretize",
+    "interval_breaks",
+    "quantile_breaks",
+    "supervised_breaks",
+]
+
+METHODS = ("quantile", "interval", "supervised")
 
 _FORMAT = "bn.Discretizer"
 _VERSION = 1
@@ -39,6 +59,69 @@ def quantile_breaks(values: np.ndarray, k: int) -> np.ndarray:
     inner = (index > lo) & (x[hi] != q)
     q[inner] = (1 - h[inner]) * q[inner] + h[inner] * x[hi[inner]]
     return q
+
+
+def interval_breaks(values: np.ndarray, k: int) -> np.ndarray:
+    """``k`` intervals of equal width from the smallest to the largest value, ``(k + 1,)``."""
+    x = np.asarray(values, dtype=np.float64)
+    lo, hi = float(x.min()), float(x.max())
+    out = lo + (hi - lo) * (np.arange(k + 1) / k)
+    out[0], out[-1] = lo, hi
+    return out
+
+
+def _entropy_cost(counts: np.ndarray) -> np.ndarray:
+    """``N H(target | interval)`` of intervals from their class counts (..., classes)."""
+    n = counts.sum(axis=-1, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        terms = np.where(counts > 0, counts * np.log(np.where(n > 0, counts / n, 1.0)), 0.0)
+    return -terms.sum(axis=-1)
+
+
+def supervised_breaks(
+    values: np.ndarray, target: np.ndarray, k: int, candidates: int = 100
+) -> np.ndarray:
+    """Breaks of the ``k`` intervals that minimise the entropy of ``target`` given the interval.
+
+    ``target`` holds one discrete label (any hashable values) per value. The inner breaks are
+    chosen among the ``candidates`` (type-7 quantile points at ``1/m, ..., (m-1)/m``, ties
+    merged) by dynamic programming; among optimal choices the one with the leftmost breaks
+    wins. Raises when fewer than ``k - 1`` distinct candidate points exist.
+    """
+    x = np.asarray(values, dtype=np.float64)
+    _, y = np.unique(np.asarray(target), return_inverse=True)
+    if y.size != x.size:
+        msg = f"target has {y.size} labels for {x.size} values"
+        raise DiscretizationError(msg)
+    lo, hi = float(x.min()), float(x.max())
+    cand = np.unique(quantile_breaks(x, candidates)[1:-1])
+    cand = cand[(cand > lo) & (cand < hi)]
+    m = cand.size + 1  # micro-intervals between consecutive candidate points
+    if m < k:
+        msg = (
+            f"only {cand.size} distinct candidate breaks for {k} intervals; use fewer "
+            "intervals or more candidates"
+        )
+        raise DiscretizationError(msg)
+    micro = np.searchsorted(cand, x, side="left")  # right-closed, as the intervals
+    n_classes = int(y.max()) + 1
+    counts = np.bincount(micro * n_classes + y, minlength=m * n_classes).reshape(m, n_classes)
+    cum = np.vstack([np.zeros(n_classes), np.cumsum(counts, axis=0)])  # (m + 1, classes)
+    # cost[i, j]: one interval over micro-intervals i .. j-1 (i < j)
+    cost = _entropy_cost(cum[None, :, :] - cum[:, None, :])
+    cost[np.tril_indices(m + 1)] = np.inf
+    best = cost[0].copy()  # best[j]: 1 interval over micro 0 .. j-1
+    back = []
+    for _ in range(k - 1):
+        total = best[:, None] + cost  # previous end i, new interval i .. j-1
+        arg = np.argmin(total, axis=0)  # the first (leftmost) minimum
+        best = total[arg, np.arange(m + 1)]
+        back.append(arg)
+    ends = [m]
+    for arg in reversed(back):
+        ends.append(int(arg[ends[-1]]))
+    inner = sorted(ends[1:])
+    return np.array([lo, *(cand[i - 1] for i in inner), hi], dtype=np.float64)
 
 
 def _format_labels(edges: np.ndarray) -> tuple[str, ...]:
@@ -62,7 +145,14 @@ class Discretizer:
         self,
         edges: Mapping[str, Sequence[float]],
         labels: Mapping[str, Sequence[str]] | None = None,
+        method: str | Mapping[str, str] = "quantile",
     ) -> None:
+        per = dict(method) if isinstance(method, Mapping) else dict.fromkeys(edges, method)
+        bad = sorted({str(v) for v in per.values()} - set(METHODS))
+        if bad or set(per) != set(edges):
+            msg = f"method must be one of {list(METHODS)} for every variable, got {per!r}"
+            raise DiscretizationError(msg)
+        self._method = {str(k): str(v) for k, v in per.items()}
         self._edges: dict[str, np.ndarray] = {}
         self._labels: dict[str, tuple[str, ...]] = {}
         for name, e in edges.items():
@@ -111,6 +201,10 @@ class Discretizer:
 
     def labels(self, var: str) -> tuple[str, ...]:
         return self._labels[self._check(var)]
+
+    def method(self, var: str) -> str:
+        """How the breaks of ``var`` were learned (``"quantile"``, ``"interval"``, ...)."""
+        return self._method[self._check(var)]
 
     def label(self, var: str, k: int) -> str:
         return self.labels(var)[self._interval(var, k)]
@@ -170,9 +264,13 @@ class Discretizer:
         return {
             "format": _FORMAT,
             "schema_version": _VERSION,
-            "method": "quantile",
+            "method": "quantile" if set(self._method.values()) == {"quantile"} else "mixed",
             "variables": {
-                v: {"edges": self._edges[v].tolist(), "labels": list(self._labels[v])}
+                v: {
+                    "edges": self._edges[v].tolist(),
+                    "labels": list(self._labels[v]),
+                    "method": self._method[v],
+                }
                 for v in self._edges
             },
         }
@@ -192,7 +290,9 @@ class Discretizer:
         try:
             vs = d["variables"]
             return cls(
-                {k: v["edges"] for k, v in vs.items()}, {k: v["labels"] for k, v in vs.items()}
+                {k: v["edges"] for k, v in vs.items()},
+                {k: v["labels"] for k, v in vs.items()},
+                {k: v.get("method", "quantile") for k, v in vs.items()},
             )
         except (KeyError, TypeError, AttributeError) as exc:
             msg = f"malformed discretizer description: missing or bad field {exc}"
@@ -216,6 +316,7 @@ class Discretizer:
             self.variables == other.variables
             and all(np.array_equal(self._edges[v], other._edges[v]) for v in self._edges)
             and self._labels == other._labels
+            and self._method == other._method
         )
 
     __hash__ = None  # type: ignore[assignment]
@@ -225,8 +326,15 @@ class Discretizer:
         return f"Discretizer({inner})"
 
 
-def discretize(values, breaks: int | Mapping[str, int]) -> Discretizer:
-    """Learn quantile breaks from training data.
+def discretize(
+    values,
+    breaks: int | Mapping[str, int],
+    method: str | Mapping[str, str] = "quantile",
+    *,
+    target=None,
+    candidates: int = 100,
+) -> Discretizer:
+    """Learn breaks from training data.
 
     Parameters
     ----------
@@ -235,6 +343,12 @@ def discretize(values, breaks: int | Mapping[str, int]) -> Discretizer:
     breaks
         Number of intervals, for all variables or per variable (``{name: k}``; every
         variable of ``values`` must be listed).
+    method
+        ``"quantile"`` (bnlearn's default), ``"interval"`` or ``"supervised"``, for all
+        variables or per variable.
+    target, candidates
+        For ``"supervised"``: one discrete label per row, and the number of candidate
+        quantile points the breaks are chosen among.
     """
     import pandas as pd
 
@@ -255,6 +369,17 @@ def discretize(values, breaks: int | Mapping[str, int]) -> Discretizer:
         per = dict(breaks)
     else:
         per = dict.fromkeys(cols, breaks)
+    how = dict(method) if isinstance(method, Mapping) else dict.fromkeys(cols, method)
+    if set(how) != set(cols) or not set(how.values()) <= set(METHODS):
+        msg = f"method must be one of {list(METHODS)} for every variable, got {method!r}"
+        raise DiscretizationError(msg)
+    if "supervised" in how.values():
+        if target is None:
+            msg = "the supervised method needs a target (one discrete label per row)"
+            raise DiscretizationError(msg)
+        if isinstance(candidates, bool) or not isinstance(candidates, int) or candidates < 2:
+            msg = f"candidates must be an integer >= 2, got {candidates!r}"
+            raise DiscretizationError(msg)
     edges = {}
     for name, v in cols.items():
         k = per[name]
@@ -268,5 +393,10 @@ def discretize(values, breaks: int | Mapping[str, int]) -> Discretizer:
         if np.isnan(arr).any():
             msg = f"variable {name!r}: {int(np.isnan(arr).sum())} NaN value(s); remove them first"
             raise DiscretizationError(msg)
-        edges[name] = quantile_breaks(arr, int(k))
-    return Discretizer(edges)
+        if how[name] == "quantile":
+            edges[name] = quantile_breaks(arr, int(k))
+        elif how[name] == "interval":
+            edges[name] = interval_breaks(arr, int(k))
+        else:
+            edges[name] = supervised_breaks(arr, target, int(k), candidates)
+    return Discretizer(edges, method=how)

@@ -61,17 +61,17 @@ __all__ = [
 _WHERE = {
     "DEFAULT_EPSILON": "search.options",
     "BFSResult": "search.bfs",
-    "Confusion": "search.evaluate",
+    "Confusion": "search.closed_loop",
     "Correction": "search.correction",
-    "Evaluation": "search.evaluate",
-    "evaluate": "search.evaluate",
-    "evaluate_files": "search.evaluate",
+    "Evaluation": "search.closed_loop",
+    "evaluate": "search.closed_loop",
+    "evaluate_files": "search.closed_loop",
     "load_source": "search.sources",
     "CorrectionModel": "search.model",
     "FingerprintError": "search.errors",
     "Goal": "search.goal",
     "InputError": "search.errors",
-    "LearnReport": "search.model",
+    "LearnReport": "search.learning",
     "LookupTable": "search.table",
     "ModelError": "search.errors",
     "SearchError": "search.errors",
@@ -80,17 +80,17 @@ _WHERE = {
     "table_answers": "search.batch",
     "TableError": "search.errors",
     "TieBreak": "search.options",
-    "blacklist": "search.model",
+    "blacklist": "search.learning",
     "build_table": "search.table",
     "closest_success": "search.bfs",
-    "default_intervals": "search.model",
+    "default_intervals": "search.learning",
     "explain_change": "search.explain",
-    "learn": "search.model",
+    "learn": "search.learning",
     "load_model": "search.model",
     "nearest_success_grid": "search.bfs",
     "parse_goal": "search.goal",
-    "parse_intervals": "search.model",
-    "prevent": "search.prevent",
+    "parse_intervals": "search.learning",
+    "prevent": "search.prevention",
     "sampled_probability": "search.inference",
     "success_grid": "search.inference",
 }
@@ -112,23 +112,16 @@ def __dir__() -> list[str]:
 if TYPE_CHECKING:
     from search.batch import TableAnswers, table_answers
     from search.bfs import BFSResult, closest_success, nearest_success_grid
+    from search.closed_loop import Confusion, Evaluation, evaluate, evaluate_files
     from search.correction import Correction
     from search.errors import FingerprintError, InputError, ModelError, SearchError, TableError
-    from search.evaluate import Confusion, Evaluation, evaluate, evaluate_files
     from search.explain import explain_change
     from search.goal import Goal, parse_goal
     from search.inference import sampled_probability, success_grid
-    from search.model import (
-        CorrectionModel,
-        LearnReport,
-        blacklist,
-        default_intervals,
-        learn,
-        load_model,
-        parse_intervals,
-    )
+    from search.learning import LearnReport, blacklist, default_intervals, learn, parse_intervals
+    from search.model import CorrectionModel, load_model
     from search.options import DEFAULT_EPSILON, TieBreak
-    from search.prevent import prevent
+    from search.prevention import prevent
     from search.sources import load_source
     from search.space import StateSpace
     from search.table import LookupTable, build_table

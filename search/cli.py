@@ -317,7 +317,7 @@ class _Query:
             return self.source.lookup(values)
         import numpy as np
 
-        from search.prevent import prevent
+        from search.prevention import prevent
 
         return prevent(
             self.source,
@@ -368,8 +368,8 @@ def learn(
 ) -> None:
     """Learn a correction model: discretize, PC-stable, extend to a DAG, fit the CPTs."""
     import mjxstack
-    from search.model import learn as learn_model
-    from search.model import parse_intervals
+    from search.learning import learn as learn_model
+    from search.learning import parse_intervals
 
     per = parse_intervals(intervals, experiment.value)
     goal_obj = parse_goal(goal) if goal else None
@@ -814,7 +814,7 @@ def evaluate(
     as_json: _JSON = False,
 ) -> None:
     """Closed loop: predict every test tower, correct, re-simulate the corrections, score."""
-    from search.evaluate import evaluate_files
+    from search.closed_loop import evaluate_files
 
     ev, record = evaluate_files(
         source,

@@ -1,23 +1,17 @@
-"""A correction model: a discrete BN, its Discretizer, the treatment variables and the goal.
-
-Learning one from a simulated data set is one call, :func:`learn`: quantile-discretize the
-offsets (interval counts per experiment as the paper's Tables 1 and 5), learn a CPDAG with
-PC-stable, extend it to a DAG and fit BDeu CPTs. Background knowledge enters as a
-blacklist: treatments are randomised, so no arc points into one; and time runs forward, so
-no outcome or treatment of a later cube points into an outcome of an earlier one.
+"""A correction model: a discrete BN, its Discretizer, the treatment variables, the goal and
+the search options chosen for it.
 
 The model file is a ``bn`` model file whose ``meta["search"]`` names the treatments, the
-goal and a fingerprint of everything a lookup table depends on (structure, CPTs, intervals,
-treatments, goal), so a table built for another model is refused.
+goal, the search options and a fingerprint of everything a lookup table depends on
+(structure, CPTs, their support, intervals, treatments, goal), so a table built for another
+model is refused. Learning one from a simulated data set is :func:`search.learn`.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import math
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
 from functools import cached_property
 from typing import Any
 
@@ -27,17 +21,8 @@ from search.errors import InputError, ModelError
 from search.goal import Goal
 from search.options import SearchOptions
 from search.space import StateSpace
-from stackfix.variables import KINDS, cube_of
 
-__all__ = [
-    "CorrectionModel",
-    "LearnReport",
-    "blacklist",
-    "default_intervals",
-    "learn",
-    "load_model",
-    "parse_intervals",
-]
+__all__ = ["CorrectionModel", "load_model", "model_from_network"]
 
 META_KEY = "search"
 META_VERSION = 1
@@ -47,86 +32,6 @@ def _support(network, node: str):
     """Rows behind each parent configuration of ``node``, if the network records them."""
     get = getattr(network, "support", None)
     return None if get is None else get(node)
-
-
-def _experiment(name: str):
-    """The experiment of :mod:`mjxstack.experiments` (one registry for simulation and models)."""
-    from mjxstack.errors import ConfigError
-    from mjxstack.experiments import experiment
-
-    try:
-        return experiment(name)
-    except ConfigError as exc:
-        raise InputError(str(exc)) from None
-
-
-def default_intervals(experiment: str) -> dict[str, int]:
-    """The paper's interval count per treatment variable (e1: 5/5/3; e2: 5/5/3 and 3/3/3)."""
-    return dict(_experiment(experiment).intervals)
-
-
-def parse_intervals(text: str | None, experiment: str) -> dict[str, int]:
-    """Override interval counts: ``"xOff=4,dropOff_2=5"``; a kind sets every cube's variable.
-
-    Full names win over kinds regardless of order. Unknown names and counts < 2 are errors.
-    """
-    out = default_intervals(experiment)
-    if not text:
-        return out
-    by_kind: dict[str, int] = {}
-    by_name: dict[str, int] = {}
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        name, sep, value = part.partition("=")
-        name = name.strip()
-        try:
-            k = int(value)
-        except ValueError:
-            k = None
-        if not sep or k is None or k < 2:
-            msg = f"interval count {part!r} must look like NAME=K with K >= 2, e.g. xOff=5"
-            raise InputError(msg)
-        if name in KINDS:
-            by_kind[name] = k
-        elif name in out:
-            by_name[name] = k
-        else:
-            msg = f"unknown variable {name!r} in --intervals; known: {list(KINDS)} or {list(out)}"
-            raise InputError(msg)
-    for var in out:
-        kind = var.rsplit("_", 1)[0]
-        out[var] = by_name.get(var, by_kind.get(kind, out[var]))
-    return out
-
-
-def blacklist(treatments: Sequence[str], outcomes: Sequence[str]) -> list[tuple[str, str]]:
-    """Background knowledge as forbidden arcs ``(from, to)``.
-
-    * nothing points into a treatment (the robot's offsets are randomised);
-    * ``onTop_j -> onTop_i`` for ``i < j`` (a later outcome cannot cause an earlier one);
-    * a later cube's treatment cannot cause an earlier cube's outcome either (time order).
-    """
-    nodes = [*treatments, *outcomes]
-    arcs = {(u, t) for t in treatments for u in nodes if u != t}
-    for o in outcomes:
-        for u in nodes:
-            if u != o and cube_of(u) > cube_of(o):
-                arcs.add((u, o))
-    order = {n: i for i, n in enumerate(nodes)}
-    return sorted(arcs, key=lambda a: (order[a[0]], order[a[1]]))
-
-
-@dataclass(frozen=True)
-class LearnReport:
-    """What :func:`learn` did: rows used and dropped, the arcs found and the tests run."""
-
-    n_rows: int
-    n_dropped: int
-    arcs: tuple[tuple[str, str], ...]
-    ntests: int
-    intervals: dict[str, int]
 
 
 class CorrectionModel:
@@ -217,8 +122,15 @@ class CorrectionModel:
         return h.hexdigest()
 
     @property
+    def latent(self) -> tuple[str, ...]:
+        """Hidden nodes (latent causes of an AND-gated outcome): never observed."""
+        return tuple(self.meta.get("latent", ()))
+
+    @property
     def outcomes(self) -> tuple[str, ...]:
-        return tuple(n for n in self.network.nodes if n not in self.treatments)
+        """Observable outcomes: the nodes that are neither treatments nor latent."""
+        hidden = set(self.latent)
+        return tuple(n for n in self.network.nodes if n not in self.treatments and n not in hidden)
 
     def check_evidence(self, evidence: Mapping[str, str] | None) -> dict[str, str]:
         """Evidence are observed outcomes (labels); treatments and the goal are refused."""
@@ -229,6 +141,9 @@ class CorrectionModel:
                 raise InputError(msg)
             if name == self.goal.variable:
                 msg = f"the goal {name} cannot be evidence"
+                raise InputError(msg)
+            if name in self.latent:
+                msg = f"{name} is a latent cause, never observed; it cannot be evidence"
                 raise InputError(msg)
             if name not in self.network.nodes:
                 msg = f"unknown evidence variable {name!r}; outcomes: {list(self.outcomes)}"
@@ -365,94 +280,3 @@ def model_from_network(net, source: str = "<model>") -> CorrectionModel:
         msg = f"{source}: content does not match its fingerprint (the file was modified)"
         raise ModelError(msg)
     return model
-
-
-def learn(
-    frame,
-    experiment: str = "e1",
-    *,
-    intervals: Mapping[str, int] | None = None,
-    alpha: float = 0.05,
-    iss: float = 1.0,
-    goal: Goal | None = None,
-    progress: Callable[[str], None] | None = None,
-) -> tuple[CorrectionModel, LearnReport]:
-    """Learn a correction model from a simulated data set (pandas DataFrame).
-
-    Rows whose outcomes are missing (<NA>: a non-finite simulation) or whose offsets are not
-    finite are dropped and counted in the report. ``intervals`` maps every treatment
-    variable to its interval count (default: :func:`default_intervals`).
-    """
-    import bn
-
-    if not isinstance(alpha, int | float) or not math.isfinite(alpha) or not 0 < alpha < 1:
-        msg = f"alpha must be in (0, 1), got {alpha!r}"
-        raise InputError(msg)
-    if not isinstance(iss, int | float) or not math.isfinite(iss) or iss <= 0:
-        msg = f"iss must be a positive number, got {iss!r}"
-        raise InputError(msg)
-    step = progress or (lambda _name: None)
-    exp = _experiment(experiment)
-    per = dict(intervals) if intervals is not None else dict(exp.intervals)
-    treatments, outcomes = exp.treatments, exp.outcomes
-    goal = goal or Goal(outcomes[-1], ("1",))
-    if set(per) != set(treatments):
-        msg = f"intervals must list exactly {list(treatments)}, got {sorted(per)}"
-        raise InputError(msg)
-    missing = [c for c in (*treatments, *outcomes) if c not in frame.columns]
-    if missing:
-        msg = f"data set lacks column(s) {missing} needed for experiment {experiment!r}"
-        raise ModelError(msg)
-    step("reading")
-    cols: dict[str, np.ndarray] = {}
-    keep = np.ones(len(frame), dtype=bool)
-    for t in treatments:
-        v = np.asarray(frame[t].to_numpy(dtype=np.float64, na_value=np.nan), dtype=np.float64)
-        keep &= np.isfinite(v)
-        cols[t] = v
-    for o in outcomes:
-        v = frame[o].to_numpy(dtype=np.float64, na_value=np.nan)
-        keep &= ~np.isnan(v)
-        cols[o] = v
-    n_dropped = int((~keep).sum())
-    n_rows = int(keep.sum())
-    if n_rows < 2:
-        msg = f"only {n_rows} usable row(s) after dropping {n_dropped} with missing outcomes"
-        raise ModelError(msg)
-    for o in outcomes:
-        vals = cols[o][keep]
-        bad = (vals != 0) & (vals != 1)
-        if bad.any():
-            msg = f"column {o} must hold 0/1, found {vals[bad][0]!r}"
-            raise ModelError(msg)
-    try:
-        step("discretizing")
-        disc = bn.discretize({t: cols[t][keep] for t in treatments}, per)
-        data_cols = {t: disc.interval_index(t, cols[t][keep]) for t in treatments}
-        data_cols |= {o: cols[o][keep].astype(np.int8) for o in outcomes}
-        levels = {t: disc.labels(t) for t in treatments} | dict.fromkeys(outcomes, ("0", "1"))
-        data = bn.DiscreteData.from_columns(data_cols, levels)
-        step("learning structure (PC-stable)")
-        pc = bn.pc_stable(data, alpha=alpha, test="x2", blacklist=blacklist(treatments, outcomes))
-        dag = bn.cextend(pc.cpdag)
-        step("fitting CPTs")
-        net = bn.fit(dag, data, iss=iss)
-    except bn.BNError as exc:
-        msg = f"learning failed: {exc}"
-        raise ModelError(msg) from None
-    into = [(u, v) for u, v in dag.edges if v in treatments]
-    if into:
-        msg = f"the learned DAG has arcs into treatments {into} despite the blacklist"
-        raise ModelError(msg)
-    arcs = tuple(sorted((str(u), str(v)) for u, v in dag.edges))
-    meta = {
-        "experiment": experiment,
-        "intervals": per,
-        "alpha": float(alpha),
-        "iss": float(iss),
-        "n_rows": n_rows,
-        "n_dropped": n_dropped,
-        "ntests": int(pc.ntests),
-    }
-    model = CorrectionModel(net, disc, treatments, goal, meta)
-    return model, LearnReport(n_rows, n_dropped, arcs, int(pc.ntests), per)

@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 
 from search.cli import app
 from search.model import load_model
-from search.prevent import prevent
+from search.prevention import prevent
 from tests.search.models import make_model, midpoint_values
 from tests.search.synth import stack_frame
 

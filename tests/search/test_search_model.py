@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from search.errors import InputError, ModelError
-from search.model import blacklist, default_intervals, learn, load_model, parse_intervals
+from search.learning import blacklist, default_intervals, learn, parse_intervals
+from search.model import load_model
 from tests.search.synth import stack_frame
 
 

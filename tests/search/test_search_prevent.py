@@ -9,7 +9,7 @@ import pytest
 
 from search.errors import InputError
 from search.explain import change_sentence
-from search.prevent import prevent
+from search.prevention import prevent
 from tests.search.models import midpoint_values
 
 

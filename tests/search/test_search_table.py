@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from search.errors import FingerprintError, TableError
-from search.prevent import prevent
+from search.prevention import prevent
 from search.table import LookupTable, build_table
 from tests.search.models import make_model, midpoint_values
 

@@ -1,0 +1,370 @@
+"""Learning a correction model from a simulated data set: discretize, PC-stable, fit.
+
+:func:`learn` follows the paper: discretize the offsets (bnlearn's quantile breaks with the
+paper's interval counts by default), learn a CPDAG with PC-stable and x2 tests, extend it to a
+DAG and fit BDeu CPTs. Background knowledge enters as a blacklist: the treatments are
+randomised, so no arc points into one; and time runs forward, so no outcome or treatment of a
+later cube points into an outcome of an earlier one.
+
+Options beyond the paper, each off by default (so the default reproduces it):
+
+* ``discretization``: ``"interval"`` (equal widths, bnlearn's) or ``"supervised"`` (breaks that
+  tell the most about the tower's outcome, see :func:`bn.supervised_breaks`; the target is
+  the stage at which the tower fell, 0 if it stands);
+* ``stage_aware``: the CI tests that involve ``onTop_k`` use only the towers that reached stage
+  k (where ``onTop_{k-1} = 1``). A tower that fell earlier has ``onTop_k = 0`` whatever cube k's
+  offsets were, so those rows only add degrees of freedom; the chain arcs
+  ``onTop_{k-1} -> onTop_k`` are known (a fallen tower stays fallen) and whitelisted;
+* ``structure_intervals``: learn the structure on a coarser discretization (more power per
+  test) and fit the parameters on the finer one;
+* ``balance``: a tower stands after cube k only if it stood before and it balances along x and
+  along y (and, if the drop height matters, it survives the drop). The CPT of ``onTop_k`` is
+  then the AND of ``onTop_{k-1}`` and one latent cause per kind of treatment parent
+  (``xOk_k`` over the xOff parents, ``yOk_k``, ``dropOk_k``), fitted by EM
+  (:func:`bn.fit_and_gate`): two 3-dimensional tables instead of one 6-dimensional one.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from search.errors import InputError, ModelError
+from search.goal import Goal
+from search.model import CorrectionModel
+from search.options import SearchOptions
+from stackfix.variables import KINDS, cube_of
+
+__all__ = [
+    "DISCRETIZATIONS",
+    "LearnReport",
+    "StageAwareTest",
+    "blacklist",
+    "default_intervals",
+    "learn",
+    "parse_intervals",
+]
+
+DISCRETIZATIONS = ("quantile", "interval", "supervised")
+#: The name of the latent cause of kind ``k`` of stage ``i``: xOff -> ``xOk_i``, ...
+LATENT = {"xOff": "xOk", "yOff": "yOk", "dropOff": "dropOk"}
+
+
+def _experiment(name: str):
+    """The experiment of :mod:`mjxstack.experiments` (one registry for simulation and models)."""
+    from mjxstack.errors import ConfigError
+    from mjxstack.experiments import experiment
+
+    try:
+        return experiment(name)
+    except ConfigError as exc:
+        raise InputError(str(exc)) from None
+
+
+def default_intervals(experiment: str) -> dict[str, int]:
+    """The paper's interval count per treatment variable (e1: 5/5/3; e2: 5/5/3 and 3/3/3)."""
+    return dict(_experiment(experiment).intervals)
+
+
+def parse_intervals(text: str | None, experiment: str) -> dict[str, int]:
+    """Override interval counts: ``"xOff=4,dropOff_2=5"``; a kind sets every cube's variable.
+
+    Full names win over kinds regardless of order. Unknown names and counts < 2 are errors.
+    """
+    out = default_intervals(experiment)
+    if not text:
+        return out
+    by_kind: dict[str, int] = {}
+    by_name: dict[str, int] = {}
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        name, sep, value = part.partition("=")
+        name = name.strip()
+        try:
+            k = int(value)
+        except ValueError:
+            k = None
+        if not sep or k is None or k < 2:
+            msg = f"interval count {part!r} must look like NAME=K with K >= 2, e.g. xOff=5"
+            raise InputError(msg)
+        if name in KINDS:
+            by_kind[name] = k
+        elif name in out:
+            by_name[name] = k
+        else:
+            msg = f"unknown variable {name!r} in --intervals; known: {list(KINDS)} or {list(out)}"
+            raise InputError(msg)
+    for var in out:
+        kind = var.rsplit("_", 1)[0]
+        out[var] = by_name.get(var, by_kind.get(kind, out[var]))
+    return out
+
+
+def blacklist(treatments: Sequence[str], outcomes: Sequence[str]) -> list[tuple[str, str]]:
+    """Background knowledge as forbidden arcs ``(from, to)``.
+
+    * nothing points into a treatment (the robot's offsets are randomised);
+    * ``onTop_j -> onTop_i`` for ``i < j`` (a later outcome cannot cause an earlier one);
+    * a later cube's treatment cannot cause an earlier cube's outcome either (time order).
+    """
+    nodes = [*treatments, *outcomes]
+    arcs = {(u, t) for t in treatments for u in nodes if u != t}
+    for o in outcomes:
+        for u in nodes:
+            if u != o and cube_of(u) > cube_of(o):
+                arcs.add((u, o))
+    order = {n: i for i, n in enumerate(nodes)}
+    return sorted(arcs, key=lambda a: (order[a[0]], order[a[1]]))
+
+
+def _stage(name: str) -> int:
+    """k for ``onTop_k``, 0 for any other variable."""
+    return cube_of(name) if name.startswith("onTop_") else 0
+
+
+class StageAwareTest:
+    """A CI test (``f(x, y, z) -> p``, for :func:`bn.pc_stable`) that tests the dependencies of
+    ``onTop_k`` on the towers that reached stage k.
+
+    For a test whose highest outcome is ``onTop_k`` (k >= 2) only the rows with
+    ``onTop_{k-1} = 1`` are used and the earlier outcomes, constant there, leave the
+    conditioning set; an earlier outcome as ``x`` or ``y`` is constant there, so the pair is
+    independent given the stage (p = 1). Other tests are bnlearn's x2 on every row.
+    """
+
+    def __init__(self, data, test: str = "x2") -> None:
+        import bn
+        from bn.citest import CountingTest
+
+        self.data, self.test = data, test
+        self._engines = {0: CountingTest(data, test)}
+        self._bn, self._counting = bn, CountingTest
+        self.__name__ = f"stage-aware {test}"
+
+    def _engine(self, stage: int):
+        if stage not in self._engines:
+            prev = f"onTop_{stage - 1}"
+            rows = self.data.column(prev) == list(self.data.levels(prev)).index("1")
+            cols = {n: self.data.column(n)[rows] for n in self.data.names}
+            sub = self._bn.DiscreteData.from_columns(cols, self.data.all_levels)
+            self._engines[stage] = self._counting(sub, self.test)
+        return self._engines[stage]
+
+    def __call__(self, x: str, y: str, z: tuple[str, ...]) -> float:
+        stage = max(_stage(x), _stage(y))
+        if stage <= 1:
+            engine = self._engines[0]
+        else:
+            if 0 < min(s for s in (_stage(x), _stage(y)) if s) < stage:
+                return 1.0  # an earlier outcome is constant (1) among the stage-k towers
+            engine = self._engine(stage)
+            z = tuple(v for v in z if not 0 < _stage(v) < stage)
+        index = self.data.index
+        return engine.pvalue(index(x), index(y), tuple(index(v) for v in z))
+
+
+@dataclass(frozen=True)
+class LearnReport:
+    """What :func:`learn` did: rows used and dropped, the arcs found and the tests run."""
+
+    n_rows: int
+    n_dropped: int
+    arcs: tuple[tuple[str, str], ...]
+    ntests: int
+    intervals: dict[str, int]
+
+
+def _first_failed_stage(cols: Mapping[str, np.ndarray], outcomes: Sequence[str]) -> np.ndarray:
+    out = np.zeros(len(cols[outcomes[0]]), dtype=np.int64)
+    for k in range(len(outcomes), 0, -1):
+        out[cols[outcomes[k - 1]] != 1] = k
+    return out
+
+
+def learn(
+    frame,
+    experiment: str = "e1",
+    *,
+    intervals: Mapping[str, int] | None = None,
+    discretization: str = "quantile",
+    candidates: int = 100,
+    structure_intervals: Mapping[str, int] | None = None,
+    alpha: float = 0.05,
+    iss: float = 1.0,
+    goal: Goal | None = None,
+    stage_aware: bool = False,
+    balance: bool = False,
+    options: SearchOptions | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[CorrectionModel, LearnReport]:
+    """Learn a correction model from a simulated data set (pandas DataFrame).
+
+    Rows whose outcomes are missing (<NA>: a non-finite simulation) or whose offsets are not
+    finite are dropped and counted in the report. ``intervals`` maps every treatment
+    variable to its interval count (default: :func:`default_intervals`); the other options
+    are described in the module docstring. ``options`` are the search options stored with
+    the model (the defaults of its tables).
+    """
+    import bn
+
+    if not isinstance(alpha, int | float) or not math.isfinite(alpha) or not 0 < alpha < 1:
+        msg = f"alpha must be in (0, 1), got {alpha!r}"
+        raise InputError(msg)
+    if not isinstance(iss, int | float) or not math.isfinite(iss) or iss <= 0:
+        msg = f"iss must be a positive number, got {iss!r}"
+        raise InputError(msg)
+    if discretization not in DISCRETIZATIONS:
+        msg = f"unknown discretization {discretization!r}; known: {list(DISCRETIZATIONS)}"
+        raise InputError(msg)
+    step = progress or (lambda _name: None)
+    exp = _experiment(experiment)
+    per = dict(intervals) if intervals is not None else dict(exp.intervals)
+    treatments, outcomes = exp.treatments, exp.outcomes
+    goal = goal or Goal(outcomes[-1], ("1",))
+    for what, counts in (("intervals", per), ("structure_intervals", structure_intervals)):
+        if counts is not None and set(counts) != set(treatments):
+            msg = f"{what} must list exactly {list(treatments)}, got {sorted(counts)}"
+            raise InputError(msg)
+    missing = [c for c in (*treatments, *outcomes) if c not in frame.columns]
+    if missing:
+        msg = f"data set lacks column(s) {missing} needed for experiment {experiment!r}"
+        raise ModelError(msg)
+    step("reading")
+    cols: dict[str, np.ndarray] = {}
+    keep = np.ones(len(frame), dtype=bool)
+    for t in treatments:
+        v = np.asarray(frame[t].to_numpy(dtype=np.float64, na_value=np.nan), dtype=np.float64)
+        keep &= np.isfinite(v)
+        cols[t] = v
+    for o in outcomes:
+        v = frame[o].to_numpy(dtype=np.float64, na_value=np.nan)
+        keep &= ~np.isnan(v)
+        cols[o] = v
+    n_dropped = int((~keep).sum())
+    n_rows = int(keep.sum())
+    if n_rows < 2:
+        msg = f"only {n_rows} usable row(s) after dropping {n_dropped} with missing outcomes"
+        raise ModelError(msg)
+    for o in outcomes:
+        vals = cols[o][keep]
+        bad = (vals != 0) & (vals != 1)
+        if bad.any():
+            msg = f"column {o} must hold 0/1, found {vals[bad][0]!r}"
+            raise ModelError(msg)
+    kept = {c: v[keep] for c, v in cols.items()}
+    target = _first_failed_stage(kept, outcomes) if discretization == "supervised" else None
+    try:
+        step("discretizing")
+
+        def coded(counts):
+            disc = bn.discretize(
+                {t: kept[t] for t in treatments},
+                counts,
+                discretization,
+                target=target,
+                candidates=candidates,
+            )
+            data_cols = {t: disc.interval_index(t, kept[t]) for t in treatments}
+            data_cols |= {o: kept[o].astype(np.int8) for o in outcomes}
+            levels = {t: disc.labels(t) for t in treatments}
+            levels |= dict.fromkeys(outcomes, ("0", "1"))
+            return disc, bn.DiscreteData.from_columns(data_cols, levels)
+
+        disc, data = coded(per)
+        structure_data = data if structure_intervals is None else coded(structure_intervals)[1]
+        step("learning structure (PC-stable)")
+        chain = [(a, b) for a, b in zip(outcomes, outcomes[1:], strict=False)]
+        test = StageAwareTest(structure_data) if stage_aware else "x2"
+        pc = bn.pc_stable(
+            structure_data,
+            alpha=alpha,
+            test=test,
+            blacklist=blacklist(treatments, outcomes),
+            whitelist=chain if stage_aware else None,
+        )
+        dag = bn.cextend(pc.cpdag)
+        step("fitting CPTs")
+        net = bn.fit(dag, data, iss=iss)
+        em = {}
+        if balance:
+            net, em = _balance(net, data, outcomes, iss)
+    except bn.BNError as exc:
+        msg = f"learning failed: {exc}"
+        raise ModelError(msg) from None
+    into = [(u, v) for u, v in dag.edges if v in treatments]
+    if into:
+        msg = f"the learned DAG has arcs into treatments {into} despite the blacklist"
+        raise ModelError(msg)
+    arcs = tuple(sorted((str(u), str(v)) for u, v in dag.edges))
+    meta = {
+        "experiment": experiment,
+        "intervals": per,
+        "discretization": discretization,
+        "alpha": float(alpha),
+        "iss": float(iss),
+        "stage_aware": bool(stage_aware),
+        "balance": bool(balance),
+        "n_rows": n_rows,
+        "n_dropped": n_dropped,
+        "ntests": int(pc.ntests),
+        "arcs": [list(a) for a in arcs],
+    }
+    if discretization == "supervised":
+        meta["candidates"] = int(candidates)
+    if structure_intervals is not None:
+        meta["structure_intervals"] = dict(structure_intervals)
+    if em:
+        meta["em"] = em
+        meta["latent"] = [f for rec in em.values() for f in rec["causes"]]
+    model = CorrectionModel(net, disc, treatments, goal, meta, options)
+    return model, LearnReport(n_rows, n_dropped, arcs, int(pc.ntests), per)
+
+
+def _balance(net, data, outcomes: Sequence[str], iss: float):
+    """Replace each ``onTop_k`` CPT over treatments by the AND of its outcome parents and one
+    latent cause per treatment kind, fitted by EM; returns the new network and EM reports."""
+    import bn
+
+    parents = {n: list(net.parents(n)) for n in net.column_order}
+    levels = {n: net.levels(n) for n in net.column_order}
+    cpts = {n: net.cpt(n) for n in net.column_order}
+    support = {n: net.support(n) for n in net.column_order if net.support(n) is not None}
+    em = {}
+    for o in outcomes:
+        gates = [p for p in parents[o] if p.startswith("onTop_")]
+        groups: dict[str, list[str]] = {}
+        for p in parents[o]:
+            m = re.fullmatch(r"(xOff|yOff|dropOff)_\d+", p)
+            if m:
+                groups.setdefault(f"{LATENT[m.group(1)]}_{cube_of(o)}", []).append(p)
+        if not groups:
+            continue
+        fit = bn.fit_and_gate(data, o, gates, groups, iss=iss)
+        for f, ps in groups.items():
+            parents[f] = ps
+            levels[f] = ("0", "1")
+            cpts[f] = fit.cpts[f]
+            support[f] = fit.support[f]
+        parents[o] = [*gates, *groups]
+        cpts[o] = fit.child_cpt
+        reached = int(next(iter(fit.support.values())).sum())
+        support[o] = np.full(fit.child_cpt.shape[:-1], reached, dtype=np.int64)
+        em[o] = {
+            "causes": {f: list(ps) for f, ps in groups.items()},
+            "gates": gates,
+            "iterations": fit.iterations,
+            "converged": fit.converged,
+            "log_likelihood": fit.log_likelihood,
+        }
+    # The treatments, then each outcome preceded by its new latent causes.
+    order = [n for n in net.column_order if n not in outcomes]
+    for o in outcomes:
+        order += [f for f in parents[o] if f not in order] + [o]
+    net = bn.DiscreteBN({n: parents[n] for n in order}, levels, cpts, iss=net.iss, support=support)
+    return net, em
