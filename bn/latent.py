@@ -73,7 +73,7 @@ def fit_and_gate(
     causes: Mapping[str, Sequence[str]],
     *,
     iss: float = 1.0,
-    tol: float = 1e-9,
+    tol: float = 1e-7,
     max_iter: int = 1000,
 ) -> AndGate:
     """Fit ``child = AND(gates = 1, causes = 1)`` with latent causes by EM.
@@ -87,8 +87,10 @@ def fit_and_gate(
         ``{cause name: (its parents, ...)}``; one cause or more, disjoint from the data's
         variables.
     iss, tol, max_iter
-        Prior strength (as BDeu's imaginary sample size), relative change of the
-        log-likelihood that stops the iterations, and their largest number.
+        Prior strength (as BDeu's imaginary sample size); the iterations stop when no row's
+        probability ``prod_f a_f`` moves by more than ``tol`` (the split between the causes
+        may still drift along the likelihood's flat direction: it does not change a
+        prediction), or after ``max_iter``.
     """
     if not causes:
         msg = "an AND gate needs at least one latent cause"
@@ -125,7 +127,7 @@ def fit_and_gate(
         a[f] = np.clip(rate ** (1.0 / m), 0.02, 0.995)
     configs = [b for b in itertools.product((0, 1), repeat=m) if not all(b)]
     fail = ~ok
-    prev = -np.inf
+    prev = None
     converged = False
     iterations = 0
     loglik = -np.inf
@@ -135,10 +137,10 @@ def fit_and_gate(
         p_fail = np.clip(1.0 - prod, 1e-300, None)
         loglik = float(np.log(np.clip(prod[ok], 1e-300, None)).sum() + np.log(p_fail[fail]).sum())
         loglik += float(sum(alpha[f] * (np.log(a[f]) + np.log1p(-a[f])).sum() for f in names))
-        if np.isfinite(prev) and abs(loglik - prev) <= tol * max(1.0, abs(loglik)):
+        if prev is not None and (prod.size == 0 or np.abs(prod - prev).max() <= tol):
             converged = True
             break
-        prev = loglik
+        prev = prod
         # E-step: expected value of each cause on the failed rows.
         expect = [np.zeros(int(fail.sum())) for _ in names]
         pf = [p[fail] for p in pa]

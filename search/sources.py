@@ -1,7 +1,8 @@
 """Opening the files a query can be answered from: a model file or a lookup table, by content.
 
 Commands that take "a model or a table" look at the file itself, never at its name: a model is
-a ``bn.DiscreteBN`` JSON file with search metadata, a table is a ``stackfix.table`` file.
+a ``bn.DiscreteBN`` JSON file with search metadata, a table is a ``stackfix.table`` file (JSON,
+or binary with its magic bytes).
 """
 
 from __future__ import annotations
@@ -10,15 +11,23 @@ import os
 from pathlib import Path
 
 from search.errors import InputError
-from search.table import LookupTable
+from search.table import MAGIC, LookupTable
 from stackfix.files import read_json
 
 __all__ = ["load_source", "require_model"]
 
 
 def load_source(path: str | os.PathLike):
-    """A :class:`search.CorrectionModel` for a model file, a :class:`LookupTable` for a table."""
+    """A :class:`search.CorrectionModel` for a model file, a :class:`LookupTable` for a table
+    (JSON or binary; a binary table's whole-file checksum is verified)."""
     p = Path(path)
+    try:
+        with open(p, "rb") as fh:
+            binary = fh.read(len(MAGIC)) == MAGIC
+    except OSError:
+        binary = False  # read_json below names the problem
+    if binary:
+        return LookupTable.load(p)
     d = read_json(p, "file", InputError)
     fmt = d.get("format") if isinstance(d, dict) else None
     if fmt == "stackfix.table":
