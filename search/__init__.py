@@ -13,6 +13,8 @@ numpy, pandas or bn for a command that does not need them):
   :func:`table_answers` (many actions at once)
 * the closed loop: :func:`evaluate` (predict, correct, re-simulate, score), :class:`Evaluation`,
   :class:`Confusion`, :func:`evaluate_files`; :func:`load_source` (a model or a table file)
+* choosing on held-out training towers: :func:`holdout`, :func:`prediction_scores`,
+  :func:`tradeoff`, :func:`choose`; options: :class:`SearchOptions`
 * errors: :class:`SearchError` and subclasses
 """
 
@@ -34,6 +36,8 @@ __all__ = [
     "LearnReport",
     "LookupTable",
     "ModelError",
+    "Point",
+    "SearchOptions",
     "SearchError",
     "StateSpace",
     "TableAnswers",
@@ -41,21 +45,26 @@ __all__ = [
     "TieBreak",
     "blacklist",
     "build_table",
+    "choose",
     "closest_success",
     "default_intervals",
     "evaluate",
     "evaluate_files",
     "explain_change",
+    "holdout",
     "learn",
     "load_model",
     "load_source",
     "nearest_success_grid",
     "parse_goal",
     "parse_intervals",
+    "prediction_scores",
     "prevent",
     "sampled_probability",
     "success_grid",
+    "support_grid",
     "table_answers",
+    "tradeoff",
 ]
 
 _WHERE = {
@@ -78,6 +87,13 @@ _WHERE = {
     "StateSpace": "search.space",
     "TableAnswers": "search.batch",
     "table_answers": "search.batch",
+    "Point": "search.selection",
+    "SearchOptions": "search.options",
+    "choose": "search.selection",
+    "holdout": "search.selection",
+    "prediction_scores": "search.selection",
+    "support_grid": "search.inference",
+    "tradeoff": "search.selection",
     "TableError": "search.errors",
     "TieBreak": "search.options",
     "blacklist": "search.learning",
@@ -117,11 +133,12 @@ if TYPE_CHECKING:
     from search.errors import FingerprintError, InputError, ModelError, SearchError, TableError
     from search.explain import explain_change
     from search.goal import Goal, parse_goal
-    from search.inference import sampled_probability, success_grid
+    from search.inference import sampled_probability, success_grid, support_grid
     from search.learning import LearnReport, blacklist, default_intervals, learn, parse_intervals
     from search.model import CorrectionModel, load_model
-    from search.options import DEFAULT_EPSILON, TieBreak
+    from search.options import DEFAULT_EPSILON, SearchOptions, TieBreak
     from search.prevention import prevent
+    from search.selection import Point, choose, holdout, prediction_scores, tradeoff
     from search.sources import load_source
     from search.space import StateSpace
     from search.table import LookupTable, build_table

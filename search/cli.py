@@ -57,6 +57,12 @@ class ExportFormat(StrEnum):
     JSON = "json"
 
 
+class Discretization(StrEnum):
+    QUANTILE = "quantile"
+    INTERVAL = "interval"
+    SUPERVISED = "supervised"
+
+
 class TableFormat(StrEnum):
     JSON = "json"
     BINARY = "binary"
@@ -364,15 +370,59 @@ def learn(
         str | None,
         typer.Option("--goal", help="Success, e.g. onTop_3=1; default: the last cube on top."),
     ] = None,
+    discretize: Annotated[
+        Discretization,
+        typer.Option(
+            "--discretize",
+            help="quantile (bnlearn's, the paper's), interval (equal widths) or supervised "
+            "(breaks that tell the most about the stage at which a tower falls).",
+        ),
+    ] = Discretization.QUANTILE,
+    candidates: Annotated[
+        int, typer.Option("--candidates", min=2, help="Supervised: candidate breaks per variable.")
+    ] = 100,
+    structure_intervals: Annotated[
+        str | None,
+        typer.Option(
+            "--structure-intervals",
+            help="Learn the structure on these (coarser) interval counts, fit on --intervals.",
+        ),
+    ] = None,
+    stage_aware: Annotated[
+        bool,
+        typer.Option(
+            "--stage-aware", help="Test onTop_k's dependencies on the towers that reached stage k."
+        ),
+    ] = False,
+    balance: Annotated[
+        bool,
+        typer.Option(
+            "--balance",
+            help="onTop_k = onTop_(k-1) AND latent x/y/drop causes, fitted by EM.",
+        ),
+    ] = False,
+    epsilon: _EPSILON = None,
+    target: _TARGET = None,
+    min_support: _MIN_SUPPORT = None,
+    tie_break: _TIE = None,
     as_json: _JSON = False,
 ) -> None:
-    """Learn a correction model: discretize, PC-stable, extend to a DAG, fit the CPTs."""
+    """Learn a correction model: discretize, PC-stable, extend to a DAG, fit the CPTs.
+
+    --epsilon, --target, --min-support and --tie-break are stored in the model as the
+    defaults of its tables and queries.
+    """
     import mjxstack
     from search.learning import learn as learn_model
     from search.learning import parse_intervals
+    from search.options import SearchOptions
 
     per = parse_intervals(intervals, experiment.value)
+    coarse = parse_intervals(structure_intervals, experiment.value) if structure_intervals else None
     goal_obj = parse_goal(goal) if goal else None
+    options = SearchOptions().replace(
+        epsilon=epsilon, target=target, min_support=min_support, tie_break=tie_break
+    )
     with _steps(5, as_json) as step:
         step("reading data set")
         frame = mjxstack.read_dataset(data)
@@ -380,9 +430,15 @@ def learn(
             frame,
             experiment.value,
             intervals=per,
+            discretization=Discretization(discretize).value,
+            candidates=candidates,
+            structure_intervals=coarse,
             alpha=alpha,
             iss=iss,
             goal=goal_obj,
+            stage_aware=stage_aware,
+            balance=balance,
+            options=options,
             progress=step,
         )
         model.save(out)
@@ -395,6 +451,8 @@ def learn(
         "arcs": [list(a) for a in report.arcs],
         "ntests": report.ntests,
         "goal": str(model.goal),
+        "latent": list(model.latent),
+        "options": model.options.to_json(),
         "fingerprint": model.fingerprint,
     }
     if as_json:
@@ -738,6 +796,8 @@ def show(
         "treatments": {t: list(model.space.labels[i]) for i, t in enumerate(model.treatments)},
         "outcomes": {o: list(net.levels(o)) for o in model.outcomes},
         "parents": {n: list(net.parents(n)) for n in net.nodes},
+        "latent": list(model.latent),
+        "options": model.options.to_json(),
         "fingerprint": model.fingerprint,
         "meta": model.meta,
     }
@@ -763,7 +823,14 @@ def show(
     for n, ps in info["parents"].items():
         if ps:
             con.print(f"  {n} <- {', '.join(ps)}")
-    con.print(f"goal: {info['goal']}; fingerprint {model.fingerprint[:12]}")
+    if model.latent:
+        con.print(f"latent causes (never observed): {', '.join(model.latent)}")
+    opts = model.options
+    con.print(
+        f"goal: {info['goal']}; flag at p <= {opts.epsilon:g}, correct to p > "
+        f"{opts.target:g} on >= {opts.min_support} rows ({opts.tie_break.value} tie-break); "
+        f"fingerprint {model.fingerprint[:12]}"
+    )
     if plot is not None:
         con.print(f"figure -> {plot}")
 

@@ -15,8 +15,12 @@ Options beyond the paper, each off by default (so the default reproduces it):
   k (where ``onTop_{k-1} = 1``). A tower that fell earlier has ``onTop_k = 0`` whatever cube k's
   offsets were, so those rows only add degrees of freedom; the chain arcs
   ``onTop_{k-1} -> onTop_k`` are known (a fallen tower stays fallen) and whitelisted;
-* ``structure_intervals``: learn the structure on a coarser discretization (more power per
-  test) and fit the parameters on the finer one;
+* ``structure_intervals``: learn the structure on coarser quantile intervals (bnlearn's,
+  e.g. the paper's counts: more power per test, and breaks that resolve the middle of each
+  offset) and fit the parameters on the finer ``intervals``;
+* ``max_sx``: the largest conditioning set PC-stable tries (bnlearn's ``max.sx``). An x2 test
+  given five variables has thousands of degrees of freedom and no power at a few hundred
+  thousand towers, so PC would drop a real arc (xOff_1 -> onTop_3) on such a test;
 * ``balance``: a tower stands after cube k only if it stood before and it balances along x and
   along y (and, if the drop height matters, it survives the drop). The CPT of ``onTop_k`` is
   then the AND of ``onTop_{k-1}`` and one latent cause per kind of treatment parent
@@ -196,6 +200,7 @@ def learn(
     candidates: int = 100,
     structure_intervals: Mapping[str, int] | None = None,
     alpha: float = 0.05,
+    max_sx: int | None = None,
     iss: float = 1.0,
     goal: Goal | None = None,
     stage_aware: bool = False,
@@ -262,11 +267,11 @@ def learn(
     try:
         step("discretizing")
 
-        def coded(counts):
+        def coded(counts, method):
             disc = bn.discretize(
                 {t: kept[t] for t in treatments},
                 counts,
-                discretization,
+                method,
                 target=target,
                 candidates=candidates,
             )
@@ -276,8 +281,10 @@ def learn(
             levels |= dict.fromkeys(outcomes, ("0", "1"))
             return disc, bn.DiscreteData.from_columns(data_cols, levels)
 
-        disc, data = coded(per)
-        structure_data = data if structure_intervals is None else coded(structure_intervals)[1]
+        disc, data = coded(per, discretization)
+        structure_data = (
+            data if structure_intervals is None else coded(structure_intervals, "quantile")[1]
+        )
         step("learning structure (PC-stable)")
         chain = [(a, b) for a, b in zip(outcomes, outcomes[1:], strict=False)]
         test = StageAwareTest(structure_data) if stage_aware else "x2"
@@ -307,6 +314,7 @@ def learn(
         "intervals": per,
         "discretization": discretization,
         "alpha": float(alpha),
+        "max_sx": max_sx,
         "iss": float(iss),
         "stage_aware": bool(stage_aware),
         "balance": bool(balance),

@@ -127,6 +127,30 @@ class LookupTable:
     def tie_break(self) -> TieBreak:
         return self.options.tie_break
 
+    def with_options(self, *, epsilon: float | None = None) -> LookupTable:
+        """The same table with another flag threshold (its arrays are shared).
+
+        A table's corrections do not depend on epsilon (every state's closest success is
+        computed for the target), so only the decision which plans to correct changes; the
+        new epsilon may not exceed the target.
+        """
+        table = LookupTable(
+            fingerprint=self.fingerprint,
+            goal=self.goal,
+            options=self.options.replace(epsilon=epsilon, target=self.target),
+            fixed=self.fixed,
+            evidence=self.evidence,
+            space=self.space,
+            p=self.p,
+            solution=self.solution,
+            distance=self.distance,
+            reached=self.reached,
+            support=self.support,
+            method=self.method,
+        )
+        table._path = self._path
+        return table
+
     # ------------------------------------------------------------------ query
     def lookup(self, values: Mapping[str, object]) -> Correction:
         """The :class:`Correction` for one continuous parametrization, in O(1)."""

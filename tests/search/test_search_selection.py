@@ -1,0 +1,103 @@
+"""Choosing on held-out training towers: scores, the shared-simulation trade-off, the rule."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from search.closed_loop import evaluate
+from search.errors import InputError
+from search.learning import learn
+from search.selection import MemoSimulator, Point, choose, holdout, prediction_scores, tradeoff
+from search.table import build_table
+from tests.search.test_search_closed_loop import Physics, towers
+
+
+@pytest.fixture(scope="module")
+def split():
+    frame = towers(24_000, 3, seed=31)
+    train, held = holdout(frame)
+    model, _ = learn(train, "e2")
+    return model, held
+
+
+def test_holdout_is_by_sample_index():
+    frame = towers(1_000, 1, seed=1)
+    train, held = holdout(frame, every=4)
+    assert (held["sample"] % 4 == 0).all() and (train["sample"] % 4 != 0).all()
+    assert len(train) + len(held) == 1_000
+    with pytest.raises(InputError, match="every"):
+        holdout(frame, every=1)
+
+
+def test_prediction_scores_count_by_hand(split):
+    model, held = split
+    got = prediction_scores(model, held, [0.3, 0.6])
+    grid = model.success_grid()
+    space = model.space
+    p = np.array([grid[space.state_of({n: r[n] for n in space.names})] for _, r in held.iterrows()])
+    ok = (held["onTop_3"] == 1).to_numpy()
+    for row in got["by_epsilon"]:
+        flag = ~(p > row["epsilon"])
+        assert row["false_alarm_rate"] == pytest.approx(flag[ok].mean())
+        assert row["missed_failure_rate"] == pytest.approx((~flag)[~ok].mean())
+    q = np.clip(p, 1e-6, 1 - 1e-6)
+    assert got["log_loss"] == pytest.approx(-np.mean(np.where(ok, np.log(q), np.log1p(-q))))
+
+
+def test_tradeoff_equals_separate_evaluations_and_simulates_each_plan_once(split):
+    model, held = split
+    physics = Physics()
+    points = tradeoff(
+        model, held, physics, epsilons=[0.2, 0.4], targets=[None, 0.5], min_supports=[0, 30]
+    )
+    assert {(p.epsilon, p.target, p.min_support) for p in points} == {
+        (0.2, 0.2, 0),
+        (0.4, 0.4, 0),
+        (0.2, 0.5, 0),
+        (0.4, 0.5, 0),
+        (0.2, 0.2, 30),
+        (0.4, 0.4, 30),
+        (0.2, 0.5, 30),
+        (0.4, 0.5, 30),
+    }
+    assert len(physics.calls) == 1  # every corrected plan in one batch
+    asked = physics.calls[0].drop(columns="sample")
+    assert not asked.duplicated().any()
+    for p in points:
+        table = build_table(model, epsilon=p.epsilon, target=p.target, min_support=p.min_support)
+        ev = evaluate(table, held, Physics())
+        assert (p.prevented, p.false_alarm_rate, p.new_failures, p.changed) == (
+            ev.prevented,
+            ev.false_alarm_rate,
+            ev.new_failures,
+            ev.changed,
+        )
+
+
+def test_memo_simulator_answers_from_memory():
+    physics = Physics()
+    memo = MemoSimulator(physics)
+    frame = towers(50, 2, seed=3)
+    plans = frame[[c for c in frame.columns if not c.startswith("onTop")]]
+    first = memo(plans).set_index("sample").sort_index()
+    again = memo(plans.iloc[::-1]).set_index("sample").sort_index()
+    assert len(physics.calls) == 1 and memo.simulated == 50
+    assert first.equals(again)
+
+
+def test_choose_follows_the_rule():
+    def pt(eps, tau, prevented, fa, new=0, changed=10):
+        return Point(eps, tau, 0, prevented, fa, 0.0, new, 0, 0, changed, 100)
+
+    points = [
+        pt(0.8, 0.8, 0.95, 0.3),
+        pt(0.8, 0.9, 0.97, 0.3),
+        pt(0.8, 0.95, 0.97, 0.3, new=1),
+        pt(0.9, 0.95, 0.99, 0.5),
+    ]
+    assert choose(points, epsilon=0.8).target == 0.9
+    assert choose(points).epsilon == 0.9
+    assert choose(points, max_false_alarms=0.4).target == 0.9
+    with pytest.raises(InputError, match="no trade-off point"):
+        choose(points, max_false_alarms=0.1)
