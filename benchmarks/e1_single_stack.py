@@ -7,8 +7,10 @@ The recipe:
 2. simulate the test drops (seed B): the *no model* baseline;
 3. ``search.evaluate``: predict every test drop, correct those predicted to fail, re-simulate
    the corrections (MJX), score;
-4. beyond the paper, ``1-Stack-Model_u (validated intervals)``: the x/y interval count chosen
-   on held-out *training* drops, then learned on all of them and evaluated the same way;
+4. beyond the paper, ``1-Stack-Model_u (ours)`` (``benchmarks/ours.py``): discretization,
+   interval count, correction target and least support chosen on held-out *training*
+   drops, then learned on all of them, committed to ``RESULTS/models/e1.json`` and
+   evaluated the same way;
 5. write ``RESULTS/e1.json``, ``RESULTS/e1.md`` (our figures beside the paper's) and the
    figure ``RESULTS/e1_model.png``.
 
@@ -22,7 +24,6 @@ the figure are rebuilt only when their inputs changed.
 from __future__ import annotations
 
 import argparse
-import json
 import shlex
 import sys
 import time
@@ -42,9 +43,10 @@ from benchmarks.experiment_common import (  # noqa: E402
     versions,
     write_results,
 )
+from benchmarks.ours import markdown as ours_markdown  # noqa: E402
 
 MODEL_NAME = "1-Stack-Model_u"
-VALIDATED_NAME = "1-Stack-Model_u (validated intervals)"
+OURS_NAME = "1-Stack-Model_u (ours)"
 TREATMENTS = ("xOff_1", "yOff_1", "dropOff_1")
 GOAL = "onTop_1"
 
@@ -77,7 +79,8 @@ PAPER = {
     },
 }
 TARGET_PREVENTED = 0.99
-MAX_MISSED = 0.01  # validated model: at most 1% of held-out training failures let through
+# The goal of the tower issue for E1 (our model): prevented >= 99.9%, false alarms <= 2%.
+GOAL = {"prevented": 0.999, "false_alarm_rate": 0.02}
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -95,10 +98,25 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--workers", type=int, default=0, help="0: one per core (MJX)")
     ap.add_argument("--no-figure", action="store_true", help="skip the PNG (matplotlib)")
     ap.add_argument(
-        "--candidates",
-        default="5,6,8,10,12",
-        help="x/y interval counts tried for the validated model (training data only)",
+        "--grid",
+        default="quantile:5,8,10;interval:3,5,8,10;supervised:3,4,5,6",
+        help="our model: candidate discretizations and x/y interval counts",
     )
+    ap.add_argument("--drop-intervals", type=int, default=3)
+    ap.add_argument("--epsilons", default="0.5,0.6,0.7,0.8,0.9,0.95")
+    ap.add_argument(
+        "--targets",
+        default="eps,0.9,0.95,0.98",
+        help="correction targets tried ('eps': the flag threshold itself)",
+    )
+    ap.add_argument("--min-supports", default="0,20")
+    ap.add_argument(
+        "--tradeoff-n",
+        type=int,
+        default=8_000,
+        help="held-out training drops simulated for the trade-off",
+    )
+    ap.add_argument("--no-ours", action="store_true", help="only the paper's model")
     args = ap.parse_args(argv)
     if args.train_seed == args.test_seed:
         ap.error("--train-seed and --test-seed must differ (the paper tests on another seed)")
@@ -144,86 +162,24 @@ def _learn_model(
     return cached(args.out_dir / name, inputs, build, lambda m, p: m.save(p), search.load_model)
 
 
-def _build_table(args, model, name: str = "table.json"):
+def _build_table(args, model, name: str = "table.json", own_options: bool = False):
+    """The model's table: at --epsilon (the paper's model) or with the options it stores."""
     import search
 
-    inputs = {"step": "table", "model": model.fingerprint, "epsilon": args.epsilon}
+    eps = None if own_options else args.epsilon
+    inputs = {
+        "step": "table",
+        "model": model.fingerprint,
+        "epsilon": eps,
+        "options": model.options.to_json(),
+    }
     return cached(
         args.out_dir / name,
         inputs,
-        lambda: search.build_table(model, epsilon=args.epsilon),
+        lambda: search.build_table(model, epsilon=eps),
         lambda t, p: t.save(p),
         search.LookupTable.load,
     )
-
-
-def _select_intervals(args, train_dir: Path) -> dict[str, Any]:
-    """Choose the x/y interval count on the *training* data only.
-
-    Every fifth training sample (by index) is held out; for each candidate count a model is
-    learned on the rest and its success prediction (p > epsilon) scored on the held-out drops:
-    the share of failures it lets through (missed) and the share of successes it would correct
-    (false alarms). The rule follows the experiment's aims: the fewest false alarms among the
-    counts that miss at most ``MAX_MISSED`` of the held-out failures (else the fewest missed).
-    The test set is never looked at.
-    """
-    import numpy as np
-
-    import search
-    from search.batch import table_answers
-
-    candidates = sorted({int(k) for k in str(args.candidates).split(",") if k.strip()})
-
-    def build():
-        from mjxstack import read_dataset
-
-        frame = read_dataset(train_dir).sort_values("sample").reset_index(drop=True)
-        held = (frame["sample"].to_numpy() % 5) == 0
-        ok = (frame.loc[held, GOAL] == 1).fillna(False).to_numpy(dtype=bool)
-        missed, false_alarms = {}, {}
-        for k in candidates:
-            intervals = {"xOff_1": k, "yOff_1": k, "dropOff_1": 3}
-            model, _ = search.learn(frame[~held], "e1", intervals=intervals, alpha=args.alpha)
-            table = search.build_table(model, epsilon=args.epsilon)
-            ans = table_answers(
-                table, {t: frame.loc[held, t].to_numpy(dtype=np.float64) for t in TREATMENTS}
-            )
-            pred_ok = ~ans.needs
-            missed[str(k)] = float(np.mean(pred_ok[~ok])) if (~ok).any() else 0.0
-            false_alarms[str(k)] = float(np.mean(~pred_ok[ok])) if ok.any() else 0.0
-        safe = [k for k in candidates if missed[str(k)] <= MAX_MISSED]
-        best = (
-            min(safe, key=lambda k: (false_alarms[str(k)], k))
-            if safe
-            else min(candidates, key=lambda k: (missed[str(k)], k))
-        )
-        return {
-            "candidates": candidates,
-            "missed_failures": missed,
-            "false_alarms": false_alarms,
-            "max_missed": MAX_MISSED,
-            "chosen": best,
-            "held_out": int(held.sum()),
-        }
-
-    inputs = {
-        "step": "select",
-        "rule": f"fewest false alarms, missed <= {MAX_MISSED}",
-        "train": dataset_identity(train_dir),
-        "candidates": candidates,
-        "epsilon": args.epsilon,
-        "alpha": args.alpha,
-    }
-    from stackfix.files import atomic_write_text
-
-    result, _ = cached(
-        args.out_dir / "intervals.json",
-        inputs,
-        build,
-        lambda r, p: atomic_write_text(p, json.dumps(r, indent=2) + "\n"),
-        lambda p: json.loads(Path(p).read_text()),
-    )
-    return result
 
 
 def _plot(args, model, results: Path) -> tuple[str | None, bool]:
@@ -240,6 +196,63 @@ def _plot(args, model, results: Path) -> tuple[str | None, bool]:
         lambda p: None,
     )
     return png.name, reused
+
+
+def _ours(args, train_dir: Path, results: Path, sim, console):
+    """Our model: every choice on held-out training drops (``benchmarks/ours.py``)."""
+    from benchmarks import ours
+    from mjxstack import read_dataset
+
+    train = read_dataset(train_dir)
+    identity = dataset_identity(train_dir)
+    configs = ours.candidate_configs(args.grid, "e1", args.drop_intervals, towers=False)
+    learner = ours.choose_learner(
+        args.out_dir, train, "e1", configs, identity, args.epsilon, console
+    )
+    thr = ours.choose_thresholds(
+        args.out_dir,
+        train,
+        "e1",
+        learner["config"],
+        identity,
+        epsilons=ours.parse_floats(args.epsilons),
+        targets=ours.parse_targets(args.targets),
+        min_supports=[int(v) for v in ours.parse_floats(args.min_supports)],
+        tradeoff_n=args.tradeoff_n,
+        epsilon=args.epsilon,
+        simulate=sim("held-out training drops"),
+        console=console,
+    )
+    ch = thr["chosen"]
+    options = {
+        "epsilon": ch["epsilon"],
+        "target": ch["target"],
+        "min_support": ch["min_support"],
+        "tie_break": "first",
+    }
+    models = results / "models"
+    model, reused = ours.final_model(
+        models / "e1.json", train, "e1", learner["config"], options, identity
+    )
+    table, table_reused = _build_table(args, model, "table-ours.json", own_options=True)
+    figure = (
+        None
+        if args.no_figure
+        else ours.tradeoff_figure(
+            thr,
+            results / "e1_tradeoff.png",
+            "E1, held-out training drops: prevented vs false alarms",
+        )
+    )
+    rec = {
+        "learner": learner,
+        "thresholds": thr,
+        "model": _model_record(model, OURS_NAME),
+        "model_path": "benchmarks/results/models/e1.json",
+        "tradeoff_figure": figure,
+        "reused": {"model": reused, "table": table_reused},
+    }
+    return rec, model, table
 
 
 # ----------------------------------------------------------------------------- report
@@ -274,8 +287,23 @@ def _targets(ev: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def _goal(ev: dict[str, Any] | None) -> dict[str, Any] | None:
+    if ev is None:
+        return None
+    met = (
+        ev["prevented"] >= GOAL["prevented"] and ev["false_alarm_rate"] <= GOAL["false_alarm_rate"]
+    )
+    return {
+        **GOAL,
+        "prevented_ours": ev["prevented"],
+        "false_alarm_rate_ours": ev["false_alarm_rate"],
+        "met": bool(met),
+    }
+
+
 def render_markdown(r: dict[str, Any]) -> str:
-    ev, vev = r["evaluations"][MODEL_NAME], r["evaluations"][VALIDATED_NAME]
+    ev = r["evaluations"][MODEL_NAME]
+    vev = r["evaluations"].get(OURS_NAME)
     c, pc = ev["confusion"]["fractions"], PAPER["confusion"]
     base, sizes = ev["baseline"], r["sizes"]
     lines = [
@@ -300,8 +328,14 @@ def render_markdown(r: dict[str, Any]) -> str:
         f"| {MODEL_NAME} | {pct(PAPER[MODEL_NAME]['failure_rate'])} | "
         f"{pct(ev['failure_rate'], 2)} | {pct(PAPER[MODEL_NAME]['failures_prevented'], 0)} | "
         f"{pct(ev['prevented'], 2)} |",
-        f"| {VALIDATED_NAME} (ours only) | - | {pct(vev['failure_rate'], 2)} | - | "
-        f"{pct(vev['prevented'], 2)} |",
+        *(
+            [
+                f"| {OURS_NAME} (ours only) | - | {pct(vev['failure_rate'], 2)} | - | "
+                f"{pct(vev['prevented'], 2)} |"
+            ]
+            if vev
+            else []
+        ),
         "",
         f"Ours: {base['failures']:,} of {ev['n']:,} test drops fail without the model; "
         f"{ev['flagged']:,} were predicted to fail and {ev['changed']:,} corrected (re-simulated "
@@ -341,29 +375,26 @@ def render_markdown(r: dict[str, Any]) -> str:
                 f"- {name}: {t['description']}: "
                 f"{'**met**' if t['met'] else '**not met**'} ({t['value_text']})"
             )
-    sel = r["validated"]["selection"]
-    scores = ", ".join(
-        f"{k}: {pct(sel['missed_failures'][k], 1)} missed / "
-        f"{pct(sel['false_alarms'][k], 1)} false alarms"
-        for k in sel["missed_failures"]
-    )
-    lines += [
-        "",
-        "## Beyond the paper: the interval count chosen on training data",
-        "",
-        f"The paper fixes 5 x/y intervals. We also choose the count among {sel['candidates']} "
-        f"on the training set alone: every fifth training drop ({sel['held_out']:,}) is held "
-        "out, a model is learned on the rest for each count and its prediction scored on the "
-        f"held-out drops ({scores}); the rule is the fewest false alarms among the counts that "
-        f"let at most {pct(sel['max_missed'], 0)} of the held-out failures through. Chosen: "
-        f"**{sel['chosen']}** x/y intervals (dropOff 3), then learned on the whole training set "
-        "and evaluated on the same test drops, with every correction re-simulated.",
-        "",
-        f"{VALIDATED_NAME}: failure rate {pct(vev['failure_rate'], 2)}, failures prevented "
-        f"{pct(vev['prevented'], 2)}, {vev['changed']:,} drops corrected, false alarms "
-        f"{pct(vev['false_alarm_rate'])} of successes (paper {pct(PAPER['false_alarm_rate'])}),"
-        f" missed failures {pct(vev['missed_failure_rate'], 2)} of failures.",
-    ]
+    if r.get("ours"):
+        g = r["goal"]
+        lines += [
+            "",
+            "## Beyond the paper: our model",
+            "",
+            "| | paper | paper's model, ours | goal | our model |",
+            "|---|---|---|---|---|",
+            f"| E1 failures prevented / false alarms | 97% / 42% | {pct(ev['prevented'], 2)} / "
+            f"{pct(ev['false_alarm_rate'])} | >= {pct(GOAL['prevented'], 1)} / <= "
+            f"{pct(GOAL['false_alarm_rate'], 0)} | **{pct(vev['prevented'], 2)} / "
+            f"{pct(vev['false_alarm_rate'])}** ({'met' if g['met'] else 'not met'}) |",
+            "",
+            f"{OURS_NAME} on the {vev['n']:,} test drops: failure rate "
+            f"{pct(vev['failure_rate'], 2)} ({vev['failures']:,} drops), {vev['flagged']:,} "
+            f"flagged and {vev['changed']:,} corrected, {vev['missed_failures']:,} failures "
+            f"let through, {vev['new_failures']:,} new failures caused by a correction.",
+            "",
+            *ours_markdown(r["ours"], "drops"),
+        ]
     m = r["model"]
     lines += [
         "",
@@ -445,7 +476,7 @@ def _notes(r: dict[str, Any]) -> list[str]:
 def print_table(r: dict[str, Any], console) -> None:
     from rich.table import Table
 
-    ev, vev = r["evaluations"][MODEL_NAME], r["evaluations"][VALIDATED_NAME]
+    ev, vev = r["evaluations"][MODEL_NAME], r["evaluations"].get(OURS_NAME)
     c, pc = ev["confusion"]["fractions"], PAPER["confusion"]
     t = Table(title=f"Experiment 1 (test n = {r['sizes']['test_n']:,})")
     for col in ("figure", "paper", "ours"):
@@ -469,14 +500,13 @@ def print_table(r: dict[str, Any], console) -> None:
             pct(PAPER["false_alarm_rate"]),
             pct(ev["false_alarm_rate"]),
         ),
-        (
-            f"failure %, validated ({r['validated']['selection']['chosen']} x/y intervals)",
-            "-",
-            pct(vev["failure_rate"], 2),
-        ),
-        ("failures prevented, validated", "-", pct(vev["prevented"], 2)),
-        ("false alarms, validated", "-", pct(vev["false_alarm_rate"])),
     ]
+    if vev:
+        rows += [
+            (f"failure %, {OURS_NAME}", "-", pct(vev["failure_rate"], 2)),
+            ("failures prevented, ours", "-", pct(vev["prevented"], 2)),
+            ("false alarms, ours", "-", pct(vev["false_alarm_rate"])),
+        ]
     for row in rows:
         t.add_row(*row)
     console.print(t)
@@ -507,28 +537,27 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
     console.print("learning the models (PC-stable, BDeu)...")
     model, model_reused = _learn_model(args, train_dir)
     table, table_reused = _build_table(args, model)
-    selection = _select_intervals(args, train_dir)
-    k = selection["chosen"]
-    v_model, v_model_reused = _learn_model(
-        args, train_dir, {"xOff_1": k, "yOff_1": k, "dropOff_1": 3}, "model-validated.json"
-    )
-    v_table, v_table_reused = _build_table(args, v_model, "table-validated.json")
-
     test = read_dataset(test_dir)
     resims: list[dict[str, Any]] = []
-    evaluations = {}
-    for name, t in ((MODEL_NAME, table), (VALIDATED_NAME, v_table)):
-        simulate = simulator(
+
+    def sim(label: str):
+        return simulator(
             test_dir,
             out / "resim",
             backend=args.backend,
             batch=args.batch,
             workers=args.workers,
-            label=f"{name}: corrections",
+            label=label,
             console=console,
             records=resims,
         )
-        evaluations[name] = search.evaluate(t, test, simulate).to_json()
+
+    evaluations = {MODEL_NAME: search.evaluate(table, test, sim(f"{MODEL_NAME}: corrections"))}
+    ours = None
+    if not args.no_ours:
+        ours, o_model, o_table = _ours(args, train_dir, results, sim, console)
+        evaluations[OURS_NAME] = search.evaluate(o_table, test, sim(f"{OURS_NAME}: corrections"))
+    evaluations = {k: v.to_json() for k, v in evaluations.items()}
     figure, figure_reused = _plot(args, model, results)
     cmd = argv if argv is not None else sys.argv[1:]
     r: dict[str, Any] = {
@@ -543,11 +572,8 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         "workers": args.workers,
         "evaluations": evaluations,
         "targets": {name: _targets(ev) for name, ev in evaluations.items()},
-        "validated": {
-            "selection": selection,
-            "model": _model_record(v_model, VALIDATED_NAME),
-            "reused": {"model": v_model_reused, "table": v_table_reused},
-        },
+        "ours": ours,
+        "goal": _goal(evaluations.get(OURS_NAME)),
         "model": _model_record(model),
         "table": {
             "path": str(out / "table.json"),

@@ -46,6 +46,7 @@ __all__ = [
     "blacklist",
     "build_table",
     "choose",
+    "compare_learners",
     "closest_success",
     "default_intervals",
     "evaluate",
@@ -90,6 +91,7 @@ _WHERE = {
     "Point": "search.selection",
     "SearchOptions": "search.options",
     "choose": "search.selection",
+    "compare_learners": "search.selection",
     "holdout": "search.selection",
     "prediction_scores": "search.selection",
     "support_grid": "search.inference",
@@ -138,7 +140,14 @@ if TYPE_CHECKING:
     from search.model import CorrectionModel, load_model
     from search.options import DEFAULT_EPSILON, SearchOptions, TieBreak
     from search.prevention import prevent
-    from search.selection import Point, choose, holdout, prediction_scores, tradeoff
+    from search.selection import (
+        Point,
+        choose,
+        compare_learners,
+        holdout,
+        prediction_scores,
+        tradeoff,
+    )
     from search.sources import load_source
     from search.space import StateSpace
     from search.table import LookupTable, build_table

@@ -3,7 +3,8 @@
 The training towers are split by sample index (every ``every``-th one held out), so the split
 is the same for any data set of the same seed. Three tools:
 
-* :func:`prediction_scores`: how a model predicts held-out towers (false alarms among those
+* :func:`prediction_scores` (and :func:`compare_learners` for many learning configurations):
+  how a model predicts held-out towers (false alarms among those
   that stood, missed failures among those that fell, at each flag threshold, and the log
   loss): no simulation needed, so every candidate model can be scored;
 * :func:`tradeoff`: the closed loop on held-out towers for a grid of flag thresholds, correction
@@ -26,7 +27,15 @@ from search.batch import table_answers
 from search.closed_loop import Simulator, evaluate, test_plans
 from search.errors import InputError
 
-__all__ = ["MemoSimulator", "Point", "choose", "holdout", "prediction_scores", "tradeoff"]
+__all__ = [
+    "MemoSimulator",
+    "Point",
+    "choose",
+    "compare_learners",
+    "holdout",
+    "prediction_scores",
+    "tradeoff",
+]
 
 
 def holdout(frame: pd.DataFrame, every: int = 5) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -240,3 +249,38 @@ def choose(
         msg = "no trade-off point satisfies the constraints"
         raise InputError(msg)
     return max(pool, key=lambda p: (p.prevented, -p.new_failures, -p.changed, -p.target))
+
+
+def compare_learners(
+    train: pd.DataFrame,
+    held: pd.DataFrame,
+    experiment: str,
+    configs: Sequence[dict],
+    *,
+    epsilons: Sequence[float] = (0.8,),
+    progress: Callable[[str], None] | None = None,
+) -> list[dict]:
+    """Learn one model per configuration (keyword arguments of :func:`search.learn`) on
+    ``train`` and score its predictions on ``held`` (:func:`prediction_scores`).
+
+    Returns one record per configuration: the configuration, the held-out log loss and
+    rates, the arcs and the number of states.
+    """
+    from search.learning import learn
+
+    step = progress or (lambda _text: None)
+    out = []
+    for cfg in configs:
+        step(f"learning {cfg}")
+        model, report = learn(train, experiment, **cfg)
+        scores = prediction_scores(model, held, epsilons)
+        out.append(
+            {
+                "config": dict(cfg),
+                **scores,
+                "arcs": [list(a) for a in report.arcs],
+                "states": model.space.size,
+                "latent": list(model.latent),
+            }
+        )
+    return out

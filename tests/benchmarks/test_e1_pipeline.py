@@ -49,7 +49,7 @@ def test_results_files_and_fields(first_run):
     assert saved["evaluations"] == json.loads(json.dumps(r["evaluations"]))
     assert (res / "e1.md").read_text().startswith("# Experiment 1")
     assert (res / "e1_model.png").stat().st_size > 1000
-    assert set(saved["evaluations"]) == {e1.MODEL_NAME, e1.VALIDATED_NAME}
+    assert set(saved["evaluations"]) == {e1.MODEL_NAME, e1.OURS_NAME}
     for ev in saved["evaluations"].values():
         assert ev["n"] == 300 and ev["mode"] == "plan"
     assert saved["seeds"] == {"train": 1, "test": 2}
@@ -67,7 +67,7 @@ def test_the_figures_are_what_stackfix_evaluate_says(first_run):
     root, _, r = first_run
     data = root / "data"
     test = data / "test-s2-n300-native"
-    for name, table in ((e1.MODEL_NAME, "table.json"), (e1.VALIDATED_NAME, "table-validated.json")):
+    for name, table in ((e1.MODEL_NAME, "table.json"), (e1.OURS_NAME, "table-ours.json")):
         out = CliRunner().invoke(app, ["evaluate", str(data / table), str(test), "--json"])
         assert out.exit_code == 0, out.output
         assert json.loads(out.stdout)["evaluation"] == r["evaluations"][name]
@@ -76,19 +76,30 @@ def test_the_figures_are_what_stackfix_evaluate_says(first_run):
     assert ev["failure_rate"] < ev["baseline"]["failure_rate"]
 
 
-def test_validated_intervals_are_chosen_on_training_data(first_run):
-    _, _, r = first_run
-    sel = r["validated"]["selection"]
-    assert sel["chosen"] in sel["candidates"] == [5, 6, 8, 10, 12]
-    assert sel["held_out"] == 120  # every fifth of the 600 training drops
-    safe = [k for k in sel["candidates"] if sel["missed_failures"][str(k)] <= sel["max_missed"]]
-    if safe:
-        assert sel["false_alarms"][str(sel["chosen"])] == min(
-            sel["false_alarms"][str(k)] for k in safe
-        )
-    else:
-        assert sel["missed_failures"][str(sel["chosen"])] == min(sel["missed_failures"].values())
-    assert len(r["validated"]["model"]["intervals"]["xOff_1"]) == sel["chosen"]
+def test_our_model_is_chosen_on_training_data_and_committed(first_run, tmp_path):
+    import search
+
+    root, _, r = first_run
+    learner, thr = r["ours"]["learner"], r["ours"]["thresholds"]
+    losses = [s["log_loss"] for s in learner["scores"]]
+    assert learner["chosen"] == losses.index(min(losses))
+    assert learner["held_out"] == 120 and learner["fit"] == 480  # every fifth of 600 drops
+    at = [p for p in thr["points"] if p["epsilon"] == r["epsilon"]]
+    best = max(at, key=lambda p: (p["prevented"], -p["new_failures"], -p["changed"], -p["target"]))
+    assert thr["chosen"] == best
+    model_path = root / "results" / "models" / "e1.json"
+    model = search.load_model(model_path)
+    assert model.options.target == best["target"] and model.options.epsilon == r["epsilon"]
+    # the committed model rebuilds, with no option, the table the results used
+    out = tmp_path / "t.json"
+    cli = CliRunner().invoke(app, ["table", "build", str(model_path), "--out", str(out)])
+    assert cli.exit_code == 0, cli.output
+    used = search.LookupTable.load(root / "data" / "table-ours.json")
+    rebuilt = search.LookupTable.load(out)
+    assert rebuilt.header() == used.header()
+    for name in ("p", "solution", "distance", "reached", "support"):
+        assert (getattr(rebuilt, name) == getattr(used, name)).all()
+    assert (root / "results" / "e1_tradeoff.png").stat().st_size > 1000
 
 
 def test_rerun_reuses_everything(first_run):
@@ -97,7 +108,7 @@ def test_rerun_reuses_everything(first_run):
     before = _mtimes(data)
     r = e1.main(argv)
     assert r["reused"] == {"model": True, "table": True, "figure": True}
-    assert r["validated"]["reused"] == {"model": True, "table": True}
+    assert r["ours"]["reused"] == {"model": True, "table": True}
     assert all(v["simulated_rows"] == 0 for v in r["datasets"].values())
     assert _mtimes(data) == before  # the re-simulations were found in the store
 
