@@ -56,6 +56,19 @@ MODEL3 = "3-Stack-Model_g"
 MODEL1 = "1-Stack-Model_g"
 ONLINE = "3-Stack-Model_g online"
 CONDITIONS = (MODEL1, MODEL3, ONLINE)
+OURS3 = "3-Stack-Model_g (ours)"
+OURS1 = "1-Stack-Model_g (ours)"
+OURS_ONLINE = "3-Stack-Model_g (ours) online"
+OURS = (OURS1, OURS3, OURS_ONLINE)
+# The goal of the tower issue for our 3-stack model (whole plan and online).
+AIM = {
+    "prevented": 0.99,
+    "false_alarm_rate": 0.25,
+    "false_alarm_stretch": 0.10,
+    "new_failures": 20,
+}
+TODAY = {"prevented": 0.984, "false_alarm_rate": 0.947, "new_failures": 55}  # 100k, landed
+N_EXAMPLES = 3
 N_CUBES = 3
 TREATMENTS = treatment_names(N_CUBES)
 GOAL = "onTop_3"
@@ -152,6 +165,26 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--batch", type=int, default=256)
     ap.add_argument("--workers", type=int, default=0, help="0: one per core (MJX)")
     ap.add_argument("--no-figure", action="store_true", help="skip the PNGs (matplotlib)")
+    ap.add_argument(
+        "--grid",
+        default="interval:8,10,12;supervised:8,10,12",
+        help="our model: candidate discretizations and x/y interval counts",
+    )
+    ap.add_argument("--drop-intervals", type=int, default=3)
+    ap.add_argument("--epsilons", default="0.5,0.6,0.7,0.8,0.9,0.95")
+    ap.add_argument(
+        "--targets",
+        default="eps,0.9,0.95,0.98",
+        help="correction targets tried ('eps': the flag threshold itself)",
+    )
+    ap.add_argument("--min-supports", default="0,30")
+    ap.add_argument(
+        "--tradeoff-n",
+        type=int,
+        default=10_000,
+        help="held-out training towers simulated for the trade-off",
+    )
+    ap.add_argument("--no-ours", action="store_true", help="only the paper's models")
     args = ap.parse_args(argv)
     if args.train_seed == args.test_seed:
         ap.error("--train-seed and --test-seed must differ (the paper tests on another seed)")
@@ -214,15 +247,22 @@ def _learn(args, train_dir: Path, name: str):
     return model, reused, path
 
 
-def _table(args, model, filename: str):
+def _table(args, model, filename: str, own_options: bool = False):
+    """The model's table: at --epsilon (the paper's models) or with the options it stores."""
     import search
 
-    inputs = {"step": "table", "model": model.fingerprint, "epsilon": args.epsilon}
+    eps = None if own_options else args.epsilon
+    inputs = {
+        "step": "table",
+        "model": model.fingerprint,
+        "epsilon": eps,
+        "options": model.options.to_json(),
+    }
     path = args.out_dir / filename
     table, reused = cached(
         path,
         inputs,
-        lambda: search.build_table(model, epsilon=args.epsilon),
+        lambda: search.build_table(model, epsilon=eps),
         lambda t, p: t.save(p),
         search.LookupTable.load,
     )
@@ -325,6 +365,161 @@ def _plots(args, models: dict[str, Any], results: Path) -> tuple[dict[str, str],
     return names, all_reused
 
 
+def _ours(args, train_dir: Path, results: Path, sim, console):
+    """Our 3-stack and 1-stack models: every choice on held-out training towers
+    (``benchmarks/ours.py``); the 1-stack model uses the 3-stack's configuration and
+    thresholds on the first stack of every training tower."""
+    from benchmarks import ours
+
+    train = _train_frame(train_dir, args.train_n)
+    identity = f"{dataset_identity(train_dir)}:{args.train_n}"
+    configs = ours.candidate_configs(args.grid, "e2", args.drop_intervals, towers=True)
+    learner = ours.choose_learner(
+        args.out_dir, train, "e2", configs, identity, args.epsilon, console
+    )
+    cfg = learner["config"]
+    thr = ours.choose_thresholds(
+        args.out_dir,
+        train,
+        "e2",
+        cfg,
+        identity,
+        epsilons=ours.parse_floats(args.epsilons),
+        targets=ours.parse_targets(args.targets),
+        min_supports=[int(v) for v in ours.parse_floats(args.min_supports)],
+        tradeoff_n=args.tradeoff_n,
+        epsilon=args.epsilon,
+        simulate=sim("held-out training towers"),
+        console=console,
+    )
+    ch = thr["chosen"]
+    options = {
+        "epsilon": ch["epsilon"],
+        "target": ch["target"],
+        "min_support": ch["min_support"],
+        "tie_break": "first",
+    }
+    models = results / "models"
+    model3, reused3 = ours.final_model(
+        models / "e2_3stack.json", train, "e2", cfg, options, identity
+    )
+    cfg1 = {
+        **cfg,
+        "intervals": {t: v for t, v in cfg["intervals"].items() if t.endswith("_1")},
+        "structure_intervals": {
+            t: v for t, v in cfg["structure_intervals"].items() if t.endswith("_1")
+        },
+        "stage_aware": False,
+    }
+    first = train[[*cube_vars(1), "onTop_1", "sample"]]
+    model1, reused1 = ours.final_model(
+        models / "e2_1stack.json", first, "e1", cfg1, options, identity
+    )
+    table3, t3_reused, t3_path = _table(args, model3, "table_ours_3stack", own_options=True)
+    table1, t1_reused, t1_path = _table(args, model1, "table_ours_1stack", own_options=True)
+    figure = (
+        None
+        if args.no_figure
+        else ours.tradeoff_figure(
+            thr,
+            results / "e2_tradeoff.png",
+            "E2, held-out training towers: prevented vs false alarms (3-Stack-Model_g, ours)",
+        )
+    )
+    rec = {
+        "learner": learner,
+        "thresholds": thr,
+        "models": {OURS3: _model_record(model3, OURS3), OURS1: _model_record(model1, OURS1)},
+        "model_path": "benchmarks/results/models/e2_3stack.json",
+        "model1_path": "benchmarks/results/models/e2_1stack.json",
+        "tables": {
+            "3stack": {"path": str(t3_path), **_table_stats(table3)},
+            "1stack": {"path": str(t1_path), **_table_stats(table1)},
+        },
+        "tradeoff_figure": figure,
+        "reused": {"model3": reused3, "model1": reused1, "table3": t3_reused, "table1": t1_reused},
+    }
+    return rec, {
+        "model3": model3,
+        "table3": table3,
+        "table1": table1,
+        "table3_path": t3_path,
+        "table1_path": t1_path,
+    }
+
+
+def _history(ev3, ev1) -> dict[str, Any]:
+    """Where the 3-stack model (whole plan) and the 1-stack model (each cube alone) decide
+    differently, and which decision's tower stood (every decision was simulated)."""
+    t3 = ev3.towers.set_index("sample").sort_index()
+    t1 = ev1.towers.set_index("sample").sort_index()
+    plan3 = t3[list(TREATMENTS)].to_numpy()
+    plan1 = t1[list(TREATMENTS)].to_numpy()
+    f3, f1 = t3["flagged"].to_numpy(), t1["flagged"].to_numpy()
+    ok3, ok1 = t3["ok"].to_numpy(), t1["ok"].to_numpy()
+    base_ok = t3["baseline_ok"].to_numpy()
+    same_plan = (plan3 == plan1).all(axis=1)
+    cases = {
+        "3-stack flags, 1-stack does not (every cube fine alone)": f3 & ~f1,
+        "1-stack flags, 3-stack does not": ~f3 & f1,
+        "both flag, different corrections": f3 & f1 & ~same_plan,
+    }
+    out = {}
+    for name, mask in cases.items():
+        n = int(mask.sum())
+        out[name] = {
+            "towers": n,
+            "3-stack right": int((mask & ok3).sum()),
+            "1-stack right": int((mask & ok1).sum()),
+            "stood without correction": int((mask & base_ok).sum()),
+        }
+    differ = f3 != f1
+    differ |= f3 & f1 & ~same_plan
+    out["all towers where they differ"] = {
+        "towers": int(differ.sum()),
+        "3-stack right": int((differ & ok3).sum()),
+        "1-stack right": int((differ & ok1).sum()),
+        "stood without correction": int((differ & base_ok).sum()),
+    }
+    return out
+
+
+def _history_examples(ev3, ev1, test, table3_path: Path, table1) -> list[dict[str, Any]]:
+    """The rule, fixed before looking: among test towers that the 1-stack model lets through
+    (every cube fine alone), that the 3-stack model flags, that fall without correction and
+    stand with the 3-stack correction, the ``N_EXAMPLES`` with the lowest sample index."""
+    t3 = ev3.towers.set_index("sample").sort_index()
+    t1 = ev1.towers.set_index("sample").sort_index()
+    pick = t3.index[(t3["flagged"] & ~t1["flagged"] & ~t3["baseline_ok"] & t3["ok"]).to_numpy()][
+        :N_EXAMPLES
+    ]
+    original = test.set_index("sample")
+    out = []
+    for s in pick:
+        values = {t: float(original.loc[s, t]) for t in TREATMENTS}
+        pairs = [f"{t}={values[t]!r}" for t in TREATMENTS]
+        explained = _cli(["explain", str(table3_path), *pairs, "--json"])
+        per_cube = []
+        for k in range(1, N_CUBES + 1):
+            c1 = table1.lookup({f"{kind}_1": values[f"{kind}_{k}"] for kind in KINDS})
+            per_cube.append({"cube": k, "p": c1.p_current})
+        out.append(
+            {
+                "sample": int(s),
+                "values": values,
+                "command": "stackfix explain TABLE " + " ".join(pairs),
+                "explanation": explained["explanation"],
+                "p_current": explained["p_current"],
+                "p_solution": explained["p_solution"],
+                "corrected": {t: float(t3.loc[s, t]) for t in TREATMENTS},
+                "one_stack_p": per_cube,
+                "original_onTop": [int(t3.loc[s, f"baseline_onTop_{k}"]) for k in (1, 2, 3)],
+                "corrected_onTop": [int(t3.loc[s, f"onTop_{k}"]) for k in (1, 2, 3)],
+            }
+        )
+    return out
+
+
 # ----------------------------------------------------------------------------- report
 def _model_record(model, name: str) -> dict[str, Any]:
     net = model.network
@@ -338,6 +533,26 @@ def _model_record(model, name: str) -> dict[str, Any]:
         "edges": {t: [float(v) for v in model.discretizer.edges(t)] for t in model.treatments},
         "meta": dict(model.meta),
     }
+
+
+def _goal(evaluations: dict[str, Any]) -> dict[str, Any] | None:
+    if OURS3 not in evaluations:
+        return None
+    out = {}
+    for name in (OURS3, OURS_ONLINE):
+        ev = evaluations[name]
+        out[name] = {
+            "prevented": ev["prevented"],
+            "false_alarm_rate": ev["false_alarm_rate"],
+            "new_failures": ev["new_failures"],
+            "met": {
+                "prevented": ev["prevented"] >= AIM["prevented"],
+                "false_alarms": ev["false_alarm_rate"] <= AIM["false_alarm_rate"],
+                "false_alarms_stretch": ev["false_alarm_rate"] <= AIM["false_alarm_stretch"],
+                "new_failures": ev["new_failures"] <= AIM["new_failures"],
+            },
+        }
+    return out
 
 
 def _notes(r: dict[str, Any]) -> list[str]:
@@ -479,6 +694,8 @@ def render_markdown(r: dict[str, Any]) -> str:
         lines.append(
             f"- {t['description']}: {'met' if t['met'] else '**not met**'} ({t['value_text']})."
         )
+    if r.get("ours"):
+        lines += ["", *_ours_markdown(r)]
     lines += ["", "## Fig. 5: the DAGs", ""]
     for name in (MODEL1, MODEL3):
         m = r["models"][name]
@@ -553,6 +770,108 @@ def render_markdown(r: dict[str, Any]) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def _ours_markdown(r: dict[str, Any]) -> list[str]:
+    from benchmarks.ours import markdown as ours_markdown
+
+    ev, g = r["evaluations"], r["goal"]
+    plan = ev[OURS3]
+
+    def cell(name, key, fmt):
+        value = g[name][key]
+        met = g[name]["met"]
+        mark = {
+            "prevented": met["prevented"],
+            "false_alarm_rate": met["false_alarms"],
+            "new_failures": met["new_failures"],
+        }[key]
+        return f"**{fmt(value)}** ({'met' if mark else 'not met'})"
+
+    paper3 = ev[MODEL3]
+    h = r["history"]["all towers where they differ"]
+    lines = [
+        "## Beyond the paper: our tower model",
+        "",
+        f"The goal of the tower issue, on the same {plan['n']:,} test towers (seed "
+        f"{r['seeds']['test']}), every correction re-simulated with `{r['backend']}`. "
+        "\"today\" is what had landed (the paper's model from 100,000 towers); the paper's "
+        f"model here is learned from {r['sizes']['train_n']:,}.",
+        "",
+        "| | paper | today | paper's model | goal | ours, whole plan | ours, online |",
+        "|---|---|---|---|---|---|---|",
+        f"| failures prevented | 75% | {pct(TODAY['prevented'])} | {pct(paper3['prevented'])} "
+        f"| >= {pct(AIM['prevented'], 0)} | {cell(OURS3, 'prevented', pct)} | "
+        f"{cell(OURS_ONLINE, 'prevented', pct)} |",
+        f"| false alarms | 90.6% | {pct(TODAY['false_alarm_rate'])} | "
+        f"{pct(paper3['false_alarm_rate'])} | <= {pct(AIM['false_alarm_rate'], 0)} (stretch "
+        f"{pct(AIM['false_alarm_stretch'], 0)}) | {cell(OURS3, 'false_alarm_rate', pct)} | "
+        f"{cell(OURS_ONLINE, 'false_alarm_rate', pct)} |",
+        f"| new failures caused by a correction | ? | {TODAY['new_failures']} | "
+        f"{paper3['new_failures']} | <= {AIM['new_failures']} | "
+        f"{cell(OURS3, 'new_failures', str)} | {cell(OURS_ONLINE, 'new_failures', str)} |",
+        f"| history effect | Example 2 | artefact | - | shown on many towers, confirmed by "
+        f"simulation | {h['towers']:,} towers decided differently from the 1-stack model; "
+        f"3-stack right on {h['3-stack right']:,}, 1-stack on {h['1-stack right']:,} | - |",
+        "",
+        "| model | failure % | prevented | false alarms | missed failures | new failures | "
+        "flagged | re-simulated |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name in (*CONDITIONS, *OURS):
+        e = ev[name]
+        lines.append(
+            f"| {name} | {pct(e['failure_rate'], 2)} | {pct(e['prevented'], 2)} | "
+            f"{pct(e['false_alarm_rate'])} | {pct(e['missed_failure_rate'], 2)} | "
+            f"{e['new_failures']:,} | {e['flagged']:,} | {e['changed']:,} |"
+        )
+    lines += ["", *ours_markdown(r["ours"], "towers"), ""]
+    m3 = r["ours"]["models"][OURS3]
+    lines += [
+        "Its DAG: arcs " + ", ".join(f"{a} -> {b}" for a, b in m3["arcs"]) + "; latent "
+        "causes " + ", ".join(m3["meta"].get("latent", [])) + " (each onTop_k is the AND "
+        "of onTop_(k-1) and its stage's causes).",
+        "",
+    ]
+    lines += [
+        "### The history effect, on the test towers",
+        "",
+        f"Both {OURS3} (the whole plan, history included) and {OURS1} (each cube alone, "
+        "as if it were the first) decided every test tower, and both decisions were "
+        "simulated. Where they decide differently, whose tower stood:",
+        "",
+        "| case | towers | 3-stack's tower stood | 1-stack's tower stood | stood without "
+        "correction |",
+        "|---|---|---|---|---|",
+    ]
+    for name, c in r["history"].items():
+        lines.append(
+            f"| {name} | {c['towers']:,} | {c['3-stack right']:,} | "
+            f"{c['1-stack right']:,} | {c['stood without correction']:,} |"
+        )
+    lines += [
+        "",
+        "Worked examples (rule fixed before looking: towers the 1-stack model lets "
+        "through cube by cube, that the 3-stack model flags, that fall uncorrected and "
+        f"stand corrected; the {N_EXAMPLES} lowest sample indices):",
+        "",
+    ]
+    for ex in r["history_examples"] or []:
+        ps = ", ".join(f"cube {q['cube']} {q['p']:.2f}" for q in ex["one_stack_p"])
+        lines += [
+            f"- sample {ex['sample']}: "
+            + ", ".join(f"{t} = {v:.4f}" for t, v in ex["values"].items())
+            + ".",
+            f"  1-stack p per cube: {ps} (all above epsilon); 3-stack p = "
+            f"{ex['p_current']:.3f} -> {ex['p_solution']:.3f} after correction.",
+            f'  `stackfix explain`: "{ex["explanation"]}"',
+            "  Simulated onTop_1..3: original "
+            + "/".join(map(str, ex["original_onTop"]))
+            + ", corrected "
+            + "/".join(map(str, ex["corrected_onTop"]))
+            + ".",
+        ]
+    return lines
 
 
 def print_table(r: dict[str, Any], console) -> None:
@@ -634,6 +953,18 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
             build_table=lambda m, **kw: search.build_table(m, epsilon=args.epsilon, **kw),
         ),
     }
+    ours = history = history_examples = None
+    if not args.no_ours:
+        ours, got = _ours(args, train_dir, results, sim, console)
+        evaluations[OURS1] = search.evaluate(got["table1"], test, sim(f"{OURS1}: corrections"))
+        evaluations[OURS3] = search.evaluate(got["table3"], test, sim(f"{OURS3}: corrections"))
+        evaluations[OURS_ONLINE] = search.evaluate(
+            got["model3"], test, sim(f"{OURS_ONLINE}: corrections"), mode="online"
+        )
+        history = _history(evaluations[OURS3], evaluations[OURS1])
+        history_examples = _history_examples(
+            evaluations[OURS3], evaluations[OURS1], test, got["table3_path"], got["table1"]
+        )
     evaluations = {k: v.to_json() for k, v in evaluations.items()}
     paths = {
         "model3": model3_path,
@@ -678,6 +1009,10 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         "models": {MODEL3: _model_record(model3, MODEL3), MODEL1: _model_record(model1, MODEL1)},
         "tables": tables,
         "examples": examples,
+        "ours": ours,
+        "history": history,
+        "history_examples": history_examples,
+        "goal": _goal(evaluations),
         "figures": figures,
         "reused": {
             "model3": model3_reused,

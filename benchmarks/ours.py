@@ -26,6 +26,10 @@ from typing import Any
 from benchmarks.experiment_common import cached
 from stackfix.files import atomic_write_text
 
+#: Candidate breaks of the supervised discretization: one per 0.06 mm over a 6 cm range, so
+#: that breaks can sit on the face edge, where the outcome changes within 0.2 mm.
+SUPERVISED_CANDIDATES = 1000
+
 __all__ = [
     "candidate_configs",
     "choose_learner",

@@ -27,6 +27,12 @@ ARGS = [
     "1",
     "--test-seed",
     "2",
+    "--grid",
+    "quantile:5;interval:4;supervised:3,5",
+    "--epsilons",
+    "0.6,0.8",
+    "--targets",
+    "eps,0.9,0.95",
 ]
 
 

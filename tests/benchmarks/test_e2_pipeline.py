@@ -25,6 +25,16 @@ ARGS = [
     "3",
     "--test-seed",
     "4",
+    "--grid",
+    "interval:3,4;supervised:3",
+    "--epsilons",
+    "0.5,0.8",
+    "--targets",
+    "eps,0.9",
+    "--min-supports",
+    "0,10",
+    "--tradeoff-n",
+    "300",
 ]
 
 
@@ -48,12 +58,9 @@ def test_results_files_and_fields(first_run):
     assert (res / "e2.md").read_text().startswith("# Experiment 2")
     for png in ("e2_1stack_model.png", "e2_3stack_model.png"):
         assert (res / png).stat().st_size > 1000
-    assert list(saved["evaluations"]) == list(e2.CONDITIONS)
-    assert [saved["evaluations"][c]["mode"] for c in e2.CONDITIONS] == [
-        "per-cube",
-        "plan",
-        "online",
-    ]
+    assert list(saved["evaluations"]) == [*e2.CONDITIONS, *e2.OURS]
+    modes = [saved["evaluations"][c]["mode"] for c in (*e2.CONDITIONS, *e2.OURS)]
+    assert modes == ["per-cube", "plan", "online"] * 2
     assert saved["seeds"] == {"train": 3, "test": 4}
     assert saved["sizes"] == {"train_n": TRAIN_N, "one_stack_n": ONE_N, "test_n": TEST_N}
     assert saved["datasets"]["train"]["simulated_rows"] == TRAIN_N
@@ -77,6 +84,42 @@ def test_the_figures_are_what_stackfix_evaluate_says(first_run):
         out = CliRunner().invoke(app, [*argv, "--json"])
         assert out.exit_code == 0, out.output
         assert json.loads(out.stdout)["evaluation"] == r["evaluations"][name], name
+
+
+def test_our_models_choices_history_and_examples(first_run, tmp_path):
+    import search
+    from mjxstack import PhysicsConfig
+    from mjxstack.simulate import simulate
+
+    root, _, r = first_run
+    learner, thr = r["ours"]["learner"], r["ours"]["thresholds"]
+    losses = [s["log_loss"] for s in learner["scores"]]
+    assert learner["chosen"] == losses.index(min(losses))
+    assert learner["held_out"] == TRAIN_N // 5
+    models = root / "results" / "models"
+    m3 = search.load_model(models / "e2_3stack.json")
+    m1 = search.load_model(models / "e2_1stack.json")
+    assert m3.options == m1.options and m3.options.target == thr["chosen"]["target"]
+    assert m3.latent and set(m1.treatments) == {"xOff_1", "yOff_1", "dropOff_1"}
+    out = tmp_path / "t"
+    cli = CliRunner().invoke(
+        app, ["table", "build", str(models / "e2_3stack.json"), "--out", str(out)]
+    )
+    assert cli.exit_code == 0, cli.output
+    used = search.LookupTable.load(root / "data" / "table_ours_3stack")
+    assert (search.LookupTable.load(out).solution == used.solution).all()
+    h = r["history"]
+    parts = [c for name, c in h.items() if name != "all towers where they differ"]
+    assert h["all towers where they differ"]["towers"] == sum(c["towers"] for c in parts)
+    for c in h.values():
+        assert 0 <= c["3-stack right"] <= c["towers"] and 0 <= c["1-stack right"] <= c["towers"]
+    for ex in r["history_examples"]:
+        assert all(q["p"] > r["epsilon"] for q in ex["one_stack_p"])
+        assert ex["p_current"] <= r["epsilon"]
+        for key, plan, want in (("original", ex["values"], 0), ("corrected", ex["corrected"], 1)):
+            params = np.array([[[plan[f"{k}_{i}"] for k in e2.KINDS] for i in (1, 2, 3)]])
+            frame = simulate(params, PhysicsConfig(), backend="native")
+            assert int(frame["onTop_3"].iloc[0]) == want, key
 
 
 def test_examples_through_stackfix(first_run):
@@ -104,6 +147,7 @@ def test_rerun_resimulates_nothing(first_run):
     before = _mtimes(data)
     r = e2.main(argv)
     assert all(r["reused"].values()) and len(r["reused"]) >= 5
+    assert all(r["ours"]["reused"].values())
     assert {v["simulated_rows"] for v in r["datasets"].values()} == {0}
     assert _mtimes(data) == before
 
