@@ -385,8 +385,13 @@ def learn(
         str | None,
         typer.Option(
             "--structure-intervals",
-            help="Learn the structure on these (coarser) interval counts, fit on --intervals.",
+            help="Learn the structure on these (coarser) quantile interval counts ('paper': the "
+            "paper's), fit the CPTs on --intervals.",
         ),
+    ] = None,
+    max_sx: Annotated[
+        int | None,
+        typer.Option("--max-sx", min=0, help="PC-stable: largest conditioning set tried."),
     ] = None,
     stage_aware: Annotated[
         bool,
@@ -418,7 +423,10 @@ def learn(
     from search.options import SearchOptions
 
     per = parse_intervals(intervals, experiment.value)
-    coarse = parse_intervals(structure_intervals, experiment.value) if structure_intervals else None
+    coarse = None
+    if structure_intervals:
+        text = "" if structure_intervals == "paper" else structure_intervals
+        coarse = parse_intervals(text, experiment.value)
     goal_obj = parse_goal(goal) if goal else None
     options = SearchOptions().replace(
         epsilon=epsilon, target=target, min_support=min_support, tie_break=tie_break
@@ -434,6 +442,7 @@ def learn(
             candidates=candidates,
             structure_intervals=coarse,
             alpha=alpha,
+            max_sx=max_sx,
             iss=iss,
             goal=goal_obj,
             stage_aware=stage_aware,
