@@ -99,7 +99,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--no-figure", action="store_true", help="skip the PNG (matplotlib)")
     ap.add_argument(
         "--grid",
-        default="quantile:5,8,10;interval:3,5,8,10;supervised:3,4,5,6",
+        default="quantile:5,10;interval:5,10;supervised:3,4,5,6,8",
         help="our model: candidate discretizations and x/y interval counts",
     )
     ap.add_argument("--drop-intervals", type=int, default=3)

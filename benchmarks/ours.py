@@ -57,16 +57,17 @@ def candidate_configs(grid: str, experiment: str, drop: int, towers: bool) -> li
         method, _, counts = part.partition(":")
         for k in (int(c) for c in counts.split(",") if c.strip()):
             intervals = {t: (drop if t.startswith("dropOff") else k) for t in structure}
-            out.append(
-                {
-                    "intervals": intervals,
-                    "discretization": method.strip(),
-                    "structure_intervals": structure,
-                    "stage_aware": towers,
-                    "max_sx": 2,
-                    "balance": True,
-                }
-            )
+            cfg = {
+                "intervals": intervals,
+                "discretization": method.strip(),
+                "structure_intervals": structure,
+                "stage_aware": towers,
+                "max_sx": 2,
+                "balance": True,
+            }
+            if cfg["discretization"] == "supervised":
+                cfg["candidates"] = SUPERVISED_CANDIDATES
+            out.append(cfg)
     return out
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["TableAnswers", "correct_frame", "table_answers"]
+__all__ = ["TableAnswers", "correct_frame", "table_answers", "write_csv"]
 
 
 class TableAnswers:
@@ -118,7 +118,25 @@ def correct_frame(table, frame):
         out[n] = ans.corrected[n]
     out["p_current"] = ans.p
     out["p_solution"] = ans.p_solution
-    labels = np.array(names, dtype=object)
-    out["changed"] = [";".join(labels[row]) for row in ans.changed]
+    # The changed variables as text, one string per distinct pattern (at most 2^k of them).
+    weights = 1 << np.arange(len(names), dtype=np.int64)
+    code = ans.changed.astype(np.int64) @ weights
+    patterns, inverse = np.unique(code, return_inverse=True)
+    text = np.array(
+        [";".join(n for j, n in enumerate(names) if c >> j & 1) for c in patterns], dtype=object
+    )
+    out["changed"] = text[inverse]
     out["reached"] = ans.reached.astype(int)
     return out
+
+
+def write_csv(frame, path) -> None:
+    """Write a frame as CSV atomically, floats in their shortest exact form (Arrow's writer:
+    about ten times faster than pandas' on tens of thousands of rows)."""
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    from stackfix.files import atomic_write
+
+    table = pa.Table.from_pandas(frame, preserve_index=False)
+    atomic_write(path, lambda tmp: pcsv.write_csv(table, tmp))

@@ -618,14 +618,14 @@ def correct(
         if out is None:
             msg = "--input needs --out FILE.csv for the corrected actions"
             raise InputError(msg)
-        from search.batch import correct_frame
+        from search.batch import correct_frame, write_csv
 
         try:
             fixed_frame = correct_frame(q.batch_table(), _read_csv(input_csv))
         except InputError as exc:
             msg = f"{str(input_csv)!r}: {exc}"
             raise InputError(msg) from None
-        atomic_write_text(out, fixed_frame.to_csv(index=False, float_format="%.17g"))
+        write_csv(fixed_frame, out)
         summary = {
             "rows": len(fixed_frame),
             "corrected": int((fixed_frame["changed"] != "").sum()),

@@ -112,13 +112,14 @@ def make_correction(
     target: float | None = None,
     min_support: int = 0,
     support: int | None = None,
+    state: tuple[int, ...] | None = None,
 ) -> Correction:
     """Assemble a :class:`Correction` (Algorithm 2's lines 3-8) from a search result.
 
     ``solution`` is the closest successful state (or the best reachable one); it equals the
     input state when nothing needs to change.
     """
-    state = space.state_of(values)
+    state = space.state_of(values) if state is None else state
     solution = tuple(int(k) for k in solution)
     ok = p_current > epsilon
     if ok:

@@ -50,14 +50,17 @@ class StateSpace:
                 )
                 raise InputError(msg)
         object.__setattr__(self, "_pos", {n: i for i, n in enumerate(self.names)})
+        # Derived once: a robot's query path reads them for every action.
+        object.__setattr__(self, "_shape", tuple(len(lab) for lab in self.labels))
+        object.__setattr__(self, "_size", math.prod(self._shape))
 
     @property
     def shape(self) -> tuple[int, ...]:
-        return tuple(len(lab) for lab in self.labels)
+        return self._shape
 
     @property
     def size(self) -> int:
-        return math.prod(self.shape)
+        return self._size
 
     def position(self, name: str) -> int:
         try:
@@ -103,18 +106,22 @@ class StateSpace:
         return bisect_left(e, value, 1, len(e) - 1) - 1
 
     def state_of(self, values: Mapping[str, float]) -> tuple[int, ...]:
-        return tuple(self.interval(n, values[n]) for n in self.names)
+        return tuple(
+            bisect_left(e, values[n], 1, len(e) - 1) - 1
+            for n, e in zip(self.names, self.edges, strict=True)
+        )
 
     def flat(self, state: Sequence[int]) -> int:
         i = 0
-        for k, n in zip(state, self.shape, strict=True):
+        for k, n in zip(state, self._shape, strict=True):
             i = i * n + int(k)
         return i
 
     def unflat(self, index: int) -> tuple[int, ...]:
         out = []
-        for n in reversed(self.shape):
-            index, k = divmod(int(index), n)
+        index = int(index)
+        for n in reversed(self._shape):
+            index, k = divmod(index, n)
             out.append(k)
         return tuple(reversed(out))
 

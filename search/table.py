@@ -156,7 +156,8 @@ class LookupTable:
         """The :class:`Correction` for one continuous parametrization, in O(1)."""
         space = self.space
         vals = space.parse_values(values)
-        i = space.flat(space.state_of(vals))
+        state = space.state_of(vals)
+        i = space.flat(state)
         j = int(self.solution[i])
         p_i = float(self.p[i])
         sup = int(self.support[i if p_i > self.epsilon else j])  # the action that will run
@@ -176,6 +177,7 @@ class LookupTable:
             target=self.target,
             min_support=self.min_support,
             support=None if sup < 0 else sup,
+            state=state,
         )
 
     def check_model(self, model) -> None:

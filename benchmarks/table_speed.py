@@ -1,0 +1,120 @@
+"""Speed of large lookup tables through the Python API (``search.LookupTable``).
+
+A three-cube model with 10 equal-width intervals for every x/y offset and 3 for every drop
+(27,000,000 treatment states, latent balance causes) is learned from synthetic towers
+(tests/search/synth.py: no simulator needed), then:
+
+* build: exact p and support of every state and the multi-source BFS (``search.build_table``);
+* save as binary, open (memory-mapped; header checked) and verify (whole-file SHA-256);
+* one query (``LookupTable.lookup``) and a CSV of 40,000 actions (read, ``correct_frame``,
+  ``write_csv``), with a plain-Python reference loop timed in the same run for scale.
+
+    python benchmarks/table_speed.py [--intervals 10] [--json OUT.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # run as a script: the repository root (and its tests) importable
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from search.batch import correct_frame, write_csv  # noqa: E402
+from search.learning import learn  # noqa: E402
+from search.table import LookupTable, build_table  # noqa: E402
+from tests.search.synth import stack_frame  # noqa: E402
+
+
+def _median(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--intervals", type=int, default=10, help="x/y intervals of every cube")
+    ap.add_argument("--rows", type=int, default=200_000, help="synthetic training towers")
+    ap.add_argument("--json", type=Path, default=None)
+    args = ap.parse_args(argv)
+    k = args.intervals
+    frame = stack_frame(args.rows, 3, np.random.default_rng(0))
+    frame["sample"] = np.arange(len(frame))
+    intervals = {
+        f"{kind}_{i}": (3 if kind == "dropOff" else k)
+        for i in (1, 2, 3)
+        for kind in ("xOff", "yOff", "dropOff")
+    }
+    t0 = time.perf_counter()
+    model, _ = learn(
+        frame,
+        "e2",
+        intervals=intervals,
+        discretization="interval",
+        stage_aware=True,
+        balance=True,
+        max_sx=2,
+    )
+    out = {"states": model.space.size, "learn_s": time.perf_counter() - t0}
+    t0 = time.perf_counter()
+    table = build_table(model.with_options(target=0.9))
+    out["build_s"] = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "table"
+        t0 = time.perf_counter()
+        table.save(path, "binary")
+        out["save_s"] = time.perf_counter() - t0
+        out["file_mb"] = path.stat().st_size / 2**20
+        out["open_s"] = _median(lambda: LookupTable.open(path), 7)
+        opened = LookupTable.open(path)
+        out["verify_s"] = _median(opened.verify, 3)
+        rng = np.random.default_rng(1)
+        n = 40_000
+        actions = pd.DataFrame(
+            {
+                t: rng.uniform(0.005, 0.1, n)
+                if t.startswith("dropOff")
+                else rng.uniform(-0.03, 0.03, n)
+                for t in model.space.names
+            }
+        )
+        actions["sample"] = np.arange(n)
+        rows = actions.drop(columns="sample").to_dict("records")
+        opened.lookup(rows[0])
+        reps = 20_000
+        t0 = time.perf_counter()
+        for i in range(reps):
+            opened.lookup(rows[i % n])
+        out["query_us"] = (time.perf_counter() - t0) / reps * 1e6
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            sum(j * j for j in range(40))
+        out["reference_loop_us"] = (time.perf_counter() - t0) / reps * 1e6
+        src, dst = Path(tmp) / "actions.csv", Path(tmp) / "corrected.csv"
+        actions.to_csv(src, index=False)
+
+        def batch():
+            write_csv(correct_frame(opened, pd.read_csv(src)), dst)
+
+        out["csv_40k_s"] = _median(batch, 5)
+    for key, value in out.items():
+        print(f"{key:>18}: {value:,.4g}" if isinstance(value, float) else f"{key:>18}: {value:,}")
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=1) + "\n")
+    return out
+
+
+if __name__ == "__main__":
+    main()
