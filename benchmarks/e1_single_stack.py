@@ -99,7 +99,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--no-figure", action="store_true", help="skip the PNG (matplotlib)")
     ap.add_argument(
         "--grid",
-        default="quantile:5,10;interval:5,10;supervised:3,4,5,6,8",
+        default="quantile:10;interval:10;supervised:4,6,8,10",
         help="our model: candidate discretizations and x/y interval counts",
     )
     ap.add_argument("--drop-intervals", type=int, default=3)
@@ -205,7 +205,9 @@ def _ours(args, train_dir: Path, results: Path, sim, console):
 
     train = read_dataset(train_dir)
     identity = dataset_identity(train_dir)
-    configs = ours.candidate_configs(args.grid, "e1", args.drop_intervals, towers=False)
+    configs = ours.candidate_configs(
+        args.grid, "e1", args.drop_intervals, towers=False, balance=(False, True)
+    )
     learner = ours.choose_learner(
         args.out_dir, train, "e1", configs, identity, args.epsilon, console
     )

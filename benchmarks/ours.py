@@ -42,12 +42,15 @@ __all__ = [
 ]
 
 
-def candidate_configs(grid: str, experiment: str, drop: int, towers: bool) -> list[dict]:
+def candidate_configs(
+    grid: str, experiment: str, drop: int, towers: bool, balance: tuple[bool, ...] = (True,)
+) -> list[dict]:
     """Learning configurations from ``"interval:8,10;supervised:10"``.
 
     Every configuration learns the structure on the paper's quantile intervals with
-    stage-aware tests (towers) and at most two conditioning variables, and fits latent
-    balance causes; ``drop`` intervals for every dropOff.
+    stage-aware tests (towers) and at most two conditioning variables, with ``drop``
+    intervals for every dropOff; each is tried with and/or without latent balance causes
+    (``balance``).
     """
     import search
 
@@ -57,23 +60,24 @@ def candidate_configs(grid: str, experiment: str, drop: int, towers: bool) -> li
         method, _, counts = part.partition(":")
         for k in (int(c) for c in counts.split(",") if c.strip()):
             intervals = {t: (drop if t.startswith("dropOff") else k) for t in structure}
-            cfg = {
-                "intervals": intervals,
-                "discretization": method.strip(),
-                "structure_intervals": structure,
-                "stage_aware": towers,
-                "max_sx": 2,
-                "balance": True,
-            }
-            if cfg["discretization"] == "supervised":
-                cfg["candidates"] = SUPERVISED_CANDIDATES
-            out.append(cfg)
+            for bal in balance:
+                cfg = {
+                    "intervals": intervals,
+                    "discretization": method.strip(),
+                    "structure_intervals": structure,
+                    "stage_aware": towers,
+                    "max_sx": 2,
+                    "balance": bal,
+                }
+                if cfg["discretization"] == "supervised":
+                    cfg["candidates"] = SUPERVISED_CANDIDATES
+                out.append(cfg)
     return out
 
 
 def _describe(cfg: dict) -> str:
     k = max(v for t, v in cfg["intervals"].items() if not t.startswith("dropOff"))
-    return f"{cfg['discretization']} {k}"
+    return f"{cfg['discretization']} {k}" + (", balance" if cfg["balance"] else "")
 
 
 def choose_learner(
@@ -220,8 +224,9 @@ def markdown(rec: dict[str, Any], unit: str) -> list[str]:
         "",
         f"**1. The learner** (rule: {learner['rule']}). Every candidate learns the structure "
         "with PC-stable on the paper's quantile intervals (stage-aware x2 tests for towers, at "
-        "most two conditioning variables) and fits the CPTs on its own intervals, with latent "
-        "x/y/drop balance causes fitted by EM (`stackfix learn --balance`):",
+        'most two conditioning variables) and fits the CPTs on its own intervals; "balance" '
+        "marks latent x/y/drop balance causes fitted by EM (`stackfix learn --balance`), the "
+        "others have BDeu CPTs as the paper:",
         "",
         f"| candidate | held-out log loss | false alarms at epsilon {eps:g} | missed failures "
         f"at {eps:g} | states |",
