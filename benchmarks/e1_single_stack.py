@@ -34,7 +34,9 @@ if __package__ in (None, ""):  # run as a script: make the repository root impor
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.experiment_common import (  # noqa: E402
+    add_arguments,
     cached,
+    check_arguments,
     dataset,
     dataset_identity,
     pct,
@@ -85,44 +87,19 @@ GOAL = {"prevented": 0.999, "false_alarm_rate": 0.02}
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--train-n", type=int, default=40_000)
-    ap.add_argument("--test-n", type=int, default=40_000)
-    ap.add_argument("--train-seed", type=int, default=1)
-    ap.add_argument("--test-seed", type=int, default=2)
-    ap.add_argument("--epsilon", type=float, default=0.8)
-    ap.add_argument("--alpha", type=float, default=0.05, help="PC-stable significance level")
-    ap.add_argument("--out-dir", type=Path, default=Path("data/e1"))
-    ap.add_argument("--results", type=Path, default=Path("benchmarks/results"))
-    ap.add_argument("--backend", choices=("mjx", "native"), default="mjx")
-    ap.add_argument("--batch", type=int, default=256)
-    ap.add_argument("--workers", type=int, default=0, help="0: one per core (MJX)")
-    ap.add_argument("--no-figure", action="store_true", help="skip the PNG (matplotlib)")
-    ap.add_argument(
-        "--grid",
-        default="quantile:10;interval:10;supervised:4,6,8,10",
-        help="our model: candidate discretizations and x/y interval counts",
+    add_arguments(
+        ap,
+        unit="drops (the paper: 40,000 each)",
+        train_n=40_000,
+        test_n=40_000,
+        seeds=(1, 2),
+        out_dir="data/e1",
+        grid="quantile:10;interval:10;supervised:4,6,8,10",
+        min_supports="0,20",
+        tradeoff_n=8_000,
     )
-    ap.add_argument("--drop-intervals", type=int, default=3)
-    ap.add_argument("--epsilons", default="0.5,0.6,0.7,0.8,0.9,0.95")
-    ap.add_argument(
-        "--targets",
-        default="eps,0.9,0.95,0.98",
-        help="correction targets tried ('eps': the flag threshold itself)",
-    )
-    ap.add_argument("--min-supports", default="0,20")
-    ap.add_argument(
-        "--tradeoff-n",
-        type=int,
-        default=8_000,
-        help="held-out training drops simulated for the trade-off",
-    )
-    ap.add_argument("--no-ours", action="store_true", help="only the paper's model")
     args = ap.parse_args(argv)
-    if args.train_seed == args.test_seed:
-        ap.error("--train-seed and --test-seed must differ (the paper tests on another seed)")
-    for name in ("train_n", "test_n"):
-        if getattr(args, name) < 2:
-            ap.error(f"--{name.replace('_', '-')} must be >= 2")
+    check_arguments(ap, args)
     return args
 
 

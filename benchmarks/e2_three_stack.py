@@ -40,7 +40,9 @@ if __package__ in (None, ""):  # run as a script: make the repository root impor
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.experiment_common import (  # noqa: E402
+    add_arguments,
     cached,
+    check_arguments,
     dataset,
     dataset_identity,
     pct,
@@ -145,52 +147,25 @@ TARGET_PREVENTED = 0.90
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument(
-        "--train-n", type=int, default=800_000, help="training towers (the paper: 800,000)"
+    add_arguments(
+        ap,
+        unit="towers (the paper: 800,000 and 40,000)",
+        train_n=800_000,
+        test_n=40_000,
+        seeds=(3, 4),
+        out_dir="data/e2",
+        grid="interval:8,10,12;supervised:8,10,12",
+        min_supports="0,30",
+        tradeoff_n=10_000,
     )
-    ap.add_argument("--test-n", type=int, default=40_000)
     ap.add_argument(
         "--one-stack-n",
         type=int,
         default=40_000,
         help="first training towers whose first stack trains 1-Stack-Model_g",
     )
-    ap.add_argument("--train-seed", type=int, default=3)
-    ap.add_argument("--test-seed", type=int, default=4)
-    ap.add_argument("--epsilon", type=float, default=0.8)
-    ap.add_argument("--alpha", type=float, default=0.05, help="PC-stable significance level")
-    ap.add_argument("--out-dir", type=Path, default=Path("data/e2"))
-    ap.add_argument("--results", type=Path, default=Path("benchmarks/results"))
-    ap.add_argument("--backend", choices=("mjx", "native"), default="mjx")
-    ap.add_argument("--batch", type=int, default=256)
-    ap.add_argument("--workers", type=int, default=0, help="0: one per core (MJX)")
-    ap.add_argument("--no-figure", action="store_true", help="skip the PNGs (matplotlib)")
-    ap.add_argument(
-        "--grid",
-        default="interval:8,10,12;supervised:8,10,12",
-        help="our model: candidate discretizations and x/y interval counts",
-    )
-    ap.add_argument("--drop-intervals", type=int, default=3)
-    ap.add_argument("--epsilons", default="0.5,0.6,0.7,0.8,0.9,0.95")
-    ap.add_argument(
-        "--targets",
-        default="eps,0.9,0.95,0.98",
-        help="correction targets tried ('eps': the flag threshold itself)",
-    )
-    ap.add_argument("--min-supports", default="0,30")
-    ap.add_argument(
-        "--tradeoff-n",
-        type=int,
-        default=10_000,
-        help="held-out training towers simulated for the trade-off",
-    )
-    ap.add_argument("--no-ours", action="store_true", help="only the paper's models")
     args = ap.parse_args(argv)
-    if args.train_seed == args.test_seed:
-        ap.error("--train-seed and --test-seed must differ (the paper tests on another seed)")
-    for name in ("train_n", "test_n", "one_stack_n"):
-        if getattr(args, name) < 2:
-            ap.error(f"--{name.replace('_', '-')} must be >= 2")
+    check_arguments(ap, args, ("train_n", "test_n", "one_stack_n"))
     if args.one_stack_n > args.train_n:
         ap.error("--one-stack-n cannot exceed --train-n (it is a subset of the training towers)")
     return args

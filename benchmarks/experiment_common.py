@@ -185,3 +185,58 @@ def versions() -> dict[str, str]:
             out[name] = "not installed"
     out["python"] = sys.version.split()[0]
     return out
+
+
+def add_arguments(
+    ap,
+    *,
+    unit: str,
+    train_n: int,
+    test_n: int,
+    seeds: tuple[int, int],
+    out_dir: str,
+    grid: str,
+    min_supports: str,
+    tradeoff_n: int,
+) -> None:
+    """The options both experiment drivers take: sizes and seeds, simulator, our model."""
+    from pathlib import Path as _Path
+
+    ap.add_argument("--train-n", type=int, default=train_n, help=f"training {unit}")
+    ap.add_argument("--test-n", type=int, default=test_n, help=f"test {unit}")
+    ap.add_argument("--train-seed", type=int, default=seeds[0])
+    ap.add_argument("--test-seed", type=int, default=seeds[1])
+    ap.add_argument("--epsilon", type=float, default=0.8, help="flag threshold (the paper's)")
+    ap.add_argument("--alpha", type=float, default=0.05, help="PC-stable significance level")
+    ap.add_argument("--out-dir", type=_Path, default=_Path(out_dir))
+    ap.add_argument("--results", type=_Path, default=_Path("benchmarks/results"))
+    ap.add_argument("--backend", choices=("mjx", "native"), default="mjx")
+    ap.add_argument("--batch", type=int, default=256)
+    ap.add_argument("--workers", type=int, default=0, help="0: one per core (MJX)")
+    ap.add_argument("--no-figure", action="store_true", help="skip the PNGs (matplotlib)")
+    ap.add_argument(
+        "--grid", default=grid, help="our model: candidate discretizations and x/y interval counts"
+    )
+    ap.add_argument("--drop-intervals", type=int, default=3)
+    ap.add_argument("--epsilons", default="0.5,0.6,0.7,0.8,0.9,0.95")
+    ap.add_argument(
+        "--targets",
+        default="eps,0.9,0.95,0.98",
+        help="correction targets tried ('eps': the flag threshold itself)",
+    )
+    ap.add_argument("--min-supports", default=min_supports)
+    ap.add_argument(
+        "--tradeoff-n",
+        type=int,
+        default=tradeoff_n,
+        help=f"held-out training {unit} simulated for the trade-off",
+    )
+    ap.add_argument("--no-ours", action="store_true", help="only the paper's model(s)")
+
+
+def check_arguments(ap, args, sizes: tuple[str, ...] = ("train_n", "test_n")) -> None:
+    if args.train_seed == args.test_seed:
+        ap.error("--train-seed and --test-seed must differ (the paper tests on another seed)")
+    for name in sizes:
+        if getattr(args, name) < 2:
+            ap.error(f"--{name.replace('_', '-')} must be >= 2")

@@ -75,6 +75,18 @@ def candidate_configs(
     return out
 
 
+def _cached_json(path: Path, inputs: dict, build) -> dict[str, Any]:
+    """A JSON record rebuilt only when its inputs changed."""
+    rec, _ = cached(
+        path,
+        inputs,
+        build,
+        lambda r, p: atomic_write_text(p, json.dumps(r, indent=1) + "\n"),
+        lambda p: json.loads(Path(p).read_text()),
+    )
+    return rec
+
+
 def _describe(cfg: dict) -> str:
     k = max(v for t, v in cfg["intervals"].items() if not t.startswith("dropOff"))
     return f"{cfg['discretization']} {k}" + (", balance" if cfg["balance"] else "")
@@ -120,14 +132,7 @@ def choose_learner(
         "epsilon": epsilon,
         "experiment": experiment,
     }
-    rec, _ = cached(
-        out_dir / "ours-learner.json",
-        inputs,
-        build,
-        lambda r, p: atomic_write_text(p, json.dumps(r, indent=1) + "\n"),
-        lambda p: json.loads(Path(p).read_text()),
-    )
-    return rec
+    return _cached_json(out_dir / "ours-learner.json", inputs, build)
 
 
 def choose_thresholds(
@@ -181,14 +186,7 @@ def choose_thresholds(
         "epsilon": epsilon,
         "experiment": experiment,
     }
-    rec, _ = cached(
-        out_dir / "ours-thresholds.json",
-        inputs,
-        build,
-        lambda r, p: atomic_write_text(p, json.dumps(r, indent=1) + "\n"),
-        lambda p: json.loads(Path(p).read_text()),
-    )
-    return rec
+    return _cached_json(out_dir / "ours-thresholds.json", inputs, build)
 
 
 def final_model(path: Path, train, experiment: str, config: dict, options: dict, identity: str):

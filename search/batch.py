@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["TableAnswers", "correct_frame", "table_answers", "write_csv"]
+__all__ = ["TableAnswers", "correct_frame", "numeric_columns", "table_answers", "write_csv"]
 
 
 class TableAnswers:
@@ -73,6 +73,35 @@ def table_answers(table, values: dict[str, Any]) -> TableAnswers:
     )
 
 
+def numeric_columns(frame, names, what: str = "") -> dict:
+    """``{name: float64 array}`` of ``frame``'s columns ``names``; a missing column, no rows
+    or a value that is not a finite number is an :class:`search.InputError` (naming the row
+    and the column, after ``what``)."""
+    import numpy as np
+    import pandas as pd
+
+    from search.errors import InputError
+
+    head = f"{what} " if what else ""
+    missing = [n for n in names if n not in frame.columns]
+    if missing:
+        msg = f"{head}lacks column(s) {missing}"
+        raise InputError(msg)
+    if len(frame) == 0:
+        msg = f"{head}has no rows"
+        raise InputError(msg)
+    values = {}
+    for n in names:
+        v = pd.to_numeric(frame[n], errors="coerce").to_numpy(dtype=np.float64)
+        bad = ~np.isfinite(v)
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            msg = f"{head}row {row + 1}: {n}={frame[n].iloc[row]!r} is not a finite number"
+            raise InputError(msg)
+        values[n] = v
+    return values
+
+
 def correct_frame(table, frame):
     """Correct many actions at once: a frame with every treatment column (metres) and
     optionally ``sample``; returns ``sample``, the corrected treatments, ``p_current``,
@@ -87,22 +116,7 @@ def correct_frame(table, frame):
     from search.errors import InputError
 
     names = table.space.names
-    missing = [n for n in names if n not in frame.columns]
-    if missing:
-        msg = f"missing column(s) {missing}"
-        raise InputError(msg)
-    if len(frame) == 0:
-        msg = "no rows"
-        raise InputError(msg)
-    values = {}
-    for n in names:
-        v = pd.to_numeric(frame[n], errors="coerce").to_numpy(dtype=np.float64)
-        bad = ~np.isfinite(v)
-        if bad.any():
-            row = int(np.flatnonzero(bad)[0])
-            msg = f"row {row + 1}: {n}={frame[n].iloc[row]!r} is not a finite number"
-            raise InputError(msg)
-        values[n] = v
+    values = numeric_columns(frame, names)
     if "sample" in frame.columns:
         sample = pd.to_numeric(frame["sample"], errors="coerce")
         if sample.isna().any() or (sample % 1 != 0).any():

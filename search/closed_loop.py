@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from search.batch import TableAnswers, table_answers
+from search.batch import TableAnswers, numeric_columns, table_answers
 from search.errors import InputError
 from search.table import LookupTable
 from stackfix.variables import KINDS, cube_vars, treatment_names
@@ -240,13 +240,7 @@ def test_plans(frame: pd.DataFrame) -> tuple[pd.DataFrame, np.ndarray, int]:
         msg = "the test data set has no onTop_1 column: it holds no simulated outcomes"
         raise InputError(msg)
     need = list(treatment_names(n_cubes))
-    missing = [c for c in need if c not in frame.columns]
-    if missing:
-        msg = f"the test data set lacks column(s) {missing}"
-        raise InputError(msg)
-    if len(frame) == 0:
-        msg = "the test data set has no rows"
-        raise InputError(msg)
+    numeric_columns(frame, need, "the test data set")
     frame = frame.copy()
     if "sample" not in frame.columns:
         frame["sample"] = np.arange(len(frame), dtype=np.int64)
@@ -256,12 +250,7 @@ def test_plans(frame: pd.DataFrame) -> tuple[pd.DataFrame, np.ndarray, int]:
         msg = f"the test data set holds sample {dup} twice; samples must be unique"
         raise InputError(msg)
     plans = frame[[*need, "sample"]].copy()
-    for t in need:
-        v = plans[t].to_numpy(dtype=np.float64, na_value=np.nan)
-        if not np.isfinite(v).all():
-            row = int(np.flatnonzero(~np.isfinite(v))[0])
-            msg = f"the test data set's {t} is not a finite number in row {row + 1}"
-            raise InputError(msg)
+    for t, v in numeric_columns(frame, need, "the test data set").items():
         plans[t] = v
     return plans, _on_top(frame, n_cubes), n_cubes
 

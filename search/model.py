@@ -181,6 +181,19 @@ class CorrectionModel:
             self._supports[key] = grid
         return self._supports[key]
 
+    def eligible_grid(self, min_support: int, evidence=None) -> np.ndarray | None:
+        """States whose CPT cells rest on at least ``min_support`` rows (None: no limit)."""
+        if not min_support:
+            return None
+        support = self.support_grid(evidence)
+        if support is None:
+            msg = (
+                f"min_support={min_support} needs a model that records its training rows "
+                "per CPT cell; learn it again with this version"
+            )
+            raise InputError(msg)
+        return support >= min_support
+
     def with_options(self, **changes) -> CorrectionModel:
         """The same model with other search options (``epsilon``, ``target``, ...)."""
         return CorrectionModel(

@@ -82,17 +82,8 @@ def prevent(
         msg = f"unknown method {method!r}; known: {list(METHODS)}"
         raise InputError(msg)
     support = model.support_grid(evidence)
-    if support is None and options.min_support > 0:
-        msg = (
-            f"min_support={options.min_support} needs a model that records its training rows "
-            "per CPT cell; learn it again with this version"
-        )
-        raise InputError(msg)
-    eligible = None
-    if support is not None and options.min_support:
-
-        def eligible(state):
-            return bool(support[state] >= options.min_support)
+    mask = model.eligible_grid(options.min_support, evidence)
+    eligible = None if mask is None else (lambda state: bool(mask[state]))
 
     p0 = p_of(start)
     if p0 > options.epsilon:  # not flagged: no search (the answer is the action itself)

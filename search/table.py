@@ -555,16 +555,8 @@ def build_table(
     step("exact inference over all states")
     grid = model.success_grid(evidence)
     support = model.support_grid(evidence)
-    if support is None and options.min_support > 0:
-        msg = (
-            f"min_support={options.min_support} needs a model that records its training rows "
-            "per CPT cell; learn it again with this version"
-        )
-        raise InputError(msg)
+    eligible = model.eligible_grid(options.min_support, evidence)
     step("multi-source BFS")
-    eligible = (
-        None if support is None or not options.min_support else support >= options.min_support
-    )
     solution, distance, reached = nearest_success_grid(
         grid, options.target, fixed_axes=fixed_axes, tie_break=options.tie_break, eligible=eligible
     )
