@@ -29,9 +29,7 @@ Export to CSV or to row-wise JSON for other tools.
 from __future__ import annotations
 
 import base64
-import csv
 import hashlib
-import io
 import json
 import math
 import os
@@ -403,6 +401,21 @@ class LookupTable:
                 raise TableError(msg)
 
     # ----------------------------------------------------------------- export
+    def _write_csv(self, tmp: str) -> None:
+        import pyarrow as pa
+        import pyarrow.csv as pcsv
+
+        writer = None
+        try:
+            for cols in _csv_chunks(self):
+                batch = pa.table({k: pa.array(v, from_pandas=True) for k, v in cols.items()})
+                if writer is None:
+                    writer = pcsv.CSVWriter(tmp, batch.schema)
+                writer.write_table(batch)
+        finally:
+            if writer is not None:
+                writer.close()
+
     def rows(self) -> Iterator[dict]:
         """One dict per state: its intervals, p, support, the solution's intervals, p and
         distance."""
@@ -428,17 +441,20 @@ class LookupTable:
             yield row
 
     def export(self, path: str | os.PathLike, fmt: str) -> None:
-        """Write the rows as CSV or as a JSON object (header fields + ``rows``), atomically."""
+        """Write the rows as CSV or as a JSON object (header fields + ``rows``), atomically.
+
+        CSV is written in chunks of states (any size of table); row-wise JSON is for tables of
+        at most ``JSON_ROWS_LIMIT`` states.
+        """
         if fmt == "csv":
-            buf = io.StringIO()
-            rows = self.rows()
-            first = next(rows)
-            w = csv.DictWriter(buf, fieldnames=list(first), lineterminator="\n")
-            w.writeheader()
-            w.writerow(first)
-            w.writerows(rows)
-            atomic_write_text(path, buf.getvalue())
+            atomic_write(path, self._write_csv)
         elif fmt == "json":
+            if self.n_states > JSON_ROWS_LIMIT:
+                msg = (
+                    f"a table of {self.n_states:,} states is too large for row-wise JSON "
+                    f"(at most {JSON_ROWS_LIMIT:,}); export it as CSV"
+                )
+                raise InputError(msg)
             head = self.header()
             head["format"] = FORMAT + ".rows"
             head["rows"] = list(self.rows())
@@ -446,6 +462,33 @@ class LookupTable:
         else:
             msg = f"unknown export format {fmt!r}; known: ['csv', 'json']"
             raise InputError(msg)
+
+
+JSON_ROWS_LIMIT = 1_000_000
+
+
+def _csv_chunks(table: LookupTable, chunk: int = 1 << 20):
+    """The rows of :meth:`LookupTable.rows` as column arrays, ``chunk`` states at a time."""
+    space = table.space
+    labels = [np.asarray(lab, dtype=object) for lab in space.labels]
+    p, sol = np.asarray(table.p), np.asarray(table.solution)
+    for start in range(0, table.n_states, chunk):
+        idx = np.arange(start, min(start + chunk, table.n_states))
+        cols: dict[str, np.ndarray] = {"state": idx}
+        state = np.unravel_index(idx, space.shape)
+        j = sol[idx].astype(np.int64)
+        target = np.unravel_index(j, space.shape)
+        for a, n in enumerate(space.names):
+            cols[n] = labels[a][state[a]]
+        cols["p"] = p[idx]
+        sup = np.asarray(table.support)[idx]
+        cols["support"] = np.where(sup < 0, None, sup).astype(object)
+        for a, n in enumerate(space.names):
+            cols[f"solution_{n}"] = labels[a][target[a]]
+        cols["p_solution"] = p[j]
+        cols["distance"] = np.asarray(table.distance)[idx].astype(np.int64)
+        cols["reached"] = np.asarray(table.reached)[idx].astype(np.int64)
+        yield cols
 
 
 def _aligned(n: int) -> int:

@@ -115,7 +115,7 @@ def test_export_csv_and_json(e1_model, tmp_path):
         assert [row[n] for n in space.names] == [c.input_intervals[n] for n in space.names]
         solution = c.solution_intervals or c.input_intervals
         assert [row[f"solution_{n}"] for n in space.names] == [solution[n] for n in space.names]
-        assert int(row["distance"]) == c.distance and (row["reached"] == "True") == c.reached
+        assert int(row["distance"]) == c.distance and int(row["reached"]) == c.reached
     assert {int(r["distance"]) for r in rows} >= {0, 1}  # successes and corrections both
     js = json.loads((tmp_path / "t.rows.json").read_text())
     assert [r["p"] for r in js["rows"]] == grid.tolist()
