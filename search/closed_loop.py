@@ -364,7 +364,6 @@ def evaluate(
             raise InputError(msg)
     plan = {t: plans[t].to_numpy(dtype=np.float64) for t in plans.columns if t != "sample"}
     samples = plans["sample"].to_numpy()
-    n = len(samples)
     resim = _Resimulator(simulate, samples, n_cubes)
     if mode == "plan":
         step("predicting and correcting every plan")
@@ -383,6 +382,21 @@ def evaluate(
         new_plan, after, flagged, first, unreached, stages = _online(
             tables, plan, base, n_cubes, resim, step
         )
+    return score(
+        mode, test, samples, base, plan, new_plan, after, flagged, first, unreached, stages
+    )
+
+
+def score(
+    mode, test, samples, base, plan, new_plan, after, flagged, first, unreached, stages=()
+) -> Evaluation:
+    """The :class:`Evaluation` of decisions already made and simulated.
+
+    ``base`` and ``after`` are (n, N) outcomes without and with the policy; ``plan`` and
+    ``new_plan`` the plans (name -> array); ``flagged`` the towers predicted to fail at any
+    decision, ``first`` the first decision's prediction (success = True).
+    """
+    n, n_cubes = len(samples), base.shape[1]
     changed = _changed(plan, new_plan)
     base_ok, ok = base.all(axis=1), after.all(axis=1)
     towers = pd.DataFrame(

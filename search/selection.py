@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from search.batch import table_answers
-from search.closed_loop import Simulator, evaluate, test_plans
+from search.closed_loop import Simulator, score, test_plans
 from search.errors import InputError
 
 __all__ = [
@@ -175,46 +175,60 @@ def tradeoff(
 
     ``targets`` holds correction targets (``None``: the flag threshold itself, the paper's
     rule); settings with target < epsilon are skipped. One table is built per (target,
-    support) and reused for every epsilon (its corrections do not depend on epsilon); all
-    corrected plans are simulated together, once each.
+    support) and serves every epsilon (its corrections do not depend on epsilon); only one
+    table is in memory at a time (tens of millions of states each), and every corrected plan
+    of every setting is simulated together, once.
     """
     from search.table import build_table as default_build
 
     build = build_table or (lambda m, **kw: default_build(m, **kw))
     step = progress or (lambda _text: None)
-    plans, _, _ = test_plans(frame)
+    plans, base, _ = test_plans(frame)
     names = list(model.space.names)
-    settings = []
-    tables: dict[tuple, object] = {}
+    samples = plans["sample"].to_numpy()
+    values = {n: plans[n].to_numpy(dtype=np.float64) for n in names}
+    keys: dict[tuple[float, int], list[float]] = {}
     for tau in targets:
         for m in min_supports:
             for eps in epsilons:
-                t = eps if tau is None else tau
-                if t < eps:
-                    continue
-                key = (round(float(t), 12), int(m))
-                if key not in tables:
-                    step(f"table: target {t:g}, least support {m}")
-                    tables[key] = build(model, epsilon=min(epsilons), target=t, min_support=m)
-                settings.append((float(eps), float(t), int(m)))
+                t = float(eps if tau is None else tau)
+                if t >= eps:
+                    keys.setdefault((round(t, 12), int(m)), []).append(float(eps))
+    decisions = []
+    for (t, m), eps_list in keys.items():
+        step(f"table: target {t:g}, least support {m}")
+        table = build(model, epsilon=min(eps_list), target=t, min_support=m)
+        for eps in sorted(set(eps_list)):
+            ans = table_answers(table.with_options(epsilon=eps), values)
+            unreached = int((ans.needs & ~ans.reached).sum())
+            decisions.append((eps, t, m, ans.corrected, ans.needs, unreached))
+        del table
     memo = MemoSimulator(simulate)
-    values = {n: plans[n].to_numpy(dtype=np.float64) for n in names}
     wanted = []
-    for eps, t, m in settings:
-        table = tables[(round(t, 12), m)].with_options(epsilon=eps)
-        ans = table_answers(table, values)
-        rows = ans.any_changed
+    for *_, corrected, _needs, _u in decisions:
+        rows = np.zeros(len(samples), dtype=bool)
+        for n in names:
+            rows |= corrected[n] != values[n]
         if rows.any():
-            part = pd.DataFrame({n: ans.corrected[n][rows] for n in names})
-            part["sample"] = plans["sample"].to_numpy()[rows]
+            part = pd.DataFrame({n: corrected[n][rows] for n in names})
+            part["sample"] = samples[rows]
             wanted.append(part)
     if wanted:
         step("simulating every corrected plan once")
         memo.prefetch(pd.concat(wanted, ignore_index=True))
     points = []
-    for eps, t, m in settings:
-        table = tables[(round(t, 12), m)].with_options(epsilon=eps)
-        ev = evaluate(table, frame, memo)
+    for eps, t, m, corrected, needs, unreached in decisions:
+        rows = np.zeros(len(samples), dtype=bool)
+        for n in names:
+            rows |= corrected[n] != values[n]
+        after = base.copy()
+        if rows.any():
+            part = pd.DataFrame({n: corrected[n][rows] for n in names})
+            part["sample"] = samples[rows]
+            sim = memo(part)
+            tops = [c for c in sim.columns if c.startswith("onTop_")]
+            after[rows] = (sim[tops] == 1).fillna(False).to_numpy(dtype=bool)
+        ev = score("plan", frame, samples, base, values, corrected, after, needs, ~needs, unreached)
         points.append(
             Point(
                 eps,
