@@ -157,6 +157,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         grid="interval:8,10,12;supervised:8,10,12",
         min_supports="0,30",
         tradeoff_n=10_000,
+        # one table per target and support (tens of millions of states each): explicit targets
+        # rather than one per flag threshold; 0.8 with epsilon 0.8 is the paper's rule
+        targets="0.8,0.9,0.95,0.98",
     )
     ap.add_argument(
         "--one-stack-n",

@@ -170,7 +170,7 @@ _TABLE = Annotated[
         "--table", help="Answer from this lookup table (refused if built for another model)."
     ),
 ]
-_SOURCE = Annotated[Path, typer.Argument(help="Model or table file.")]
+_SOURCE = Annotated[Path, typer.Argument(metavar="SOURCE", help="Model or table file.")]
 
 
 # ---------------------------------------------------------------- helpers
@@ -345,7 +345,10 @@ class _Query:
 @_guard
 def learn(
     data: Annotated[
-        Path, typer.Argument(help="Data set: mjxstack.rollout directory, .csv(.gz) or .parquet.")
+        Path,
+        typer.Argument(
+            metavar="DATA", help="Data set: mjxstack.rollout directory, .csv(.gz) or .parquet."
+        ),
     ],
     out: Annotated[Path, typer.Option("--out", "-o", help="Model file to write (JSON).")],
     experiment: Annotated[
