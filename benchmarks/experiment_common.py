@@ -198,6 +198,7 @@ def add_arguments(
     grid: str,
     min_supports: str,
     tradeoff_n: int,
+    targets: str = "eps,0.9,0.95,0.98",
 ) -> None:
     """The options both experiment drivers take: sizes and seeds, simulator, our model."""
     from pathlib import Path as _Path
@@ -221,7 +222,7 @@ def add_arguments(
     ap.add_argument("--epsilons", default="0.5,0.6,0.7,0.8,0.9,0.95")
     ap.add_argument(
         "--targets",
-        default="eps,0.9,0.95,0.98",
+        default=targets,
         help="correction targets tried ('eps': the flag threshold itself)",
     )
     ap.add_argument("--min-supports", default=min_supports)
