@@ -12,6 +12,8 @@ from benchmarks import e2_three_stack as e2
 from search.cli import app
 
 TRAIN_N, ONE_N, TEST_N = 2400, 1200, 300
+pytestmark = pytest.mark.slow  # the whole E2 driver at small scale, twice (~50 s)
+
 ARGS = [
     "--train-n",
     str(TRAIN_N),

@@ -64,6 +64,7 @@ def test_native_csv_data_set_reads_in_pandas(tmp_path):
         assert f.stat().st_mode & 0o777 == 0o666 & ~mask
 
 
+@pytest.mark.slow
 def test_resume_after_interruption_equals_an_uninterrupted_run(tmp_path, monkeypatch):
     args = [
         "--experiment",
@@ -182,6 +183,7 @@ def test_unwritable_and_missing_paths_are_one_line_errors(tmp_path):
     )
 
 
+@pytest.mark.slow
 def test_two_worker_processes_give_the_same_data_as_one(tmp_path):
     args = ["--n", 48, "--seed", 4, "--batch", 64, "--part-size", 16]
     one = invoke(*args, "--workers", 1, "--out", tmp_path / "one")

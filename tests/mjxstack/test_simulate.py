@@ -56,6 +56,7 @@ def test_results_do_not_depend_on_the_batch_size(e1_params, e1_mjx):
     pd.testing.assert_frame_equal(small, e1_mjx)
 
 
+@pytest.mark.slow
 def test_other_physics_numbers_do_not_retrace(monkeypatch, e1_params, e1_mjx):
     # Count traces where they happen: the chunk calls mjx.step once per trace of its scan body.
     import jax
