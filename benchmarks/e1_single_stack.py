@@ -40,6 +40,7 @@ from benchmarks.experiment_common import (  # noqa: E402
     dataset,
     dataset_identity,
     pct,
+    publish_model,
     simulation_seconds,
     simulator,
     versions,
@@ -516,6 +517,7 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
     console.print("learning the models (PC-stable, BDeu)...")
     model, model_reused = _learn_model(args, train_dir)
     table, table_reused = _build_table(args, model)
+    published = publish_model(model, results / "models" / "e1_paper.json")
     test = read_dataset(test_dir)
     resims: list[dict[str, Any]] = []
 
@@ -560,6 +562,7 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
             "n_states": table.n_states,
         },
         "figure": figure,
+        "published_model": published,
         "reused": {"model": model_reused, "table": table_reused, "figure": figure_reused},
         "datasets": datasets,
         "resimulations": resims,

@@ -46,6 +46,7 @@ from benchmarks.experiment_common import (  # noqa: E402
     dataset,
     dataset_identity,
     pct,
+    publish_model,
     simulation_seconds,
     simulator,
     versions,
@@ -898,6 +899,10 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
     console.print("learning the models (PC-stable, BDeu)...")
     model3, model3_reused, model3_path = _learn(args, train_dir, MODEL3)
     model1, model1_reused, model1_path = _learn(args, train_dir, MODEL1)
+    published = {
+        MODEL3: publish_model(model3, results / "models" / "e2_paper_3stack.json"),
+        MODEL1: publish_model(model1, results / "models" / "e2_paper_1stack.json"),
+    }
     table3, table3_reused, table3_path = _table(args, model3, "table_3stack.json")
     table1, table1_reused, table1_path = _table(args, model1, "table_1stack.json")
     tables = {
@@ -986,6 +991,7 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         },
         "models": {MODEL3: _model_record(model3, MODEL3), MODEL1: _model_record(model1, MODEL1)},
         "tables": tables,
+        "published_models": published,
         "examples": examples,
         "ours": ours,
         "history": history,

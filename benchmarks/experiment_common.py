@@ -241,3 +241,17 @@ def check_arguments(ap, args, sizes: tuple[str, ...] = ("train_n", "test_n")) ->
     for name in sizes:
         if getattr(args, name) < 2:
             ap.error(f"--{name.replace('_', '-')} must be >= 2")
+
+
+def publish_model(model, path: Path) -> str:
+    """Write a model into the results (``benchmarks/results/models/``) unless it is there
+    already; returns the path as the results name it."""
+    import tempfile
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        fresh = Path(tmp) / path.name
+        model.save(fresh)
+        if not path.exists() or path.read_bytes() != fresh.read_bytes():
+            atomic_write_text(path, fresh.read_text())
+    return f"benchmarks/results/models/{path.name}"

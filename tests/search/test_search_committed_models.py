@@ -1,0 +1,59 @@
+"""The models committed with the results: their tables rebuild from the file alone, and the
+binary table equals the JSON table in every state."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import search
+from search.table import build_table
+
+MODELS = Path(__file__).resolve().parents[2] / "benchmarks" / "results" / "models"
+ARRAYS = ("p", "solution", "distance", "reached", "support")
+
+
+def _model(name: str):
+    path = MODELS / name
+    if not path.exists():
+        pytest.fail(f"committed model {path} is missing (the experiment drivers write it)")
+    return search.load_model(path)
+
+
+@pytest.mark.parametrize("name", ["e1.json", "e1_paper.json", "e2_paper_3stack.json"])
+def test_binary_and_json_tables_agree_in_every_state(name, tmp_path):
+    model = _model(name)
+    table = build_table(model)  # the model's own options: the table of the results
+    assert table.options == model.options
+    table.save(tmp_path / "t.json", "json")
+    table.save(tmp_path / "t.bin", "binary")
+    plain = search.LookupTable.load(tmp_path / "t.json")
+    binary = search.LookupTable.load(tmp_path / "t.bin")
+    for array in ARRAYS:
+        np.testing.assert_array_equal(
+            np.asarray(getattr(plain, array)), np.asarray(getattr(binary, array))
+        )
+        np.testing.assert_array_equal(
+            np.asarray(getattr(plain, array)), np.asarray(getattr(table, array))
+        )
+    rng = np.random.default_rng(0)
+    states = rng.choice(table.n_states, size=min(table.n_states, 3000), replace=False)
+    space = model.space
+    for i in states:
+        state = space.unflat(int(i))
+        vals = {
+            n: space.midpoints[a][k]
+            for a, (n, k) in enumerate(zip(space.names, state, strict=True))
+        }
+        assert plain.lookup(vals) == binary.lookup(vals)
+
+
+def test_our_models_store_their_chosen_thresholds():
+    model = _model("e1.json")
+    assert model.options.target >= model.options.epsilon == 0.8
+    assert model.meta["discretization"] in ("quantile", "interval", "supervised")
+    paper = _model("e1_paper.json")
+    assert paper.options == search.SearchOptions()  # the paper's single threshold
+    assert paper.meta["intervals"] == search.default_intervals("e1")
