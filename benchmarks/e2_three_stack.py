@@ -156,11 +156,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         seeds=(3, 4),
         out_dir="data/e2",
         grid="interval:8,10,12;supervised:8,10,12",
-        min_supports="0,30",
+        min_supports="0,100",
         tradeoff_n=10_000,
         # one table per target and support (tens of millions of states each): explicit targets
         # rather than one per flag threshold; 0.8 with epsilon 0.8 is the paper's rule
-        targets="0.8,0.9,0.95,0.98",
+        targets="0.8,0.9,0.95,0.98,0.99,0.995",
     )
     ap.add_argument(
         "--one-stack-n",
@@ -558,6 +558,57 @@ def _notes(r: dict[str, Any]) -> list[str]:
         "states have p > epsilon: the model flags a tower whenever any offset lies in an outer "
         "interval, a fixed box rule rather than a prediction.",
     ]
+    if OURS3 in ev:
+        o3, oo, o1 = ev[OURS3], ev[OURS_ONLINE], ev[OURS1]
+        missed = o3["missed_failures"]
+        failed = o3["failures_after_correction"]
+        scores = r["ours"]["learner"]["scores"]
+        least = min(scores, key=lambda x: x["by_epsilon"][0]["missed_failure_rate"])
+        ch = r["ours"]["thresholds"]["chosen"]
+        higher = [
+            q
+            for q in r["ours"]["thresholds"]["points"]
+            if q["epsilon"] > ch["epsilon"]
+            and q["target"] == ch["target"]
+            and q["min_support"] == ch["min_support"]
+        ]
+        alt = min(higher, key=lambda q: q["epsilon"]) if higher else None
+        alt_text = (
+            (
+                f", and a flag threshold of {alt['epsilon']:g} misses "
+                f"{pct(alt['missed_failure_rate'], 1)} with {pct(alt['false_alarm_rate'], 0)} "
+                "false alarms (the trade-off figure)"
+            )
+            if alt
+            else ""
+        )
+        notes += [
+            f"Our whole-plan model leaves {o3['failures']:,} failures: {missed:,} towers it let "
+            f"through ({pct(o3['missed_failure_rate'], 2)} of the failures, the cap on what it can "
+            f"prevent at epsilon {r['epsilon']}) and {failed:,} corrected towers that fell anyway "
+            f"({o3['new_failures']} of them stood uncorrected). The missed failures are towers in "
+            "cells whose success probability is above epsilon but not 1: a cell of ten intervals "
+            "per offset is 6 mm wide and the tower's edge of balance (the centre of mass of the "
+            "cubes above each level over the face below: x1 + 2 x2/3 + x3/3 and x2 + x3/2 for the "
+            "x axis) runs diagonally through the cells. On held-out training towers the learner "
+            f"that missed fewest ({least['name']}) missed "
+            f"{pct(least['by_epsilon'][0]['missed_failure_rate'], 1)} but flagged "
+            f"{pct(least['by_epsilon'][0]['false_alarm_rate'], 0)} of the towers that stood"
+            f"{alt_text}: 99% prevented and 25% false alarms are not both reached with "
+            f"{r['sizes']['train_n']:,} towers. What would close it: more "
+            "towers for finer cells (the cells' counts fall with the cube of the interval count "
+            "per axis), or outcome variables that follow the physics' diagonal (e.g. the measured "
+            "overhang of each level), which would leave the method a causal network and a table.",
+            f"Online, our model prevents less ({pct(oo['prevented'])}) than on the whole plan: "
+            "before each cube it may move only that cube (the cubes placed are fixed), while the "
+            "whole-plan correction moves the cubes together; a first cube moved alone towards a "
+            "joint correction can leave the later cubes no correct position. For this model the "
+            "whole-plan correction is the one to use.",
+            f"{OURS1}, each cube alone, lets {pct(o1['missed_failure_rate'])} of the failures "
+            "through: it predicts each cube on the one below well (2% false alarms) but not the "
+            "tower, whose balance depends on the cubes below. The paper's coarse 1-stack model "
+            "hid this by flagging most towers (83% false alarms).",
+        ]
     if r["sizes"]["train_n"] != 800_000:
         notes.append(
             f"This run used {r['sizes']['train_n']:,} training towers, not the paper's 800,000."
