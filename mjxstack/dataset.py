@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
+import tempfile
 import time
 from importlib import metadata
 from pathlib import Path
@@ -111,9 +113,10 @@ class DatasetWriter:
             raise DatasetError(msg)
         try:
             self.out.mkdir(parents=True, exist_ok=True)
-            probe = self.out / ".write-test"
-            probe.write_bytes(b"")
-            probe.unlink()
+            # a probe of its own: worker processes open the same directory at once
+            fd, probe = tempfile.mkstemp(dir=self.out, prefix=".write-test-")
+            os.close(fd)
+            os.unlink(probe)
         except OSError as exc:
             msg = f"cannot write to {str(self.out)!r}: {exc.strerror or exc}"
             raise DatasetError(msg) from None

@@ -191,3 +191,22 @@ def test_two_worker_processes_give_the_same_data_as_one(tmp_path):
     assert one.exit_code == 0 and two.exit_code == 0, two.output
     pd.testing.assert_frame_equal(read_dataset(tmp_path / "one"), read_dataset(tmp_path / "two"))
     assert read_manifest(tmp_path / "two")["workers"] == 2
+
+
+def test_writers_opening_one_directory_at_once_do_not_trip_each_other(tmp_path):
+    # Worker processes each open the data set the parent prepared; their write probes
+    # must not collide (a shared probe name made one worker's unlink fail).
+    from concurrent.futures import ThreadPoolExecutor
+
+    from mjxstack.dataset import DatasetWriter
+
+    identity = {"format": "csv", "n": 4, "part_size": 2}
+    DatasetWriter(tmp_path / "out", identity)
+
+    def open_many(_):
+        for _ in range(200):
+            DatasetWriter(tmp_path / "out", identity)
+
+    with ThreadPoolExecutor(4) as pool:
+        list(pool.map(open_many, range(4)))
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["manifest.json"]
