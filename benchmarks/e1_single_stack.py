@@ -195,21 +195,11 @@ def _ours(args, train_dir: Path, results: Path, sim, console):
         "e1",
         learner["config"],
         identity,
-        epsilons=ours.parse_floats(args.epsilons),
-        targets=ours.parse_targets(args.targets),
-        min_supports=[int(v) for v in ours.parse_floats(args.min_supports)],
-        tradeoff_n=args.tradeoff_n,
-        epsilon=args.epsilon,
+        **ours.grid(args),
         simulate=sim("held-out training drops"),
         console=console,
     )
-    ch = thr["chosen"]
-    options = {
-        "epsilon": ch["epsilon"],
-        "target": ch["target"],
-        "min_support": ch["min_support"],
-        "tie_break": "first",
-    }
+    options = ours.chosen_options(thr)
     models = results / "models"
     model, reused = ours.final_model(
         models / "e1.json", train, "e1", learner["config"], options, identity

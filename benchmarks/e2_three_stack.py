@@ -363,21 +363,11 @@ def _ours(args, train_dir: Path, results: Path, sim, console):
         "e2",
         cfg,
         identity,
-        epsilons=ours.parse_floats(args.epsilons),
-        targets=ours.parse_targets(args.targets),
-        min_supports=[int(v) for v in ours.parse_floats(args.min_supports)],
-        tradeoff_n=args.tradeoff_n,
-        epsilon=args.epsilon,
+        **ours.grid(args),
         simulate=sim("held-out training towers"),
         console=console,
     )
-    ch = thr["chosen"]
-    options = {
-        "epsilon": ch["epsilon"],
-        "target": ch["target"],
-        "min_support": ch["min_support"],
-        "tie_break": "first",
-    }
+    options = ours.chosen_options(thr)
     models = results / "models"
     model3, reused3 = ours.final_model(
         models / "e2_3stack.json", train, "e2", cfg, options, identity

@@ -189,6 +189,28 @@ def choose_thresholds(
     return _cached_json(out_dir / "ours-thresholds.json", inputs, build)
 
 
+def grid(args) -> dict[str, Any]:
+    """The trade-off grid and flag threshold of the drivers' shared options."""
+    return {
+        "epsilons": parse_floats(args.epsilons),
+        "targets": parse_targets(args.targets),
+        "min_supports": [int(v) for v in parse_floats(args.min_supports)],
+        "tradeoff_n": args.tradeoff_n,
+        "epsilon": args.epsilon,
+    }
+
+
+def chosen_options(thr: dict[str, Any]) -> dict[str, Any]:
+    """The search options (``search.SearchOptions`` as JSON) of the chosen trade-off point."""
+    ch = thr["chosen"]
+    return {
+        "epsilon": ch["epsilon"],
+        "target": ch["target"],
+        "min_support": ch["min_support"],
+        "tie_break": "first",
+    }
+
+
 def final_model(path: Path, train, experiment: str, config: dict, options: dict, identity: str):
     """Step 4: the chosen configuration learned on every training tower, with its options."""
     import search
