@@ -57,3 +57,22 @@ def test_our_models_store_their_chosen_thresholds():
     paper = _model("e1_paper.json")
     assert paper.options == search.SearchOptions()  # the paper's single threshold
     assert paper.meta["intervals"] == search.default_intervals("e1")
+
+
+def test_the_committed_tower_model_is_the_one_behind_the_e2_results():
+    # The 27-million-state model is too large to rebuild its table here; its stored choices
+    # and its exact p of the worked examples must still be those that e2.json reports.
+    import json
+
+    results = json.loads((MODELS.parent / "e2.json").read_text())
+    model = _model("e2_3stack.json")
+    chosen = results["ours"]["thresholds"]["chosen"]
+    assert model.options.epsilon == chosen["epsilon"]
+    assert model.options.target == chosen["target"]
+    assert model.options.min_support == chosen["min_support"]
+    assert model.space.size == 27_000_000 and model.latent
+    assert results["history_examples"], "e2.json lists no worked examples"
+    for example in results["history_examples"]:
+        assert model.p(example["values"]) == pytest.approx(example["p_current"], abs=1e-12)
+        assert model.p(example["corrected"]) == pytest.approx(example["p_solution"], abs=1e-12)
+        assert example["p_current"] < model.options.epsilon <= example["p_solution"]
