@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 from search.explain import explain_change
 from search.space import StateSpace
@@ -30,22 +31,22 @@ class Correction:
     the model records none).
     ``corrected`` holds every treatment variable (metres): changed variables sit at the middle
     of their new interval, the others keep their input value.
+    The interval labels and the explanation are worded when first read: a robot that only
+    needs ``corrected`` does not pay for the sentences.
     """
 
     goal: str
     epsilon: float
     input: dict[str, float]
     input_state: tuple[int, ...]
-    input_intervals: dict[str, str]
     p_current: float
     solution_state: tuple[int, ...] | None
-    solution_intervals: dict[str, str] | None
     p_solution: float
     distance: int
     reached: bool
     corrected: dict[str, float]
     changed: tuple[str, ...]
-    explanation: list[str]
+    space: StateSpace = field(repr=False, compare=False)
     fixed: tuple[str, ...] = ()
     evidence: dict[str, str] = field(default_factory=dict)
     method: str = "exact"
@@ -57,6 +58,37 @@ class Correction:
     @property
     def needs_correction(self) -> bool:
         return not self.p_current > self.epsilon
+
+    @cached_property
+    def input_intervals(self) -> dict[str, str]:
+        return self.space.interval_labels(self.input_state)
+
+    @cached_property
+    def solution_intervals(self) -> dict[str, str] | None:
+        if self.solution_state is None:
+            return None
+        return self.space.interval_labels(self.solution_state)
+
+    @cached_property
+    def explanation(self) -> list[str]:
+        """The human-readable sentences: why the action fails and what to change."""
+        if not self.needs_correction:
+            return [
+                f"No correction needed: P({self.goal}) = {_fmt(self.p_current)} > {self.epsilon:g}."
+            ]
+        solution = self.input_state if self.solution_state is None else self.solution_state
+        text = explain_change(self.space, self.input_state, solution)
+        if self.reached:
+            return text
+        bar = self.epsilon if self.target is None else self.target
+        rows = f" on at least {self.min_support} training rows" if self.min_support else ""
+        head = (
+            f"No reachable state has P({self.goal}) > {bar:g}{rows}; the best reachable one "
+            f"has p = {_fmt(self.p_solution)}."
+        )
+        return (
+            [head, *text] if self.changed else [head, "No change improves on the current action."]
+        )
 
     def to_json(self) -> dict:
         return {
@@ -132,33 +164,19 @@ def make_correction(
         corrected[name] = (
             space.midpoints[i][solution[i]] if name in changed else float(values[name])
         )
-    if ok:
-        text = [f"No correction needed: P({goal}) = {_fmt(p_current)} > {epsilon:g}."]
-    else:
-        text = explain_change(space, state, solution)
-        if not reached:
-            bar = epsilon if target is None else target
-            rows = f" on at least {min_support} training rows" if min_support else ""
-            head = (
-                f"No reachable state has P({goal}) > {bar:g}{rows}; the best reachable one "
-                f"has p = {_fmt(p_solution)}."
-            )
-            text = [head, *text] if changed else [head, "No change improves on the current action."]
     return Correction(
         goal=goal,
         epsilon=float(epsilon),
         input={n: float(values[n]) for n in space.names},
         input_state=state,
-        input_intervals=space.interval_labels(state),
         p_current=float(p_current),
         solution_state=None if not changed else solution,
-        solution_intervals=None if not changed else space.interval_labels(solution),
         p_solution=float(p_solution),
         distance=int(distance),
         reached=bool(reached),
         corrected=corrected,
         changed=changed,
-        explanation=text,
+        space=space,
         fixed=tuple(fixed),
         evidence=dict(evidence or {}),
         method=method,
