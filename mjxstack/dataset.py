@@ -29,7 +29,8 @@ from typing import Any
 import pandas as pd
 
 from mjxstack.errors import DatasetError
-from stackfix.files import atomic_write, atomic_write_bytes
+from mjxstack.lock import LOCK_NAME, DatasetLock
+from stackfix.files import atomic_write, atomic_write_bytes, atomic_write_text, file_sha256
 
 SCHEMA = "mjxstack.dataset/1"
 FORMATS = ("parquet", "csv")
@@ -72,7 +73,9 @@ class DatasetWriter:
         force: replace an existing data set of a different command.
     """
 
-    def __init__(self, out: Path, identity: dict[str, Any], *, force: bool = False) -> None:
+    def __init__(
+        self, out: Path, identity: dict[str, Any], *, force: bool = False, lock: bool = True
+    ) -> None:
         self.out = Path(out)
         self.identity = json.loads(json.dumps(identity))
         self.fmt = identity["format"]
@@ -82,30 +85,42 @@ class DatasetWriter:
             msg = f"format={self.fmt!r}: expected one of {list(FORMATS)}"
             raise DatasetError(msg)
         self.manifest_path = self.out / "manifest.json"
-        self._prepare(force)
+        self.lock = DatasetLock(self.out)
+        try:
+            self._prepare(force, lock)
+        except BaseException:
+            self.lock.release()
+            raise
+
+    def close(self) -> None:
+        """Release the write lock (the run that opened the writer is done with it)."""
+        self.lock.release()
+
+    def __enter__(self) -> DatasetWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     # -- set-up -------------------------------------------------------------------------------
-    def _prepare(self, force: bool) -> None:
-        if self.out.exists() and not self.out.is_dir():
+    def _prepare(self, force: bool, lock: bool) -> None:
+        if self.out.is_symlink() or (self.out.exists() and not self.out.is_dir()):
             msg = f"output {str(self.out)!r} exists and is not a directory"
             raise DatasetError(msg)
-        if self.manifest_path.exists():
-            old = read_manifest(self.out)
-            if old.get("identity") != self.identity:
-                if not force:
-                    diff = sorted(
-                        k
-                        for k in set(old.get("identity", {})) | set(self.identity)
-                        if old.get("identity", {}).get(k) != self.identity.get(k)
-                    )
-                    msg = (
-                        f"{str(self.out)!r} holds a data set of a different command "
-                        f"(differs in {', '.join(diff)}); use another --out or --force to "
-                        "replace it"
-                    )
-                    raise DatasetError(msg)
-                self._clear()
-        elif self.out.exists() and any(self.out.iterdir()) and not force:
+        for name in ("parts", "data.csv", "manifest.json", LOCK_NAME):
+            if (self.out / name).is_symlink():
+                msg = (
+                    f"{str(self.out / name)!r} is a symbolic link; a data set never writes "
+                    "through links (remove it, or use another --out)"
+                )
+                raise DatasetError(msg)
+        own = {"manifest.json", LOCK_NAME}
+        if (
+            not self.manifest_path.exists()
+            and self.out.exists()
+            and any(p.name not in own for p in self.out.iterdir())
+            and not force
+        ):
             msg = (
                 f"{str(self.out)!r} is a non-empty directory without a manifest; refusing to "
                 "write into it (use another --out or --force)"
@@ -120,10 +135,33 @@ class DatasetWriter:
         except OSError as exc:
             msg = f"cannot write to {str(self.out)!r}: {exc.strerror or exc}"
             raise DatasetError(msg) from None
-        if (
-            not self.manifest_path.exists()
-            or read_manifest(self.out).get("identity") != self.identity
-        ):
+        if lock:
+            self.lock.acquire()  # from here on no other run writes this directory
+        if self.manifest_path.exists():
+            old = _identity_or_none(self.out)
+            if old != self.identity:
+                if not force:
+                    if old is None:
+                        msg = (
+                            f"{str(self.manifest_path)!r} is damaged (no identity); use "
+                            "--force to replace the data set"
+                        )
+                        raise DatasetError(msg)
+                    diff = sorted(
+                        k
+                        for k in set(old) | set(self.identity)
+                        if old.get(k) != self.identity.get(k)
+                    )
+                    msg = (
+                        f"{str(self.out)!r} holds a data set of a different command "
+                        f"(differs in {', '.join(diff)}); use another --out or --force to "
+                        "replace it"
+                    )
+                    raise DatasetError(msg)
+                self._clear()
+        elif force and self.out.exists():
+            self._clear()
+        if not self.manifest_path.exists():
             self._write_manifest({"status": "running", "rows": 0, "created": _now()})
 
     def _clear(self) -> None:
@@ -151,40 +189,94 @@ class DatasetWriter:
     def part_path(self, p: int) -> Path:
         return self.out / "parts" / f"part-{p:05d}.{self.fmt}"
 
-    def has_part(self, p: int) -> bool:
-        """Whether part ``p`` exists with the expected number of rows."""
+    def _sidecar(self, p: int) -> Path:
+        return self.part_path(p).with_name(self.part_path(p).name + ".sha256")
+
+    def part_record(self, p: int) -> dict[str, Any] | None:
+        """Part ``p``'s record (file, row range, SHA-256) if the part on disk is intact.
+
+        A part is intact when its bytes have the checksum its side file recorded when it was
+        written, for this part's row range. A part without a side file (written before
+        checksums were kept, or killed between the two writes) is taken when its row count is
+        right, and gets its record now.
+        """
         path = self.part_path(p)
-        if not path.exists():
-            return False
         start, stop = self.part_range(p)
+        if path.is_symlink() or not path.is_file():
+            return None
         try:
-            rows = _count_rows(path, self.fmt)
-        except Exception:  # a damaged part is simply redone
-            return False
-        return rows == stop - start
+            digest = file_sha256(path)
+            side = self._sidecar(p)
+            if side.is_file() and not side.is_symlink():
+                rec = json.loads(side.read_text())
+                if (rec.get("start"), rec.get("stop"), rec.get("sha256")) != (start, stop, digest):
+                    return None
+            elif _count_rows(path, self.fmt) != stop - start:
+                return None
+        except Exception:  # an unreadable or damaged part is simply redone
+            return None
+        return {"file": path.name, "start": start, "stop": stop, "sha256": digest}
+
+    def has_part(self, p: int) -> bool:
+        """Whether part ``p`` is on disk and intact (see :meth:`part_record`)."""
+        return self.part_record(p) is not None
 
     def missing_parts(self) -> list[int]:
+        """Parts to simulate: the missing and damaged ones.
+
+        A complete data set is verified against its manifest first; if any of its data was
+        lost or damaged, the set is reopened and the parts behind the damage are listed (rows
+        depend only on the command, so the repair equals the original).
+        """
+        every = range(n_parts(self.n, self.part_size))
         if self.complete:
-            return []
-        return [p for p in range(n_parts(self.n, self.part_size)) if not self.has_part(p)]
+            damage = verify_dataset(self.out)
+            if not damage:
+                return []
+            if self.fmt == "csv":  # the merged file is damaged: its parts are gone
+                todo = list(every)
+            else:
+                self._remove_strays()
+                todo = [p for p in every if not self.has_part(p)]
+            old = read_manifest(self.out)
+            keep = {k: old[k] for k in ("created",) if k in old}
+            self._write_manifest({"status": "repairing", "rows": 0, "damage": damage, **keep})
+            return todo
+        return [p for p in every if not self.has_part(p)]
+
+    def _remove_strays(self) -> None:
+        """Remove part files in ``parts/`` with an index beyond this data set's parts."""
+        count = n_parts(self.n, self.part_size)
+        for path in (self.out / "parts").glob(f"part-*.{self.fmt}*"):
+            index = path.name.removeprefix("part-").split(".")[0]
+            if not index.isdigit() or int(index) >= count:
+                path.unlink()
 
     def write_part(self, p: int, frame: pd.DataFrame) -> None:
+        """Write part ``p`` atomically, then its side file with the checksum of its bytes."""
         start, stop = self.part_range(p)
         if len(frame) != stop - start:
             msg = f"part {p} has {len(frame)} rows, expected {stop - start}"
             raise DatasetError(msg)
-        write_frame(self.part_path(p), frame, self.fmt)
+        path = self.part_path(p)
+        write_frame(path, frame, self.fmt)
+        record = {"start": start, "stop": stop, "sha256": file_sha256(path)}
+        atomic_write_text(self._sidecar(p), json.dumps(record) + "\n")
 
     def finalize(self, **fields: Any) -> None:
-        """Check every part, merge CSV parts, and mark the manifest complete."""
-        missing = [p for p in range(n_parts(self.n, self.part_size)) if not self.has_part(p)]
+        """Check every part, merge CSV parts, and mark the manifest complete with every
+        part's (or the merged file's) checksum, which readers verify."""
+        records = [self.part_record(p) for p in range(n_parts(self.n, self.part_size))]
+        missing = [p for p, rec in enumerate(records) if rec is None]
         if missing:
-            msg = f"cannot finalize {str(self.out)!r}: parts {missing} are missing"
+            msg = f"cannot finalize {str(self.out)!r}: parts {missing} are missing or damaged"
             raise DatasetError(msg)
         frame = None
+        sums: dict[str, Any] = {"parts": records}
         if self.fmt == "csv":
             frame = read_parts(self.out, "csv")
             write_frame(self.out / "data.csv", frame, "csv")
+            sums = {"data_sha256": file_sha256(self.out / "data.csv")}
             shutil.rmtree(self.out / "parts", ignore_errors=True)
         old = read_manifest(self.out)
         columns = (
@@ -199,9 +291,53 @@ class DatasetWriter:
                 "columns": columns,
                 "created": old.get("created", _now()),
                 "finished": _now(),
+                **sums,
                 **fields,
             }
         )
+
+
+def verify_dataset(path: str | Path) -> list[str]:
+    """What is lost or damaged in a complete data set directory (empty: nothing).
+
+    Checked against the manifest: every part's (or the merged CSV's) SHA-256 and row range,
+    no part missing and none extra. Data sets written before checksums were recorded are
+    checked by their row counts only.
+    """
+    path = Path(path)
+    manifest = read_manifest(path)
+    fmt = manifest["identity"]["format"]
+    problems: list[str] = []
+    if fmt == "csv":
+        data = path / "data.csv"
+        if data.is_symlink() or not data.is_file():
+            return ["data.csv is missing"]
+        if "data_sha256" in manifest:
+            if file_sha256(data) != manifest["data_sha256"]:
+                problems.append("data.csv differs from its recorded checksum")
+        elif _count_rows(data, "csv") != manifest.get("rows"):
+            problems.append(f"data.csv does not hold {manifest.get('rows')} rows")
+        return problems
+    parts = path / "parts"
+    on_disk = sorted(p.name for p in parts.glob("part-*.parquet")) if parts.is_dir() else []
+    if "parts" in manifest:
+        recorded = {rec["file"]: rec for rec in manifest["parts"]}
+        for name in sorted(set(recorded) - set(on_disk)):
+            problems.append(f"{name} is missing")
+        for name in sorted(set(on_disk) - set(recorded)):
+            problems.append(f"{name} is not part of the data set")
+        for name in sorted(set(recorded) & set(on_disk)):
+            file = parts / name
+            if file.is_symlink() or file_sha256(file) != recorded[name]["sha256"]:
+                problems.append(f"{name} differs from its recorded checksum")
+        return problems
+    try:
+        rows = sum(_count_rows(parts / name, "parquet") for name in on_disk)
+    except Exception as exc:  # noqa: BLE001 - any unreadable part is damage
+        return [f"a part cannot be read: {exc}"]
+    if rows != manifest.get("rows"):
+        problems.append(f"the parts hold {rows} rows, the manifest {manifest.get('rows')}")
+    return problems
 
 
 def _count_rows(path: Path, fmt: str) -> int:
@@ -215,6 +351,15 @@ def _count_rows(path: Path, fmt: str) -> int:
 
 def _now() -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+
+
+def _identity_or_none(path: Path) -> dict[str, Any] | None:
+    """The identity recorded in a data set's manifest; None when the manifest is damaged."""
+    try:
+        identity = read_manifest(path).get("identity")
+    except DatasetError:
+        return None
+    return identity if isinstance(identity, dict) else None
 
 
 def read_manifest(path: str | Path) -> dict[str, Any]:
@@ -267,6 +412,14 @@ def read_dataset(path: str | Path) -> pd.DataFrame:
                 msg = (
                     f"data set {str(path)!r} is incomplete ({manifest.get('status')}); rerun "
                     "the command that made it to finish it"
+                )
+                raise DatasetError(msg)
+            damage = verify_dataset(path)
+            if damage:
+                msg = (
+                    f"data set {str(path)!r} is damaged: {'; '.join(damage[:3])}"
+                    f"{' ...' if len(damage) > 3 else ''}; rerun the command that made it to "
+                    "repair it"
                 )
                 raise DatasetError(msg)
             fmt = manifest["identity"]["format"]

@@ -157,18 +157,39 @@ def env_steps(frame: pd.DataFrame, n_cubes: int, physics: PhysicsConfig) -> floa
     return float(round(total / physics.timestep))
 
 
-def _worker(job: Job, tasks: Any, cpu: int | None, q: Any, wid: int) -> None:
+def _die_with_parent(parent: int) -> None:
+    """Have the kernel kill this worker when its parent dies (``kill -9`` included), so no
+    orphan writes parts after the run that held the data set's lock is gone (Linux; elsewhere
+    the worker checks its parent between parts)."""
+    try:
+        import ctypes
+        import signal
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        pr_set_pdeathsig = 1
+        libc.prctl(pr_set_pdeathsig, int(signal.SIGKILL), 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:  # the parent died before the request took effect
+        os._exit(1)
+
+
+def _worker(job: Job, tasks: Any, cpu: int | None, q: Any, wid: int, parent: int) -> None:
     """Worker process: take parts from ``tasks`` until it is empty, reporting through ``q``."""
     try:
+        _die_with_parent(parent)
         if cpu is not None:
             os.sched_setaffinity(0, {cpu})
         pl = plan(job)
-        writer = DatasetWriter(Path(job.out), pl.identity, force=False)
+        # the parent holds the data set's lock for the whole run
+        writer = DatasetWriter(Path(job.out), pl.identity, force=False, lock=False)
         while True:
             try:
                 p = tasks.get_nowait()
             except queue.Empty:
                 break
+            if os.getppid() != parent:
+                os._exit(1)
             q.put(("start", wid, p))
             stats = simulate_part(
                 pl, writer, p, progress=lambda d, t: q.put(("progress", wid, d, t))
@@ -191,7 +212,20 @@ def execute(
     progress: Callable[[int, int], None] | None = None,
     log: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Simulate the missing parts of a prepared job and finalize its data set."""
+    """Simulate the missing parts of a prepared job and finalize its data set.
+
+    The writer's lock is released when this returns or raises.
+    """
+    with writer:
+        return _execute(pl, writer, progress, log)
+
+
+def _execute(
+    pl: Plan,
+    writer: DatasetWriter,
+    progress: Callable[[int, int], None] | None,
+    log: Callable[[str], None] | None,
+) -> dict[str, Any]:
     job = pl.job
     todo = writer.missing_parts()
     t0 = time.perf_counter()
@@ -248,7 +282,9 @@ def _run_parallel(
 
     def start(w: int) -> None:
         proc = ctx.Process(
-            target=_worker, args=(job, tasks, cpus[w % len(cpus)], q, w), daemon=True
+            target=_worker,
+            args=(job, tasks, cpus[w % len(cpus)], q, w, os.getpid()),
+            daemon=True,
         )
         proc.start()
         procs[w], last_seen[w], in_flight[w] = proc, time.monotonic(), None

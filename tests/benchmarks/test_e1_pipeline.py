@@ -15,6 +15,7 @@ from typer.testing import CliRunner
 from benchmarks import e1_single_stack as e1
 from benchmarks.experiment_common import cached
 from search.cli import app
+from tests.benchmarks.mtimes import data_mtimes
 
 ARGS = [
     "--train-n",
@@ -34,10 +35,6 @@ ARGS = [
     "--targets",
     "eps,0.9,0.95",
 ]
-
-
-def _mtimes(root):
-    return {p: p.stat().st_mtime_ns for p in root.rglob("*") if p.is_file()}
 
 
 @pytest.fixture(scope="module")
@@ -111,12 +108,12 @@ def test_our_model_is_chosen_on_training_data_and_committed(first_run, tmp_path)
 def test_rerun_reuses_everything(first_run):
     root, argv, _ = first_run
     data = root / "data"
-    before = _mtimes(data)
+    before = data_mtimes(data)
     r = e1.main(argv)
     assert r["reused"] == {"model": True, "table": True, "figure": True}
     assert r["ours"]["reused"] == {"model": True, "table": True}
     assert all(v["simulated_rows"] == 0 for v in r["datasets"].values())
-    assert _mtimes(data) == before  # the re-simulations were found in the store
+    assert data_mtimes(data) == before  # the re-simulations were found in the store
 
 
 def test_same_seeds_refused():

@@ -10,6 +10,7 @@ from typer.testing import CliRunner
 
 from benchmarks import e2_three_stack as e2
 from search.cli import app
+from tests.benchmarks.mtimes import data_mtimes
 
 TRAIN_N, ONE_N, TEST_N = 2400, 1200, 300
 pytestmark = pytest.mark.slow  # the whole E2 driver at small scale, twice (~50 s)
@@ -38,10 +39,6 @@ ARGS = [
     "--tradeoff-n",
     "300",
 ]
-
-
-def _mtimes(root):
-    return {p: p.stat().st_mtime_ns for p in root.rglob("*") if p.is_file()}
 
 
 @pytest.fixture(scope="module")
@@ -146,12 +143,12 @@ def test_examples_through_stackfix(first_run):
 def test_rerun_resimulates_nothing(first_run):
     root, argv, _ = first_run
     data = root / "data"
-    before = _mtimes(data)
+    before = data_mtimes(data)
     r = e2.main(argv)
     assert all(r["reused"].values()) and len(r["reused"]) >= 5
     assert all(r["ours"]["reused"].values())
     assert {v["simulated_rows"] for v in r["datasets"].values()} == {0}
-    assert _mtimes(data) == before
+    assert data_mtimes(data) == before
 
 
 def test_options_refused():

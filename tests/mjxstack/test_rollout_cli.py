@@ -201,12 +201,13 @@ def test_writers_opening_one_directory_at_once_do_not_trip_each_other(tmp_path):
     from mjxstack.dataset import DatasetWriter
 
     identity = {"format": "csv", "n": 4, "part_size": 2}
-    DatasetWriter(tmp_path / "out", identity)
+    parent = DatasetWriter(tmp_path / "out", identity)  # holds the lock, as the parent run
 
     def open_many(_):
         for _ in range(200):
-            DatasetWriter(tmp_path / "out", identity)
+            DatasetWriter(tmp_path / "out", identity, lock=False)
 
     with ThreadPoolExecutor(4) as pool:
         list(pool.map(open_many, range(4)))
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["manifest.json"]
+    parent.close()
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [".lock", "manifest.json"]
