@@ -21,6 +21,10 @@ from mjxstack.scene import build_model
 from mjxstack.stage import StageResult
 from mjxstack.tower import Limits, Status, step_status
 
+#: The clock of every lane at the start of a chunk (s). Time is not part of the dynamics; a
+#: clock far from 0 tells a lane that MuJoCo reset (to clock 0) from one that ran on.
+CLOCK0 = 1000.0
+
 
 class NativeStageRunner:
     """Runs stages of towers with ``n_upper`` cubes in C MuJoCo, ``batch`` lanes at a time."""
@@ -69,8 +73,20 @@ class NativeStageRunner:
                 counter = np.concatenate([counter, np.zeros(take, np.int32)])
                 steps = np.concatenate([steps, np.zeros(take, np.int32)])
                 next_job += take
+            # Every lane's clock starts the chunk at CLOCK0. When the physics blows up, MuJoCo
+            # warns, resets the lane to the model's initial state (clock 0) and goes on with
+            # finite numbers; a lane whose clock is off its course was reset, and its state is
+            # made non-finite, as MJX leaves it, so that it is never scored as standing.
+            state[:, 0] = CLOCK0
             traj, _ = rollout.rollout(self.model, self.datas, state, nstep=k, persistent_pool=True)
             status = np.full(len(ids), Status.RUNNING, np.int8)
+            expected = CLOCK0 + p.timestep * np.arange(1, k + 1)
+            reset = np.maximum.accumulate(
+                np.abs(traj[:, :, 0] - expected) > 0.5 * p.timestep, axis=1
+            )
+            if reset.any():
+                traj = traj.copy()
+                traj[:, :, 1:][reset] = np.nan
             final = traj[:, -1].copy()
             for t in range(k):
                 was_running = status == Status.RUNNING
@@ -101,5 +117,4 @@ class NativeStageRunner:
             keep = ~done
             ids, counter, steps = ids[keep], counter[keep], steps[keep]
             state = final[keep]
-            state[:, 0] = 0.0  # time is not part of the dynamics; keep it lane-local
         return out

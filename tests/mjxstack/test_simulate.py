@@ -160,3 +160,17 @@ def test_a_nonfinite_state_is_never_a_silent_outcome(monkeypatch):
     out = sim_mod.simulate(np.array([[[0.0, 0.0, 0.01], [0.0, 0.0, 0.01]]]), P, backend="mjx")
     assert out["onTop_1"].isna().all() and out["onTop_2"].isna().all()
     assert out["nonfinite_1"].all() and out["status_1"].tolist() == ["nonfinite"]
+
+
+def test_native_physics_that_blow_up_are_nonfinite_not_reset(tmp_path, monkeypatch):
+    # MuJoCo resets an unstable lane to the model's initial pose and goes on with finite
+    # numbers (here: a cube at rest above the base, which would score as standing); the
+    # backend must see the reset and record the lane as non-finite, as MJX does.
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT here
+    params = np.array([[[0.0, 0.0, 0.01]], [[0.01, -0.01, 0.05]]])
+    out = simulate(params, PhysicsConfig(friction=1e300), backend="native", batch=2)
+    assert out["onTop_1"].isna().all(), out[["onTop_1", "status_1"]]
+    assert out["nonfinite_1"].all() and set(out["status_1"]) == {"nonfinite"}
+    # stable physics are untouched by the check
+    fine = simulate(params, P, backend="native", batch=2)
+    assert fine["onTop_1"].tolist() == [1, 1] and not fine["nonfinite_1"].any()
