@@ -315,17 +315,10 @@ def read_csv(
     Integer columns with declared ``levels`` are codes (as in the reference files
     ``*.codes.csv.gz``); other columns are labels, see :meth:`DiscreteData.from_frame`.
     """
-    import pandas as pd
+    from stackfix.csvfile import read_csv as read_table
 
     p = Path(path)
-    if not p.is_file():
-        msg = f"data file {str(p)!r} does not exist"
-        raise DataError(msg)
-    try:
-        frame = pd.read_csv(p, compression="infer")
-    except (ValueError, OSError, pd.errors.ParserError, UnicodeDecodeError, EOFError) as exc:
-        msg = f"cannot read data file {str(p)!r}: {exc}"
-        raise DataError(msg) from exc
+    frame = read_table(p, "data file", DataError)
     try:
         return DiscreteData.from_frame(frame, levels)
     except DataError as exc:

@@ -30,6 +30,7 @@ import pandas as pd
 
 from mjxstack.errors import DatasetError
 from mjxstack.lock import LOCK_NAME, DatasetLock
+from stackfix.csvfile import read_csv
 from stackfix.files import atomic_write, atomic_write_bytes, atomic_write_text, file_sha256
 
 SCHEMA = "mjxstack.dataset/1"
@@ -389,7 +390,7 @@ def read_parts(path: Path, fmt: str) -> pd.DataFrame:
 
 
 def _read_csv(path: Path) -> pd.DataFrame:
-    frame = pd.read_csv(path)
+    frame = read_csv(path, "data set file", DatasetError)
     for col in frame.columns:
         if col.startswith("onTop_"):
             frame[col] = frame[col].astype("Int8")

@@ -17,6 +17,7 @@ import pandas as pd
 
 from mjxstack.errors import ParamsError
 from mjxstack.sampling import BOUNDS
+from stackfix.csvfile import read_csv
 from stackfix.variables import KINDS, treatment_names
 
 __all__ = ["check_params", "params_from_frame", "params_sha256", "read_params"]
@@ -29,8 +30,11 @@ def read_params(path: str | Path, n_cubes: int | None = None) -> tuple[np.ndarra
         ``(params, sample)``: (n, N, 3) offsets in metres and (n,) int64 row labels.
     """
     path = Path(path)
+    if path.suffix != ".parquet":
+        frame = read_csv(path, "params file", ParamsError)
+        return params_from_frame(frame, n_cubes, f"params file {str(path)!r}")
     try:
-        frame = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+        frame = pd.read_parquet(path)
     except FileNotFoundError:
         msg = f"params file {str(path)!r} does not exist"
         raise ParamsError(msg) from None
@@ -79,12 +83,24 @@ def params_from_frame(
             out[:, i - 1, k] = values
     labels = None
     if "sample" in frame.columns:
-        sample = pd.to_numeric(frame["sample"], errors="coerce")
-        if sample.isna().any():
-            msg = f"{source}: column 'sample' must hold integers"
-            raise ParamsError(msg)
-        labels = sample.to_numpy(dtype=np.int64)
+        labels = _sample_labels(frame["sample"], source)
     return check_params(out, labels, source)
+
+
+def _sample_labels(column: pd.Series, source: str) -> np.ndarray:
+    """The ``sample`` column as int64 labels: whole numbers in the int64 range, or an error."""
+    if pd.api.types.is_integer_dtype(column.dtype) and not column.isna().any():
+        return column.to_numpy(dtype=np.int64)
+    values = pd.to_numeric(column, errors="coerce").to_numpy(dtype=np.float64)
+    bad = ~np.isfinite(values) | (values != np.floor(values)) | (np.abs(values) >= 2.0**63)
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        msg = (
+            f"{source}: sample in row {row + 1} is {column.iloc[row]!r}; expected a whole "
+            "number in [-2^63, 2^63)"
+        )
+        raise ParamsError(msg)
+    return values.astype(np.int64)
 
 
 def check_params(params, labels=None, source: str = "params") -> tuple[np.ndarray, np.ndarray]:

@@ -75,8 +75,8 @@ class Job:
         if self.workers < 0:
             msg = f"--workers={self.workers!r}: expected 0 (one per core) or a positive integer"
             raise ConfigError(msg)
-        if self.seed < 0:
-            msg = f"--seed={self.seed!r}: expected an integer >= 0"
+        if not 0 <= self.seed < 2**64:  # numpy's seeds are 64-bit: larger ones would alias
+            msg = f"--seed={self.seed!r}: expected an integer in [0, 2^64)"
             raise ConfigError(msg)
 
 

@@ -156,7 +156,9 @@ _METHOD = Annotated[
 _SAMPLES = Annotated[
     int, typer.Option("--samples", min=1, help="Logic sampling: forward samples per query.")
 ]
-_SEED = Annotated[int, typer.Option("--seed", min=0, help="Logic sampling: seed of the generator.")]
+_SEED = Annotated[
+    int, typer.Option("--seed", min=0, max=2**64 - 1, help="Logic sampling: seed of the generator.")
+]
 _JSON = Annotated[bool, typer.Option("--json", help="Print one JSON object instead of a table.")]
 _VALUES = Annotated[
     list[str] | None,
@@ -554,17 +556,9 @@ def _print_correction(c, title: str) -> None:
 
 def _read_csv(path: Path):
     """A CSV of actions as a pandas frame (one-line errors for missing or unreadable files)."""
-    import pandas as pd
+    from stackfix.csvfile import read_csv
 
-    try:
-        frame = pd.read_csv(path)
-    except FileNotFoundError:
-        msg = f"input file {str(path)!r} does not exist"
-        raise InputError(msg) from None
-    except (UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
-        msg = f"cannot read {str(path)!r} as CSV ({str(exc).splitlines()[0]})"
-        raise InputError(msg) from None
-    return frame
+    return read_csv(path, "input file", InputError)
 
 
 def _frame_of(row: dict):

@@ -93,5 +93,12 @@ def test_bad_frames_and_files(tmp_path):
     (tmp_path / "bad.csv").write_text("A\n0\n5\n")
     with pytest.raises(bn.DataError, match=r"bad.csv.*code 5"):
         bn.read_csv(tmp_path / "bad.csv", levels={"A": ["a", "b"]})
+    # a row with a field more than the header would shift the columns in pandas' reader
+    (tmp_path / "shift.csv").write_text("A,B\na,b\nb,a,a\n")
+    with pytest.raises(bn.DataError, match="Expected 2 columns, got 3"):
+        bn.read_csv(tmp_path / "shift.csv")
+    (tmp_path / "twice.csv").write_text("A,B,A\na,b,b\nb,a,a\n")
+    with pytest.raises(bn.DataError, match=r"\['A'\] appear more than once"):
+        bn.read_csv(tmp_path / "twice.csv")
     with pytest.raises(bn.DataError, match="unknown variable 'Q'"):
         ref_data("asia").column("Q")

@@ -145,6 +145,7 @@ def test_a_different_command_is_refused_without_force(tmp_path):
         (["--format", "xlsx"], ["format='xlsx'"]),
         (["--dist", "xOff=uniform(-1,1)"], ["valid range"]),
         (["--friction", "-1"], ["friction"]),
+        (["--seed", 2**64], ["--seed=18446744073709551616", "[0, 2^64)"]),
     ],
 )
 def test_bad_options_are_one_line_errors(tmp_path, args, needles):
@@ -164,6 +165,12 @@ def test_bad_options_are_one_line_errors(tmp_path, args, needles):
         ("xOff_1,yOff_1,dropOff_1\n0.0,nan,0.01\n", ["yOff_1", "row 1", "finite"]),
         ("xOff_1,yOff_1\n0.0,0.0\n", ["missing column", "dropOff_1"]),
         ("xOff_1,yOff_1,dropOff_1\n0.0,abc,0.01\n", ["yOff_1", "'abc'"]),
+        # one field more than the header: pandas would shift the columns
+        ("xOff_1,yOff_1,dropOff_1\n0.01,0.0,0.02,0.03\n", ["Expected 3 columns, got 4"]),
+        ("xOff_1,yOff_1,dropOff_1,xOff_1\n0,0,0.01,0.02\n", ["['xOff_1']", "more than once"]),
+        ("xOff_1,yOff_1,dropOff_1,sample\n0,0,0.01,1e30\n", ["sample in row 1", "whole"]),
+        ("xOff_1,yOff_1,dropOff_1,sample\n0,0,0.01,1.5\n", ["sample in row 1", "1.5"]),
+        ("", ["is empty"]),
     ],
 )
 def test_bad_params_files_are_one_line_errors(tmp_path, body, needles):

@@ -392,3 +392,17 @@ def test_explain_success_says_it_cannot_explain(files):
     r = run("explain", files / "m1.json", "xOff_1=0", "yOff_1=0", "dropOff_1=0.01")
     assert r.exit_code == 0, r.output
     assert r.output.startswith("The model expected this action to succeed (P(onTop_1 = 1) = ")
+
+
+def test_malformed_action_and_training_csvs_are_one_line_errors(files, tmp_path):
+    shifted = tmp_path / "shifted.csv"  # pandas' reader would shift these columns silently
+    shifted.write_text("xOff_1,yOff_1,dropOff_1\n0.01,0.0,0.02,0.03\n")
+    twice = tmp_path / "twice.csv"
+    twice.write_text("xOff_1,yOff_1,dropOff_1,yOff_1\n0.01,0.0,0.02,0.01\n")
+    for bad, words in ((shifted, ["Expected 3 columns, got 4"]), (twice, ["more than once"])):
+        out = tmp_path / "fixed.csv"
+        r = run("correct", files / "t1.json", "--input", bad, "--out", out)
+        assert_one_line_error(r, str(bad.name), *words)
+        assert not out.exists()
+        r = run("learn", bad, "--out", tmp_path / "m.json")
+        assert_one_line_error(r, *words)

@@ -1,0 +1,73 @@
+"""CSV files read strictly: what a user's table says is what the program gets, or an error.
+
+pandas' default reader quietly makes the first column the index when every row has one field
+more than the header (so ``0.01,0.0,0.02,0.03`` under ``xOff_1,yOff_1,dropOff_1`` becomes
+(0.0, 0.02, 0.03)), and renames a repeated column name to ``name.1``. Here a row whose field
+count differs from the header's, a repeated or empty column name, and an empty file are
+one-line errors naming the file. Plain or compressed files (``.gz``, ``.bz2``, ``.xz`` by
+extension). pandas is imported when a file is read, not with this module.
+"""
+
+from __future__ import annotations
+
+import bz2
+import csv
+import gzip
+import lzma
+import os
+from pathlib import Path
+from typing import Any
+
+__all__ = ["read_csv"]
+
+_OPENERS = {".gz": gzip.open, ".bz2": bz2.open, ".xz": lzma.open}
+
+
+def read_csv(path: str | os.PathLike, what: str, error: type[Exception]) -> Any:
+    """Read ``path`` as a pandas frame, raising ``error`` (one line) for a malformed table.
+
+    Args:
+        path: the CSV file.
+        what: how the message names the file (``"params file"``, ``"data file"``, ...).
+        error: the domain error to raise (a :class:`stackfix.StackfixError` subclass).
+    """
+    import pandas as pd
+
+    p = Path(path)
+    name = f"{what} {str(p)!r}"
+    if not p.is_file():
+        msg = f"{name} does not exist" if not p.exists() else f"{name} is not a file"
+        raise error(msg)
+    try:
+        header = _header(p)
+    except (OSError, UnicodeDecodeError, EOFError, csv.Error) as exc:
+        msg = f"cannot read {name}: {_first_line(exc)}"
+        raise error(msg) from None
+    if header is None:
+        msg = f"{name} is empty: expected a header row of column names"
+        raise error(msg)
+    blank = [i + 1 for i, h in enumerate(header) if not h.strip()]
+    if blank:
+        msg = f"{name}: column {blank[0]} of the header has no name"
+        raise error(msg)
+    repeated = sorted({h for h in header if header.count(h) > 1})
+    if repeated:
+        msg = f"{name}: column name(s) {repeated} appear more than once in the header"
+        raise error(msg)
+    try:
+        # the pyarrow parser refuses a row whose field count is not the header's
+        return pd.read_csv(p, engine="pyarrow", compression="infer")
+    except (ValueError, OSError, UnicodeDecodeError, EOFError, pd.errors.ParserError) as exc:
+        msg = f"cannot read {name}: {_first_line(exc)}"
+        raise error(msg) from None
+
+
+def _header(path: Path) -> list[str] | None:
+    opener = _OPENERS.get(path.suffix, open)
+    with opener(path, "rt", encoding="utf-8", newline="") as fh:
+        return next(csv.reader(fh), None)
+
+
+def _first_line(exc: BaseException) -> str:
+    lines = str(exc).strip().splitlines()
+    return lines[0] if lines else type(exc).__name__
