@@ -23,7 +23,7 @@ import numpy as np
 
 from mjxstack.errors import ConfigError
 from mjxstack.sampling import Distribution, TruncNormal, Uniform, parse_dist, uniform01
-from stackfix.variables import KINDS, outcome_names, treatment_names
+from stackfix.variables import KINDS, SUPPORT, outcome_names, treatment_names
 
 __all__ = ["EXPERIMENTS", "Experiment", "experiment"]
 
@@ -73,17 +73,17 @@ class Experiment:
 
 def _e1() -> dict[str, Distribution]:
     return {
-        "xOff": Uniform(-0.03, 0.03),
-        "yOff": Uniform(-0.03, 0.03),
-        "dropOff": Uniform(0.005, 0.1),
+        "xOff": Uniform(*SUPPORT["xOff"]),
+        "yOff": Uniform(*SUPPORT["yOff"]),
+        "dropOff": Uniform(*SUPPORT["dropOff"]),
     }
 
 
 def _e2() -> dict[str, Distribution]:
     return {
-        "xOff": TruncNormal(0.0, 0.02, -0.03, 0.03),
-        "yOff": TruncNormal(0.0, 0.02, -0.03, 0.03),
-        "dropOff": TruncNormal(0.01, 0.03, 0.005, 0.1),
+        "xOff": TruncNormal(0.0, 0.02, *SUPPORT["xOff"]),
+        "yOff": TruncNormal(0.0, 0.02, *SUPPORT["yOff"]),
+        "dropOff": TruncNormal(0.01, 0.03, *SUPPORT["dropOff"]),
     }
 
 

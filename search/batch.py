@@ -9,7 +9,14 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["TableAnswers", "correct_frame", "numeric_columns", "table_answers", "write_csv"]
+__all__ = [
+    "TableAnswers",
+    "correct_frame",
+    "in_ranges",
+    "numeric_columns",
+    "table_answers",
+    "write_csv",
+]
 
 
 class TableAnswers:
@@ -32,17 +39,19 @@ class TableAnswers:
         return self.changed.any(axis=1)
 
 
-def table_answers(table, values: dict[str, Any]) -> TableAnswers:
+def table_answers(table, values: dict[str, Any], clip: bool = False) -> TableAnswers:
     """Vectorised lookup: the same answers as ``table.lookup`` row by row, in one pass.
 
     ``values`` maps every treatment variable of the table to an array (metres). Intervals
     follow bnlearn's rule as :meth:`search.StateSpace.interval` (first closed, then
-    right-closed, values outside the range clipped to the end intervals).
+    right-closed, values beyond the training range in the end intervals). A value outside
+    its variable's range is an :class:`search.InputError` naming the row, or with ``clip``
+    moved to the nearest end of the range, as ``lookup`` does.
     """
     import numpy as np
 
     space = table.space
-    vals = {n: np.asarray(values[n], dtype=np.float64) for n in space.names}
+    vals = in_ranges(space, {n: values[n] for n in space.names}, clip)
     n = len(next(iter(vals.values())))
     state = np.empty((n, len(space.names)), dtype=np.int64)
     for i, name in enumerate(space.names):
@@ -71,6 +80,33 @@ def table_answers(table, values: dict[str, Any]) -> TableAnswers:
         np.asarray(table.p)[solution],
         np.asarray(table.support)[solution],
     )
+
+
+def in_ranges(space, values: dict[str, Any], clip: bool = False) -> dict:
+    """``values`` (name -> array) as float64 arrays inside ``space``'s ranges: a value outside
+    is an :class:`search.InputError` naming its row (1-based), or with ``clip`` moved to the
+    nearest end of the range."""
+    import numpy as np
+
+    from search.errors import InputError
+
+    out = {}
+    for name, raw in values.items():
+        v = np.asarray(raw, dtype=np.float64)
+        lo, hi = space.ranges[space.position(name)]
+        outside = ~((v >= lo) & (v <= hi))
+        if outside.any():
+            if not clip:
+                row = int(np.flatnonzero(outside)[0])
+                msg = (
+                    f"row {row + 1}: {name}={float(v[row])!r} is outside its range "
+                    f"[{lo:g}, {hi:g}] m; clip it to the range explicitly (--clip) if that is "
+                    "meant"
+                )
+                raise InputError(msg)
+            v = np.clip(v, lo, hi)
+        out[name] = v
+    return out
 
 
 def numeric_columns(frame, names, what: str = "") -> dict:
@@ -102,13 +138,14 @@ def numeric_columns(frame, names, what: str = "") -> dict:
     return values
 
 
-def correct_frame(table, frame):
+def correct_frame(table, frame, clip: bool = False):
     """Correct many actions at once: a frame with every treatment column (metres) and
     optionally ``sample``; returns ``sample``, the corrected treatments, ``p_current``,
     ``p_solution``, ``changed`` (the changed variables, ``;``-separated) and ``reached``.
 
     The output is the input of ``python -m mjxstack.rollout --params``. A value that is not a
-    finite number is an :class:`search.InputError` naming its row and column.
+    finite number, or outside its variable's range (unless ``clip``), is an
+    :class:`search.InputError` naming its row and column.
     """
     import numpy as np
     import pandas as pd
@@ -126,7 +163,7 @@ def correct_frame(table, frame):
         sample = sample.to_numpy(dtype=np.int64)
     else:
         sample = np.arange(len(frame), dtype=np.int64)
-    ans = table_answers(table, values)
+    ans = table_answers(table, values, clip)
     out = pd.DataFrame({"sample": sample})
     for n in names:
         out[n] = ans.corrected[n]

@@ -156,6 +156,13 @@ _METHOD = Annotated[
 _SAMPLES = Annotated[
     int, typer.Option("--samples", min=1, help="Logic sampling: forward samples per query.")
 ]
+_CLIP = Annotated[
+    bool,
+    typer.Option(
+        "--clip",
+        help="Move values outside their variable's range to its nearest end (default: refuse).",
+    ),
+]
 _SEED = Annotated[
     int, typer.Option("--seed", min=0, max=2**64 - 1, help="Logic sampling: seed of the generator.")
 ]
@@ -269,8 +276,10 @@ class _Query:
         samples=100_000,
         seed=0,
         table: Path | None = None,
+        clip: bool = False,
     ) -> None:
         self.source = load_source(source)
+        self.clip = clip
         self.method = Method(method)
         self.epsilon, self.target, self.min_support = epsilon, target, min_support
         self.fixed = _names(fixed) if fixed else None
@@ -322,7 +331,7 @@ class _Query:
 
     def correct(self, values):
         if isinstance(self.source, LookupTable):
-            return self.source.lookup(values)
+            return self.source.lookup(values, self.clip)
         import numpy as np
 
         from search.prevention import prevent
@@ -339,6 +348,7 @@ class _Query:
             method=self.method.value,
             n_samples=self.samples,
             rng=np.random.default_rng(self.seed),
+            clip=self.clip,
         )
 
 
@@ -491,11 +501,12 @@ def predict(
     samples: _SAMPLES = 100_000,
     seed: _SEED = 0,
     table: _TABLE = None,
+    clip: _CLIP = False,
     as_json: _JSON = False,
 ) -> None:
     """Success probability of one action and the intervals it falls in."""
     q = _Query(source, evidence=evidence, method=method, samples=samples, seed=seed, table=table)
-    vals = q.space.parse_values(_values(values))
+    vals = q.space.parse_values(_values(values), clip)
     state = q.space.state_of(vals)
     out = {
         "input": vals,
@@ -592,6 +603,7 @@ def correct(
             "--out", "-o", help="Write corrected actions as a CSV for `mjxstack.rollout --params`."
         ),
     ] = None,
+    clip: _CLIP = False,
     as_json: _JSON = False,
 ) -> None:
     """Predict and prevent (Algorithm 2): the closest correction that makes the action succeed."""
@@ -607,6 +619,7 @@ def correct(
         samples=samples,
         seed=seed,
         table=table,
+        clip=clip,
     )
     if input_csv is not None:
         if values:
@@ -618,7 +631,7 @@ def correct(
         from search.batch import correct_frame, write_csv
 
         try:
-            fixed_frame = correct_frame(q.batch_table(), _read_csv(input_csv))
+            fixed_frame = correct_frame(q.batch_table(), _read_csv(input_csv), clip)
         except InputError as exc:
             msg = f"{str(input_csv)!r}: {exc}"
             raise InputError(msg) from None
@@ -665,6 +678,7 @@ def explain(
     evidence: _EVIDENCE = None,
     tie_break: _TIE = None,
     table: _TABLE = None,
+    clip: _CLIP = False,
     as_json: _JSON = False,
 ) -> None:
     """Contrastive explanation of a failed action: what differs from the closest success."""
@@ -677,6 +691,7 @@ def explain(
         evidence=evidence,
         tie_break=tie_break,
         table=table,
+        clip=clip,
     )
     c = q.correct(_values(values))
     keys = (

@@ -205,9 +205,15 @@ class CorrectionModel:
             self.options.replace(**changes),
         )
 
-    def p(self, values: Mapping[str, object], evidence: Mapping[str, str] | None = None) -> float:
-        """Exact success probability of one continuous parametrization (metres)."""
-        state = self.space.state_of(self.space.parse_values(values))
+    def p(
+        self,
+        values: Mapping[str, object],
+        evidence: Mapping[str, str] | None = None,
+        clip: bool = False,
+    ) -> float:
+        """Exact success probability of one continuous parametrization (metres); values outside
+        their range are an error, or moved to its nearest end with ``clip``."""
+        state = self.space.state_of(self.space.parse_values(values, clip))
         return float(self.success_grid(evidence)[state])
 
     def assignment(self, state: Sequence[int]) -> dict[str, str]:

@@ -41,6 +41,7 @@ def prevent(
     method: str = "exact",
     n_samples: int = 100_000,
     rng: np.random.Generator | None = None,
+    clip: bool = False,
 ) -> Correction:
     """Predict and prevent the failure of one parametrization with a :class:`CorrectionModel`.
 
@@ -49,13 +50,14 @@ def prevent(
     on at least ``min_support`` training rows (options left at None are the model's).
     ``method="logic"`` queries every state the BFS visits by logic sampling with
     ``n_samples`` forward samples each (the paper's way; needs ``rng``); ``"exact"`` reads the
-    vectorised exact grid.
+    vectorised exact grid. A value outside its variable's range is an :class:`InputError`,
+    or with ``clip`` moved to the nearest end of the range.
     """
     options = model.options.replace(
         epsilon=epsilon, target=target, min_support=min_support, tie_break=tie_break
     )
     space = model.space
-    vals = space.parse_values(values)
+    vals = space.parse_values(values, clip)
     fixed_axes = space.axes(fixed)
     evidence = model.check_evidence(evidence)
     start = space.state_of(vals)

@@ -4,8 +4,11 @@ A *state* is a tuple of interval indices, one per treatment variable in model or
 (``xOff_1, yOff_1, dropOff_1, xOff_2, ...``); states are also numbered by their C-order flat
 index over the grid ``shape``. Continuous values map to intervals by bnlearn's rule: the
 first interval is closed ``[c0, c1]``, the others are ``(c_k-1, c_k]``, and values outside the
-training range fall into the first or last interval. This module uses the standard library
-only: the table-query path of ``stackfix`` must start fast.
+training range fall into the first or last interval. Each variable also has a *range*, the
+values a model accepts (by default the experiment's support, :data:`stackfix.variables.SUPPORT`,
+widened to the training range): an action outside it is refused, naming the range, unless the
+caller asks to clip it. This module uses the standard library only: the table-query path of
+``stackfix`` must start fast.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 from search.errors import InputError
+from stackfix.variables import SUPPORT, kind_of
 
 __all__ = ["StateSpace"]
 
@@ -25,13 +29,15 @@ class StateSpace:
     """Names, interval edges, labels and midpoints of the treatment variables.
 
     ``edges[i]`` has ``n_i + 1`` increasing breaks (metres) for the ``n_i`` intervals of
-    ``names[i]``; ``labels[i]`` and ``midpoints[i]`` have ``n_i`` entries.
+    ``names[i]``; ``labels[i]`` and ``midpoints[i]`` have ``n_i`` entries. ``ranges[i]`` is
+    ``(lo, hi)``, the values accepted for ``names[i]``; None gives :meth:`default_range`.
     """
 
     names: tuple[str, ...]
     edges: tuple[tuple[float, ...], ...]
     labels: tuple[tuple[str, ...], ...]
     midpoints: tuple[tuple[float, ...], ...]
+    ranges: tuple[tuple[float, float] | None, ...] | None = None
 
     def __post_init__(self) -> None:
         if not self.names:
@@ -49,10 +55,31 @@ class StateSpace:
                     "describe at least two intervals"
                 )
                 raise InputError(msg)
+        given = self.ranges if self.ranges is not None else (None,) * len(self.names)
+        if len(given) != len(self.names):
+            msg = f"{len(given)} ranges for {len(self.names)} treatment variables"
+            raise InputError(msg)
+        ranges = []
+        for name, e, r in zip(self.names, self.edges, given, strict=True):
+            lo, hi = self.default_range(name, e) if r is None else (float(r[0]), float(r[1]))
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= e[0] and e[-1] <= hi):
+                msg = (
+                    f"{name}: range [{lo:g}, {hi:g}] does not hold its intervals "
+                    f"[{e[0]:g}, {e[-1]:g}]"
+                )
+                raise InputError(msg)
+            ranges.append((lo, hi))
+        object.__setattr__(self, "ranges", tuple(ranges))
         object.__setattr__(self, "_pos", {n: i for i, n in enumerate(self.names)})
         # Derived once: a robot's query path reads them for every action.
         object.__setattr__(self, "_shape", tuple(len(lab) for lab in self.labels))
         object.__setattr__(self, "_size", math.prod(self._shape))
+
+    @staticmethod
+    def default_range(name: str, edges: Sequence[float]) -> tuple[float, float]:
+        """The experiment's support of ``name``'s kind, widened to its training range."""
+        lo, hi = SUPPORT.get(kind_of(name) or "", (edges[0], edges[-1]))
+        return (min(lo, edges[0]), max(hi, edges[-1]))
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -74,8 +101,9 @@ class StateSpace:
         return tuple(sorted({self.position(n) for n in names}))
 
     # ----------------------------------------------------------------- values
-    def parse_values(self, values: Mapping[str, object]) -> dict[str, float]:
-        """Validate one parametrization: every treatment variable, nothing else, finite numbers."""
+    def parse_values(self, values: Mapping[str, object], clip: bool = False) -> dict[str, float]:
+        """Validate one parametrization: every treatment variable, nothing else, finite numbers
+        inside their ranges (or, with ``clip``, moved to the nearest end of the range)."""
         unknown = [n for n in values if n not in self._pos]
         if unknown:
             msg = f"unknown variable(s) {unknown}; treatment variables: {list(self.names)}"
@@ -95,6 +123,15 @@ class StateSpace:
             if not math.isfinite(x):
                 msg = f"{name}={raw!r} is not a finite number"
                 raise InputError(msg)
+            lo, hi = self.ranges[self._pos[name]]
+            if not lo <= x <= hi:
+                if not clip:
+                    msg = (
+                        f"{name}={raw!r} is outside its range [{lo:g}, {hi:g}] m; "
+                        "clip it to the range explicitly (--clip) if that is meant"
+                    )
+                    raise InputError(msg)
+                x = min(max(x, lo), hi)
             out[name] = x
         return out
 
@@ -132,12 +169,18 @@ class StateSpace:
 
     # ------------------------------------------------------------------- JSON
     def to_json(self) -> dict:
-        return {
+        out = {
             "names": list(self.names),
             "edges": [list(e) for e in self.edges],
             "labels": [list(lab) for lab in self.labels],
             "midpoints": [list(m) for m in self.midpoints],
         }
+        # default ranges are left out, so files (and fingerprints) of older models stay equal
+        pairs = zip(self.names, self.edges, strict=True)
+        defaults = tuple(self.default_range(n, e) for n, e in pairs)
+        if self.ranges != defaults:
+            out["ranges"] = [list(r) for r in self.ranges]
+        return out
 
     @classmethod
     def from_json(cls, obj) -> StateSpace:
@@ -147,6 +190,9 @@ class StateSpace:
                 tuple(tuple(float(v) for v in e) for e in obj["edges"]),
                 tuple(tuple(str(v) for v in lab) for lab in obj["labels"]),
                 tuple(tuple(float(v) for v in m) for m in obj["midpoints"]),
+                None
+                if obj.get("ranges") is None
+                else tuple((float(lo), float(hi)) for lo, hi in obj["ranges"]),
             )
         except (KeyError, TypeError, ValueError) as exc:
             msg = f"malformed state space: {exc}"

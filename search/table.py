@@ -150,10 +150,14 @@ class LookupTable:
         return table
 
     # ------------------------------------------------------------------ query
-    def lookup(self, values: Mapping[str, object]) -> Correction:
-        """The :class:`Correction` for one continuous parametrization, in O(1)."""
+    def lookup(self, values: Mapping[str, object], clip: bool = False) -> Correction:
+        """The :class:`Correction` for one continuous parametrization, in O(1).
+
+        A value outside its variable's range is an :class:`InputError`, or with ``clip``
+        moved to the nearest end of the range.
+        """
         space = self.space
-        vals = space.parse_values(values)
+        vals = space.parse_values(values, clip)
         state = space.state_of(vals)
         i = space.flat(state)
         j = int(self.solution[i])

@@ -9,10 +9,22 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["KINDS", "cube_of", "cube_vars", "outcome_names", "treatment_names"]
+__all__ = [
+    "KINDS",
+    "SUPPORT",
+    "cube_of",
+    "cube_vars",
+    "kind_of",
+    "outcome_names",
+    "treatment_names",
+]
 
 #: The treatment kinds, in the order of each cube's variables.
 KINDS = ("xOff", "yOff", "dropOff")
+
+#: The support of the paper's experiments (metres), the same for E1 and E2: the range of the
+#: sampling distributions, and the range a model accepts an action in.
+SUPPORT = {"xOff": (-0.03, 0.03), "yOff": (-0.03, 0.03), "dropOff": (0.005, 0.1)}
 
 _NAME = re.compile(r"(xOff|yOff|dropOff|onTop)_([1-9]\d*)")
 
@@ -30,6 +42,12 @@ def treatment_names(n_cubes: int) -> tuple[str, ...]:
 def outcome_names(n_cubes: int) -> tuple[str, ...]:
     """``onTop_1 .. onTop_N``."""
     return tuple(f"onTop_{i}" for i in range(1, n_cubes + 1))
+
+
+def kind_of(name: str) -> str | None:
+    """The kind of a treatment (``"xOff_2"`` -> ``"xOff"``); None for other names."""
+    m = _NAME.fullmatch(name)
+    return m.group(1) if m and m.group(1) in KINDS else None
 
 
 def cube_of(name: str) -> int:

@@ -17,10 +17,10 @@ def test_table_answers_equal_lookup_for_every_row(tower_model):
     }
     i = table.space.position(names[0])
     vals[names[0]][:5] = table.space.edges[i][1]  # exactly on a break: the lower interval
-    ans = table_answers(table, vals)
+    ans = table_answers(table, vals, clip=True)  # some values lie outside the ranges
     assert ans.needs.any() and (~ans.needs).any()
     for row in range(n):
-        c = table.lookup({t: vals[t][row] for t in names})
+        c = table.lookup({t: vals[t][row] for t in names}, clip=True)
         assert ans.p[row] == c.p_current
         assert bool(ans.needs[row]) == c.needs_correction
         assert bool(ans.reached[row]) == c.reached

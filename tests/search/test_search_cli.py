@@ -10,9 +10,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+import search
 from search.cli import app
 from search.model import load_model
 from search.prevention import prevent
@@ -406,3 +408,50 @@ def test_malformed_action_and_training_csvs_are_one_line_errors(files, tmp_path)
         assert not out.exists()
         r = run("learn", bad, "--out", tmp_path / "m.json")
         assert_one_line_error(r, *words)
+
+
+@pytest.mark.parametrize(
+    "action, words",
+    [
+        (["xOff_1=0.005", "yOff_1=0", "dropOff_1=10"], ["dropOff_1='10'", "[0.005, 0.1]"]),
+        (["xOff_1=3", "yOff_1=0", "dropOff_1=0.01"], ["xOff_1='3'", "[-0.03, 0.03]"]),
+        (["xOff_1=-1e9", "yOff_1=0", "dropOff_1=0.01"], ["xOff_1='-1e9'"]),
+        (["xOff_1=0", "yOff_1=0", "dropOff_1=-5"], ["dropOff_1='-5'", "--clip"]),
+    ],
+)
+def test_values_outside_their_range_are_refused_unless_clipped(files, action, words):
+    for command in ("predict", "correct", "explain"):
+        for source in (files / "t1.json", files / "m1.json"):
+            assert_one_line_error(run(command, source, *action), *words)
+    r = run("correct", files / "t1.json", *action, "--clip", "--json")
+    assert r.exit_code == 0, r.output
+    given = json.loads(r.stdout)["input"]
+    model = load_model(files / "m1.json")
+    for name, (lo, hi) in zip(model.space.names, model.space.ranges, strict=True):
+        assert lo <= given[name] <= hi
+    # the Python API says the same
+    values = dict(a.split("=") for a in action)
+    with pytest.raises(search.InputError, match="outside its range"):
+        search.LookupTable.load(files / "t1.json").lookup(values)
+    assert search.LookupTable.load(files / "t1.json").lookup(values, clip=True).input == given
+
+
+def test_values_beyond_the_training_draws_but_inside_the_range_are_answered(files):
+    # training drew xOff_1 up to just below 0.03; 0.03 itself is in the range: the end interval
+    model = load_model(files / "m1.json")
+    i = model.space.position("xOff_1")
+    assert model.space.edges[i][-1] < 0.03 == model.space.ranges[i][1]
+    r = run("predict", files / "t1.json", "xOff_1=0.03", "yOff_1=-0.03", "dropOff_1=0.1")
+    assert r.exit_code == 0, r.output
+
+
+def test_a_batch_row_outside_the_range_is_an_error_naming_the_row(files, tmp_path):
+    rows = "xOff_1,yOff_1,dropOff_1\n0.01,0,0.01\n0.0,0.0,10\n"
+    (tmp_path / "a.csv").write_text(rows)
+    out = tmp_path / "fixed.csv"
+    r = run("correct", files / "t1.json", "--input", tmp_path / "a.csv", "--out", out)
+    assert_one_line_error(r, "row 2", "dropOff_1=10.0", "[0.005, 0.1]")
+    assert not out.exists()
+    r = run("correct", files / "t1.json", "--input", tmp_path / "a.csv", "--out", out, "--clip")
+    assert r.exit_code == 0, r.output
+    assert pd.read_csv(out)["dropOff_1"].max() <= 0.1
