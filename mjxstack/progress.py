@@ -38,7 +38,7 @@ def rollout_progress(
 
     console = console or Console(stderr=True)
     with Progress(
-        TextColumn("[bold]{task.description}"),
+        TextColumn("{task.description}", style="bold", markup=False),
         BarColumn(),
         MofNCompleteColumn(),
         TextColumn("{task.fields[rate]}"),
@@ -57,4 +57,4 @@ def rollout_progress(
                 speed = bar.tasks[task].speed
                 bar.update(task, rate=f"{speed:,.0f}/s" if speed else "")
 
-        yield progress, (lambda text: bar.console.print(text, highlight=False))
+        yield progress, (lambda text: bar.console.print(text, highlight=False, markup=False))

@@ -20,6 +20,7 @@ from typing import Annotated
 import typer
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
 from mjxstack.config import PhysicsConfig
 from mjxstack.errors import SimError
@@ -31,11 +32,12 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     help="Simulate cube-stacking data sets with MuJoCo MJX (or native MuJoCo).",
 )
-err = Console(stderr=True)
+err = Console(stderr=True, markup=False)
 
 
 def fail(message: str) -> None:
-    err.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    # user text (paths, distribution specs) is printed as it is, never read as rich markup
+    err.print(Text.assemble(("error:", "bold red"), " ", message), highlight=False, soft_wrap=True)
     raise typer.Exit(2)
 
 
@@ -116,8 +118,8 @@ def main(
 
 
 def print_summary(s: dict, out: Path) -> None:
-    console = Console()
-    table = Table(title=f"{s['rows']} towers of {s['cubes']} cube(s) in {out}")
+    console = Console(markup=False)
+    table = Table(title=Text(f"{s['rows']} towers of {s['cubes']} cube(s) in {out}"))
     for col in (
         "stage",
         "reached",

@@ -833,7 +833,7 @@ def show(
     from rich.console import Console
     from rich.table import Table
 
-    con = Console(highlight=False, soft_wrap=True)
+    con = Console(highlight=False, soft_wrap=True, markup=False)
     t = Table(title="variables")
     t.add_column("variable")
     t.add_column("intervals / levels")
@@ -928,8 +928,9 @@ def evaluate(
 def _print_evaluation(ev, record) -> None:
     from rich.console import Console
     from rich.table import Table
+    from rich.text import Text
 
-    t = Table(title=f"{record['source']['kind']} on {ev.n:,} test towers ({ev.mode})")
+    t = Table(title=Text(f"{record['source']['kind']} on {ev.n:,} test towers ({ev.mode})"))
     t.add_column("")
     t.add_column("without correction", justify="right")
     t.add_column("with correction", justify="right")
@@ -937,7 +938,7 @@ def _print_evaluation(ev, record) -> None:
     t.add_row("failure rate", _pct(ev.baseline_failure_rate), _pct(ev.failure_rate))
     t.add_row("failures", f"{ev.baseline_failures:,}", f"{ev.failures:,}")
     t.add_row("failures by stage", stages, " / ".join(str(c) for c in ev.failures_by_stage))
-    con = Console(highlight=False, soft_wrap=True)
+    con = Console(highlight=False, soft_wrap=True, markup=False)
     con.print(t)
     con.print(
         f"failures prevented: {_pct(ev.prevented)}; flagged {ev.flagged:,} towers, "

@@ -583,7 +583,7 @@ def evaluate_files(
                 )
 
         say = (
-            (lambda text: console.print(text, highlight=False))
+            (lambda text: console.print(text, highlight=False, markup=False))
             if console is not None and not quiet
             else None
         )

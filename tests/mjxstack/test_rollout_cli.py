@@ -218,3 +218,23 @@ def test_writers_opening_one_directory_at_once_do_not_trip_each_other(tmp_path):
         list(pool.map(open_many, range(4)))
     parent.close()
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [".lock", "manifest.json"]
+
+
+@pytest.mark.parametrize(
+    "args, needles",
+    [
+        (["--dist", "[/foo]"], ["distribution '[/foo]'"]),
+        (["--experiment", "[/x]"], ["unknown experiment '[/x]'"]),
+        (["--dist", "xOff=normal(1,0.001,-0.01,0.01)"], ["[lo, hi] holds no probability mass"]),
+    ],
+)
+def test_user_text_is_printed_as_given_never_as_markup(tmp_path, args, needles):
+    assert_one_line_error(invoke(*args, "--out", tmp_path / "x", "--backend", "native"), *needles)
+
+
+def test_an_output_path_that_looks_like_markup_is_written_and_named(tmp_path):
+    out = tmp_path / "a[/x]ds"
+    r = invoke("--n", 4, "--out", out, "--backend", "native")
+    assert r.exit_code == 0, r.output
+    assert "a[/x]ds" in r.output.replace("\n", "")
+    assert len(read_dataset(out)) == 4
