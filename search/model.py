@@ -21,6 +21,7 @@ from search.errors import InputError, ModelError
 from search.goal import Goal
 from search.options import SearchOptions
 from search.space import StateSpace
+from stackfix.variables import cube_of
 
 __all__ = ["CorrectionModel", "load_model", "model_from_network"]
 
@@ -153,7 +154,33 @@ class CorrectionModel:
                 msg = f"{name}={value!r} is not a level of {name}; levels: {levels}"
                 raise InputError(msg)
             out[name] = str(value)
+        self._check_possible(out)
         return out
+
+    def _check_possible(self, evidence: Mapping[str, str]) -> None:
+        """Refuse evidence of probability zero: a tower that fell stays fallen, so
+        ``onTop_i = 0`` rules out ``onTop_j = 1`` (and a goal ``onTop_j = 1``) for j > i."""
+        fell = [cube_of(n) for n, v in evidence.items() if n.startswith("onTop_") and v == "0"]
+        if not fell:
+            return
+        first = min(fell)
+        stood = sorted(
+            cube_of(n) for n, v in evidence.items() if n.startswith("onTop_") and v == "1"
+        )
+        later = [j for j in stood if j > first]
+        if later:
+            msg = (
+                f"evidence onTop_{first}=0 and onTop_{later[0]}=1 is impossible: a tower that "
+                "fell stays fallen"
+            )
+            raise InputError(msg)
+        goal = self.goal.variable
+        if goal.startswith("onTop_") and cube_of(goal) > first and "0" not in self.goal.levels:
+            msg = (
+                f"evidence onTop_{first}=0 rules out the goal {self.goal}: a tower that fell "
+                "stays fallen, and no correction can change that"
+            )
+            raise InputError(msg)
 
     # -------------------------------------------------------------- inference
     def success_grid(self, evidence: Mapping[str, str] | None = None) -> np.ndarray:

@@ -455,3 +455,21 @@ def test_a_batch_row_outside_the_range_is_an_error_naming_the_row(files, tmp_pat
     r = run("correct", files / "t1.json", "--input", tmp_path / "a.csv", "--out", out, "--clip")
     assert r.exit_code == 0, r.output
     assert pd.read_csv(out)["dropOff_1"].max() <= 0.1
+
+
+@pytest.mark.parametrize(
+    "evidence, words",
+    [
+        (["onTop_1=0", "onTop_2=1"], ["onTop_1=0 and onTop_2=1 is impossible"]),
+        (["onTop_2=0"], ["rules out the goal onTop_3 = 1"]),
+    ],
+)
+def test_evidence_of_probability_zero_is_an_error(files, evidence, words):
+    model = load_model(files / "tower.json")
+    state = (0,) * len(model.space.names)
+    action = [f"{n}={v}" for n, v in midpoint_values(model, state).items()]
+    args = [a for e in evidence for a in ("--evidence", e)]
+    for command in ("predict", "correct"):
+        assert_one_line_error(run(command, files / "tower.json", *action, *args), *words)
+    with pytest.raises(search.InputError, match="fell stays fallen"):
+        model.success_grid(dict(e.split("=") for e in evidence))
