@@ -3,9 +3,10 @@
 A file is written to a temporary file in the destination's folder, flushed to disk and renamed
 over the destination (``os.replace`` is atomic on POSIX), so a reader sees the old file or the
 new one, never a mixture, and a writer killed midway leaves no partial output (at most a hidden
-``.NAME.*.tmp`` that the next successful write of the same folder does not depend on). The
-published file gets ordinary permissions (``0666`` less the umask; ``mkstemp`` would leave it
-owner-only).
+``.NAME.*.tmp`` that the next successful write of the same folder does not depend on; NAME is
+cut to its first 64 characters, so any legal file name has a legal temporary name). A new file
+gets ordinary permissions (``0666`` less the umask; ``mkstemp`` would leave it owner-only); a
+file written over keeps its permissions.
 """
 
 from __future__ import annotations
@@ -37,13 +38,14 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> None:
     p = Path(path)
     folder = p.parent if str(p.parent) else Path(".")
     folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=folder)
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name[:64]}.", suffix=".tmp", dir=folder)
     os.close(fd)
     try:
+        mode = p.stat().st_mode & 0o7777 if p.is_file() else 0o666 & ~_umask()
         write(tmp)
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())
+        os.chmod(tmp, mode)
         os.replace(tmp, p)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
