@@ -471,6 +471,7 @@ def learn(
         "experiment": experiment.value,
         "rows": report.n_rows,
         "dropped_rows": report.n_dropped,
+        "dropped": report.dropped,
         "intervals": report.intervals,
         "arcs": [list(a) for a in report.arcs],
         "ntests": report.ntests,
@@ -484,7 +485,8 @@ def learn(
         return
     typer.echo(
         f"learned {experiment.value} model from {report.n_rows} rows "
-        f"({report.n_dropped} dropped: non-finite simulations) -> {out}"
+        f"({report.dropped.get('outcomes', 0)} dropped for non-finite simulations (<NA> "
+        f"outcomes), {report.dropped.get('treatments', 0)} for missing offsets) -> {out}"
     )
     typer.echo(f"arcs ({len(report.arcs)}): " + ", ".join(f"{u} -> {v}" for u, v in report.arcs))
     typer.echo(f"goal: {model.goal}; fingerprint {model.fingerprint[:12]}")

@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -175,13 +175,32 @@ class StageAwareTest:
 
 @dataclass(frozen=True)
 class LearnReport:
-    """What :func:`learn` did: rows used and dropped, the arcs found and the tests run."""
+    """What :func:`learn` did: rows used and dropped, the arcs found and the tests run.
+
+    ``dropped`` says why rows were dropped: ``"outcomes"`` (a missing outcome: the simulation
+    went non-finite), ``"treatments"`` (a missing or non-finite offset, outcomes present).
+    """
 
     n_rows: int
     n_dropped: int
     arcs: tuple[tuple[str, str], ...]
     ntests: int
     intervals: dict[str, int]
+    dropped: dict[str, int] = field(default_factory=dict)
+
+
+def _numbers(frame, column: str) -> np.ndarray:
+    """A column as float64 (missing values NaN); text that is not a number is an error."""
+    import pandas as pd
+
+    raw = frame[column]
+    values = pd.to_numeric(raw, errors="coerce")
+    text = values.isna() & raw.notna()
+    if text.any():
+        row = int(np.flatnonzero(text.to_numpy())[0])
+        msg = f"column {column} in row {row + 1} is {raw.iloc[row]!r}; expected a number"
+        raise ModelError(msg)
+    return values.to_numpy(dtype=np.float64, na_value=np.nan)
 
 
 def _first_failed_stage(cols: Mapping[str, np.ndarray], outcomes: Sequence[str]) -> np.ndarray:
@@ -240,27 +259,42 @@ def learn(
     if missing:
         msg = f"data set lacks column(s) {missing} needed for experiment {experiment!r}"
         raise ModelError(msg)
+    taller = [str(c) for c in frame.columns if cube_of(str(c)) > exp.n_cubes]
+    if taller:
+        msg = (
+            f"data set has columns of cubes beyond experiment {experiment!r}'s {exp.n_cubes} "
+            f"({', '.join(taller[:3])}{', ...' if len(taller) > 3 else ''}): learn it with the "
+            "experiment of its towers, or select cube 1's columns for a one-cube model"
+        )
+        raise ModelError(msg)
     step("reading")
-    cols: dict[str, np.ndarray] = {}
-    keep = np.ones(len(frame), dtype=bool)
-    for t in treatments:
-        v = np.asarray(frame[t].to_numpy(dtype=np.float64, na_value=np.nan), dtype=np.float64)
-        keep &= np.isfinite(v)
-        cols[t] = v
-    for o in outcomes:
-        v = frame[o].to_numpy(dtype=np.float64, na_value=np.nan)
-        keep &= ~np.isnan(v)
-        cols[o] = v
+    cols = {c: _numbers(frame, c) for c in (*treatments, *outcomes)}
+    ok_t = np.logical_and.reduce([np.isfinite(cols[t]) for t in treatments])
+    ok_o = np.logical_and.reduce([~np.isnan(cols[o]) for o in outcomes])
+    keep = ok_t & ok_o
+    dropped = {"outcomes": int((~ok_o).sum()), "treatments": int((ok_o & ~ok_t).sum())}
     n_dropped = int((~keep).sum())
     n_rows = int(keep.sum())
     if n_rows < 2:
-        msg = f"only {n_rows} usable row(s) after dropping {n_dropped} with missing outcomes"
+        msg = (
+            f"only {n_rows} usable row(s) after dropping {dropped['outcomes']} with missing "
+            f"outcomes and {dropped['treatments']} with missing offsets"
+        )
         raise ModelError(msg)
     for o in outcomes:
         vals = cols[o][keep]
         bad = (vals != 0) & (vals != 1)
         if bad.any():
             msg = f"column {o} must hold 0/1, found {vals[bad][0]!r}"
+            raise ModelError(msg)
+    if goal.variable in cols:
+        seen = np.unique(cols[goal.variable][keep])
+        if len(seen) < 2:
+            msg = (
+                f"all {n_rows} usable rows have {goal.variable} = {int(seen[0])}: a model of "
+                "them would predict the same everywhere; learn from data with both successes "
+                "and failures"
+            )
             raise ModelError(msg)
     kept = {c: v[keep] for c, v in cols.items()}
     target = _first_failed_stage(kept, outcomes) if discretization == "supervised" else None
@@ -331,7 +365,7 @@ def learn(
         meta["em"] = em
         meta["latent"] = [f for rec in em.values() for f in rec["causes"]]
     model = CorrectionModel(net, disc, treatments, goal, meta, options)
-    return model, LearnReport(n_rows, n_dropped, arcs, int(pc.ntests), per)
+    return model, LearnReport(n_rows, n_dropped, arcs, int(pc.ntests), per, dropped)
 
 
 def _balance(net, data, outcomes: Sequence[str], iss: float):

@@ -82,6 +82,7 @@ def test_learn_reports_dropped_rows_and_arcs(files):
     assert r.exit_code == 0, r.output
     out = json.loads(r.stdout)
     assert out["dropped_rows"] == 3 and out["rows"] == 20_000 - 3
+    assert out["dropped"] == {"outcomes": 3, "treatments": 0}
     assert ["xOff_1", "onTop_1"] in out["arcs"]
     assert load_model(files / "again.json").fingerprint == out["fingerprint"]
 
@@ -473,3 +474,33 @@ def test_evidence_of_probability_zero_is_an_error(files, evidence, words):
         assert_one_line_error(run(command, files / "tower.json", *action, *args), *words)
     with pytest.raises(search.InputError, match="fell stays fallen"):
         model.success_grid(dict(e.split("=") for e in evidence))
+
+
+def test_learning_refuses_data_that_cannot_make_a_model(tmp_path):
+    rng = np.random.default_rng(3)
+    tower = stack_frame(2_000, 3, rng)
+    tower.to_csv(tmp_path / "tower.csv", index=False)
+    # a one-cube experiment on towers: refused, with the way out
+    r = run("learn", tmp_path / "tower.csv", "--experiment", "e1", "--out", tmp_path / "m.json")
+    assert_one_line_error(r, "cubes beyond experiment 'e1'", "select cube 1's columns")
+    one = stack_frame(2_000, 1, rng)
+    # only successes: every prediction would be 1
+    good = one[one["onTop_1"] == 1]
+    good.to_csv(tmp_path / "good.csv", index=False)
+    r = run("learn", tmp_path / "good.csv", "--experiment", "e1", "--out", tmp_path / "m.json")
+    assert_one_line_error(r, f"all {len(good)} usable rows have onTop_1 = 1")
+    # text where a number belongs: named, not dropped
+    bad = one.astype({"xOff_1": object})
+    bad.loc[7, "xOff_1"] = "abc"
+    bad.to_csv(tmp_path / "abc.csv", index=False)
+    r = run("learn", tmp_path / "abc.csv", "--experiment", "e1", "--out", tmp_path / "m.json")
+    assert_one_line_error(r, "xOff_1 in row 8 is 'abc'")
+    assert not (tmp_path / "m.json").exists()  # no refused learn wrote a model
+    # a missing offset is dropped and said to be one
+    gap = one.copy()
+    gap.loc[[3, 4], "yOff_1"] = np.nan
+    gap.to_csv(tmp_path / "gap.csv", index=False)
+    r = run("learn", tmp_path / "gap.csv", "--experiment", "e1", "--out", tmp_path / "m.json")
+    assert r.exit_code == 0, r.output
+    assert "0 dropped for non-finite simulations (<NA> outcomes), 2 for missing offsets" in r.output
+    assert load_model(tmp_path / "m.json").meta["n_rows"] == len(gap) - 2
