@@ -17,9 +17,10 @@ import math
 from bisect import bisect_left
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from itertools import pairwise
 
 from search.errors import InputError
-from stackfix.variables import SUPPORT, kind_of
+from stackfix.variables import KINDS, SUPPORT, cube_of, kind_of
 
 __all__ = ["StateSpace"]
 
@@ -46,6 +47,13 @@ class StateSpace:
         if len(set(self.names)) != len(self.names):
             msg = f"duplicate treatment variables in {list(self.names)}"
             raise InputError(msg)
+        order = [(cube_of(n), KINDS.index(k)) for n in self.names if (k := kind_of(n))]
+        if order != sorted(order):
+            msg = (
+                f"treatment variables {list(self.names)} are not in model order (cube by "
+                "cube: xOff, yOff, dropOff)"
+            )
+            raise InputError(msg)
         for name, e, lab, mid in zip(
             self.names, self.edges, self.labels, self.midpoints, strict=True
         ):
@@ -54,6 +62,13 @@ class StateSpace:
                     f"{name}: {len(e)} edges, {len(lab)} labels and {len(mid)} midpoints do not "
                     "describe at least two intervals"
                 )
+                raise InputError(msg)
+            if not all(math.isfinite(v) for v in e) or any(a >= b for a, b in pairwise(e)):
+                msg = f"{name}: interval edges {list(e)} are not finite and increasing"
+                raise InputError(msg)
+            outside = [m for k, m in enumerate(mid) if not e[k] <= m <= e[k + 1]]
+            if outside:
+                msg = f"{name}: midpoint {outside[0]!r} lies outside its interval"
                 raise InputError(msg)
         given = self.ranges if self.ranges is not None else (None,) * len(self.names)
         if len(given) != len(self.names):

@@ -7,8 +7,9 @@ its row. It carries the model's fingerprint, so a table built for another model 
 
 Two file formats, recognised by their content (never by the file's name):
 
-* **JSON** (schema 2; schema 1 is still read): versioned JSON whose arrays are little-endian
-  binary in base64 with a SHA-256 each. Small tables (E1, the paper's E2 model).
+* **JSON** (schema 3; schemas 1 and 2 are still read): versioned JSON whose arrays are
+  little-endian binary in base64 with a SHA-256 each, and a SHA-256 of the whole document
+  (``sha256``: its canonical JSON without that field). Small tables (E1, the paper's E2 model).
 * **binary**, for large tables (tens of millions of states)::
 
       magic  b"STACKFIX-TABLE\\n\\x00"                         16 bytes
@@ -21,7 +22,14 @@ Two file formats, recognised by their content (never by the file's name):
 
   :meth:`LookupTable.open` checks the magic, the header checksum and the file size and
   memory-maps the arrays (O(1) in the table's size); :meth:`LookupTable.verify` checks the
-  whole-file checksum, as every ``stackfix`` command and ``LookupTable.load`` do.
+  whole-file checksum and every array's values, as every ``stackfix`` command and
+  ``LookupTable.load`` do.
+
+Every header field is validated when a table is read (a model-order state space with
+increasing edges and midpoints inside their intervals, options in range, a goal and evidence
+among the tower's outcomes, fixed variables among its treatments), and the arrays' values too
+(``p`` in [0, 1] or NaN, solutions inside the grid, distances >= 0, ``reached`` 0/1, support
+>= -1): a JSON table on reading, a binary table by :meth:`LookupTable.verify`.
 
 Export to CSV or to row-wise JSON for other tools.
 """
@@ -45,11 +53,12 @@ from search.goal import Goal
 from search.options import SearchOptions, TieBreak
 from search.space import StateSpace
 from stackfix.files import atomic_write, atomic_write_text
+from stackfix.variables import cube_of
 
 __all__ = ["FORMAT", "FORMATS", "SCHEMA_VERSION", "LookupTable", "build_table"]
 
 FORMAT = "stackfix.table"
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 FORMATS = ("json", "binary")
 MAGIC = b"STACKFIX-TABLE\n\x00"
 #: Tables with more states than this are written in the binary format unless told otherwise.
@@ -104,6 +113,44 @@ class LookupTable:
                     f"{n} states"
                 )
                 raise TableError(msg)
+        self._check_fields()
+
+    def _check_fields(self) -> None:
+        """Refuse header fields that cannot describe a table of this state space."""
+        names = self.space.names
+        cubes = max((cube_of(n) for n in names), default=0)
+        outcomes = {f"onTop_{i}" for i in range(1, cubes + 1)}
+        if outcomes and self.goal.variable not in outcomes:
+            msg = f"goal {self.goal} is not an outcome of these towers ({sorted(outcomes)})"
+            raise TableError(msg)
+        stray = [n for n in self.fixed if n not in names]
+        if stray:
+            msg = f"fixed variable(s) {stray} are not treatments of the table"
+            raise TableError(msg)
+        bad = {k: v for k, v in self.evidence.items() if outcomes and k not in outcomes}
+        if bad:
+            msg = f"evidence {bad} is not about outcomes of these towers"
+            raise TableError(msg)
+        if self.method not in ("exact", "logic"):
+            msg = f"unknown table method {self.method!r}"
+            raise TableError(msg)
+
+    def check_arrays(self) -> None:
+        """Refuse array values no table can hold (one pass over every array)."""
+        n = self.n_states
+        p = np.asarray(self.p)
+        problems = {
+            "p": bool(np.any((p < 0) | (p > 1))),  # NaN (undefined) compares False: allowed
+            "solution": bool(np.any((np.asarray(self.solution) < 0) | (self.solution >= n))),
+            "distance": bool(np.any(np.asarray(self.distance) < 0)),
+            "reached": bool(np.any(np.asarray(self.reached) > 1)),
+            "support": bool(np.any(np.asarray(self.support) < -1)),
+        }
+        wrong = [k for k, v in problems.items() if v]
+        if wrong:
+            where = f"{str(self._path)!r}: " if self._path is not None else ""
+            msg = f"{where}table array(s) {wrong} hold impossible values (damaged table)"
+            raise TableError(msg)
 
     @property
     def n_states(self) -> int:
@@ -255,6 +302,7 @@ class LookupTable:
                     k: _encode(np.asarray(getattr(self, k)), dt) for k, dt in _ARRAYS.items()
                 }
             }
+            d["sha256"] = _document_sha256(d)
             atomic_write_text(path, json.dumps(d, allow_nan=True) + "\n")
         elif fmt == "binary":
             atomic_write(path, self._write_binary)
@@ -296,8 +344,12 @@ class LookupTable:
 
     @classmethod
     def from_json(cls, d, source: str = "<table>") -> LookupTable:
-        """A table from the parsed JSON format (schema 1 or 2)."""
+        """A table from the parsed JSON format (schemas 1 to 3)."""
         _check_head(d, source)
+        if d.get("schema_version", 0) >= 3 or "sha256" in d:
+            if d.get("sha256") != _document_sha256(d):
+                msg = f"{source}: table content does not match its checksum (damaged file)"
+                raise TableError(msg)
         try:
             space = StateSpace.from_json(d["space"])
             arrays = {
@@ -305,9 +357,14 @@ class LookupTable:
                 for k, dt in _ARRAYS.items()
                 if k in d["arrays"] or k != "support"
             }
-            return cls(space=space, **_head_fields(d), **arrays)
-        except TableError:
-            raise
+            table = cls(space=space, **_head_fields(d), **arrays)
+            table.check_arrays()
+            return table
+        except TableError as exc:
+            if str(exc).startswith(source):
+                raise
+            msg = f"{source}: {exc}"
+            raise TableError(msg) from None
         except (KeyError, TypeError, ValueError, AttributeError, InputError) as exc:
             msg = f"{source}: malformed table ({type(exc).__name__}: {exc})"
             raise TableError(msg) from None
@@ -370,8 +427,11 @@ class LookupTable:
                     p, dtype=dt, mode="r", offset=v["offset"], shape=(space.size,)
                 )
             table = cls(space=space, **_head_fields(d), **arrays)
-        except TableError:
-            raise
+        except TableError as exc:
+            if str(exc).startswith(source):
+                raise
+            msg = f"{source}: {exc}"
+            raise TableError(msg) from None
         except (KeyError, TypeError, ValueError, AttributeError, InputError) as exc:
             msg = f"{source}: malformed table header ({type(exc).__name__}: {exc})"
             raise TableError(msg) from None
@@ -403,6 +463,7 @@ class LookupTable:
             if h.digest() != fh.read(32):
                 msg = f"{str(self._path)!r}: table content does not match its checksum (damaged)"
                 raise TableError(msg)
+        self.check_arrays()
 
     # ----------------------------------------------------------------- export
     def _write_csv(self, tmp: str) -> None:
@@ -525,17 +586,27 @@ def _check_head(d, source: str) -> None:
         got = d.get("format") if isinstance(d, dict) else type(d).__name__
         msg = f"{source}: not a stackfix table (format {got!r}, expected {FORMAT!r})"
         raise TableError(msg)
-    if d.get("schema_version") not in (1, SCHEMA_VERSION):
+    if d.get("schema_version") not in range(1, SCHEMA_VERSION + 1):
         msg = (
             f"{source}: unsupported table schema_version {d.get('schema_version')!r}; this "
-            f"version reads 1 and {SCHEMA_VERSION}"
+            f"version reads 1 to {SCHEMA_VERSION}"
         )
         raise TableError(msg)
+
+
+def _document_sha256(d: dict) -> str:
+    """SHA-256 of a JSON table's canonical text without its ``sha256`` field."""
+    body = {k: v for k, v in d.items() if k != "sha256"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=True)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def _head_fields(d) -> dict:
     """Constructor arguments from a header (schema 1 had epsilon and tie_break only)."""
     opts = d.get("options") or {"epsilon": d["epsilon"], "tie_break": d["tie_break"]}
+    if "epsilon" in d and d["epsilon"] != opts.get("epsilon"):
+        msg = f"header epsilon {d['epsilon']!r} differs from the options' {opts.get('epsilon')!r}"
+        raise TableError(msg)
     return {
         "fingerprint": str(d["fingerprint"]),
         "goal": Goal.from_json(d["goal"]),
