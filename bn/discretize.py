@@ -294,9 +294,9 @@ class Discretizer:
                 {k: v["labels"] for k, v in vs.items()},
                 {k: v.get("method", "quantile") for k, v in vs.items()},
             )
-        except (KeyError, TypeError, AttributeError) as exc:
-            msg = f"malformed discretizer description: missing or bad field {exc}"
-            raise DiscretizationError(msg) from exc
+        except (KeyError, TypeError, AttributeError, ValueError) as exc:
+            msg = f"malformed discretizer description: missing or bad field ({exc})"
+            raise DiscretizationError(msg) from None
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=1)

@@ -19,6 +19,19 @@ import numpy as np
 from bn.dag import check_dag, topological_order
 from bn.errors import StructureError
 
+
+def _positive_iss(iss: object) -> float:
+    """The imaginary sample size: a positive finite number (BDeu's prior weight)."""
+    try:
+        value = float(iss)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        value = float("nan")
+    if not (value > 0 and value != float("inf")):
+        msg = f"iss={iss!r}: expected a positive number"
+        raise StructureError(msg)
+    return value
+
+
 __all__ = ["DiscreteBN"]
 
 _SUM_TOL = 1e-9
@@ -117,7 +130,7 @@ class DiscreteBN:
                 raise StructureError(msg)
             arr.flags.writeable = False
             self._support[n] = arr
-        self.iss = None if iss is None else float(iss)
+        self.iss = None if iss is None else _positive_iss(iss)
         self.discretizer = discretizer
         self.meta = dict(meta) if meta else {}
         self._order = names

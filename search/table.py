@@ -579,6 +579,9 @@ def _parse_json(raw: bytes, source: str):
     except json.JSONDecodeError as exc:
         msg = f"{source}: not valid JSON ({exc.msg} at line {exc.lineno}); damaged table file?"
         raise TableError(msg) from None
+    except RecursionError:
+        msg = f"{source}: JSON nested too deeply; damaged table file?"
+        raise TableError(msg) from None
 
 
 def _check_head(d, source: str) -> None:

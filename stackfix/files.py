@@ -96,6 +96,9 @@ def read_json(path: str | os.PathLike, what: str, error: type[Exception]) -> Any
         raise error(msg) from None
     try:
         return json.loads(text)
+    except RecursionError:
+        msg = f"{str(p)!r}: JSON nested too deeply; damaged or not a {what}"
+        raise error(msg) from None
     except json.JSONDecodeError as exc:
         msg = (
             f"{str(p)!r}: not valid JSON ({exc.msg} at line {exc.lineno}, column "

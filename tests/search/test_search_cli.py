@@ -504,3 +504,35 @@ def test_learning_refuses_data_that_cannot_make_a_model(tmp_path):
     assert r.exit_code == 0, r.output
     assert "0 dropped for non-finite simulations (<NA> outcomes), 2 for missing offsets" in r.output
     assert load_model(tmp_path / "m.json").meta["n_rows"] == len(gap) - 2
+
+
+def _iss(d, v):
+    d["iss"] = v
+
+
+def _edge(d, v):
+    d["discretizer"]["variables"]["xOff_1"]["edges"][1] = v
+
+
+@pytest.mark.parametrize(
+    "change, words",
+    [
+        (lambda d: _iss(d, "abc"), "iss='abc': expected a positive number"),
+        (lambda d: _iss(d, -1), "iss=-1: expected a positive number"),
+        (lambda d: _edge(d, "a"), "malformed discretizer description"),
+    ],
+)
+def test_model_files_with_impossible_fields_are_one_line_errors(files, tmp_path, change, words):
+    d = json.loads((files / "m1.json").read_text())
+    change(d)
+    (tmp_path / "bad.json").write_text(json.dumps(d))
+    for command in ("predict", "show"):
+        args = E1_ACTION if command == "predict" else []
+        assert_one_line_error(run(command, tmp_path / "bad.json", *args), words)
+
+
+def test_deeply_nested_json_is_a_one_line_error(tmp_path):
+    (tmp_path / "deep.json").write_text("[" * 100_000)
+    for command in ("predict", "show"):
+        args = E1_ACTION if command == "predict" else []
+        assert_one_line_error(run(command, tmp_path / "deep.json", *args), "nested too deeply")
