@@ -26,6 +26,7 @@ from mjxstack.config import PhysicsConfig
 from mjxstack.errors import SimError
 from mjxstack.progress import rollout_progress
 from mjxstack.run import Job, execute, prepare
+from stackfix.cli import OneLineErrorsCommand
 
 app = typer.Typer(
     add_completion=False,
@@ -41,7 +42,7 @@ def fail(message: str) -> None:
     raise typer.Exit(2)
 
 
-@app.command()
+@app.command(cls=OneLineErrorsCommand)
 def main(
     out: Annotated[Path, typer.Option(help="Output data set directory.")] = Path("data/e1"),
     experiment: Annotated[

@@ -26,10 +26,12 @@ from search.goal import parse_assignments, parse_goal
 from search.options import TieBreak
 from search.sources import load_source, require_model
 from search.table import LookupTable
+from stackfix.cli import OneLineErrorsGroup
 from stackfix.errors import StackfixError
 from stackfix.files import atomic_write_text
 
 app = typer.Typer(
+    cls=OneLineErrorsGroup,
     name="stackfix",
     help="Predict, explain and correct cube-stacking actions with a causal Bayesian network.",
     add_completion=False,

@@ -7,7 +7,11 @@ Standard library only, so that importing it costs nothing on the fast paths:
   prints one line, and anything else is a bug with a traceback.
 * :mod:`stackfix.files`: files written atomically (a reader never sees half a file, a killed
   writer leaves no partial output) and JSON read with one-line errors.
-* :mod:`stackfix.variables`: the names of a tower's treatments and outcomes.
+* :mod:`stackfix.variables`: the names of a tower's treatments and outcomes, and the
+  experiments' support.
+* :mod:`stackfix.csvfile`: CSV tables read strictly (pandas on first use).
+* :mod:`stackfix.cli`: one look for every command-line error (the only module that imports
+  typer; the command lines import it).
 """
 
 from stackfix.errors import StackfixError

@@ -146,6 +146,10 @@ def test_a_different_command_is_refused_without_force(tmp_path):
         (["--dist", "xOff=uniform(-1,1)"], ["valid range"]),
         (["--friction", "-1"], ["friction"]),
         (["--seed", 2**64], ["--seed=18446744073709551616", "[0, 2^64)"]),
+        # typer's own refusals look like the project's errors: one line, the --help to try
+        (["--n", "1.5"], ["Invalid value for '--n'", "--help"]),
+        (["--n", "abc"], ["Invalid value for '--n'", "--help"]),
+        (["--bogus", "1"], ["No such option: --bogus", "--help"]),
     ],
 )
 def test_bad_options_are_one_line_errors(tmp_path, args, needles):

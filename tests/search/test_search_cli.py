@@ -65,14 +65,16 @@ def assert_one_line_error(r, *words):
 
 
 def assert_usage_error(r, option, *words):
-    """A value typer refuses: its usage line and message naming the option, exit code 2."""
+    """A value typer refuses: one ``error:`` line naming the option and the ``--help`` to try
+    (the same look as the library's errors), exit code 2."""
     assert r.exit_code == 2, r.output
     assert "Traceback" not in r.output
-    text = " ".join(r.output.translate(str.maketrans("", "", "│╭╮╰╯─")).split())  # unbox
-    assert r.output.startswith("Usage: stackfix"), r.output
-    assert f"Invalid value for '{option}'" in text, r.output
+    lines = r.output.strip().splitlines()
+    assert len(lines) == 1, r.output
+    assert lines[0].startswith(f"error: Invalid value for '{option}'"), r.output
+    assert "--help')" in lines[0], r.output
     for w in words:
-        assert w in text, r.output
+        assert w in lines[0], r.output
 
 
 def test_learn_reports_dropped_rows_and_arcs(files):
