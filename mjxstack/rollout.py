@@ -130,6 +130,7 @@ def print_summary(s: dict, out: Path) -> None:
         "share of failures",
         "unsettled",
         "non-finite",
+        "inside",
     ):
         table.add_column(col, justify="right")
     for st in s["stages"]:
@@ -142,6 +143,7 @@ def print_summary(s: dict, out: Path) -> None:
             f"{st['share_of_failures']:.1%}",
             str(st["unsettled"]),
             str(st["nonfinite"]),
+            str(st["interpenetrating"]),
         )
     console.print(table)
     console.print(f"failure rate (tower not complete): {s['failure_rate']:.1%}")

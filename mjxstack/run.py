@@ -27,6 +27,7 @@ from mjxstack.errors import ConfigError, SimError
 from mjxstack.experiments import experiment as make_experiment
 from mjxstack.params import check_params, params_sha256, read_params
 from mjxstack.simulate import BACKENDS, simulate
+from mjxstack.tower import Status
 
 
 @dataclass(frozen=True, eq=False)
@@ -372,6 +373,9 @@ def summarize(
                 "failed_here": failed_here,
                 "unsettled": int(frame[f"unsettled_{i}"].sum()),
                 "nonfinite": int(frame[f"nonfinite_{i}"].sum()),
+                "interpenetrating": int(
+                    (frame[f"status_{i}"] == Status.INTERPENETRATING.label).sum()
+                ),
             }
         )
         failed_total += failed_here

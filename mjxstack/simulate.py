@@ -18,7 +18,14 @@ import pandas as pd
 from mjxstack.config import PhysicsConfig
 from mjxstack.errors import ConfigError
 from mjxstack.stage import StageRunner
-from mjxstack.tower import Status, cube_poses, release_pose, standing, tilt_deg
+from mjxstack.tower import (
+    Status,
+    cube_poses,
+    interpenetrating,
+    release_pose,
+    standing,
+    tilt_deg,
+)
 
 BACKENDS = ("mjx", "native")
 
@@ -59,7 +66,8 @@ def simulate(
     Returns:
         One row per tower: for each i, ``xOff_i, yOff_i, dropOff_i, onTop_i`` (nullable Int8),
         then per stage ``x_i, y_i, z_i, qw_i, qx_i, qy_i, qz_i`` (settled world pose of cube i),
-        ``tilt_i`` (deg), ``status_i`` (settled/fell/timeout/nonfinite, empty if not reached),
+        ``tilt_i`` (deg), ``status_i`` (settled/fell/timeout/nonfinite/interpenetrating, empty
+        if not reached; the last two leave ``onTop_i`` and later outcomes ``<NA>``),
         ``settleTime_i`` (s from release until the cubes came to rest; NaN if they did not),
         ``stageTime_i`` (s simulated), ``unsettled_i`` and ``nonfinite_i`` flags.
     """
@@ -99,13 +107,13 @@ def simulate(
             v0 = np.concatenate([qvel[alive], np.zeros((len(alive), 6))], 1)
             run = runner(backend, i, physics, batch)
             res = run.run(q0, v0, progress=(lambda k: progress(k, 0)) if progress else None)
-            ok = (
-                standing(res.qpos, i, physics)
-                & (res.status != Status.FELL)
-                & (res.status != Status.NONFINITE)
-            )
+            # cubes inside each other: not a physical state, so no outcome (as non-finite)
+            inside = (res.status != Status.NONFINITE) & interpenetrating(res.qpos, i, physics)
+            res.status[inside] = Status.INTERPENETRATING
+            impossible = (res.status == Status.NONFINITE) | inside
+            ok = standing(res.qpos, i, physics) & (res.status != Status.FELL) & ~impossible
             on_top[alive, i - 1] = ok
-            unknown[alive, i - 1] = res.status == Status.NONFINITE
+            unknown[alive, i - 1] = impossible
             pose[alive] = cube_poses(res.qpos, i, physics)[:, i]
             status[alive] = [Status(int(s)).label for s in res.status]
             settled = res.status == Status.SETTLED

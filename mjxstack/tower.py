@@ -28,6 +28,7 @@ class Status(IntEnum):
     NONFINITE = 3
     TIMEOUT = 4
     IDLE = 5  # a lane holding no tower
+    INTERPENETRATING = 6  # found after a stage (never inside jit): cubes inside each other
 
     @property
     def label(self) -> str:
@@ -179,6 +180,32 @@ def standing(qpos: np.ndarray, n_upper: int, physics: PhysicsConfig) -> np.ndarr
 def tilt_deg(quat: np.ndarray) -> np.ndarray:
     """Tilt (degrees) of the cube axis nearest to world z; quat (..., 4) wxyz."""
     return np.degrees(np.arccos(np.clip(up_axis_cos(quat), -1.0, 1.0)))
+
+
+#: Share of a cube size by which two cubes (or a cube and the table) may overlap before their
+#: state counts as physically impossible; MuJoCo's soft contacts penetrate well under 1 mm.
+INTERPENETRATION_TOL = 0.2
+
+
+def interpenetrating(qpos: np.ndarray, n_upper: int, physics: PhysicsConfig) -> np.ndarray:
+    """(...) bool: some cube lies inside another, or inside the table.
+
+    Two cubes that do not overlap have centres at least one cube size apart (face to face;
+    any rotation only adds), and a cube on the table has its centre at least half a size above
+    it; a state closer than that by more than :data:`INTERPENETRATION_TOL` of a cube size is
+    not a physical state, whatever the solver returned (e.g. at extreme friction).
+    Non-finite poses are not counted here.
+    """
+    poses = cube_poses(qpos, n_upper, physics)[..., :3]
+    size = physics.cube_size
+    slack = INTERPENETRATION_TOL * size
+    with np.errstate(invalid="ignore"):
+        d = np.linalg.norm(poses[..., :, None, :] - poses[..., None, :, :], axis=-1)
+        m = poses.shape[-2]
+        d = np.where(np.eye(m, dtype=bool), np.inf, d)
+        pair = np.any(d < size - slack, axis=(-2, -1))
+        table = np.any(poses[..., 2] < physics.half - slack, axis=-1)
+    return pair | table
 
 
 def release_pose(below: np.ndarray, offsets: np.ndarray, physics: PhysicsConfig) -> np.ndarray:

@@ -174,3 +174,21 @@ def test_native_physics_that_blow_up_are_nonfinite_not_reset(tmp_path, monkeypat
     # stable physics are untouched by the check
     fine = simulate(params, P, backend="native", batch=2)
     assert fine["onTop_1"].tolist() == [1, 1] and not fine["nonfinite_1"].any()
+
+
+def test_cubes_inside_each_other_are_their_own_status_never_an_outcome(tmp_path, monkeypatch):
+    from mjxstack.tower import interpenetrating
+
+    half = P.half
+    stacked = np.array([0.0, 0.0, 3 * half, 1, 0, 0, 0])  # on the base: fine
+    inside = np.array([0.002, 0.0, 1.2 * half, 1, 0, 0, 0])  # in the base
+    beside = np.array([0.08, 0.0, half, 1, 0, 0, 0])  # on the table next to it: fine
+    sunk = np.array([0.08, 0.0, 0.3 * half, 1, 0, 0, 0])  # in the table
+    got = interpenetrating(np.stack([stacked, inside, beside, sunk]), 1, P)
+    assert got.tolist() == [False, True, False, True]
+    # extreme friction leaves cubes inside the base: recorded as such, no outcome
+    monkeypatch.chdir(tmp_path)
+    params = np.array([[[0.0, 0.0, 0.01]], [[0.005, -0.005, 0.05]]])
+    out = simulate(params, PhysicsConfig(friction=10.0), backend="native", batch=2)
+    assert set(out["status_1"]) == {"interpenetrating"}, out[["status_1", "z_1"]]
+    assert out["onTop_1"].isna().all() and not out["nonfinite_1"].any()

@@ -107,4 +107,5 @@ def test_status_labels_are_the_data_set_names():
         "nonfinite",
         "timeout",
         "idle",
+        "interpenetrating",
     ]
