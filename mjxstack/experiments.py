@@ -25,7 +25,13 @@ from mjxstack.errors import ConfigError
 from mjxstack.sampling import Distribution, TruncNormal, Uniform, parse_dist, uniform01
 from stackfix.variables import KINDS, SUPPORT, outcome_names, treatment_names
 
-__all__ = ["EXPERIMENTS", "Experiment", "experiment"]
+__all__ = ["EXPERIMENTS", "MAX_CUBES", "Experiment", "experiment"]
+
+#: The tallest tower the simulation supports. Measured (native MuJoCo, 100 towers of cubes
+#: centred within 1 mm, dropped from 5-6 mm): all stand up to 10 cubes, 99 of 100 at 11, 66 at
+#: 12, none at 16: the soft contacts let taller towers lean until they fall, which real cubes
+#: would not, so taller towers are refused rather than simulated wrongly.
+MAX_CUBES = 10
 
 
 @dataclass(frozen=True)
@@ -113,8 +119,11 @@ def experiment(name: str, n_cubes: int | None = None, dists: list[str] | None = 
         raise ConfigError(msg)
     default_n, factory, counts = EXPERIMENTS[name]
     n = default_n if n_cubes is None else n_cubes
-    if not isinstance(n, int) or n < 1:
-        msg = f"cubes={n_cubes!r}: expected an integer >= 1"
+    if not isinstance(n, int) or not 1 <= n <= MAX_CUBES:
+        msg = (
+            f"cubes={n_cubes!r}: expected an integer in [1, {MAX_CUBES}] (taller towers of "
+            "centred cubes lean and fall in this physics)"
+        )
         raise ConfigError(msg)
     table = factory()
     for text in dists or []:

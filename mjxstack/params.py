@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from mjxstack.errors import ParamsError
+from mjxstack.experiments import MAX_CUBES
 from mjxstack.sampling import BOUNDS
 from stackfix.csvfile import read_csv
 from stackfix.variables import KINDS, treatment_names
@@ -111,6 +112,12 @@ def check_params(params, labels=None, source: str = "params") -> tuple[np.ndarra
     params = np.asarray(params, dtype=np.float64)
     if params.ndim != 3 or params.shape[2] != 3 or params.shape[1] < 1 or len(params) == 0:
         msg = f"{source} of shape {params.shape}: expected (n >= 1, cubes >= 1, 3)"
+        raise ParamsError(msg)
+    if params.shape[1] > MAX_CUBES:
+        msg = (
+            f"{source}: towers of {params.shape[1]} cubes; at most {MAX_CUBES} are supported "
+            "(taller towers of centred cubes lean and fall in this physics)"
+        )
         raise ParamsError(msg)
     for k, kind in enumerate(KINDS):
         values = params[:, :, k]

@@ -29,6 +29,9 @@ from mjxstack.params import check_params, params_sha256, read_params
 from mjxstack.simulate import BACKENDS, simulate
 from mjxstack.tower import Status
 
+#: The most towers one data set holds: 10^8 is 9 days of MJX on this CPU and ~25 GB of Parquet.
+MAX_ROWS = 100_000_000
+
 
 @dataclass(frozen=True, eq=False)
 class Job:
@@ -64,8 +67,15 @@ class Job:
         if self.params_file is not None and self.params is not None:
             msg = "give the towers as a params file or as an array, not both"
             raise ConfigError(msg)
-        if self.params_file is None and self.params is None and (self.n is None or self.n < 1):
-            msg = f"--n={self.n!r}: expected an integer >= 1"
+        if (
+            self.params_file is None
+            and self.params is None
+            and (self.n is None or not 1 <= self.n <= MAX_ROWS)
+        ):
+            msg = (
+                f"--n={self.n!r}: expected an integer in [1, {MAX_ROWS:,}] (split larger runs "
+                "into data sets of several seeds)"
+            )
             raise ConfigError(msg)
         for name in ("batch", "part_size"):
             if getattr(self, name) < 1:

@@ -155,8 +155,16 @@ _METHOD = Annotated[
         "--method", help="'exact' (vectorised) or 'logic' (logic sampling, as the paper)."
     ),
 ]
+#: Logic sampling holds its samples in memory: a bound keeps a query to seconds and GBs.
+MAX_SAMPLES = 10_000_000
 _SAMPLES = Annotated[
-    int, typer.Option("--samples", min=1, help="Logic sampling: forward samples per query.")
+    int,
+    typer.Option(
+        "--samples",
+        min=1,
+        max=MAX_SAMPLES,
+        help=f"Logic sampling: forward samples per query (at most {MAX_SAMPLES:,}).",
+    ),
 ]
 _CLIP = Annotated[
     bool,

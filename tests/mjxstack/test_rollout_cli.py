@@ -138,7 +138,7 @@ def test_a_different_command_is_refused_without_force(tmp_path):
 @pytest.mark.parametrize(
     "args, needles",
     [
-        (["--n", 0], ["--n=0", ">= 1"]),
+        (["--n", 0], ["--n=0", "[1, 100,000,000]"]),
         (["--n", -5], ["--n=-5"]),
         (["--experiment", "e3"], ["unknown experiment 'e3'", "['e1', 'e2']"]),
         (["--backend", "gpu"], ["unknown backend 'gpu'"]),
@@ -150,6 +150,7 @@ def test_a_different_command_is_refused_without_force(tmp_path):
         (["--n", "1.5"], ["Invalid value for '--n'", "--help"]),
         (["--n", "abc"], ["Invalid value for '--n'", "--help"]),
         (["--bogus", "1"], ["No such option: --bogus", "--help"]),
+        (["--n", 10**12], ["--n=1000000000000", "[1, 100,000,000]"]),
     ],
 )
 def test_bad_options_are_one_line_errors(tmp_path, args, needles):

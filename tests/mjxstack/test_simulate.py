@@ -192,3 +192,26 @@ def test_cubes_inside_each_other_are_their_own_status_never_an_outcome(tmp_path,
     out = simulate(params, PhysicsConfig(friction=10.0), backend="native", batch=2)
     assert set(out["status_1"]) == {"interpenetrating"}, out[["status_1", "z_1"]]
     assert out["onTop_1"].isna().all() and not out["nonfinite_1"].any()
+
+
+def test_centred_towers_of_the_tallest_supported_height_stand():
+    from mjxstack.experiments import MAX_CUBES
+
+    rng = np.random.default_rng(7)
+    n = 12
+    params = np.empty((n, MAX_CUBES, 3))
+    params[:, :, :2] = rng.uniform(-0.001, 0.001, (n, MAX_CUBES, 2))  # centred within 1 mm
+    params[:, :, 2] = rng.uniform(0.005, 0.006, (n, MAX_CUBES))
+    out = simulate(params, P, backend="native", batch=n)
+    assert (out[f"onTop_{MAX_CUBES}"] == 1).all(), out.filter(like="onTop").sum().tolist()
+
+
+def test_taller_towers_are_refused_naming_the_limit():
+    from mjxstack.errors import ConfigError, ParamsError
+    from mjxstack.experiments import MAX_CUBES
+    from mjxstack.params import check_params
+
+    with pytest.raises(ConfigError, match=rf"\[1, {MAX_CUBES}\]"):
+        experiment("e2", n_cubes=MAX_CUBES + 1)
+    with pytest.raises(ParamsError, match=f"at most {MAX_CUBES}"):
+        check_params(np.zeros((1, MAX_CUBES + 1, 3)) + [0, 0, 0.01])

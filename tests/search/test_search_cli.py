@@ -538,3 +538,8 @@ def test_deeply_nested_json_is_a_one_line_error(tmp_path):
     for command in ("predict", "show"):
         args = E1_ACTION if command == "predict" else []
         assert_one_line_error(run(command, tmp_path / "deep.json", *args), "nested too deeply")
+
+
+def test_logic_sampling_is_bounded(files):
+    r = run("predict", files / "m1.json", *E1_ACTION, "--method", "logic", "--samples", 10**11)
+    assert_usage_error(r, "--samples", "10000000")
