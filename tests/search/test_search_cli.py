@@ -543,3 +543,14 @@ def test_deeply_nested_json_is_a_one_line_error(tmp_path):
 def test_logic_sampling_is_bounded(files):
     r = run("predict", files / "m1.json", *E1_ACTION, "--method", "logic", "--samples", 10**11)
     assert_usage_error(r, "--samples", "10000000")
+
+
+def test_outputs_with_the_longest_legal_names_are_written(files, tmp_path):
+    long = "t" * 245  # legal (255 at most with the suffix); the temporary name must fit too
+    r = run("table", "build", files / "m1.json", "--out", tmp_path / f"{long}.json")
+    assert r.exit_code == 0, r.output
+    r = run("learn", files / "e1.csv", "--experiment", "e1", "--out", tmp_path / f"{long}.m")
+    assert r.exit_code == 0, r.output
+    r = run("correct", files / "t1.json", *E1_ACTION, "--out", tmp_path / f"{long}.csv")
+    assert r.exit_code == 0, r.output
+    assert len(list(tmp_path.iterdir())) == 3
