@@ -554,3 +554,10 @@ def test_outputs_with_the_longest_legal_names_are_written(files, tmp_path):
     r = run("correct", files / "t1.json", *E1_ACTION, "--out", tmp_path / f"{long}.csv")
     assert r.exit_code == 0, r.output
     assert len(list(tmp_path.iterdir())) == 3
+
+
+def test_a_model_path_that_looks_like_markup_is_written_and_named(files, tmp_path):
+    out = tmp_path / "a[/b]c.json"
+    r = run("learn", files / "e1.csv", "--experiment", "e1", "--out", out)
+    assert r.exit_code == 0, r.output
+    assert "a[/b]c.json" in r.output and load_model(out).space.names[0] == "xOff_1"
