@@ -163,12 +163,12 @@ def _build_table(args, model, name: str = "table.json", own_options: bool = Fals
 def _plot(args, model, results: Path) -> tuple[str | None, bool]:
     if args.no_figure:
         return None, False
-    from search.plots import plot_model
+    from search.plots import FIGURE_VERSION, plot_model
 
     png = results / "e1_model.png"
     _, reused = cached(
         png,
-        {"step": "figure", "model": model.fingerprint},
+        {"step": "figure", "model": model.fingerprint, "style": FIGURE_VERSION},
         lambda: model,
         lambda m, p: plot_model(m, p),
         lambda p: None,
@@ -381,9 +381,14 @@ def render_markdown(r: dict[str, Any]) -> str:
     if r.get("figure"):
         lines += [
             "",
-            "## Fig. 4: success CPT",
+            "## Fig. 4: the model",
             "",
-            f"![DAG and P(onTop_1 = 1 | xOff_1, yOff_1, dropOff_1)]({r['figure']})",
+            f"![DAG and P(onTop_1 = 1 | treatments)]({r['figure']})",
+            "",
+            "Figure: the paper's 1-Stack-Model_u learned from the training drops. Top: its DAG "
+            "(only the arcs PC-stable found; the goal highlighted). Below: P(onTop_1 = 1) over "
+            "xOff_1 and yOff_1, as the lookup table reads it, one panel per drop interval only "
+            "where the drop height is a parent of the goal.",
         ]
     lines += ["", "## Where we differ from the paper, and why", ""]
     lines += [f"- {note}" for note in r["notes"]]

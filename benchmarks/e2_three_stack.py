@@ -324,17 +324,29 @@ def _examples(args, paths, simulate) -> dict[str, Any]:
     return out
 
 
+_FIGURE_CAPTIONS = {
+    MODEL1: "Figure: 1-Stack-Model_g, learned from the first stacking action of 40,000 "
+    "training towers. Top: its DAG; below: P(onTop_1 = 1) over cube 1's offsets, the same "
+    "for every cube it is asked about (it knows no history).",
+    MODEL3: "Figure: 3-Stack-Model_g, learned from the 800,000 training towers. Top: its "
+    "DAG in layers (treatments cube by cube, outcomes below, the onTop chain in red, the goal "
+    "onTop_3 highlighted). Below: P(onTop_3 = 1) over each cube's offsets with the other cubes "
+    "centred, as the lookup table reads it: cube 1's panel is the history effect, where the "
+    "first cube is placed decides whether the third stands.",
+}
+
+
 def _plots(args, models: dict[str, Any], results: Path) -> tuple[dict[str, str], bool]:
     if args.no_figure:
         return {}, False
-    from search.plots import plot_model
+    from search.plots import FIGURE_VERSION, plot_model
 
     names, all_reused = {}, True
     for name, filename in ((MODEL1, "e2_1stack_model.png"), (MODEL3, "e2_3stack_model.png")):
         png = results / filename
         _, reused = cached(
             png,
-            {"step": "figure", "model": models[name].fingerprint},
+            {"step": "figure", "model": models[name].fingerprint, "style": FIGURE_VERSION},
             lambda m=models[name]: m,
             lambda m, p: plot_model(m, p),
             lambda p: None,
@@ -722,7 +734,7 @@ def render_markdown(r: dict[str, Any]) -> str:
         lines.append(f"{name}: arcs " + ", ".join(f"{a} -> {b}" for a, b in m["arcs"]) + ".")
         lines.append("")
         if r["figures"].get(name):
-            lines += [f"![{name}]({r['figures'][name]})", ""]
+            lines += [f"![{name}]({r['figures'][name]})", "", _FIGURE_CAPTIONS[name], ""]
     lines += ["| variable | paper intervals | our intervals |", "|---|---|---|"]
     m3 = r["models"][MODEL3]["intervals"]
     for t in TREATMENTS:

@@ -817,8 +817,14 @@ def show(
     model_path: Annotated[Path, typer.Argument(metavar="MODEL", help="Model file.")],
     plot: Annotated[
         Path | None,
-        typer.Option("--plot", help="Write a PNG of the DAG and the success CPT (paper Fig. 4)."),
+        typer.Option(
+            "--plot", help="Write a PNG of the DAG and the success probability (paper Fig. 4)."
+        ),
     ] = None,
+    counts: Annotated[
+        bool,
+        typer.Option("--counts", help="With --plot: the training rows behind each cell."),
+    ] = False,
     as_json: _JSON = False,
 ) -> None:
     """Variables and intervals, the DAG, and optionally a figure."""
@@ -837,8 +843,9 @@ def show(
     if plot is not None:
         from search.plots import plot_model
 
-        plot_model(model, plot)
+        drawn = plot_model(model, plot, counts=counts)
         info["plot"] = str(plot)
+        info["plot_panels"] = drawn.panels
     if as_json:
         typer.echo(json.dumps(info))
         return
