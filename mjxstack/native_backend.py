@@ -46,8 +46,15 @@ class NativeStageRunner:
         nthread = threads or len(os.sched_getaffinity(0))
         self.datas = [mujoco.MjData(self.model) for _ in range(max(1, nthread))]
 
-    def run(self, qpos0: np.ndarray, qvel0: np.ndarray, progress=None) -> StageResult:
+    def run(
+        self, qpos0: np.ndarray, qvel0: np.ndarray, progress=None, record: bool = False
+    ) -> StageResult:
+        """Every lane until its stage is decided; ``record`` keeps each lane's path (qpos at
+        release and after every step, as :class:`StageResult.paths`) for rendering."""
         n, nq, nv = len(qpos0), self.nq, self.nv
+        paths: list[list[np.ndarray]] | None = (
+            [[np.asarray(qpos0[j], dtype=np.float64)[None]] for j in range(n)] if record else None
+        )
         p, k = self.physics, self.physics.chunk_steps
         limits = Limits.of(p)
         out = StageResult(
@@ -88,6 +95,7 @@ class NativeStageRunner:
                 traj = traj.copy()
                 traj[:, :, 1:][reset] = np.nan
             final = traj[:, -1].copy()
+            last = np.full(len(ids), k - 1)
             for t in range(k):
                 was_running = status == Status.RUNNING
                 s = traj[:, t]
@@ -104,6 +112,10 @@ class NativeStageRunner:
                 )
                 decided = was_running & (status != Status.RUNNING)
                 final[decided] = s[decided]
+                last[decided] = t
+            if paths is not None:
+                for j, lane in enumerate(ids):
+                    paths[lane].append(traj[j, : last[j] + 1, 1 : 1 + nq])
             done = status != Status.RUNNING
             if np.any(done):
                 d_ids = ids[done]
@@ -117,4 +129,6 @@ class NativeStageRunner:
             keep = ~done
             ids, counter, steps = ids[keep], counter[keep], steps[keep]
             state = final[keep]
+        if paths is not None:
+            out.paths = [np.concatenate(p) for p in paths]
         return out

@@ -52,6 +52,7 @@ def simulate(
     backend: str = "mjx",
     batch: int = 1024,
     progress: Callable[[int, int], None] | None = None,
+    paths: list | None = None,
 ) -> pd.DataFrame:
     """Simulate towers.
 
@@ -62,6 +63,8 @@ def simulate(
         batch: lanes simulated together.
         progress: ``progress(done, new_total)``: ``done`` stage rollouts were just decided;
             ``new_total`` rollouts were just added to the work (at the start of each stage).
+        paths: a list to receive the recorded motion (native backend only): one entry per
+            stage reached, ``{tower index: (steps + 1, nq) qpos of every body}``.
 
     Returns:
         One row per tower: for each i, ``xOff_i, yOff_i, dropOff_i, onTop_i`` (nullable Int8),
@@ -76,6 +79,9 @@ def simulate(
         msg = f"params of shape {params.shape}: expected (n, cubes, 3)"
         raise ConfigError(msg)
     n, n_cubes, _ = params.shape
+    if paths is not None and backend != "native":
+        msg = "the motion of a tower is recorded with the native backend only"
+        raise ConfigError(msg)
     dt, window = physics.timestep, physics.window_steps
     cols: dict[str, object] = {}
     for i in range(1, n_cubes + 1):
@@ -106,7 +112,14 @@ def simulate(
             )
             v0 = np.concatenate([qvel[alive], np.zeros((len(alive), 6))], 1)
             run = runner(backend, i, physics, batch)
-            res = run.run(q0, v0, progress=(lambda k: progress(k, 0)) if progress else None)
+            tick = (lambda k: progress(k, 0)) if progress else None
+            res = (
+                run.run(q0, v0, progress=tick, record=True)
+                if paths is not None
+                else run.run(q0, v0, progress=tick)
+            )
+            if paths is not None:
+                paths.append(dict(zip(alive.tolist(), res.paths, strict=True)))
             # cubes inside each other: not a physical state, so no outcome (as non-finite)
             inside = (res.status != Status.NONFINITE) & interpenetrating(res.qpos, i, physics)
             res.status[inside] = Status.INTERPENETRATING

@@ -17,6 +17,8 @@ class StageResult:
         status: (n,) int8 lane status (:mod:`mjxstack.tower` codes).
         steps: (n,) int32 physics steps the lane took.
         rest_steps: (n,) int32 consecutive at-rest steps at the end (the settle window).
+        paths: when recorded (native backend, ``record=True``), each lane's qpos at release
+            and after every step until its stage was decided, (steps + 1, nq).
     """
 
     qpos: np.ndarray
@@ -24,6 +26,7 @@ class StageResult:
     status: np.ndarray
     steps: np.ndarray
     rest_steps: np.ndarray
+    paths: list[np.ndarray] | None = None
 
 
 class StageRunner(Protocol):

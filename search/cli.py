@@ -166,6 +166,14 @@ _SAMPLES = Annotated[
         help=f"Logic sampling: forward samples per query (at most {MAX_SAMPLES:,}).",
     ),
 ]
+_RENDER = Annotated[
+    Path | None,
+    typer.Option(
+        "--render",
+        help="Simulate (native MuJoCo) and render the action and its correction side by side: "
+        "a GIF, with a PNG of their final states beside it.",
+    ),
+]
 _CLIP = Annotated[
     bool,
     typer.Option(
@@ -584,6 +592,31 @@ def _read_csv(path: Path):
     return read_csv(path, "input file", InputError)
 
 
+def _render_correction(c, path: Path) -> None:
+    """The action and its correction, simulated and rendered side by side (mjxstack.render)."""
+    import numpy as np
+
+    from mjxstack.render import record, write_comparison
+    from stackfix.variables import KINDS
+
+    n = len(c.input) // 3
+    tower = [
+        [[v[f"{k}_{i}"] for k in KINDS] for i in range(1, n + 1)] for v in (c.input, c.corrected)
+    ]
+    labels = (
+        f"original, P = {c.p_current:.2f}",
+        f"corrected, P = {c.p_solution:.2f}" if c.changed else "no correction needed",
+    )
+    written = write_comparison(
+        record(np.array(tower[0])),
+        record(np.array(tower[1])),
+        path,
+        labels=labels,
+        caption=" ".join(c.explanation),
+    )
+    typer.echo(f"rendered: {', '.join(written.values())}", err=True)
+
+
 def _frame_of(row: dict):
     import pandas as pd
 
@@ -616,6 +649,7 @@ def correct(
         ),
     ] = None,
     clip: _CLIP = False,
+    render: _RENDER = None,
     as_json: _JSON = False,
 ) -> None:
     """Predict and prevent (Algorithm 2): the closest correction that makes the action succeed."""
@@ -662,6 +696,8 @@ def correct(
         )
         return
     c = q.correct(_values(values))
+    if render is not None:
+        _render_correction(c, render)
     if out is not None:
         row = {
             "sample": 0,
@@ -691,6 +727,7 @@ def explain(
     tie_break: _TIE = None,
     table: _TABLE = None,
     clip: _CLIP = False,
+    render: _RENDER = None,
     as_json: _JSON = False,
 ) -> None:
     """Contrastive explanation of a failed action: what differs from the closest success."""
@@ -706,6 +743,8 @@ def explain(
         clip=clip,
     )
     c = q.correct(_values(values))
+    if render is not None:
+        _render_correction(c, render)
     keys = (
         "input",
         "input_intervals",
