@@ -41,6 +41,7 @@ from benchmarks.experiment_common import (  # noqa: E402
     dataset_identity,
     pct,
     publish_model,
+    render_example,
     simulation_seconds,
     simulator,
     versions,
@@ -174,6 +175,36 @@ def _plot(args, model, results: Path) -> tuple[str | None, bool]:
         lambda p: None,
     )
     return png.name, reused
+
+
+def _example(args, table, test, towers, results: Path) -> dict[str, Any] | None:
+    """The worked example: the lowest-index test drop that fails uncorrected and stands with
+    our correction (a rule fixed before looking), rendered side by side."""
+    pick = towers[towers["changed"] & ~towers["baseline_ok"] & towers["ok"]]
+    if not len(pick):
+        return None
+    sample = int(pick["sample"].min())
+    row = test[test["sample"] == sample].iloc[0]
+    values = {t: float(row[t]) for t in table.space.names}
+    c = table.lookup(values)
+    ex = {
+        "sample": sample,
+        "values": values,
+        "corrected": dict(c.corrected),
+        "p_current": c.p_current,
+        "p_solution": c.p_solution,
+        "explanation": " ".join(c.explanation),
+    }
+    if not args.no_figure:
+        ex["picture"] = render_example(
+            results,
+            f"e1_example_{sample}",
+            values,
+            ex["corrected"],
+            labels=(f"original, P = {c.p_current:.2f}", f"corrected, P = {c.p_solution:.2f}"),
+            caption=ex["explanation"],
+        )
+    return ex
 
 
 def _ours(args, train_dir: Path, results: Path, sim, console):
@@ -365,6 +396,26 @@ def render_markdown(r: dict[str, Any]) -> str:
             "",
             *ours_markdown(r["ours"], "drops"),
         ]
+        ex = r.get("example")
+        if ex:
+            lines += [
+                "",
+                "**A worked example** (rule fixed before looking: the test drop with the lowest "
+                "sample index that fails uncorrected and stands with our correction): sample "
+                f"{ex['sample']}, "
+                + ", ".join(f"{t} = {v:.4f}" for t, v in ex["values"].items())
+                + f"; p = {ex['p_current']:.3f} -> {ex['p_solution']:.3f}; `stackfix explain`: "
+                f'"{ex["explanation"]}"',
+            ]
+            if ex.get("picture"):
+                gif = ex["picture"].removesuffix(".png") + ".gif"
+                lines += [
+                    "",
+                    f"![sample {ex['sample']}: the drop and its correction]({ex['picture']})",
+                    "",
+                    f"Figure: the drop and its correction ([animation]({gif})), rendered with "
+                    "`mjxstack.render`, re-simulated in native MuJoCo (outcome above each).",
+                ]
     m = r["model"]
     lines += [
         "",
@@ -529,10 +580,11 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         )
 
     evaluations = {MODEL_NAME: search.evaluate(table, test, sim(f"{MODEL_NAME}: corrections"))}
-    ours = None
+    ours = example = None
     if not args.no_ours:
         ours, o_model, o_table = _ours(args, train_dir, results, sim, console)
         evaluations[OURS_NAME] = search.evaluate(o_table, test, sim(f"{OURS_NAME}: corrections"))
+        example = _example(args, o_table, test, evaluations[OURS_NAME].towers, results)
     evaluations = {k: v.to_json() for k, v in evaluations.items()}
     figure, figure_reused = _plot(args, model, results)
     cmd = argv if argv is not None else sys.argv[1:]
@@ -549,6 +601,7 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         "evaluations": evaluations,
         "targets": {name: _targets(ev) for name, ev in evaluations.items()},
         "ours": ours,
+        "example": example,
         "goal": _goal(evaluations.get(OURS_NAME)),
         "model": _model_record(model),
         "table": {

@@ -47,6 +47,7 @@ from benchmarks.experiment_common import (  # noqa: E402
     dataset_identity,
     pct,
     publish_model,
+    render_example,
     simulation_seconds,
     simulator,
     versions,
@@ -903,6 +904,15 @@ def _ours_markdown(r: dict[str, Any]) -> list[str]:
             + "/".join(map(str, ex["corrected_onTop"]))
             + ".",
         ]
+        if ex.get("picture"):
+            gif = ex["picture"].removesuffix(".png") + ".gif"
+            lines += [
+                "",
+                f"  ![sample {ex['sample']}: the original tower and its correction]"
+                f"({ex['picture']}) ([animation]({gif}); rendered with `mjxstack.render`, "
+                "re-simulated in native MuJoCo, whose outcome is printed above each tower)",
+                "",
+            ]
     return lines
 
 
@@ -1001,6 +1011,19 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         history_examples = _history_examples(
             evaluations[OURS3], evaluations[OURS1], test, got["table3_path"], got["table1"]
         )
+        if not args.no_figure:
+            for ex in history_examples:
+                ex["picture"] = render_example(
+                    results,
+                    f"e2_example_{ex['sample']}",
+                    ex["values"],
+                    ex["corrected"],
+                    labels=(
+                        f"original, P = {ex['p_current']:.2f}",
+                        f"corrected, P = {ex['p_solution']:.2f}",
+                    ),
+                    caption=ex["explanation"],
+                )
     evaluations = {k: v.to_json() for k, v in evaluations.items()}
     paths = {
         "model3": model3_path,

@@ -255,3 +255,52 @@ def publish_model(model, path: Path) -> str:
         if not path.exists() or path.read_bytes() != fresh.read_bytes():
             atomic_write_text(path, fresh.read_text())
     return f"benchmarks/results/models/{path.name}"
+
+
+def render_example(
+    results: Path,
+    name: str,
+    original: dict[str, float],
+    corrected: dict[str, float],
+    *,
+    labels: tuple[str, str],
+    caption: str,
+) -> str | None:
+    """A worked example rendered (``mjxstack.render``): the original and the corrected action
+    side by side, as ``RESULTS/NAME.gif`` and ``NAME.png``; cached on its inputs. Returns the
+    PNG's name, or None when no off-screen renderer works here (the results say so)."""
+    import numpy as np
+
+    from mjxstack.render import RenderError, record, write_comparison
+    from stackfix.variables import KINDS
+
+    def tower(values):
+        n = len(values) // 3
+        return np.array([[values[f"{k}_{i}"] for k in KINDS] for i in range(1, n + 1)])
+
+    gif = results / f"{name}.gif"
+    inputs = {
+        "step": "render",
+        "original": original,
+        "corrected": corrected,
+        "labels": list(labels),
+        "caption": caption,
+        "version": 1,
+    }
+
+    def build():
+        return write_comparison(
+            record(tower(original)),
+            record(tower(corrected)),
+            gif,
+            labels=labels,
+            caption=caption,
+            size=(280, 210),
+            fps=20,
+        )
+
+    try:
+        cached(gif, inputs, build, lambda _v, _p: None, lambda p: None)
+    except RenderError:
+        return None
+    return f"{name}.png"

@@ -4,6 +4,7 @@ Importing the package is cheap: JAX and MJX load only when an MJX simulation is 
 tools that read data sets (``stackfix``) do not pay for them.
 """
 
+from mjxstack import gl as _gl  # noqa: F401 - first: the OpenGL platform before mujoco loads
 from mjxstack.config import PhysicsConfig, default_physics, reference_physics
 from mjxstack.dataset import (
     DatasetWriter,

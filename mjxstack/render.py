@@ -7,17 +7,17 @@ offsets printed); :func:`write_animation` writes them as an animated GIF and a P
 the key frames (the release of each cube, the moment of failure, the final state);
 :func:`write_comparison` puts two towers side by side (an action and its correction).
 
-Rendering is headless: ``MUJOCO_GL`` is set to ``egl`` when the EGL library is installed, else
-``osmesa``; with neither, a :class:`RenderError` names what to install.
+Rendering is headless: importing :mod:`mjxstack` sets ``MUJOCO_GL`` to ``egl`` when the EGL
+library is installed, else ``osmesa`` (:mod:`mjxstack.gl`); with neither, a
+:class:`RenderError` names what to install.
 
-    python -m mjxstack.render data/e2-test --sample 7 --out tower7.gif
+    python -m mjxstack.render --data data/e2-test --sample 7 --out tower7.gif
     python -m mjxstack.render --params corrected.csv --row 3 --out fix.gif
     python -m mjxstack.render xOff_1=0.01 yOff_1=0 dropOff_1=0.02 --out one.gif
 """
 
 from __future__ import annotations
 
-import ctypes.util
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -55,19 +55,6 @@ COLOURS = [
 
 class RenderError(SimError):
     """Rendering is impossible here (no off-screen OpenGL) or was asked wrongly."""
-
-
-def _choose_gl() -> None:
-    if "MUJOCO_GL" in os.environ:
-        return
-    if ctypes.util.find_library("EGL"):
-        os.environ["MUJOCO_GL"] = "egl"
-    elif ctypes.util.find_library("OSMesa"):
-        os.environ["MUJOCO_GL"] = "osmesa"
-        os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
-
-
-_choose_gl()  # before anything imports mujoco's OpenGL layer
 
 
 @dataclass
@@ -169,8 +156,9 @@ def render_frames(
         renderer = mujoco.Renderer(model, height, width)
     except Exception as exc:  # no OpenGL context: a one-line error naming the fix
         msg = (
-            f"no off-screen renderer ({type(exc).__name__}: {exc}); install EGL (Debian: "
-            "libegl1) or OSMesa (libosmesa6), or set MUJOCO_GL"
+            f"no off-screen renderer ({type(exc).__name__}: {str(exc).splitlines()[0]}); "
+            "install EGL (Debian: libegl1) or OSMesa (libosmesa6), and import mjxstack "
+            "before mujoco (or set MUJOCO_GL=egl)"
         )
         raise RenderError(msg) from None
     cam = mujoco.MjvCamera()

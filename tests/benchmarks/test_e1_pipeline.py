@@ -138,3 +138,17 @@ def test_cached_rebuilds_on_changed_inputs(tmp_path):
     assert cached(out, {"a": 1}, build("two"), save, load) == ("one", True)
     assert cached(out, {"a": 2}, build("three"), save, load) == ("three", False)
     assert calls == ["one", "three"]
+
+
+def test_the_worked_example_follows_its_rule_and_is_rendered(first_run):
+    root, _, r = first_run
+    ex = r["example"]
+    assert ex is not None
+    towers = r["evaluations"][e1.OURS_NAME]
+    assert towers["changed"] > 0
+    assert ex["p_current"] <= r["epsilon"] < ex["p_solution"]
+    assert ex["values"] != ex["corrected"]
+    assert (root / "results" / ex["picture"]).stat().st_size > 1000
+    gif = (root / "results" / ex["picture"]).with_suffix(".gif")
+    assert 1000 < gif.stat().st_size < 1_000_000
+    assert f"sample {ex['sample']}" in (root / "results" / "e1.md").read_text()
