@@ -11,7 +11,7 @@ Rendering is headless: importing :mod:`mjxstack` sets ``MUJOCO_GL`` to ``egl`` w
 library is installed, else ``osmesa`` (:mod:`mjxstack.gl`); with neither, a
 :class:`RenderError` names what to install.
 
-    python -m mjxstack.render --data data/e2-test --sample 7 --out tower7.gif
+    python -m mjxstack.render data/e2-test --sample 7 --out tower7.gif
     python -m mjxstack.render --params corrected.csv --row 3 --out fix.gif
     python -m mjxstack.render xOff_1=0.01 yOff_1=0 dropOff_1=0.02 --out one.gif
 """
@@ -375,6 +375,8 @@ def _main(
     except ValueError:
         msg = f"--size={size!r}: expected WIDTHxHEIGHT, each in [16, 2048], e.g. 320x240"
         raise RenderError(msg) from None
+    if values and "=" not in values[0] and data is None:  # DATA given as the first argument
+        data, values = Path(values[0]), values[1:]
     given = [data is not None, params is not None, bool(values)]
     if sum(given) != 1:
         msg = "give one tower: --data DATA --sample N, --params FILE --row K, or NAME=VALUE pairs"
@@ -422,7 +424,10 @@ def _app():
     def render(
         values: Annotated[
             list[str] | None,
-            typer.Argument(metavar="[NAME=VALUE]...", help="A tower's offsets, e.g. xOff_1=0.01."),
+            typer.Argument(
+                metavar="[DATA | NAME=VALUE...]",
+                help="A data set (with --sample), or a tower's offsets, e.g. xOff_1=0.01.",
+            ),
         ] = None,
         data: Annotated[
             Path | None, typer.Option("--data", help="A data set (rollout directory or file).")

@@ -86,6 +86,8 @@ def test_the_command_renders_a_data_set_row_and_says_if_it_agrees(tmp_path):
     )
     assert r.exit_code == 0, r.output
     assert "equals the data set's row" in r.output
+    r = _run(tmp_path / "d", "--sample", 2, "--out", tmp_path / "p.gif", "--size", "96x72")
+    assert r.exit_code == 0 and "equals the data set's row" in r.output, r.output
     assert (tmp_path / "s.gif").exists() and (tmp_path / "s.png").exists()
     _one_line(
         _run("--data", tmp_path / "d", "--sample", 99, "--out", tmp_path / "x.gif"),
