@@ -223,22 +223,27 @@ def write_animation(
     atomic_write(png, lambda tmp: strip.save(tmp, format="PNG"))
     if out.suffix.lower() != ".png":
         frames = [by_index[i] for i in index]
-        duration = round(1000 / fps)
-
-        def gif(tmp: str) -> None:
-            frames[0].save(
-                tmp,
-                format="GIF",
-                save_all=True,
-                append_images=[*frames[1:], *[frames[-1]] * round(fps)],
-                duration=duration,
-                loop=0,
-            )
-
-        atomic_write(out, gif)
+        _write_gif(out, frames, fps)
         written["animation"] = str(out)
         written["frames"] = len(frames)
     return written
+
+
+def _write_gif(out: Path, frames: list, fps: float) -> None:
+    """An animated GIF, atomically; the last frame is held for a second before the loop."""
+    from stackfix.files import atomic_write
+
+    def gif(tmp: str) -> None:
+        frames[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=[*frames[1:], *[frames[-1]] * round(fps)],
+            duration=round(1000 / fps),
+            loop=0,
+        )
+
+    atomic_write(out, gif)
 
 
 def _filmstrip(panels, caption: str):
@@ -298,18 +303,7 @@ def write_comparison(
     atomic_write(png, lambda tmp: frames[-1].save(tmp, format="PNG"))
     written = {"picture": str(png)}
     if out.suffix.lower() != ".png":
-
-        def gif(tmp: str) -> None:
-            frames[0].save(
-                tmp,
-                format="GIF",
-                save_all=True,
-                append_images=[*frames[1:], *[frames[-1]] * round(fps)],
-                duration=round(1000 / fps),
-                loop=0,
-            )
-
-        atomic_write(out, gif)
+        _write_gif(out, frames, fps)
         written["animation"] = str(out)
     return written
 
