@@ -37,6 +37,7 @@ def resimulate(
     batch: int = 256,
     workers: int = 0,
     store: str | os.PathLike | None = None,
+    cluster: str = "local",
     progress: Callable[[int, int], None] | None = None,
     log: Callable[[str], None] | None = None,
 ) -> pd.DataFrame:
@@ -50,6 +51,7 @@ def resimulate(
         store: a folder keeping each re-simulated set of plans as a data set (resumable,
             reused by a later call with the same plans); default: a temporary folder.
         progress, log: as :func:`mjxstack.run.execute` (see :func:`mjxstack.rollout_progress`).
+        cluster: ``"local"`` or ``"ray"`` (see :mod:`mjxstack.cluster`).
 
     Returns:
         The simulated data set (columns as ``mjxstack.simulate``, plus ``sample``), one row per
@@ -69,6 +71,7 @@ def resimulate(
         workers=workers,
         part_size=PART_SIZE,
         force=False,
+        cluster=cluster,
     )
     name = "resim-" + identity_sha256(plan(job).identity)[:20]
     with tempfile.TemporaryDirectory(prefix="mjxstack-resim-") as tmp:

@@ -75,6 +75,13 @@ def main(
     part_size: Annotated[int, typer.Option(help="Rows per written part.")] = 4096,
     fmt: Annotated[str, typer.Option("--format", help="parquet or csv.")] = "parquet",
     workers: Annotated[int, typer.Option(help="Worker processes (0: one per core).")] = 0,
+    cluster: Annotated[
+        str,
+        typer.Option(
+            help="local (this machine's worker processes) or ray (one Ray task per part, on "
+            "RAY_ADDRESS or a local Ray instance)."
+        ),
+    ] = "local",
     friction: Annotated[float, typer.Option(help="Cube friction coefficient.")] = 0.6,
     time_limit: Annotated[float, typer.Option(help="Seconds per stage at most.")] = 3.0,
     free_base: Annotated[
@@ -103,6 +110,7 @@ def main(
             fmt=fmt,
             workers=workers,
             force=force,
+            cluster=cluster,
         )
         prepared = prepare(job)
         with rollout_progress("rollouts", err) as (progress, log):

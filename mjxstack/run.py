@@ -29,6 +29,9 @@ from mjxstack.params import check_params, params_sha256, read_params
 from mjxstack.simulate import BACKENDS, simulate
 from mjxstack.tower import Status
 
+#: Where the parts of a job run: this machine's worker processes, or Ray tasks.
+CLUSTERS = ("local", "ray")
+
 #: The most towers one data set holds: 10^8 is 9 days of MJX on this CPU and ~25 GB of Parquet.
 MAX_ROWS = 100_000_000
 
@@ -59,6 +62,7 @@ class Job:
     workers: int = 0
     force: bool = False
     stall_s: float = 900.0
+    cluster: str = "local"
 
     def validate(self) -> None:
         if self.backend not in BACKENDS:
@@ -83,6 +87,9 @@ class Job:
                     f"--{name.replace('_', '-')}={getattr(self, name)!r}: expected an integer >= 1"
                 )
                 raise ConfigError(msg)
+        if self.cluster not in CLUSTERS:
+            msg = f"--cluster={self.cluster!r}: expected one of {list(CLUSTERS)}"
+            raise ConfigError(msg)
         if self.workers < 0:
             msg = f"--workers={self.workers!r}: expected 0 (one per core) or a positive integer"
             raise ConfigError(msg)
@@ -145,22 +152,30 @@ def plan(job: Job) -> Plan:
     return Plan(job, int(job.n), exp.n_cubes, identity)
 
 
-def simulate_part(
-    pl: Plan, writer: DatasetWriter, p: int, progress: Callable[[int, int], None] | None = None
-) -> dict[str, float]:
-    """Simulate part ``p`` and write it; returns its env-steps and wall time."""
-    start, stop = writer.part_range(p)
+def compute_part(
+    pl: Plan, start: int, stop: int, progress: Callable[[int, int], None] | None = None
+) -> tuple[pd.DataFrame, dict[str, float]]:
+    """Simulate the rows ``[start, stop)`` of a plan: the part's frame and its statistics
+    (env-steps, wall time). The same code runs in a local worker and in a Ray task."""
     params, labels = pl.parameters(start, stop)
     t0 = time.perf_counter()
     frame = simulate(
         params, pl.job.physics, backend=pl.job.backend, batch=pl.job.batch, progress=progress
     )
     frame["sample"] = labels
-    writer.write_part(p, frame)
-    return {
+    return frame, {
         "env_steps": env_steps(frame, pl.n_cubes, pl.job.physics),
         "wall_s": time.perf_counter() - t0,
     }
+
+
+def simulate_part(
+    pl: Plan, writer: DatasetWriter, p: int, progress: Callable[[int, int], None] | None = None
+) -> dict[str, float]:
+    """Simulate part ``p`` and write it; returns its env-steps and wall time."""
+    frame, stats = compute_part(pl, *writer.part_range(p), progress)
+    writer.write_part(p, frame)
+    return stats
 
 
 def env_steps(frame: pd.DataFrame, n_cubes: int, physics: PhysicsConfig) -> float:
@@ -214,6 +229,10 @@ def _worker(job: Job, tasks: Any, cpu: int | None, q: Any, wid: int, parent: int
 def prepare(job: Job) -> tuple[Plan, DatasetWriter]:
     """Validate a job and open (or resume) its data set; raises before any work is done."""
     pl = plan(job)
+    if job.cluster == "ray":  # an unreachable cluster is an error before anything is written
+        from mjxstack.cluster import connect
+
+        connect()
     return pl, DatasetWriter(Path(job.out), pl.identity, force=job.force)
 
 
@@ -249,7 +268,12 @@ def _execute(
     if job.backend == "native":
         workers = 1  # mujoco.rollout is multi-threaded already
     if todo:
-        if workers <= 1:
+        if job.cluster == "ray":
+            from mjxstack.cluster import run_on_ray
+
+            stats = run_on_ray(pl, writer, todo, progress, log)
+            workers = len(todo)
+        elif workers <= 1:
             for p in todo:
                 stats.append(simulate_part(pl, writer, p, progress))
         else:
@@ -260,7 +284,13 @@ def _execute(
         previous = read_manifest(job.out)
     else:
         steps = sum(s["env_steps"] for s in stats)
-        writer.finalize(wall_s=round(wall, 3), env_steps=steps, workers=workers, batch=job.batch)
+        writer.finalize(
+            wall_s=round(wall, 3),
+            env_steps=steps,
+            workers=workers,
+            batch=job.batch,
+            cluster=job.cluster,
+        )
     frame = read_dataset(job.out)
     return summarize(
         frame,

@@ -70,6 +70,11 @@ class TableFormat(StrEnum):
     BINARY = "binary"
 
 
+class Cluster(StrEnum):
+    LOCAL = "local"
+    RAY = "ray"
+
+
 class Backend(StrEnum):
     MJX = "mjx"
     NATIVE = "native"
@@ -941,6 +946,10 @@ def evaluate(
         int, typer.Option("--workers", min=0, help="Simulation processes (0: one per core).")
     ] = 0,
     batch: Annotated[int, typer.Option("--batch", min=1, help="Lanes simulated together.")] = 256,
+    cluster: Annotated[
+        Cluster,
+        typer.Option("--cluster", help="Where corrections are simulated: local or ray tasks."),
+    ] = "local",
     work: Annotated[
         Path | None,
         typer.Option(
@@ -970,6 +979,7 @@ def evaluate(
         workers=workers,
         batch=batch,
         work=work,
+        cluster=Cluster(cluster).value,
         console=None if as_json else _stderr_console(),
         quiet=as_json,
     )

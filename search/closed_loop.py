@@ -537,6 +537,7 @@ def evaluate_files(
     work=None,
     console=None,
     quiet: bool = False,
+    cluster: str = "local",
 ) -> tuple[Evaluation, dict[str, Any]]:
     """:func:`evaluate` on files: a model or table file and a test data set on disk.
 
@@ -578,6 +579,7 @@ def evaluate_files(
                     batch=batch,
                     workers=workers,
                     store=folder,
+                    cluster=cluster,
                     progress=bar[0],
                     log=bar[1],
                 )
@@ -596,7 +598,7 @@ def evaluate_files(
             "rows": len(frame),
             "identity_sha256": mjxstack.identity_sha256(identity) if identity else None,
         },
-        "simulator": {"backend": backend, "physics": physics.to_dict()},
+        "simulator": {"backend": backend, "physics": physics.to_dict(), "cluster": cluster},
         "evaluation": ev.to_json(),
         "versions": mjxstack.package_versions(),
     }
