@@ -217,23 +217,16 @@ def _ours(args, train_dir: Path, results: Path, sim, console):
     configs = ours.candidate_configs(
         args.grid, "e1", args.drop_intervals, towers=False, balance=(False, True)
     )
-    learner = ours.choose_learner(
-        args.out_dir, train, "e1", configs, identity, args.epsilon, console
-    )
-    thr = ours.choose_thresholds(
-        args.out_dir,
+    models = results / "models"
+    learner, thr, _, model, reused = ours.choose_and_fit(
+        args,
         train,
         "e1",
-        learner["config"],
+        configs,
         identity,
-        **ours.grid(args),
+        model_path=models / "e1.json",
         simulate=sim("held-out training drops"),
         console=console,
-    )
-    options = ours.chosen_options(thr)
-    models = results / "models"
-    model, reused = ours.final_model(
-        models / "e1.json", train, "e1", learner["config"], options, identity
     )
     table, table_reused = _build_table(args, model, "table-ours.json", own_options=True)
     figure = (

@@ -366,25 +366,18 @@ def _ours(args, train_dir: Path, results: Path, sim, console):
     train = _train_frame(train_dir, args.train_n)
     identity = f"{dataset_identity(train_dir)}:{args.train_n}"
     configs = ours.candidate_configs(args.grid, "e2", args.drop_intervals, towers=True)
-    learner = ours.choose_learner(
-        args.out_dir, train, "e2", configs, identity, args.epsilon, console
-    )
-    cfg = learner["config"]
-    thr = ours.choose_thresholds(
-        args.out_dir,
+    models = results / "models"
+    learner, thr, options, model3, reused3 = ours.choose_and_fit(
+        args,
         train,
         "e2",
-        cfg,
+        configs,
         identity,
-        **ours.grid(args),
+        model_path=models / "e2_3stack.json",
         simulate=sim("held-out training towers"),
         console=console,
     )
-    options = ours.chosen_options(thr)
-    models = results / "models"
-    model3, reused3 = ours.final_model(
-        models / "e2_3stack.json", train, "e2", cfg, options, identity
-    )
+    cfg = learner["config"]
     cfg1 = {
         **cfg,
         "intervals": {t: v for t, v in cfg["intervals"].items() if t.endswith("_1")},

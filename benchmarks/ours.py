@@ -189,6 +189,33 @@ def choose_thresholds(
     return _cached_json(out_dir / "ours-thresholds.json", inputs, build)
 
 
+def choose_and_fit(
+    args, train, experiment: str, configs, identity: str, *, model_path, simulate, console
+):
+    """Steps 2-4 in order, each cached: the learner (held-out log loss), the thresholds (the
+    closed-loop trade-off on held-out training rows) and the final model learned on every
+    training row with them, published at ``model_path``.
+
+    Returns ``(learner, thresholds, options, model, model_reused)``.
+    """
+    learner = choose_learner(
+        args.out_dir, train, experiment, configs, identity, args.epsilon, console
+    )
+    thr = choose_thresholds(
+        args.out_dir,
+        train,
+        experiment,
+        learner["config"],
+        identity,
+        **grid(args),
+        simulate=simulate,
+        console=console,
+    )
+    options = chosen_options(thr)
+    model, reused = final_model(model_path, train, experiment, learner["config"], options, identity)
+    return learner, thr, options, model, reused
+
+
 def grid(args) -> dict[str, Any]:
     """The trade-off grid and flag threshold of the drivers' shared options."""
     return {

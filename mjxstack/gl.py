@@ -8,18 +8,29 @@ works headless, and nothing else changes.
 
 from __future__ import annotations
 
-import ctypes.util
+import ctypes
 import os
 
 __all__ = ["choose_gl"]
 
 
+def _loadable(*names: str) -> bool:
+    # dlopen (a few ms), not ctypes.util.find_library (which runs ldconfig: ~20 ms an import)
+    for name in names:
+        try:
+            ctypes.CDLL(name)
+        except OSError:
+            continue
+        return True
+    return False
+
+
 def choose_gl() -> str | None:
     """Set ``MUJOCO_GL`` (if unset) to a headless platform; returns the value in force."""
     if "MUJOCO_GL" not in os.environ:
-        if ctypes.util.find_library("EGL"):
+        if _loadable("libEGL.so.1", "libEGL.so"):
             os.environ["MUJOCO_GL"] = "egl"
-        elif ctypes.util.find_library("OSMesa"):
+        elif _loadable("libOSMesa.so.8", "libOSMesa.so.6", "libOSMesa.so"):
             os.environ["MUJOCO_GL"] = "osmesa"
             os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
     return os.environ.get("MUJOCO_GL")

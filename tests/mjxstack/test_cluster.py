@@ -10,12 +10,11 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+import ray  # the dev extra installs it: CI runs these tests, a missing Ray is a failure
 
 from mjxstack import read_dataset, read_manifest
 from mjxstack.run import Job, execute, prepare
 from tests.mjxstack.test_rollout_cli import assert_one_line_error, invoke
-
-ray = pytest.importorskip("ray")  # the dev extra installs it; CI runs these tests
 
 ARGS = {"experiment": "e2", "n": 60, "seed": 21, "part_size": 10, "backend": "native"}
 

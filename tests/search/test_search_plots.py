@@ -60,10 +60,12 @@ def test_no_arc_crosses_another_node_box(drawn):
                 assert not (abs(x - mx) < half_w and abs(y - my) < half_h), (p, n, m)
 
 
-def test_tower_panels_show_each_cube_with_the_others_centred(drawn):
-    model, record = drawn
-    if len(model.treatments) == 3:
-        return
+def test_tower_panels_show_each_cube_with_the_others_centred():
+    import matplotlib.pyplot as plt
+
+    model = search.load_model(MODELS / "e2_paper_3stack.json")
+    record = model_figure(model, counts=True)
+    plt.close(record.figure)
     assert record.panels == [f"xOff_{k},yOff_{k}: cube {k}, other cubes centred" for k in (1, 2, 3)]
     texts = [t.get_text() for a in record.figure.axes[1:4] for t in a.texts]
     assert any("n=" in t for t in texts)  # counts=True: training rows behind each cell
