@@ -5,13 +5,16 @@ product of the levels of Z, strata with no observations are skipped, and so are 
 whose expected count is zero; ``df = (R - 1)(C - 1) * prod(levels of Z)`` with the
 *declared* levels (empty strata still count). ``p`` is the chi-square survival function.
 
-Counting is one ``np.bincount`` over a single integer code per row,
-``(z * R + x) * C + y``; the Z code of a conditioning set is cached and extended one
-variable at a time, because PC tests many sets that share a prefix.
+Counting is done by compiled kernels (:mod:`bn.kernels`): the joint table of a test's
+variables is counted once in a pass over the rows and kept, since PC tests the same set of
+variables for several pairs; a whole batch of tests is counted and reduced in two calls,
+spread over the cores. :func:`table_statistics` is the numpy reference of the statistic
+(used for tables with too many strata to count densely).
 """
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -107,12 +110,13 @@ class CountingTest:
     """A data-driven CI test on column indices, counting the tests it runs.
 
     ``pvalue(x, y, z)`` takes column positions; ``ntests`` counts calls, as bnlearn's
-    test counter does. Not thread-safe (it caches conditioning-set codes).
+    test counter does. Counting is done by the compiled kernels of :mod:`bn.kernels`: the
+    joint table of each variable set is counted once and kept (up to ``table_cache_cells``
+    cells), so ``a _||_ b | c`` and ``a _||_ c | b`` share one pass over the rows. Not
+    thread-safe (it caches tables).
     """
 
-    #: total bytes of cached conditioning codes (one array of n_rows int64 each)
-    cache_bytes = 128 * 2**20
-    #: total cells of cached contingency tables
+    #: total cells of cached joint tables (8 bytes each)
     table_cache_cells = 2**23
 
     def __init__(self, data: DiscreteData, test: str = "x2") -> None:
@@ -121,105 +125,99 @@ class CountingTest:
         self.names = data.names
         self.card = [int(c) for c in data.cardinalities]
         self.n = data.n_rows
-        # int32 arithmetic is about 3x faster than int64 here; codes of a dense table are
-        # bounded by 4 * n_rows + 65536 (see table), wider ones go through np.unique.
-        self._cols = [np.asarray(data.column(j), dtype=np.int32) for j in range(data.n_cols)]
-        self._buf = np.empty(self.n, dtype=np.int32)
-        self._zcache: OrderedDict[tuple[int, ...], np.ndarray] = OrderedDict()
-        self._zmax = max(4, self.cache_bytes // max(1, 8 * self.n))  # int32 or int64 codes
-        self._xy: OrderedDict[tuple[int, int], np.ndarray] = OrderedDict()
-        self._xymax = max(4, self.cache_bytes // max(1, 4 * self.n))
-        self._tables: OrderedDict[tuple[int, ...], tuple[tuple[int, ...], np.ndarray]] = (
-            OrderedDict()
-        )
-        self._table_cells = 0
+        self._card = np.array(self.card, dtype=np.int64)
+        self._codes: np.ndarray | None = None
+        # A dense table of more cells than this is mostly empty strata: only the observed
+        # strata are counted (by numpy), and the table is not kept.
+        self.dense_limit = 4 * self.n + 65536
+        self._joints: OrderedDict[tuple[int, ...], np.ndarray] = OrderedDict()
+        self._joint_cells = 0
+        self._layouts: dict[tuple[int, ...], tuple[int, dict[int, int]]] = {}
         self.ntests = 0
 
-    def _zcode(self, z: tuple[int, ...]) -> np.ndarray:
-        hit = self._zcache.get(z)
-        if hit is not None:
-            self._zcache.move_to_end(z)
-            return hit
-        if len(z) == 1:
-            code = self._cols[z[0]]
-        else:
-            stride = 1
-            for j in z[:-1]:
-                stride *= self.card[j]
-            dtype = np.int32 if stride * self.card[z[-1]] < 2**31 else np.int64
-            code = self._cols[z[-1]].astype(dtype) * stride
-            code += self._zcode(z[:-1])
-        self._zcache[z] = code
-        if len(self._zcache) > self._zmax:
-            self._zcache.popitem(last=False)
-        return code
+    def _matrix(self) -> np.ndarray:
+        """The codes as one ``(n_cols, n_rows)`` array, each column contiguous (built once)."""
+        if self._codes is None:
+            cols = [self.data.column(j) for j in range(self.data.n_cols)]
+            dtype = np.result_type(*[c.dtype for c in cols])
+            self._codes = np.stack([c.astype(dtype, copy=False) for c in cols])
+        return self._codes
 
-    def _xycode(self, x: int, y: int) -> np.ndarray:
-        key = (x, y)
-        code = self._xy.get(key)
-        if code is None:
-            code = self._cols[x] * self.card[y] + self._cols[y]
-            self._xy[key] = code
-            if len(self._xy) > self._xymax:
-                self._xy.popitem(last=False)
-        return code
+    def _cells(self, variables: Sequence[int]) -> int:
+        cells = 1
+        for v in variables:
+            cells *= self.card[v]
+        return cells
+
+    def _count(self, keys: Sequence[tuple[int, ...]]) -> None:
+        """Count and keep the joint tables of ``keys`` (sorted variable tuples, dense)."""
+        import numba
+
+        from bn.kernels import count_joints
+
+        if not keys:
+            return
+        width = max(len(k) for k in keys)
+        sets = np.zeros((len(keys), width), dtype=np.int64)
+        for s, key in enumerate(keys):
+            sets[s, : len(key)] = key
+        setlen = np.array([len(k) for k in keys], dtype=np.int64)
+        offsets = np.zeros(len(keys) + 1, dtype=np.int64)
+        np.cumsum([self._cells(k) for k in keys], out=offsets[1:])
+        with _KERNEL_LOCK:
+            parts = numba.get_num_threads() if len(keys) < 4 * numba.get_num_threads() else 1
+            flat = count_joints(self._matrix(), self._card, sets, setlen, offsets, parts)
+        for s, key in enumerate(keys):
+            self._joints[key] = flat[offsets[s] : offsets[s + 1]]
+            self._joint_cells += int(offsets[s + 1] - offsets[s])
+        # Drop the oldest tables beyond the budget, never those just counted.
+        while self._joint_cells > self.table_cache_cells and len(self._joints) > len(keys):
+            _, old = self._joints.popitem(last=False)
+            self._joint_cells -= old.size
+
+    def _joint(self, key: tuple[int, ...]) -> np.ndarray:
+        hit = self._joints.get(key)
+        if hit is None:
+            self._count([key])
+            hit = self._joints[key]
+        else:
+            self._joints.move_to_end(key)
+        return hit
 
     def table(self, x: int, y: int, z: Sequence[int] = ()) -> np.ndarray:
-        """Counts of shape ``(Q, R, C)``: observed Z strata (all of them when small), X, Y."""
+        """Counts of shape ``(Q, R, C)``: Z strata (first variable fastest; only the
+        observed ones when the dense table would be too large), then X, then Y."""
         r, c = self.card[x], self.card[y]
-        xy = self._xycode(x, y)
-        if not z:
-            return np.bincount(xy, minlength=r * c).reshape(1, r, c)
         z = tuple(z)
+        if self._cells((x, y, *z)) > self.dense_limit:
+            return self._sparse_table(x, y, z)
         key = tuple(sorted((x, y, *z)))
-        hit = self._tables.get(key)
-        if hit is not None:
-            # The same variables were counted for another pair (e.g. x-y given z and x-z
-            # given y): reuse the counts, reordering the axes.
-            axes, arr = hit
-            perm = [axes.index(v) for v in (*z[::-1], x, y)]
-            return np.transpose(arr, perm).reshape(-1, r, c)
-        q = 1
-        for j in z:
-            q *= self.card[j]
-        zc = self._zcode(z)
-        if q * r * c > 4 * self.n + 65536:
-            # Too many strata for a dense table: keep only observed ones (empty strata
-            # contribute nothing to the statistic; df still uses q).
-            _, zc = np.unique(zc, return_inverse=True)
-            q = int(zc.max()) + 1
-            zc = zc.astype(np.int32)
-            buf = self._buf
-            np.multiply(zc, r * c, out=buf)
-            buf += xy
-            return np.bincount(buf, minlength=q * r * c).reshape(q, r, c)
-        buf = self._buf
-        np.multiply(zc, r * c, out=buf)
-        buf += xy
-        flat = np.bincount(buf, minlength=q * r * c)
-        # C order: the last conditioning variable varies slowest, y fastest.
-        arr = flat.reshape([self.card[j] for j in z[::-1]] + [r, c])
-        self._remember(key, (*z[::-1], x, y), arr)
-        return flat.reshape(q, r, c)
+        # The joint's C-order axes are its variables in reverse (the first varies fastest).
+        arr = self._joint(key).reshape([self.card[v] for v in key[::-1]])
+        axes = key[::-1]
+        perm = [axes.index(v) for v in (*z[::-1], x, y)]
+        return np.transpose(arr, perm).reshape(-1, r, c)
 
-    def _remember(self, key, axes, arr) -> None:
-        self._tables[key] = (axes, arr)
-        self._table_cells += arr.size
-        while self._table_cells > self.table_cache_cells and len(self._tables) > 1:
-            _, (_, old) = self._tables.popitem(last=False)
-            self._table_cells -= old.size
+    def _sparse_table(self, x: int, y: int, z: tuple[int, ...]) -> np.ndarray:
+        cols = self._matrix()
+        code = np.zeros(self.n, dtype=np.int64)
+        stride = 1
+        for j in z:
+            code += cols[j].astype(np.int64) * stride
+            stride *= self.card[j]
+        _, zc = np.unique(code, return_inverse=True)
+        q = int(zc.max()) + 1 if self.n else 1
+        r, c = self.card[x], self.card[y]
+        cell = (zc.astype(np.int64) * r + cols[x]) * c + cols[y]
+        return np.bincount(cell, minlength=q * r * c).reshape(q, r, c)
 
     def df(self, x: int, y: int, z: Sequence[int] = ()) -> float:
-        q = 1
-        for j in z:
-            q *= self.card[j]
-        return float((self.card[x] - 1) * (self.card[y] - 1) * q)
+        return float((self.card[x] - 1) * (self.card[y] - 1) * self._cells(z))
 
     def run(self, x: int, y: int, z: Sequence[int] = ()) -> tuple[float, float, float]:
         """``(statistic, df, p_value)`` of one test; increments ``ntests``."""
-        self.ntests += 1
-        stat = table_statistic(self.table(x, y, z), self.test)
-        df = self.df(x, y, z)
+        stats, dfs = self._batch([(x, y, tuple(z))])
+        stat, df = float(stats[0]), float(dfs[0])
         return stat, df, float(_chi2_sf(df, stat))
 
     def pvalue(self, x: int, y: int, z: Sequence[int] = ()) -> float:
@@ -227,10 +225,97 @@ class CountingTest:
 
     def pvalues(self, tests: Sequence[tuple[int, int, tuple[int, ...]]]) -> np.ndarray:
         """p-values of a batch of independent tests ``(x, y, z)``; counts each one."""
-        self.ntests += len(tests)
-        stats = table_statistics([self.table(x, y, z) for x, y, z in tests], self.test)
-        dfs = np.array([self.df(x, y, z) for x, y, z in tests])
+        stats, dfs = self._batch(tests)
         return _chi2_sf(dfs, stats)
+
+    def statistics(self, tests: Sequence[tuple[int, int, tuple[int, ...]]]) -> np.ndarray:
+        """Statistics of a batch of tests ``(x, y, z)``; counts each one."""
+        return self._batch(tests)[0]
+
+    def _layout(self, key: tuple[int, ...]) -> tuple[int, dict[int, int]]:
+        """Cells of the joint table of ``key`` and the stride of each of its variables."""
+        hit = self._layouts.get(key)
+        if hit is None:
+            stride, acc = {}, 1
+            for v in key:
+                stride[v] = acc
+                acc *= self.card[v]
+            if len(self._layouts) >= 1 << 16:
+                self._layouts.clear()
+            hit = self._layouts[key] = (acc, stride)
+        return hit
+
+    def _batch(self, tests) -> tuple[np.ndarray, np.ndarray]:
+        """Statistics and degrees of freedom of a batch of tests; counts each one.
+
+        The joint tables not yet kept are counted in one kernel call, then every test's
+        statistic is read off its joint in another.
+        """
+        from bn.kernels import joint_statistics
+
+        self.ntests += len(tests)
+        m = len(tests)
+        stats = np.zeros(m, dtype=np.float64)
+        card, limit, layout = self.card, self.dense_limit, self._layout
+        width = max(1, max((len(t[2]) for t in tests), default=0))
+        dfs, dense, keys, sparse = [], [], [], []
+        # per dense test: x stride, y stride, x levels, y levels, len(z), then
+        # (stride, levels) of each conditioning variable, padded to ``width``
+        rows = []
+        pad = [0, 1] * width
+        for t, (x, y, z) in enumerate(tests):
+            key = tuple(sorted((x, y, *z)))
+            cells, stride = layout(key)
+            r, c = card[x], card[y]
+            dfs.append((r - 1) * (c - 1) * (cells // (r * c)))
+            if cells > limit:
+                sparse.append(t)
+                continue
+            dense.append(t)
+            keys.append(key)
+            row = [stride[x], stride[y], r, c, len(z)]
+            for v in z:
+                row += (stride[v], card[v])
+            row += pad[: 2 * (width - len(z))]
+            rows.append(row)
+        dfs = np.array(dfs, dtype=np.float64)
+        if sparse:
+            tables = [self._sparse_table(*tests[t][:2], tuple(tests[t][2])) for t in sparse]
+            stats[sparse] = table_statistics(tables, self.test)
+        if not dense:
+            return stats, dfs
+        slot = dict.fromkeys(keys)
+        self._count([k for k in slot if k not in self._joints])
+        joints, start = [], 0
+        for k in slot:
+            joint = self._joints[k]
+            self._joints.move_to_end(k)
+            joints.append(joint)
+            slot[k] = start
+            start += joint.size
+        base = np.array([slot[k] for k in keys], dtype=np.int64)
+        table = np.array(rows, dtype=np.int64)
+        zs = table[:, 5:].reshape(len(dense), width, 2)
+        with _KERNEL_LOCK:
+            stats[dense] = joint_statistics(
+                np.concatenate(joints),
+                base,
+                table[:, 0],
+                table[:, 1],
+                table[:, 2],
+                table[:, 3],
+                np.ascontiguousarray(zs[:, :, 0]),
+                np.ascontiguousarray(zs[:, :, 1]),
+                table[:, 4],
+                _KIND[self.test],
+            )
+        return stats, dfs
+
+
+_KIND = {"x2": 0, "mi": 1}
+# Numba's default threading layer (workqueue) aborts the process when two threads launch
+# parallel kernels at once; tests from several threads take turns.
+_KERNEL_LOCK = threading.Lock()
 
 
 def _chi2_sf(df, stat):
