@@ -267,6 +267,10 @@ def _execute(
     workers = job.workers or min(len(cpus), max(1, len(todo)))
     if job.backend == "native":
         workers = 1  # mujoco.rollout is multi-threaded already
+    if log and job.cluster == "local" and job.backend == "mjx" and todo and not skipped:
+        hint = balance_hint(pl.n, job.part_size, job.workers or len(cpus))
+        if hint:
+            log(hint)
     if todo:
         if job.cluster == "ray":
             from mjxstack.cluster import run_on_ray
@@ -299,6 +303,26 @@ def _execute(
         env_steps=sum(s["env_steps"] for s in stats),
         simulated_rows=sum(writer.part_range(p)[1] - writer.part_range(p)[0] for p in todo),
         previous=previous,
+    )
+
+
+def balance_hint(n: int, part_size: int, workers: int) -> str | None:
+    """A one-line hint when the parts of a job do not share out evenly over the workers.
+
+    A part runs on one worker from start to end, so with 3 parts on 2 workers the last one
+    runs alone (12,000 E2 towers: 119 s with parts of 4096 rows against 96 s with parts of
+    6000, measured in one run). Returns ``None`` when the shares are even or there are many
+    parts per worker.
+    """
+    parts = -(-n // part_size)
+    if workers < 2 or parts % workers == 0 or parts >= 4 * workers:
+        return None
+    rounds = max(1, parts // workers)
+    better = -(-n // (rounds * workers))
+    idle = -(-parts // workers) * workers - parts
+    return (
+        f"{parts} part(s) of up to {part_size} rows for {workers} workers leave {idle} worker(s) "
+        f"idle in the last round; --part-size {better} gives each worker the same share"
     )
 
 
