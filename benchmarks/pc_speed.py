@@ -10,13 +10,13 @@ Two networks of the usual benchmark shapes, sampled with a fixed seed:
 * INSURANCE: the true DAG with CPTs fitted (iss 1) on bnlearn's 20,000 insurance rows,
   stored in ``benchmarks/networks/insurance.json``; 50,000 rows drawn (seed 11).
 
-For each: our time (the first call in the process, which loads the compiled kernels, and the
-best of ``--repeat`` after it; both cores, then one), bnlearn's (``Rscript``, best of
-``--repeat``, same data written as CSV) when an R with bnlearn is found (``BNLEARN_LIB``
-names its library), whether both learned the same arcs with the same test count, the time
-per test, and the bound set by memory traffic: every joint table counted reads its columns
-once (one byte per value), at the read bandwidth measured here on an array far larger than
-the caches.
+For each: our time (the first call in the process, which loads the compiled kernels, then the
+best and median of ``--repeat`` calls; both cores, then one), bnlearn's (``Rscript``, best
+and median of ``--repeat``, same data written as CSV) when an R with bnlearn is found
+(``BNLEARN_LIB`` names its library), whether both learned the same arcs with the same test
+count, the time per test, and the bound set by memory traffic: every joint table counted reads
+its columns once (one byte per value), at the read bandwidth measured here on an array far
+larger than the caches.
 """
 
 from __future__ import annotations
@@ -51,14 +51,14 @@ cards <- read.csv(args[2])
 d <- codes
 for (i in seq_len(nrow(cards)))
   d[[cards$name[i]]] <- factor(codes[[cards$name[i]]], levels = 0:(cards$levels[i] - 1))
-best <- Inf
+times <- c()
 for (k in seq_len(as.integer(args[3]))) {
   t <- system.time(r <- suppressWarnings(pc.stable(d, test = "x2", alpha = 0.05)))
-  best <- min(best, t[["elapsed"]])
+  times <- c(times, t[["elapsed"]])
 }
 a <- arcs(r)
 cat(sprintf("%s\n", as.character(packageVersion("bnlearn"))))
-cat(sprintf("%.4f %d\n", best, ntests(r)))
+cat(sprintf("%.4f %.4f %d\n", min(times), median(times), ntests(r)))
 for (i in seq_len(nrow(a))) cat(a[i, 1], a[i, 2], "\n")
 """
 
@@ -113,15 +113,17 @@ def ours(data: bn.DiscreteData, repeat: int) -> dict:
     out = {"first_s": first, "ntests": res.ntests, "ntests_run": res.ntests_run}
     for threads in (numba.config.NUMBA_NUM_THREADS, 1):
         numba.set_num_threads(threads)
-        best = float("inf")
+        times = []
         for _ in range(repeat):
             t0 = time.perf_counter()
             res = bn.pc_stable(data)
-            best = min(best, time.perf_counter() - t0)
-        out[f"best_s_{threads}_threads"] = best
+            times.append(time.perf_counter() - t0)
+        out[f"best_s_{threads}_threads"] = min(times)
+        out[f"median_s_{threads}_threads"] = float(np.median(times))
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     out["threads"] = numba.config.NUMBA_NUM_THREADS
     out["best_s"] = out[f"best_s_{out['threads']}_threads"]
+    out["median_s"] = out[f"median_s_{out['threads']}_threads"]
     original = pcmod.CountingTest
     pcmod.CountingTest = Spy
     try:
@@ -156,9 +158,15 @@ def bnlearn(data: bn.DiscreteData, repeat: int, work: Path) -> dict | None:
         print(f"  bnlearn not run: {run.stderr.strip().splitlines()[-1:]}")
         return None
     lines = run.stdout.strip().splitlines()
-    seconds, ntests = lines[1].split()
+    best, median, ntests = lines[1].split()
     arcs = sorted(tuple(line.split()) for line in lines[2:])
-    return {"version": lines[0], "best_s": float(seconds), "ntests": int(ntests), "arcs": arcs}
+    return {
+        "version": lines[0],
+        "best_s": float(best),
+        "median_s": float(median),
+        "ntests": int(ntests),
+        "arcs": arcs,
+    }
 
 
 def main(argv=None) -> int:
@@ -176,8 +184,9 @@ def main(argv=None) -> int:
             mine = ours(data, args.repeat)
             bound = mine["bytes_read"] / bandwidth
             print(
-                f"  ours: first {mine['first_s']:.3f} s, best {mine['best_s']:.3f} s "
-                f"({mine['threads']} threads), {mine['best_s_1_threads']:.3f} s (1 thread); "
+                f"  ours: first {mine['first_s']:.3f} s, best {mine['best_s']:.3f} s, median "
+                f"{mine['median_s']:.3f} s ({mine['threads']} threads); best "
+                f"{mine['best_s_1_threads']:.3f} s (1 thread); "
                 f"{mine['ntests']} tests ({mine['ntests_run']} run), "
                 f"{mine['best_s'] / mine['ntests_run'] * 1e6:.1f} us per test run"
             )
@@ -193,12 +202,19 @@ def main(argv=None) -> int:
                 same = theirs["arcs"] == [tuple(a) for a in mine["arcs"]]
                 same_tests = theirs["ntests"] == mine["ntests"]
                 ratio = theirs["best_s"] / mine["best_s"]
+                ratio_median = theirs["median_s"] / mine["median_s"]
                 print(
-                    f"  bnlearn {theirs['version']}: best {theirs['best_s']:.3f} s, "
-                    f"{theirs['ntests']} tests; ours is {ratio:.1f}x faster; same arcs "
+                    f"  bnlearn {theirs['version']}: best {theirs['best_s']:.3f} s, median "
+                    f"{theirs['median_s']:.3f} s, {theirs['ntests']} tests; ours is "
+                    f"{ratio:.1f}x faster (best), {ratio_median:.1f}x (median); same arcs "
                     f"{same}, same test count {same_tests}"
                 )
-                row |= {"bnlearn": theirs, "speedup": ratio, "same": same and same_tests}
+                row |= {
+                    "bnlearn": theirs,
+                    "speedup": ratio,
+                    "speedup_median": ratio_median,
+                    "same": same and same_tests,
+                }
             for part in (row["ours"], row.get("bnlearn") or {}):
                 part.pop("arcs", None)
             results["cases"][name] = row

@@ -32,6 +32,9 @@ from mjxstack.tower import Status
 #: Where the parts of a job run: this machine's worker processes, or Ray tasks.
 CLUSTERS = ("local", "ray")
 
+#: Rows per written part, unless a job says otherwise.
+PART_SIZE = 4096
+
 #: The most towers one data set holds: 10^8 is 9 days of MJX on this CPU and ~25 GB of Parquet.
 MAX_ROWS = 100_000_000
 
@@ -57,7 +60,7 @@ class Job:
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     backend: str = "mjx"
     batch: int = 256
-    part_size: int = 4096
+    part_size: int = PART_SIZE
     fmt: str = "parquet"
     workers: int = 0
     force: bool = False
@@ -306,19 +309,28 @@ def _execute(
     )
 
 
-def balance_hint(n: int, part_size: int, workers: int) -> str | None:
-    """A one-line hint when the parts of a job do not share out evenly over the workers.
+def even_part_size(n: int, part_size: int, workers: int) -> int:
+    """A part size near ``part_size`` whose parts share out evenly over ``workers``.
 
     A part runs on one worker from start to end, so with 3 parts on 2 workers the last one
     runs alone (12,000 E2 towers: 119 s with parts of 4096 rows against 96 s with parts of
-    6000, measured in one run). Returns ``None`` when the shares are even or there are many
-    parts per worker.
+    6000, measured in one run). ``part_size`` is returned unchanged when its parts already
+    share out evenly, or when there are so many parts per worker that the last round hardly
+    matters.
     """
     parts = -(-n // part_size)
     if workers < 2 or parts % workers == 0 or parts >= 4 * workers:
-        return None
+        return part_size
     rounds = max(1, parts // workers)
-    better = -(-n // (rounds * workers))
+    return -(-n // (rounds * workers))
+
+
+def balance_hint(n: int, part_size: int, workers: int) -> str | None:
+    """A one-line hint when the parts of a job do not share out evenly over the workers."""
+    better = even_part_size(n, part_size, workers)
+    if better == part_size:
+        return None
+    parts = -(-n // part_size)
     idle = -(-parts // workers) * workers - parts
     return (
         f"{parts} part(s) of up to {part_size} rows for {workers} workers leave {idle} worker(s) "

@@ -26,3 +26,12 @@ def test_uneven_parts_get_a_part_size_that_shares_evenly(n, part_size, workers, 
 )
 def test_even_or_many_parts_get_no_hint(n, part_size, workers):
     assert balance_hint(n, part_size, workers) is None
+
+
+def test_even_part_size_is_what_the_hint_suggests():
+    from mjxstack.run import even_part_size
+
+    assert even_part_size(12_000, 4096, 2) == 6000
+    assert even_part_size(40_000, 4096, 2) == 4096  # 10 parts already share out
+    assert even_part_size(800_000, 4096, 2) == 4096
+    assert even_part_size(4_000, 4096, 1) == 4096  # one worker: nothing to share
