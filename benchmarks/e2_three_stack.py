@@ -45,7 +45,6 @@ from benchmarks.experiment_common import (  # noqa: E402
     check_arguments,
     dataset,
     dataset_identity,
-    part_size,
     pct,
     publish_model,
     render_example,
@@ -187,7 +186,6 @@ def _job(args, out: Path, **kw):
         backend=args.backend,
         batch=args.batch,
         workers=args.workers,
-        part_size=part_size(kw["n"], args.backend, args.workers),
         **kw,
     )
 

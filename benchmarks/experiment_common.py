@@ -86,16 +86,6 @@ def cached(
     return value, False
 
 
-def part_size(n: int, backend: str, workers: int) -> int:
-    """Rows per part for an experiment's data set of ``n`` rows: the default, or one whose
-    parts share out evenly over the MJX worker processes (``workers`` 0: one per core)."""
-    from mjxstack.run import PART_SIZE, even_part_size
-
-    if backend != "mjx":
-        return PART_SIZE  # native MuJoCo runs in one process, on every core
-    return even_part_size(n, PART_SIZE, workers or len(os.sched_getaffinity(0)))
-
-
 def dataset(job, label: str, console=None) -> dict[str, Any]:
     """Run (or resume, or skip) a ``mjxstack.run.Job``; a record of the data set.
 

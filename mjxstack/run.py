@@ -315,14 +315,16 @@ def even_part_size(n: int, part_size: int, workers: int) -> int:
     A part runs on one worker from start to end, so with 3 parts on 2 workers the last one
     runs alone (12,000 E2 towers: 119 s with parts of 4096 rows against 96 s with parts of
     6000, measured in one run). ``part_size`` is returned unchanged when its parts already
-    share out evenly, or when there are so many parts per worker that the last round hardly
-    matters.
+    share out evenly, when there are so many parts per worker that the last round hardly
+    matters, or when there are fewer parts than workers. Those all start at once, and a
+    single part runs in the calling process, which keeps its traced models for the next data
+    set; splitting one measured slower (the README's first command: 85.5 s with its 4,000-row
+    sets in two parts against 68.5 s in one).
     """
     parts = -(-n // part_size)
-    if workers < 2 or parts % workers == 0 or parts >= 4 * workers:
+    if workers < 2 or parts < workers or parts % workers == 0 or parts >= 4 * workers:
         return part_size
-    rounds = max(1, parts // workers)
-    return -(-n // (rounds * workers))
+    return -(-n // (parts // workers * workers))
 
 
 def balance_hint(n: int, part_size: int, workers: int) -> str | None:

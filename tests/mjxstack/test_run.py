@@ -9,7 +9,6 @@ from mjxstack.run import balance_hint
     ("n", "part_size", "workers", "suggested"),
     [
         (12_000, 4096, 2, 6000),  # 3 parts on 2 workers: one part would run alone
-        (4_000, 4096, 2, 2000),  # one part: the second core would idle throughout
         (40_000, 4096, 4, 5000),  # 10 parts on 4 workers
     ],
 )
@@ -22,7 +21,8 @@ def test_uneven_parts_get_a_part_size_that_shares_evenly(n, part_size, workers, 
 
 @pytest.mark.parametrize(
     ("n", "part_size", "workers"),
-    [(8192, 4096, 2), (40_000, 4096, 2), (100, 4096, 1), (800_000, 4096, 2)],
+    # even; many parts; one worker; fewer parts than workers (one part runs in-process)
+    [(8192, 4096, 2), (800_000, 4096, 2), (100, 4096, 1), (4_000, 4096, 2), (10_000, 4096, 4)],
 )
 def test_even_or_many_parts_get_no_hint(n, part_size, workers):
     assert balance_hint(n, part_size, workers) is None
