@@ -2,11 +2,12 @@
 
 Reports, in one run, compile time (first call) separately from steady-state throughput
 (rollouts/s = towers/s, env-steps/s = physics steps of active lanes per second) and prints the
-MJX/native ratio. One process here (one core for MJX, ``--threads`` for native); the rollout
-command runs one MJX process per core, measured with ``--cli``.
+MJX/native ratio. One process here (one core for MJX, both for native); the rollout command
+runs one MJX process per core: ``--cli`` times the whole command on both backends for both
+experiments and prints that ratio too.
 
     python benchmarks/sim_throughput.py                     # E1 8192 stacks, E2 4096 towers
-    python benchmarks/sim_throughput.py --cli --e1-n 40000  # + the full rollout command, timed
+    python benchmarks/sim_throughput.py --cli --e1-n 40000 --e2-n 12000  # + the rollout command
 """
 
 from __future__ import annotations
@@ -61,7 +62,9 @@ def measure(name, n, backend, batch, physics):
     }
 
 
-def cli_run(n, workers):
+def cli_run(name, n, backend, workers):
+    """Wall time of the whole rollout command (interpreter start, imports, cache loads and
+    worker start included: what a user waits for)."""
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         cmd = [
@@ -69,13 +72,15 @@ def cli_run(n, workers):
             "-m",
             "mjxstack.rollout",
             "--experiment",
-            "e1",
+            name,
             "--n",
             str(n),
             "--seed",
             "1",
+            "--backend",
+            backend,
             "--out",
-            f"{tmp}/e1",
+            f"{tmp}/{name}",
             "--json",
             "--workers",
             str(workers),
@@ -85,6 +90,8 @@ def cli_run(n, workers):
         summary = json.loads(out.stdout[out.stdout.index("{") :])
     return {
         "command": " ".join(cmd[1:]).replace(tmp, "TMP"),
+        "experiment": name,
+        "backend": backend,
         "wall_s_including_start": round(wall, 1),
         "rollouts_per_s": round(n / wall, 1),
         "env_steps_per_s": round(summary["env_steps"] / wall),
@@ -113,7 +120,16 @@ def main() -> None:
             flush=True,
         )
     if args.cli:
-        print(json.dumps(cli_run(args.e1_n, args.workers)), flush=True)
+        for name, n in (("e1", args.e1_n), ("e2", args.e2_n)):
+            walls = {}
+            for backend in ("native", "mjx"):
+                r = cli_run(name, n, backend, args.workers)
+                walls[backend] = r["wall_s_including_start"]
+                print(json.dumps(r), flush=True)
+            print(
+                f"{name}, whole rollout command: MJX/native {walls['native'] / walls['mjx']:.3f}",
+                flush=True,
+            )
     print(f"cpus: {len(os.sched_getaffinity(0))}")
 
 
