@@ -168,7 +168,8 @@ class CountingTest:
             parts = numba.get_num_threads() if len(keys) < 4 * numba.get_num_threads() else 1
             flat = count_joints(self._matrix(), self._card, sets, setlen, offsets, parts)
         for s, key in enumerate(keys):
-            self._joints[key] = flat[offsets[s] : offsets[s + 1]]
+            # a copy, so that evicting one table frees its memory
+            self._joints[key] = flat[offsets[s] : offsets[s + 1]].copy()
             self._joint_cells += int(offsets[s + 1] - offsets[s])
         # Drop the oldest tables beyond the budget, never those just counted.
         while self._joint_cells > self.table_cache_cells and len(self._joints) > len(keys):
@@ -285,14 +286,21 @@ class CountingTest:
         if not dense:
             return stats, dfs
         slot = dict.fromkeys(keys)
-        self._count([k for k in slot if k not in self._joints])
+        # Hold the kept tables this batch needs before counting new ones, whose arrival may
+        # evict old tables from the cache.
+        held = {}
+        for k in slot:
+            if k in self._joints:
+                self._joints.move_to_end(k)
+                held[k] = self._joints[k]
+        missing = [k for k in slot if k not in held]
+        self._count(missing)
+        held |= {k: self._joints[k] for k in missing}
         joints, start = [], 0
         for k in slot:
-            joint = self._joints[k]
-            self._joints.move_to_end(k)
-            joints.append(joint)
+            joints.append(held[k])
             slot[k] = start
-            start += joint.size
+            start += held[k].size
         base = np.array([slot[k] for k in keys], dtype=np.int64)
         table = np.array(rows, dtype=np.int64)
         zs = table[:, 5:].reshape(len(dense), width, 2)

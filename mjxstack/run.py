@@ -324,7 +324,12 @@ def even_part_size(n: int, part_size: int, workers: int) -> int:
     parts = -(-n // part_size)
     if workers < 2 or parts < workers or parts % workers == 0 or parts >= 4 * workers:
         return part_size
-    return -(-n // (parts // workers * workers))
+    # The largest size whose part count is a multiple of the workers (rounding can leave
+    # ceil(n / ceil(n / k)) parts below k, so step down until it divides).
+    size = -(-n // (parts // workers * workers))
+    while size > 1 and (-(-n // size)) % workers:
+        size -= 1
+    return size if (-(-n // size)) % workers == 0 else part_size
 
 
 def balance_hint(n: int, part_size: int, workers: int) -> str | None:

@@ -162,3 +162,16 @@ def test_threads_running_pc_stable_at_once_agree():
     with ThreadPoolExecutor(2) as pool:
         a, b = pool.map(lambda _: bn.pc_stable(data), range(2))
     assert set(a.cpdag.edges) == set(b.cpdag.edges) and a.ntests == b.ntests
+
+
+def test_a_batch_keeps_its_cached_tables_while_new_ones_evict_old_ones():
+    rng = np.random.default_rng(2)
+    data = bn.DiscreteData(rng.integers(0, 3, (500, 5)), {f"v{i}": list("abc") for i in range(5)})
+    engine = CountingTest(data)
+    engine.table_cache_cells = 100  # room for one 81-cell table
+    engine.statistics([(0, 1, (2, 3))])
+    tests = [(0, 1, (2, 3)), (0, 1, (2, 4)), (0, 1, (3, 4))]
+    got = engine.statistics(tests)
+    want = table_statistics([_numpy_table(data, x, y, z) for x, y, z in tests], "x2")
+    np.testing.assert_allclose(got, want, rtol=1e-12)
+    assert engine._joint_cells <= 3 * 81

@@ -35,3 +35,14 @@ def test_even_part_size_is_what_the_hint_suggests():
     assert even_part_size(40_000, 4096, 2) == 4096  # 10 parts already share out
     assert even_part_size(800_000, 4096, 2) == 4096
     assert even_part_size(4_000, 4096, 1) == 4096  # one worker: nothing to share
+
+
+def test_suggested_part_counts_divide_over_the_workers_even_when_parts_are_tiny():
+    from mjxstack.run import even_part_size
+
+    for n in range(1, 400):
+        for part_size in (1, 2, 3, 5, 24, 100):
+            for workers in (2, 3, 4, 11):
+                size = even_part_size(n, part_size, workers)
+                if size != part_size:
+                    assert (-(-n // size)) % workers == 0, (n, part_size, workers, size)
