@@ -174,8 +174,13 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", type=Path)
     args = ap.parse_args(argv)
+    import numba
+
     bandwidth = read_bandwidth()
-    print(f"read bandwidth {bandwidth / 1e9:.1f} GB/s; numba threads {os.cpu_count()} cores")
+    print(
+        f"read bandwidth {bandwidth / 1e9:.1f} GB/s; {numba.config.NUMBA_NUM_THREADS} numba "
+        f"threads on {os.cpu_count()} cores"
+    )
     results = {"read_bandwidth_GBps": bandwidth / 1e9, "cases": {}}
     with tempfile.TemporaryDirectory() as tmp:
         for name, (network, rows, seed) in CASES.items():

@@ -24,11 +24,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["COPIES", "count_joints", "joint_statistics"]
+__all__ = ["count_joints", "joint_statistics"]
 
-#: copies of each count table that consecutive rows are spread over
-COPIES = 4
-#: tables of more cells than this are counted in one copy (the copies would not stay cached)
+#: tables of more cells than this are counted in one copy (four would not stay in cache)
 SMALL_TABLE = 1 << 14
 
 
@@ -40,16 +38,17 @@ def _histogram(code, cells, out):
         for i in range(n):
             out[code[i]] += 1
         return
-    t = np.zeros(COPIES * cells, np.int64)
-    m = n - n % COPIES
-    for i in range(0, m, COPIES):
+    # four copies of the table, the loop unrolled over them
+    t = np.zeros(4 * cells, np.int64)
+    m = n - n % 4
+    for i in range(0, m, 4):
         t[code[i]] += 1
         t[cells + code[i + 1]] += 1
         t[2 * cells + code[i + 2]] += 1
         t[3 * cells + code[i + 3]] += 1
     for i in range(m, n):
         t[code[i]] += 1
-    for k in range(COPIES):
+    for k in range(4):
         for j in range(cells):
             out[j] += t[k * cells + j]
 
