@@ -17,6 +17,7 @@ are the slow part.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import time
 from importlib import metadata
@@ -24,6 +25,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from mjxstack import scene, tower
 from mjxstack.config import PhysicsConfig, reference_physics
 from mjxstack.experiments import experiment
 from mjxstack.simulate import simulate
@@ -60,11 +62,16 @@ def reference(name: str, n: int, friction: float, cache: Path | None) -> pd.Data
     ref_cfg = reference_physics().replace(friction=friction)
     path = None
     if cache is not None:
-        tag = f"{name}-n{n}-s{SEED}-f{friction}-mujoco{metadata.version('mujoco')}"
+        code = hashlib.sha256(
+            b"".join(Path(m.__file__).read_bytes() for m in (scene, tower))
+        ).hexdigest()[:8]  # the scene and the stage rule the reference was simulated with
+        # one reference for every stack compared: the first MuJoCo that made it is kept
+        tag = f"{name}-n{n}-s{SEED}-f{friction}-{code}"
         path = cache / f"reference-{tag}.parquet"
         if path.is_file():
             return pd.read_parquet(path)
     frame = simulate(exp.sample(SEED, 0, n), ref_cfg, backend="native", batch=1024)
+    frame["reference_mujoco"] = metadata.version("mujoco")
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         frame.to_parquet(path)
@@ -95,7 +102,10 @@ def main() -> None:
         k = exp.n_cubes
         cols = [f"onTop_{i}" for i in range(1, k + 1)]
         ref = reference(name, n, args.friction, args.cache)
-        row: dict[str, object] = {"n": n, "reference": summary(ref, k)}
+        row: dict[str, object] = {
+            "n": n,
+            "reference": {**summary(ref, k), "mujoco": str(ref["reference_mujoco"].iloc[0])},
+        }
         for backend in args.backends.split(","):
             t0 = time.perf_counter()
             got = simulate(exp.sample(SEED, 0, n), candidate, backend=backend, batch=256)

@@ -48,24 +48,30 @@ params = exp.sample(123, 0, n)
 t0 = time.perf_counter()
 simulate(params[: min(n, 2 * batch)], physics, backend="mjx", batch=batch)
 warm = time.perf_counter() - t0
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 frame = simulate(params, physics, backend="mjx", batch=batch)
-wall = time.perf_counter() - t0
+wall, cpu = time.perf_counter() - t0, time.process_time() - c0
 steps = sum(np.nansum(frame[f"stageTime_{i}"]) for i in range(1, exp.n_cubes + 1))
 steps /= physics.timestep
 print(json.dumps({"experiment": name, "n": n, "towers_per_s": round(n / wall, 1),
                   "env_steps_per_s": round(steps / wall), "warm_up_s": round(warm, 1),
+                  "towers_per_cpu_s": round(n / cpu, 1), "env_steps_per_cpu_s": round(steps / cpu),
                   "success": float((frame[f"onTop_{exp.n_cubes}"] == 1).mean())}))
 """
 
 HANG = r"""
-import jax, jax.numpy as jnp
-jnp.ones(3).block_until_ready()
-import numpy as np
-import mjxstack
+import sys
+if sys.argv[1] == "jax-first":
+    import jax, jax.numpy as jnp
+    jnp.ones(3).block_until_ready()
+    import mjxstack
+else:
+    import mjxstack
+    import jax, jax.numpy as jnp
+    jnp.ones(3).block_until_ready()
 from mjxstack.experiments import experiment
-params = experiment("e2").sample(5, 0, 64)
-frame = mjxstack.simulate(params, mjxstack.PhysicsConfig(), backend="mjx", batch=64)
+params = experiment("e2").sample(5, 0, 256)
+frame = mjxstack.simulate(params, mjxstack.PhysicsConfig(), backend="mjx", batch=256)
 print("ok", int((frame["onTop_3"] == 1).sum()))
 """
 
@@ -92,18 +98,26 @@ def inprocess(py: str, name: str, n: int, batch: int, physics: dict) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def hang(py: str, limit: float) -> dict:
-    t0 = time.perf_counter()
-    try:
-        out = subprocess.run(
-            [py, "-c", HANG], capture_output=True, text=True, timeout=limit, cwd=ROOT
-        )
-    except subprocess.TimeoutExpired:
-        return {"result": "hung", "limit_s": limit}
-    wall = round(time.perf_counter() - t0, 1)
-    if out.returncode:
-        return {"result": "error", "stderr": out.stderr.strip().splitlines()[-1:], "wall_s": wall}
-    return {"result": "ok", "wall_s": wall}
+def hang(py: str, limit: float, tries: int) -> dict:
+    """A JAX computation of the script's own before its first MJX simulation (JAX imported
+    before and after ``mjxstack``), every core allowed: ``ok`` or ``hung`` per try."""
+    res: dict[str, list] = {}
+    for order in ("jax-first", "mjxstack-first"):
+        for _ in range(tries):
+            t0 = time.perf_counter()
+            try:
+                out = subprocess.run(
+                    [py, "-c", HANG, order], capture_output=True, text=True, timeout=limit, cwd=ROOT
+                )
+            except subprocess.TimeoutExpired:
+                res.setdefault(order, []).append(f"hung (> {limit:.0f} s)")
+                continue
+            wall = time.perf_counter() - t0
+            if out.returncode:
+                res.setdefault(order, []).append(f"error: {out.stderr.strip().splitlines()[-1:]}")
+            else:
+                res.setdefault(order, []).append(f"ok ({wall:.0f} s)")
+    return res
 
 
 def rollout(py: str, experiment: str, n: int, backend: str, out: str) -> float:
@@ -158,6 +172,7 @@ def main() -> None:
     ap.add_argument("--fid-e1", type=int, default=4000)
     ap.add_argument("--fid-e2", type=int, default=4000)
     ap.add_argument("--hang-limit", type=float, default=300.0)
+    ap.add_argument("--hang-tries", type=int, default=2)
     ap.add_argument("--cache", default="data/sim-fidelity", help="reference simulations")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
@@ -179,7 +194,7 @@ def main() -> None:
 
     for name, venv in stacks.items():
         if "hang" in todo:
-            emit(name, "hang", hang(python_of(venv), args.hang_limit))
+            emit(name, "hang", hang(python_of(venv), args.hang_limit, args.hang_tries))
     for _ in range(args.rounds):
         for name, venv in stacks.items():
             if "inprocess" in todo:

@@ -36,9 +36,11 @@ class PhysicsConfig:
             never moves it); if True it is a free body in contact with the table plane.
         time_limit: the longest a stage may run before its outcome is read (the paper drops the
             next cube every 3 s).
-        settle_lin, settle_ang: a cube is at rest when its linear speed (m/s) and angular speed
-            (rad/s) are below these.  MJX leaves resting cubes with a tiny spin (about 0.016
-            rad/s), so the angular threshold cannot be much tighter.
+        settle_lin, settle_ang: the cubes are at rest when, over the settle window, none has
+            moved faster than ``settle_lin`` (m/s) nor turned faster than ``settle_ang``
+            (rad/s) on average: within ``settle_lin * settle_window`` (0.5 mm) and
+            ``settle_ang * settle_window`` (0.005 rad) of its pose when the window began
+            (:func:`mjxstack.tower.step_status`).
         settle_window: all cubes must be at rest for this long for the stage to count as settled.
         chunk_steps: steps simulated between two host-side checks (finished lanes are harvested
             and refilled at these boundaries; results do not depend on it for MJX).
@@ -52,7 +54,7 @@ class PhysicsConfig:
     friction: float = 0.6
     timestep: float = 0.005
     solver: str = "newton"
-    iterations: int = 4
+    iterations: int = 6
     ls_iterations: int = 4
     cone: str = "pyramidal"
     condim: int = 3

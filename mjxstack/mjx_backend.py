@@ -45,12 +45,14 @@ with contextlib.redirect_stdout(io.StringIO()):
 class Lanes(NamedTuple):
     """The state of a batch of lanes between two chunks (leading axis: lane).
 
-    ``data`` is the ``mjx.Data`` being stepped; ``counter`` the consecutive at-rest steps;
+    ``data`` is the ``mjx.Data`` being stepped; ``anchor`` the pose when the current at-rest run
+    began and ``counter`` its length in steps;
     ``steps`` the steps taken in the stage; ``status`` a :class:`Status` code; ``qpos``/``qvel``
     the state captured when the lane's stage was decided.
     """
 
     data: Any
+    anchor: Any
     counter: Any
     steps: Any
     status: Any
@@ -80,6 +82,7 @@ def _lane_chunk(
     fresh = template.replace(qpos=qpos0, qvel=qvel0)
     lane = Lanes(
         data=jax.tree.map(lambda a, b: jnp.where(reset, a, b), fresh, lane.data),
+        anchor=jnp.where(reset, qpos0, lane.anchor),
         counter=jnp.where(reset, 0, lane.counter),
         steps=jnp.where(reset, 0, lane.steps),
         status=jnp.where(reset, Status.RUNNING, lane.status).astype(jnp.int8),
@@ -90,12 +93,22 @@ def _lane_chunk(
     def body(lane: Lanes, _: None) -> tuple[Lanes, None]:
         d = mjx.step(mx, lane.data)
         was_running = lane.status == Status.RUNNING
-        counter, nstep, status = step_status(
-            jnp, d.qpos, d.qvel, lane.counter, lane.steps, lane.status, n_upper, free_base, limits
+        anchor, counter, nstep, status = step_status(
+            jnp,
+            d.qpos,
+            d.qvel,
+            lane.anchor,
+            lane.counter,
+            lane.steps,
+            lane.status,
+            n_upper,
+            free_base,
+            limits,
         )
         decided = was_running & (status != Status.RUNNING)
         return Lanes(
             d,
+            anchor,
             counter,
             nstep,
             status,
@@ -137,6 +150,7 @@ class MjxStageRunner:
         data = jax.tree.map(lambda x: jnp.broadcast_to(x, (b, *x.shape)).copy(), self.template)
         return Lanes(
             data,
+            jnp.zeros((b, self.nq)),
             jnp.zeros(b, jnp.int32),
             jnp.zeros(b, jnp.int32),
             jnp.full(b, Status.IDLE, jnp.int8),

@@ -4,8 +4,14 @@ Lanes are rolled out ``chunk_steps`` at a time on a persistent thread pool; afte
 status test runs on every step of the returned trajectories (numpy, the same
 :func:`mjxstack.tower.step_status` as MJX), decided lanes are removed, and the batch is topped
 up from the waiting towers.  Chunk boundaries fall at multiples of ``chunk_steps`` of each lane's
-own time, so results are independent of the batch size and thread count (the solver warm start
-restarts at those boundaries, a deterministic difference from one uninterrupted rollout).
+own time, so results are independent of the batch size and thread count.
+
+The constraint solver starts each step from the previous step's accelerations (its warm
+start), which the state trajectory does not hold. With the semi-implicit Euler integrator a
+step sets ``qvel += timestep * qacc``, so the last step's ``qacc`` is the difference of the
+chunk's last two velocities over the timestep, and the next chunk starts from it: a lane
+continues as in one uninterrupted rollout. (Restarting the solver cold at every chunk made a
+resting cube drift by millimetres on MuJoCo 3.3, and left stacks vibrating.)
 """
 
 from __future__ import annotations
@@ -66,6 +72,8 @@ class NativeStageRunner:
         )
         ids = np.zeros(0, np.int64)
         state = np.zeros((0, self.nstate))
+        warm = np.zeros((0, nv))
+        anchor = np.zeros((0, nq))
         counter = np.zeros(0, np.int32)
         steps = np.zeros(0, np.int32)
         next_job = 0
@@ -77,6 +85,8 @@ class NativeStageRunner:
                 new[:, 1 + nq :] = qvel0[next_job : next_job + take]
                 ids = np.concatenate([ids, np.arange(next_job, next_job + take)])
                 state = np.concatenate([state, new])
+                warm = np.concatenate([warm, np.zeros((take, nv))])
+                anchor = np.concatenate([anchor, new[:, 1 : 1 + nq]])
                 counter = np.concatenate([counter, np.zeros(take, np.int32)])
                 steps = np.concatenate([steps, np.zeros(take, np.int32)])
                 next_job += take
@@ -85,7 +95,14 @@ class NativeStageRunner:
             # finite numbers; a lane whose clock is off its course was reset, and its state is
             # made non-finite, as MJX leaves it, so that it is never scored as standing.
             state[:, 0] = CLOCK0
-            traj, _ = rollout.rollout(self.model, self.datas, state, nstep=k, persistent_pool=True)
+            traj, _ = rollout.rollout(
+                self.model,
+                self.datas,
+                state,
+                nstep=k,
+                initial_warmstart=warm,
+                persistent_pool=True,
+            )
             status = np.full(len(ids), Status.RUNNING, np.int8)
             expected = CLOCK0 + p.timestep * np.arange(1, k + 1)
             reset = np.maximum.accumulate(
@@ -95,14 +112,19 @@ class NativeStageRunner:
                 traj = traj.copy()
                 traj[:, :, 1:][reset] = np.nan
             final = traj[:, -1].copy()
+            if p.integrator == "euler":  # the last step's qacc: the next chunk's warm start
+                before = traj[:, -2, 1 + nq :] if k > 1 else state[:, 1 + nq :]
+                with np.errstate(invalid="ignore"):
+                    warm = (traj[:, -1, 1 + nq :] - before) / p.timestep
             last = np.full(len(ids), k - 1)
             for t in range(k):
                 was_running = status == Status.RUNNING
                 s = traj[:, t]
-                counter, steps, status = step_status(
+                anchor, counter, steps, status = step_status(
                     np,
                     s[:, 1 : 1 + nq],
                     s[:, 1 + nq :],
+                    anchor,
                     counter,
                     steps,
                     status,
@@ -128,6 +150,7 @@ class NativeStageRunner:
                     progress(int(done.sum()))
             keep = ~done
             ids, counter, steps = ids[keep], counter[keep], steps[keep]
+            anchor, warm = anchor[keep], warm[keep]
             state = final[keep]
         if paths is not None:
             out.paths = [np.concatenate(p) for p in paths]

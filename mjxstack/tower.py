@@ -6,6 +6,13 @@ window (``SETTLED``), a cube has dropped below the centre of the cube under it (
 left the tower and cannot come back, so the stage is decided), the state is not finite
 (``NONFINITE``), or the stage time limit is reached (``TIMEOUT``).  Inside jit, failure is data:
 the functions take the array module ``xp`` so the MJX and the native backend share the logic.
+
+*At rest* is judged on the pose over the window, not on the speed at each step: the cubes are
+at rest when none of them has moved more than ``settle_lin * settle_window`` nor turned more
+than ``settle_ang * settle_window`` since the window began. A resting stack of two or three
+cubes in native MuJoCo keeps vibrating in its contacts (about 0.1 rad/s and 3 mm/s at 1 ms,
+with an amplitude of some 0.02 mm), so a test of the instantaneous speed never let 4% of such
+stacks settle; their pose stays put, and that is what the window checks.
 """
 
 from __future__ import annotations
@@ -40,8 +47,9 @@ class Limits(NamedTuple):
     """The numbers of the status test, passed as values (inside jit: traced, so changing the
     physics does not recompile).
 
-    ``half`` (m): half a cube; ``settle_lin`` (m/s), ``settle_ang`` (rad/s): at-rest speeds;
-    ``window_steps``: at-rest steps that settle a stage; ``max_steps``: steps at the time limit.
+    ``half`` (m): half a cube; ``settle_lin`` (m/s), ``settle_ang`` (rad/s): the mean speeds
+    over the window below which the cubes are at rest; ``window_steps``: at-rest steps that
+    settle a stage; ``max_steps``: steps at the time limit; ``timestep`` (s).
     """
 
     half: Any
@@ -49,6 +57,7 @@ class Limits(NamedTuple):
     settle_ang: Any
     window_steps: Any
     max_steps: Any
+    timestep: Any
 
     @classmethod
     def of(cls, physics: PhysicsConfig) -> Limits:
@@ -58,6 +67,7 @@ class Limits(NamedTuple):
             physics.settle_ang,
             physics.window_steps,
             physics.max_steps,
+            physics.timestep,
         )
 
 
@@ -78,32 +88,42 @@ def step_status(
     xp: Any,
     qpos: Any,
     qvel: Any,
+    anchor: Any,
     counter: Any,
     steps: Any,
     status: Any,
     n_upper: int,
     free_base: bool,
     limits: Limits,
-) -> tuple[Any, Any, Any]:
+) -> tuple[Any, Any, Any, Any]:
     """Advance the lane bookkeeping by one step taken from a ``RUNNING`` state.
 
     Args:
         qpos, qvel: (..., nq), (..., nv) state after the step.
-        counter: (...) consecutive at-rest steps before this one.
+        anchor: (..., nq) the pose when the current at-rest run began.
+        counter: (...) steps since ``anchor`` with every cube near its anchored pose.
         steps: (...) steps taken before this one.
         status: (...) status before this step; only ``RUNNING`` lanes change.
         n_upper, free_base: the scene (static: they fix the shapes).
         limits: the thresholds (:class:`Limits`; numbers or traced scalars).
 
     Returns:
-        ``(counter, steps, status)`` after the step.
+        ``(anchor, counter, steps, status)`` after the step. A cube that moved more than
+        ``settle_lin * window`` (m) or turned more than ``settle_ang * window`` (rad) from the
+        anchor restarts the run: the anchor becomes this pose and the counter 0.
     """
     running = status == Status.RUNNING
     nb = n_bodies(n_upper, free_base)
-    v = qvel.reshape(qvel.shape[:-1] + (nb, 6))
-    lin = xp.sqrt(xp.sum(v[..., :3] ** 2, axis=-1))
-    ang = xp.sqrt(xp.sum(v[..., 3:] ** 2, axis=-1))
-    at_rest = xp.all((lin < limits.settle_lin) & (ang < limits.settle_ang), axis=-1)
+    q = qpos.reshape(qpos.shape[:-1] + (nb, 7))
+    a = anchor.reshape(anchor.shape[:-1] + (nb, 7))
+    window = limits.window_steps * limits.timestep
+    moved = xp.sqrt(xp.sum((q[..., :3] - a[..., :3]) ** 2, axis=-1))
+    # |q - q_anchor| is half the rotation angle for small turns (quaternions vary smoothly
+    # along a path, so no sign flip within a window)
+    turned = 2.0 * xp.sqrt(xp.sum((q[..., 3:] - a[..., 3:]) ** 2, axis=-1))
+    near = xp.all(
+        (moved < limits.settle_lin * window) & (turned < limits.settle_ang * window), axis=-1
+    )
     finite = xp.all(xp.isfinite(qpos), axis=-1) & xp.all(xp.isfinite(qvel), axis=-1)
     fell = xp.zeros(qpos.shape[:-1], dtype=bool)
     for j in range(1, n_upper + 1):
@@ -111,7 +131,8 @@ def step_status(
             centre_z(xp, qpos, j, free_base, limits.half)
             < centre_z(xp, qpos, j - 1, free_base, limits.half)
         )
-    new_counter = xp.where(at_rest, counter + 1, 0)
+    new_counter = xp.where(near, counter + 1, 0)
+    new_anchor = xp.where(near[..., None], anchor, qpos)
     new_steps = steps + 1
     new_status = xp.where(
         ~finite,
@@ -127,6 +148,7 @@ def step_status(
         ),
     )
     return (
+        xp.where(running[..., None], new_anchor, anchor),
         xp.where(running, new_counter, counter),
         xp.where(running, new_steps, steps),
         xp.where(running, new_status, status).astype(status.dtype),
@@ -182,30 +204,36 @@ def tilt_deg(quat: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(up_axis_cos(quat), -1.0, 1.0)))
 
 
-#: Share of a cube size by which two cubes (or a cube and the table) may overlap before their
-#: state counts as physically impossible; MuJoCo's soft contacts penetrate well under 1 mm.
+#: Share of a cube size by which two cubes in contact (or ``CubeDown`` and the table) may
+#: overlap before their state counts as physically impossible; MuJoCo's soft contacts
+#: penetrate well under 1 mm.
 INTERPENETRATION_TOL = 0.2
 
 
 def interpenetrating(qpos: np.ndarray, n_upper: int, physics: PhysicsConfig) -> np.ndarray:
-    """(...) bool: some cube lies inside another, or inside the table.
+    """(...) bool: two bodies that collide with each other lie inside each other.
 
-    Two cubes that do not overlap have centres at least one cube size apart (face to face;
-    any rotation only adds), and a cube on the table has its centre at least half a size above
-    it; a state closer than that by more than :data:`INTERPENETRATION_TOL` of a cube size is
-    not a physical state, whatever the solver returned (e.g. at extreme friction).
-    Non-finite poses are not counted here.
+    Only the pairs the scene has contacts for are checked: each cube and the cube directly
+    below it, and a free ``CubeDown`` and the table. Two such cubes that do not overlap have
+    centres at least one cube size apart (face to face; any rotation only adds), and a free
+    base on the table has its centre at least half a size above it; a state closer than that
+    by more than :data:`INTERPENETRATION_TOL` of a cube size is not a physical state, whatever
+    the solver returned (e.g. at extreme friction).
+
+    Bodies without contacts between them pass through each other by design (see
+    :mod:`mjxstack.scene`): a cube that left the tower and falls through a lower cube, or
+    through the table, has failed, and that is what its stage records. Non-finite poses are
+    not counted here.
     """
     poses = cube_poses(qpos, n_upper, physics)[..., :3]
     size = physics.cube_size
     slack = INTERPENETRATION_TOL * size
     with np.errstate(invalid="ignore"):
-        d = np.linalg.norm(poses[..., :, None, :] - poses[..., None, :, :], axis=-1)
-        m = poses.shape[-2]
-        d = np.where(np.eye(m, dtype=bool), np.inf, d)
-        pair = np.any(d < size - slack, axis=(-2, -1))
-        table = np.any(poses[..., 2] < physics.half - slack, axis=-1)
-    return pair | table
+        d = np.linalg.norm(poses[..., 1:, :] - poses[..., :-1, :], axis=-1)
+        out = np.any(d < size - slack, axis=-1)
+        if physics.free_base:
+            out |= poses[..., 0, 2] < physics.half - slack
+    return out
 
 
 def release_pose(below: np.ndarray, offsets: np.ndarray, physics: PhysicsConfig) -> np.ndarray:

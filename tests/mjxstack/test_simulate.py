@@ -183,9 +183,18 @@ def test_cubes_inside_each_other_are_their_own_status_never_an_outcome(tmp_path,
     stacked = np.array([0.0, 0.0, 3 * half, 1, 0, 0, 0])  # on the base: fine
     inside = np.array([0.002, 0.0, 1.2 * half, 1, 0, 0, 0])  # in the base
     beside = np.array([0.08, 0.0, half, 1, 0, 0, 0])  # on the table next to it: fine
-    sunk = np.array([0.08, 0.0, 0.3 * half, 1, 0, 0, 0])  # in the table
+    sunk = np.array([0.08, 0.0, 0.3 * half, 1, 0, 0, 0])  # fell through the table: no contact
     got = interpenetrating(np.stack([stacked, inside, beside, sunk]), 1, P)
-    assert got.tolist() == [False, True, False, True]
+    assert got.tolist() == [False, True, False, False]
+    # a free base has a contact with the table: sunk into it is impossible
+    free = P.replace(free_base=True)
+    base_sunk = np.concatenate([[0.0, 0.0, 0.3 * half, 1, 0, 0, 0], stacked])
+    base_ok = np.concatenate([[0.0, 0.0, half, 1, 0, 0, 0], stacked])
+    assert interpenetrating(np.stack([base_sunk, base_ok]), 1, free).tolist() == [True, False]
+    # cube 2 fell through cube 0 (no contact pair between them): a failure, not impossible
+    cube1 = np.array([0.0, 0.0, 3 * half, 1, 0, 0, 0])
+    through = np.array([0.001, 0.0, 1.1 * half, 1, 0, 0, 0])
+    assert not interpenetrating(np.concatenate([cube1, through])[None], 2, P)[0]
     # extreme friction leaves cubes inside the base: recorded as such, no outcome
     monkeypatch.chdir(tmp_path)
     params = np.array([[[0.0, 0.0, 0.01]], [[0.005, -0.005, 0.05]]])

@@ -43,11 +43,13 @@ def test_release_pose_is_relative_to_the_settled_cube_below():
     np.testing.assert_allclose(got, [0.013, 0.018, 1.5 * H - 1e-4 + H + 0.03, 1, 0, 0, 0])
 
 
-def _status(qpos, qvel, counter=0, steps=0, status=Status.RUNNING, physics=P):
-    c, s, st = step_status(
+def _status(qpos, qvel=None, anchor=None, counter=0, steps=0, status=Status.RUNNING, physics=P):
+    qpos = np.atleast_2d(qpos)
+    a, c, s, st = step_status(
         np,
-        np.atleast_2d(qpos),
-        np.atleast_2d(qvel),
+        qpos,
+        np.zeros((1, 6)) if qvel is None else np.atleast_2d(qvel),
+        qpos.copy() if anchor is None else np.atleast_2d(anchor),
         np.array([counter]),
         np.array([steps]),
         np.array([status], np.int8),
@@ -60,23 +62,37 @@ def _status(qpos, qvel, counter=0, steps=0, status=Status.RUNNING, physics=P):
 
 def test_step_status_transitions():
     rest = pose(0.0, 0.0, 1.5 * H)
-    still = np.zeros(6)
-    moving = np.array([0.0, 0.0, -0.5, 0, 0, 0])
-    assert _status(rest, moving) == (0, 1, Status.RUNNING)
-    assert _status(rest, still, counter=P.window_steps - 2) == (
-        P.window_steps - 1,
-        1,
-        Status.RUNNING,
-    )
-    assert _status(rest, still, counter=P.window_steps - 1)[2] == Status.SETTLED
-    assert _status(pose(0.05, 0, 0.02), moving)[2] == Status.FELL
-    assert _status(np.full(7, np.nan), still)[2] == Status.NONFINITE
-    assert _status(rest, moving, steps=P.max_steps - 1)[2] == Status.TIMEOUT
-    # A tiny residual spin below the angular threshold still counts as at rest.
-    spin = np.array([0, 0, 0, 0, 0, 0.5 * P.settle_ang])
-    assert _status(rest, spin)[0] == 1
+    window = P.settle_window
+    far = pose(0.0, 0.0, 1.5 * H + 1.01 * P.settle_lin * window)  # moved too far
+    assert _status(rest, anchor=far) == (0, 1, Status.RUNNING)
+    assert _status(rest, counter=P.window_steps - 2) == (P.window_steps - 1, 1, Status.RUNNING)
+    assert _status(rest, counter=P.window_steps - 1)[2] == Status.SETTLED
+    assert _status(pose(0.05, 0, 0.02))[2] == Status.FELL
+    assert _status(np.full(7, np.nan))[2] == Status.NONFINITE
+    assert _status(rest, anchor=far, steps=P.max_steps - 1)[2] == Status.TIMEOUT
     # Decided lanes never change again.
-    assert _status(rest, moving, counter=3, steps=7, status=Status.FELL) == (3, 7, Status.FELL)
+    assert _status(rest, anchor=far, counter=3, steps=7, status=Status.FELL) == (3, 7, Status.FELL)
+
+
+def test_at_rest_is_the_pose_over_the_window_not_the_speed_of_a_step():
+    rest = pose(0.0, 0.0, 1.5 * H)
+    # a stack vibrating in its contacts (fast, tiny) is at rest: its pose stays put
+    buzz = np.array([0.003, 0.0, 0.003, 0.1, 0.0, 0.0])
+    near = pose(0.0, 0.0, 1.5 * H + 2e-5)
+    assert _status(near, buzz, anchor=rest, counter=4)[0] == 5
+    # a turn beyond settle_ang * window from the anchored pose restarts the run
+    angle = 1.01 * P.settle_ang * P.settle_window
+    turned = rest.copy()
+    turned[3:] = [np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2)]
+    assert _status(turned, anchor=rest, counter=4)[:2] == (0, 1)
+    slightly = rest.copy()
+    slightly[3:] = [np.cos(0.45 * angle), 0.0, 0.0, np.sin(0.45 * angle)]
+    assert _status(slightly, anchor=rest, counter=4)[0] == 5
+    # a slow steady slide below settle_lin on average is at rest; above it, not
+    slow = pose(0.99 * P.settle_lin * P.settle_window, 0.0, 1.5 * H)
+    fast = pose(1.01 * P.settle_lin * P.settle_window, 0.0, 1.5 * H)
+    assert _status(slow, anchor=rest, counter=P.window_steps - 1)[2] == Status.SETTLED
+    assert _status(fast, anchor=rest, counter=P.window_steps - 1)[:2] == (0, 1)
 
 
 def test_tilt_of_identity_is_zero():
