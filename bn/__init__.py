@@ -2,7 +2,9 @@
 
 Data (:class:`DiscreteData`, :func:`read_csv`, :func:`discretize`), conditional
 independence tests (:func:`ci_test`), structure learning (:func:`pc_stable`,
-:func:`cextend`), parameter learning (:func:`fit` -> :class:`DiscreteBN`), inference
+:func:`cextend`), parameter learning (:func:`fit` -> :class:`DiscreteBN`; AND-gated
+outcomes of latent causes with table or logistic CPDs: :func:`fit_and_gate`,
+:func:`fit_logistic_and`), inference
 (:func:`logic_sampling`, :func:`exact_query`, :func:`sample`) and model files
 (:func:`save`, :func:`load`, :func:`write_bif`, :func:`read_bif`).
 """
@@ -30,6 +32,7 @@ from bn.fit import fit
 from bn.inference import LogicSamplingResult, exact_query, logic_sampling, sample
 from bn.io import load, read_bif, save, write_bif
 from bn.latent import AndGate, fit_and_gate
+from bn.logistic import LogisticAnd, LogisticCause, and_probability, fit_logistic_and
 from bn.model import DiscreteBN
 from bn.oracle import dseparation_test
 from bn.pc import PCResult, Sepset, pc_stable
@@ -45,11 +48,14 @@ __all__ = [
     "Discretizer",
     "InferenceError",
     "LogicSamplingResult",
+    "LogisticAnd",
+    "LogisticCause",
     "ModelFileError",
     "PCResult",
     "Sepset",
     "StructureError",
     "ancestral_nodes",
+    "and_probability",
     "cextend",
     "ci_test",
     "discretize",
@@ -57,6 +63,7 @@ __all__ = [
     "exact_query",
     "fit",
     "fit_and_gate",
+    "fit_logistic_and",
     "interval_breaks",
     "load",
     "logic_sampling",
