@@ -69,7 +69,7 @@ class PhysicsConfig:
     def __post_init__(self) -> None:
         def positive(name: str) -> None:
             value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            if not (_is_number(value) and math.isfinite(value) and value > 0):
                 msg = f"physics option {name}={value!r}: expected a positive finite number"
                 raise ConfigError(msg)
 
@@ -85,7 +85,7 @@ class PhysicsConfig:
             "upright_deg",
         ):
             positive(name)
-        if not (math.isfinite(self.friction) and self.friction >= 0):
+        if not (_is_number(self.friction) and math.isfinite(self.friction) and self.friction >= 0):
             msg = f"physics option friction={self.friction!r}: expected a finite number >= 0"
             raise ConfigError(msg)
         for name, allowed in (("solver", SOLVERS), ("cone", CONES), ("integrator", INTEGRATORS)):
@@ -95,12 +95,15 @@ class PhysicsConfig:
                     f"{list(allowed)}"
                 )
                 raise ConfigError(msg)
-        if self.condim not in (1, 3, 4, 6):
+        if not isinstance(self.free_base, bool):
+            msg = f"physics option free_base={self.free_base!r}: expected true or false"
+            raise ConfigError(msg)
+        if isinstance(self.condim, bool) or self.condim not in (1, 3, 4, 6):
             msg = f"physics option condim={self.condim!r}: expected one of [1, 3, 4, 6]"
             raise ConfigError(msg)
         for name in ("iterations", "ls_iterations", "chunk_steps"):
             value = getattr(self, name)
-            if not isinstance(value, int) or value < 1:
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 msg = f"physics option {name}={value!r}: expected an integer >= 1"
                 raise ConfigError(msg)
         if self.settle_window >= self.time_limit:
@@ -134,12 +137,22 @@ class PhysicsConfig:
 
     @classmethod
     def from_dict(cls, values: dict[str, object]) -> PhysicsConfig:
+        """The physics a mapping of option names to values describes (e.g. a manifest's),
+        every value validated; a wrong one is a :class:`ConfigError` naming it."""
+        if not isinstance(values, dict):
+            msg = f"physics options {values!r}: expected a mapping of option names to values"
+            raise ConfigError(msg)
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(values) - known)
         if unknown:
             msg = f"unknown physics option(s) {unknown}; known: {sorted(known)}"
             raise ConfigError(msg)
         return cls(**values)  # type: ignore[arg-type]
+
+
+def _is_number(value: object) -> bool:
+    """Whether ``value`` is a real number (``True``/``False`` and strings are not)."""
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 def default_physics() -> PhysicsConfig:

@@ -10,8 +10,11 @@ Layout of ``OUT/``::
 A part is written to a temporary file and renamed into place, so a killed run loses at most the
 part in flight and rerunning the same command continues with the missing parts.  The *identity*
 of a data set (everything that changes its rows) is stored in the manifest; a different command
-onto an existing data set is refused unless forced.  This module does not import JAX, so the
-command-line tools that only read data start fast.
+onto an existing data set is refused unless forced.  Every part carries the identity it belongs
+to (the SHA-256 of the identity and its row range, in its side file ``part-*.sha256`` and, for
+Parquet, in the file's own metadata), so a part copied in from another data set, or from
+another row range of this one, is never taken as one of this set's parts.  This module does
+not import JAX, so the command-line tools that only read data start fast.
 """
 
 from __future__ import annotations
@@ -37,12 +40,61 @@ SCHEMA = "mjxstack.dataset/1"
 FORMATS = ("parquet", "csv")
 
 
-def write_frame(path: Path, frame: pd.DataFrame, fmt: str) -> None:
-    """Write a frame as Parquet or CSV to ``path`` atomically."""
+#: The key of a Parquet part's own metadata that names the data set and rows it belongs to.
+PART_KEY = b"stackfix.part"
+
+
+def write_frame(
+    path: Path, frame: pd.DataFrame, fmt: str, part: dict[str, Any] | None = None
+) -> None:
+    """Write a frame as Parquet or CSV to ``path`` atomically.
+
+    Parameters
+    ----------
+    path
+        The file to write.
+    frame
+        The rows.
+    fmt
+        ``"parquet"`` or ``"csv"``.
+    part
+        For a Parquet part: the identity and row range it belongs to, stored in the file's
+        metadata under :data:`PART_KEY`.
+    """
     if fmt == "parquet":
-        atomic_write(path, lambda tmp: frame.to_parquet(tmp, index=False))
+
+        def write(tmp: str) -> None:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            table = pa.Table.from_pandas(frame, preserve_index=False)
+            if part is not None:
+                meta = dict(table.schema.metadata or {})
+                meta[PART_KEY] = json.dumps(part, sort_keys=True).encode()
+                table = table.replace_schema_metadata(meta)
+            pq.write_table(table, tmp)
+
+        atomic_write(path, write)
     else:
         atomic_write(path, lambda tmp: frame.to_csv(tmp, index=False))
+
+
+def _embedded_part(path: Path) -> dict[str, Any] | None:
+    """The identity and row range a Parquet part names in its metadata (None: none)."""
+    import pyarrow.parquet as pq
+
+    meta = pq.ParquetFile(path).schema_arrow.metadata or {}
+    raw = meta.get(PART_KEY)
+    return None if raw is None else json.loads(raw)
+
+
+def _write_error(path: Path, exc: OSError) -> DatasetError:
+    """The one-line error of a failed write (a full disk, a read-only folder, ...)."""
+    msg = (
+        f"cannot write {str(path)!r}: {exc.strerror or exc}; the parts already written are "
+        "kept: fix the cause (e.g. free disk space) and rerun the same command to continue"
+    )
+    return DatasetError(msg)
 
 
 def identity_sha256(identity: dict[str, Any]) -> str:
@@ -86,6 +138,7 @@ class DatasetWriter:
             msg = f"format={self.fmt!r}: expected one of {list(FORMATS)}"
             raise DatasetError(msg)
         self.manifest_path = self.out / "manifest.json"
+        self.identity_hash = identity_sha256(self.identity)
         self.lock = DatasetLock(self.out)
         try:
             self._prepare(force, lock)
@@ -115,6 +168,13 @@ class DatasetWriter:
                     "through links (remove it, or use another --out)"
                 )
                 raise DatasetError(msg)
+        wrong = _wrong_kinds(self.out)
+        if wrong and not force:
+            msg = (
+                f"{str(self.out / wrong[0][0])!r} is {wrong[0][1]}; the data set is damaged: "
+                "remove it and rerun the same command, or use --force to replace the data set"
+            )
+            raise DatasetError(msg)
         own = {"manifest.json", LOCK_NAME}
         if (
             not self.manifest_path.exists()
@@ -138,6 +198,8 @@ class DatasetWriter:
             raise DatasetError(msg) from None
         if lock:
             self.lock.acquire()  # from here on no other run writes this directory
+        if wrong:  # forced: the data set is replaced
+            self._clear()
         if self.manifest_path.exists():
             old = _identity_or_none(self.out)
             if old != self.identity:
@@ -166,9 +228,16 @@ class DatasetWriter:
             self._write_manifest({"status": "running", "rows": 0, "created": _now()})
 
     def _clear(self) -> None:
-        shutil.rmtree(self.out / "parts", ignore_errors=True)
-        for name in ("data.csv", "manifest.json"):
-            (self.out / name).unlink(missing_ok=True)
+        for name in ("parts", "data.csv", "manifest.json"):
+            path = self.out / name
+            try:
+                if path.is_dir() and not path.is_symlink():
+                    shutil.rmtree(path)
+                else:
+                    path.unlink(missing_ok=True)
+            except OSError as exc:
+                msg = f"cannot remove {str(path)!r} to replace the data set: {exc.strerror or exc}"
+                raise DatasetError(msg) from None
 
     def _write_manifest(self, fields: dict[str, Any]) -> None:
         body = {
@@ -177,7 +246,10 @@ class DatasetWriter:
             "packages": package_versions(),
             **fields,
         }
-        atomic_write_bytes(self.manifest_path, (json.dumps(body, indent=2) + "\n").encode())
+        try:
+            atomic_write_bytes(self.manifest_path, (json.dumps(body, indent=2) + "\n").encode())
+        except OSError as exc:
+            raise _write_error(self.manifest_path, exc) from None
 
     # -- parts --------------------------------------------------------------------------------
     @property
@@ -193,26 +265,36 @@ class DatasetWriter:
     def _sidecar(self, p: int) -> Path:
         return self.part_path(p).with_name(self.part_path(p).name + ".sha256")
 
+    def part_tag(self, p: int) -> dict[str, Any]:
+        """What part ``p`` carries to say where it belongs: this data set's identity hash and
+        the part's row range."""
+        start, stop = self.part_range(p)
+        return {"identity_sha256": self.identity_hash, "start": start, "stop": stop}
+
     def part_record(self, p: int) -> dict[str, Any] | None:
         """Part ``p``'s record (file, row range, SHA-256) if the part on disk is intact.
 
-        A part is intact when its bytes have the checksum its side file recorded when it was
-        written, for this part's row range. A part without a side file (written before
-        checksums were kept, or killed between the two writes) is taken when its row count is
-        right, and gets its record now.
+        A part is intact when its side file names this data set's identity and this part's
+        row range and records the checksum of the part's bytes. A Parquet part without a side
+        file (its run was killed between the two writes) is taken when its own metadata names
+        this identity and row range and its row count is right, and gets its record now; any
+        other part is simulated again.
         """
         path = self.part_path(p)
         start, stop = self.part_range(p)
         if path.is_symlink() or not path.is_file():
             return None
+        tag = self.part_tag(p)
         try:
             digest = file_sha256(path)
             side = self._sidecar(p)
             if side.is_file() and not side.is_symlink():
                 rec = json.loads(side.read_text())
-                if (rec.get("start"), rec.get("stop"), rec.get("sha256")) != (start, stop, digest):
+                if rec != {**tag, "sha256": digest}:
                     return None
-            elif _count_rows(path, self.fmt) != stop - start:
+            elif self.fmt != "parquet":
+                return None
+            elif _embedded_part(path) != tag or _count_rows(path, self.fmt) != stop - start:
                 return None
         except Exception:  # an unreadable or damaged part is simply redone
             return None
@@ -223,27 +305,30 @@ class DatasetWriter:
         return self.part_record(p) is not None
 
     def missing_parts(self) -> list[int]:
-        """Parts to simulate: the missing and damaged ones.
+        """Parts to simulate: the missing and damaged ones, and those of another data set or
+        another row range.
 
         A complete data set is verified against its manifest first; if any of its data was
         lost or damaged, the set is reopened and the parts behind the damage are listed (rows
-        depend only on the command, so the repair equals the original).
+        depend only on the command, so the repair equals the original). Part files beyond the
+        set's parts are removed.
         """
         every = range(n_parts(self.n, self.part_size))
+        damage: list[str] = []
         if self.complete:
             damage = verify_dataset(self.out)
             if not damage:
                 return []
-            if self.fmt == "csv":  # the merged file is damaged: its parts are gone
-                todo = list(every)
-            else:
-                self._remove_strays()
-                todo = [p for p in every if not self.has_part(p)]
+        if self.fmt == "parquet" or not damage:
+            self._remove_strays()
+            todo = [p for p in every if not self.has_part(p)]
+        else:  # the merged CSV file is damaged: its parts are gone
+            todo = list(every)
+        if damage:
             old = read_manifest(self.out)
             keep = {k: old[k] for k in ("created",) if k in old}
             self._write_manifest({"status": "repairing", "rows": 0, "damage": damage, **keep})
-            return todo
-        return [p for p in every if not self.has_part(p)]
+        return todo
 
     def _remove_strays(self) -> None:
         """Remove part files in ``parts/`` with an index beyond this data set's parts."""
@@ -251,7 +336,10 @@ class DatasetWriter:
         for path in (self.out / "parts").glob(f"part-*.{self.fmt}*"):
             index = path.name.removeprefix("part-").split(".")[0]
             if not index.isdigit() or int(index) >= count:
-                path.unlink()
+                if path.is_dir() and not path.is_symlink():
+                    shutil.rmtree(path)
+                else:
+                    path.unlink()
 
     def write_part(self, p: int, frame: pd.DataFrame) -> None:
         """Write part ``p`` atomically, then its side file with the checksum of its bytes."""
@@ -260,9 +348,13 @@ class DatasetWriter:
             msg = f"part {p} has {len(frame)} rows, expected {stop - start}"
             raise DatasetError(msg)
         path = self.part_path(p)
-        write_frame(path, frame, self.fmt)
-        record = {"start": start, "stop": stop, "sha256": file_sha256(path)}
-        atomic_write_text(self._sidecar(p), json.dumps(record) + "\n")
+        tag = self.part_tag(p)
+        try:
+            write_frame(path, frame, self.fmt, tag if self.fmt == "parquet" else None)
+            record = {**tag, "sha256": file_sha256(path)}
+            atomic_write_text(self._sidecar(p), json.dumps(record) + "\n")
+        except OSError as exc:
+            raise _write_error(path, exc) from None
 
     def finalize(self, **fields: Any) -> None:
         """Check every part, merge CSV parts, and mark the manifest complete with every
@@ -276,7 +368,10 @@ class DatasetWriter:
         sums: dict[str, Any] = {"parts": records}
         if self.fmt == "csv":
             frame = read_parts(self.out, "csv")
-            write_frame(self.out / "data.csv", frame, "csv")
+            try:
+                write_frame(self.out / "data.csv", frame, "csv")
+            except OSError as exc:
+                raise _write_error(self.out / "data.csv", exc) from None
             sums = {"data_sha256": file_sha256(self.out / "data.csv")}
             shutil.rmtree(self.out / "parts", ignore_errors=True)
         old = read_manifest(self.out)
@@ -302,42 +397,51 @@ def verify_dataset(path: str | Path) -> list[str]:
     """What is lost or damaged in a complete data set directory (empty: nothing).
 
     Checked against the manifest: every part's (or the merged CSV's) SHA-256 and row range,
-    no part missing and none extra. Data sets written before checksums were recorded are
-    checked by their row counts only.
+    no part missing and none extra. A complete manifest without its checksums is damaged:
+    rerunning the command that made the set verifies each part by its side file, simulates
+    the others again and records the checksums.
     """
     path = Path(path)
     manifest = read_manifest(path)
-    fmt = manifest["identity"]["format"]
+    identity = manifest["identity"]
+    fmt = identity["format"]
     problems: list[str] = []
     if fmt == "csv":
         data = path / "data.csv"
         if data.is_symlink() or not data.is_file():
-            return ["data.csv is missing"]
-        if "data_sha256" in manifest:
-            if file_sha256(data) != manifest["data_sha256"]:
-                problems.append("data.csv differs from its recorded checksum")
-        elif _count_rows(data, "csv") != manifest.get("rows"):
-            problems.append(f"data.csv does not hold {manifest.get('rows')} rows")
+            return ["data.csv is missing" if not data.exists() else "data.csv is not a file"]
+        if "data_sha256" not in manifest:
+            return ["the manifest records no checksum of data.csv"]
+        if file_sha256(data) != manifest["data_sha256"]:
+            problems.append("data.csv differs from its recorded checksum")
         return problems
     parts = path / "parts"
+    if parts.exists() and not parts.is_dir():
+        return ["parts is not a directory"]
     on_disk = sorted(p.name for p in parts.glob("part-*.parquet")) if parts.is_dir() else []
-    if "parts" in manifest:
-        recorded = {rec["file"]: rec for rec in manifest["parts"]}
-        for name in sorted(set(recorded) - set(on_disk)):
-            problems.append(f"{name} is missing")
-        for name in sorted(set(on_disk) - set(recorded)):
-            problems.append(f"{name} is not part of the data set")
-        for name in sorted(set(recorded) & set(on_disk)):
-            file = parts / name
-            if file.is_symlink() or file_sha256(file) != recorded[name]["sha256"]:
-                problems.append(f"{name} differs from its recorded checksum")
-        return problems
+    size, n = int(identity["part_size"]), int(identity["n"])
+    expected = {
+        f"part-{p:05d}.parquet": (p * size, min(n, (p + 1) * size)) for p in range(n_parts(n, size))
+    }
     try:
-        rows = sum(_count_rows(parts / name, "parquet") for name in on_disk)
-    except Exception as exc:  # noqa: BLE001 - any unreadable part is damage
-        return [f"a part cannot be read: {exc}"]
-    if rows != manifest.get("rows"):
-        problems.append(f"the parts hold {rows} rows, the manifest {manifest.get('rows')}")
+        recorded = {rec["file"]: rec for rec in manifest["parts"]}
+        ranges = {name: (rec["start"], rec["stop"]) for name, rec in recorded.items()}
+    except (KeyError, TypeError):
+        return ["the manifest records no (or malformed) part checksums"]
+    if ranges != expected:
+        for name in sorted(set(expected) - set(recorded)):
+            problems.append(f"the manifest records no checksum of {name}")
+        for name in sorted(set(recorded) & set(expected)):
+            if ranges[name] != expected[name]:
+                problems.append(f"the manifest records a wrong row range for {name}")
+    for name in sorted(set(expected) - set(on_disk)):
+        problems.append(f"{name} is missing")
+    for name in sorted(set(on_disk) - set(expected)):
+        problems.append(f"{name} is not part of the data set")
+    for name in sorted(set(recorded) & set(on_disk) & set(expected)):
+        file = parts / name
+        if file.is_symlink() or file_sha256(file) != recorded[name].get("sha256"):
+            problems.append(f"{name} differs from its recorded checksum")
     return problems
 
 
@@ -352,6 +456,21 @@ def _count_rows(path: Path, fmt: str) -> int:
 
 def _now() -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+
+
+def _wrong_kinds(out: Path) -> list[tuple[str, str]]:
+    """The data set's own names that exist as the wrong kind of file: ``parts`` must be a
+    directory, ``data.csv`` and ``manifest.json`` regular files."""
+    wrong = []
+    for name, want_dir in (("parts", True), ("data.csv", False), ("manifest.json", False)):
+        path = out / name
+        if not path.exists() or path.is_symlink():
+            continue
+        if want_dir and not path.is_dir():
+            wrong.append((name, "not a directory"))
+        elif not want_dir and not path.is_file():
+            wrong.append((name, "a directory, not a file" if path.is_dir() else "not a file"))
+    return wrong
 
 
 def _identity_or_none(path: Path) -> dict[str, Any] | None:

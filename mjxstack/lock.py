@@ -62,11 +62,14 @@ class DatasetLock:
                     "wait for it to finish, or use another --out"
                 )
                 raise DatasetError(msg) from None
-        fh.seek(0)
-        fh.truncate()
         stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-        fh.write(json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "since": stamp}))
-        fh.flush()
+        try:  # who holds the lock is a courtesy to the next writer: a full disk costs only that
+            fh.seek(0)
+            fh.truncate()
+            fh.write(json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "since": stamp}))
+            fh.flush()
+        except OSError:
+            pass
         self._fh = fh
 
     def release(self) -> None:

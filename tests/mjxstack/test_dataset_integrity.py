@@ -4,10 +4,12 @@ their parent."""
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -203,3 +205,159 @@ def test_worker_processes_die_with_their_parent(tmp_path):
         time.sleep(0.1)
     os.kill(child, signal.SIGKILL)
     pytest.fail("the worker outlived its killed parent")
+
+
+def _interrupted(out):
+    """Make a complete data set look like a run that was stopped before it finished."""
+    body = json.loads((out / "manifest.json").read_text())
+    for key in ("parts", "columns", "finished", "wall_s", "env_steps", "workers"):
+        body.pop(key, None)
+    body.update(status="running", rows=0)
+    (out / "manifest.json").write_text(json.dumps(body))
+
+
+@pytest.mark.parametrize("state", ["complete", "interrupted"])
+@pytest.mark.parametrize("with_side_file", [True, False])
+def test_a_part_copied_in_from_another_data_set_is_simulated_again(
+    tmp_path, reference, state, with_side_file
+):
+    out, other = tmp_path / "d", tmp_path / "other"
+    _make(out)
+    r = invoke(*ARGS[:2], "--seed", 21, *ARGS[4:], "--out", other)  # another seed
+    assert r.exit_code == 0, r.output
+    for suffix in (".parquet", ".parquet.sha256"):
+        name = f"part-00002{suffix}"
+        (out / "parts" / name).unlink()
+        if suffix == ".parquet" or with_side_file:
+            (out / "parts" / name).write_bytes((other / "parts" / name).read_bytes())
+    if state == "interrupted":
+        _interrupted(out)
+    else:
+        with pytest.raises(DatasetError, match="damaged.*rerun"):
+            read_dataset(out)
+    assert _make(out)["simulated_rows"] == 10
+    pd.testing.assert_frame_equal(read_dataset(out), reference)
+
+
+def test_a_part_copied_over_another_of_the_same_set_is_simulated_again(tmp_path, reference):
+    out = tmp_path / "d"
+    _make(out)
+    _interrupted(out)
+    for suffix in (".parquet", ".parquet.sha256"):  # part 1 and its side file as part 2
+        (out / "parts" / f"part-00002{suffix}").write_bytes(
+            (out / "parts" / f"part-00001{suffix}").read_bytes()
+        )
+    assert _make(out)["simulated_rows"] == 10
+    pd.testing.assert_frame_equal(read_dataset(out), reference)
+
+
+def test_a_complete_manifest_without_its_checksums_is_damaged_and_repaired(tmp_path, reference):
+    out = tmp_path / "d"
+    _make(out)
+    body = json.loads((out / "manifest.json").read_text())
+    del body["parts"]
+    (out / "manifest.json").write_text(json.dumps(body))
+    _part(out, 2).write_bytes(_part(out, 1).read_bytes())  # and a part copied over another
+    with pytest.raises(DatasetError, match="records no .*checksums.*rerun the command"):
+        read_dataset(out)
+    assert _make(out)["simulated_rows"] == 10  # the side files tell the copy
+    assert [rec["file"] for rec in read_manifest(out)["parts"]] == [
+        f"part-{p:05d}.parquet" for p in range(4)
+    ]
+    pd.testing.assert_frame_equal(read_dataset(out), reference)
+
+
+@pytest.mark.parametrize(
+    "fmt, name, make, needle",
+    [
+        ("parquet", "parts", "file", "not a directory"),
+        ("parquet", "manifest.json", "dir", "a directory, not a file"),
+        ("csv", "data.csv", "dir", "a directory, not a file"),
+    ],
+)
+def test_a_name_of_the_wrong_kind_is_one_line_and_a_rerun_completes(
+    tmp_path, reference, fmt, name, make, needle
+):
+    out = tmp_path / "d"
+    _make(out, "--format", fmt)
+    manifest = (out / "manifest.json").read_text() if name != "manifest.json" else None
+    path = out / name
+    if path.is_dir():
+        import shutil
+
+        shutil.rmtree(path)
+    else:
+        path.unlink()
+    if make == "file":
+        path.write_text("in the way")
+    else:
+        path.mkdir()
+        (path / "x").write_text("in the way")
+    assert_one_line_error(invoke(*ARGS, "--format", fmt, "--out", out), repr(str(path)), needle)
+    if manifest is not None:  # the manifest was not touched (not left "repairing")
+        assert (out / "manifest.json").read_text() == manifest
+    assert _make(out, "--format", fmt, "--force")["rows"] == 40
+    frame = read_dataset(out)
+    assert frame["sample"].tolist() == reference["sample"].tolist()
+    pd.testing.assert_series_equal(frame["onTop_1"], reference["onTop_1"])
+
+
+def test_a_full_disk_is_one_line_keeps_the_written_parts_and_a_rerun_completes(
+    tmp_path, reference, monkeypatch
+):
+    import errno
+
+    import pyarrow.parquet as pq
+
+    real = pq.write_table
+    calls = []
+
+    def fills_the_disk(table, where, *a, **k):
+        calls.append(where)
+        if len(calls) == 3:
+            with open(where, "wb") as fh:  # half a file, then the disk is full
+                fh.write(b"PAR1")
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real(table, where, *a, **k)
+
+    monkeypatch.setattr(pq, "write_table", fills_the_disk)
+    out = tmp_path / "d"
+    r = invoke(*ARGS, "--out", out)
+    assert r.exit_code == 2 and "Traceback" not in r.output, r.output
+    errors = [ln for ln in r.output.splitlines() if "error" in ln]  # under the progress bar
+    assert len(errors) == 1 and errors[0].startswith("error: cannot write"), r.output
+    assert "No space left on device" in errors[0] and "rerun" in errors[0]
+    assert read_manifest(out)["status"] == "running"
+    assert sorted(p.name for p in (out / "parts").iterdir()) == [
+        f"part-{p:05d}.parquet{s}" for p in range(2) for s in ("", ".sha256")
+    ]  # two parts kept, no temporary file left
+    monkeypatch.setattr(pq, "write_table", real)
+    assert _make(out)["simulated_rows"] == 20
+    pd.testing.assert_frame_equal(read_dataset(out), reference)
+
+
+@pytest.mark.parametrize(
+    "change, needle",
+    [
+        ({"friction": "0.6"}, "friction='0.6'"),
+        ({"timestep": None}, "timestep=None"),
+        ({"iterations": True}, "iterations=True"),
+        ({"free_base": "no"}, "free_base='no'"),
+        ({"condim": 3.5}, "condim=3.5"),
+    ],
+)
+def test_a_manifest_with_a_wrong_physics_value_is_one_line_in_evaluate(tmp_path, change, needle):
+    from mjxstack.config import PhysicsConfig
+    from mjxstack.errors import ConfigError
+    from search.closed_loop import evaluate_files
+
+    out = tmp_path / "d"
+    _make(out)
+    body = json.loads((out / "manifest.json").read_text())
+    body["identity"]["physics"].update(change)
+    (out / "manifest.json").write_text(json.dumps(body))
+    with pytest.raises(ConfigError, match=re.escape(needle)):
+        PhysicsConfig.from_dict(body["identity"]["physics"])
+    model = Path(__file__).resolve().parents[2] / "benchmarks/results/models/e1_paper.json"
+    with pytest.raises(ConfigError, match=re.escape(needle)):
+        evaluate_files(model, out, backend="native", quiet=True)
