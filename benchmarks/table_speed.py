@@ -7,7 +7,10 @@ A three-cube model with 10 equal-width intervals for every x/y offset and 3 for 
 * build: exact p and support of every state and the multi-source BFS (``search.build_table``);
 * save as binary, open (memory-mapped; header checked) and verify (whole-file SHA-256);
 * one query (``LookupTable.lookup``) and a CSV of 40,000 actions (read, ``correct_frame``,
-  ``write_csv``), with a plain-Python reference loop timed in the same run for scale.
+  ``write_csv``), with a plain-Python reference loop timed in the same run for scale. Queries
+  are timed on a freshly opened table (``query_us``: 20,000 random actions, most of them the
+  first to read their block, whose checksum is then verified) and again over the same actions
+  (``query_warm_us``: every block read before, only the ranges of the values checked).
 
     python benchmarks/table_speed.py [--intervals 10] [--json OUT.json]
 """
@@ -98,6 +101,10 @@ def main(argv: list[str] | None = None) -> dict:
         for i in range(reps):
             opened.lookup(rows[i % n])
         out["query_us"] = (time.perf_counter() - t0) / reps * 1e6
+        t0 = time.perf_counter()
+        for i in range(reps):
+            opened.lookup(rows[i % n])
+        out["query_warm_us"] = (time.perf_counter() - t0) / reps * 1e6
         t0 = time.perf_counter()
         for _ in range(reps):
             sum(j * j for j in range(40))

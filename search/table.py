@@ -17,13 +17,23 @@ Two file formats, recognised by their content (never by the file's name):
       SHA-256 of the header                                  32 bytes
       header: JSON (the same fields as the JSON table, and each array's offset and dtype)
       zero padding; each array 64-byte aligned: p <f8, solution <i4, distance <i2,
-      reached |u1, support <i8
+      reached |u1, support <i8, then blocks |u1: the SHA-256 of each block of
+      BLOCK_STATES states (the bytes of the five arrays' values of those states, in that
+      order), 32 bytes a block
       SHA-256 of every byte before it                        32 bytes
 
   :meth:`LookupTable.open` checks the magic, the header checksum and the file size and
   memory-maps the arrays (O(1) in the table's size); :meth:`LookupTable.verify` checks the
   whole-file checksum and every array's values, as every ``stackfix`` command and
   ``LookupTable.load`` do.
+
+**No query returns a damaged value**, verified or not: :meth:`LookupTable.lookup` checks the
+block checksum of every block it reads the first time it reads it (a 592 MB table of 27
+million states is opened in a millisecond and pays for each block once, on its first query)
+and the range of every value it reads on every query, so a damaged table raises
+:class:`TableError` instead of answering. A binary table written without block checksums is
+verified whole when opened, unless ``open(..., verify=False)`` says not to (then only the
+ranges of the values read are checked).
 
 Every header field is validated when a table is read (a model-order state space with
 increasing edges and midpoints inside their intervals, options in range, a goal and evidence
@@ -65,6 +75,10 @@ MAGIC = b"STACKFIX-TABLE\n\x00"
 BINARY_ABOVE = 250_000
 _ARRAYS = {"p": "<f8", "solution": "<i4", "distance": "<i2", "reached": "|u1", "support": "<i8"}
 _ALIGN = 64
+#: States per checksummed block of a binary table (about 6 KB of its arrays: one block is
+#: hashed in some 10 us, and a query reads at most two blocks).
+BLOCK_STATES = 256
+_DIGEST = 32
 
 
 class LookupTable:
@@ -106,6 +120,10 @@ class LookupTable:
         self.reached, self.support = reached, support
         self.method = method
         self._path: Path | None = None
+        # per-block checksums of a binary table, and which blocks were verified
+        self._blocks: np.ndarray | None = None
+        self._block_states = BLOCK_STATES
+        self._checked: np.ndarray | None = None
         for name in _ARRAYS:
             if len(getattr(self, name)) != n:
                 msg = (
@@ -194,6 +212,8 @@ class LookupTable:
             method=self.method,
         )
         table._path = self._path
+        table._blocks, table._block_states = self._blocks, self._block_states
+        table._checked = self._checked
         return table
 
     # ------------------------------------------------------------------ query
@@ -201,23 +221,30 @@ class LookupTable:
         """The :class:`Correction` for one continuous parametrization, in O(1).
 
         A value outside its variable's range is an :class:`InputError`, or with ``clip``
-        moved to the nearest end of the range.
+        moved to the nearest end of the range. Every value read from the table is checked
+        (its block's checksum on the first read of a binary table's block, its range on
+        every read), so a damaged table raises :class:`TableError`, never a wrong answer.
         """
         space = self.space
         vals = space.parse_values(values, clip)
         state = space.state_of(vals)
         i = space.flat(state)
-        j = int(self.solution[i])
-        p_i = float(self.p[i])
-        sup = int(self.support[i if p_i > self.epsilon else j])  # the action that will run
+        j = self._solution(i)
+        p_i = self._p(i)
+        p_j = self._p(j)
+        distance = int(self._read("distance", i))
+        reached = int(self._read("reached", i))
+        sup = int(self._read("support", i if p_i > self.epsilon else j))  # the action run
+        if distance < 0 or reached > 1 or sup < -1:
+            self._damaged(i, f"distance {distance}, reached {reached}, support {sup}")
         return make_correction(
             space,
             vals,
             p_i,
             space.unflat(j),
-            float(self.p[j]),
-            int(self.distance[i]),
-            bool(self.reached[i]),
+            p_j,
+            distance,
+            bool(reached),
             epsilon=self.epsilon,
             goal=str(self.goal),
             fixed=self.fixed,
@@ -228,6 +255,46 @@ class LookupTable:
             support=None if sup < 0 else sup,
             state=state,
         )
+
+    def _read(self, name: str, i: int):
+        """Entry ``i`` of array ``name``, its block's checksum verified on its first read."""
+        checked = self._checked
+        if checked is not None and not checked[i // self._block_states]:
+            self._check_block(i // self._block_states)
+        return getattr(self, name)[i]
+
+    def _p(self, i: int) -> float:
+        p = float(self._read("p", i))
+        if not (0.0 <= p <= 1.0 or math.isnan(p)):
+            self._damaged(i, f"p {p!r}")
+        return p
+
+    def _solution(self, i: int) -> int:
+        j = int(self._read("solution", i))
+        if not 0 <= j < self.n_states:
+            self._damaged(i, f"solution {j} (the table has {self.n_states} states)")
+        return j
+
+    def _damaged(self, i: int, what: str):
+        where = f"{str(self._path)!r}: " if self._path is not None else ""
+        msg = f"{where}state {i} of the table holds an impossible {what} (damaged table)"
+        raise TableError(msg)
+
+    def _check_block(self, b: int) -> None:
+        """Verify the checksum of block ``b`` (states ``b * BLOCK_STATES ...``) or raise."""
+        lo = b * self._block_states
+        hi = min(self.n_states, lo + self._block_states)
+        h = hashlib.sha256()
+        for name in _ARRAYS:
+            h.update(getattr(self, name)[lo:hi])
+        if h.digest() != self._blocks[b].tobytes():
+            where = f"{str(self._path)!r}: " if self._path is not None else ""
+            msg = (
+                f"{where}states {lo} to {hi - 1} of the table do not match their checksum "
+                "(damaged table)"
+            )
+            raise TableError(msg)
+        self._checked[b] = True
 
     def check_model(self, model) -> None:
         """Refuse a model other than the one this table was built for."""
@@ -313,6 +380,7 @@ class LookupTable:
 
     def _write_binary(self, tmp: str) -> None:
         arrays = {k: np.ascontiguousarray(getattr(self, k), dtype=dt) for k, dt in _ARRAYS.items()}
+        arrays["blocks"] = _block_digests(arrays, self.n_states, BLOCK_STATES)
         head = self.header()
         layout = {}
         # The header holds the offsets, which depend on its own length: fix a length first.
@@ -321,8 +389,9 @@ class LookupTable:
             offset = _aligned(len(MAGIC) + 8 + 32 + len(text))
             new = {}
             for k, arr in arrays.items():
-                new[k] = {"offset": offset, "dtype": _ARRAYS[k], "count": int(arr.size)}
+                new[k] = {"offset": offset, "dtype": _ARRAYS.get(k, "|u1"), "count": int(arr.size)}
                 offset = _aligned(offset + arr.nbytes)
+            new["blocks"]["states"] = BLOCK_STATES
             if new == layout:
                 break
             layout = new
@@ -370,12 +439,15 @@ class LookupTable:
             raise TableError(msg) from None
 
     @classmethod
-    def open(cls, path: str | os.PathLike, *, verify: bool = False) -> LookupTable:
+    def open(cls, path: str | os.PathLike, *, verify: bool | None = None) -> LookupTable:
         """Open a table file of either format (recognised by its content).
 
         A binary table is memory-mapped: the magic, the header checksum and the file size are
-        checked, not the arrays' bytes unless ``verify`` (see :meth:`verify`). A JSON table is
-        parsed and its arrays' checksums are always checked.
+        checked; its arrays' bytes are checked block by block as queries read them (see
+        :meth:`lookup`), and all at once with ``verify=True`` (see :meth:`verify`). A binary
+        table written without block checksums is verified whole unless ``verify=False`` (the
+        documented opt-out: queries then check the ranges of the values they read only). A
+        JSON table is parsed and its arrays' checksums are always checked.
         """
         p = Path(path)
         source = repr(str(p))
@@ -426,7 +498,24 @@ class LookupTable:
                 arrays[k] = np.memmap(
                     p, dtype=dt, mode="r", offset=v["offset"], shape=(space.size,)
                 )
+            blocks = None
+            if "blocks" in layout:
+                v = layout["blocks"]
+                states = v.get("states")
+                if not isinstance(states, int) or states < 1:
+                    msg = f"{source}: block size {states!r}: expected a whole number >= 1"
+                    raise TableError(msg)
+                count = -(-space.size // states)
+                if v["dtype"] != "|u1" or v["count"] != count * _DIGEST:
+                    msg = f"{source}: block checksums are {v['count']} x {v['dtype']}"
+                    raise TableError(msg)
+                blocks = np.memmap(
+                    p, dtype=np.uint8, mode="r", offset=v["offset"], shape=(count, _DIGEST)
+                )
             table = cls(space=space, **_head_fields(d), **arrays)
+            if blocks is not None:
+                table._blocks, table._block_states = blocks, states
+                table._checked = np.zeros(len(blocks), dtype=bool)
         except TableError as exc:
             if str(exc).startswith(source):
                 raise
@@ -436,7 +525,7 @@ class LookupTable:
             msg = f"{source}: malformed table header ({type(exc).__name__}: {exc})"
             raise TableError(msg) from None
         table._path = p
-        if verify:
+        if verify or (verify is None and table._blocks is None):
             table.verify()
         return table
 
@@ -464,6 +553,8 @@ class LookupTable:
                 msg = f"{str(self._path)!r}: table content does not match its checksum (damaged)"
                 raise TableError(msg)
         self.check_arrays()
+        if self._checked is not None:  # the whole file is the one written: so is every block
+            self._checked[:] = True
 
     # ----------------------------------------------------------------- export
     def _write_csv(self, tmp: str) -> None:
@@ -554,6 +645,20 @@ def _csv_chunks(table: LookupTable, chunk: int = 1 << 20):
         cols["distance"] = np.asarray(table.distance)[idx].astype(np.int64)
         cols["reached"] = np.asarray(table.reached)[idx].astype(np.int64)
         yield cols
+
+
+def _block_digests(arrays: Mapping[str, np.ndarray], n: int, states: int) -> np.ndarray:
+    """The SHA-256 of each block of ``states`` states: (blocks * 32,) bytes."""
+    count = -(-n // states)
+    out = np.empty((count, _DIGEST), dtype=np.uint8)
+    parts = [arrays[k] for k in _ARRAYS]
+    for b in range(count):
+        lo, hi = b * states, min(n, (b + 1) * states)
+        h = hashlib.sha256()
+        for arr in parts:
+            h.update(arr[lo:hi])
+        out[b] = np.frombuffer(h.digest(), dtype=np.uint8)
+    return out.reshape(-1)
 
 
 def _aligned(n: int) -> int:

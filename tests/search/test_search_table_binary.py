@@ -112,3 +112,55 @@ def test_cli_builds_and_reads_either_format(e1_model, tmp_path):
         assert r.exit_code == 0, r.output
         answers.append(json.loads(r.stdout))
     assert answers[0] == answers[1]
+
+
+def _patch(path, table, name, state, value):
+    """Write ``value`` into entry ``state`` of array ``name`` of a binary table file, as a
+    damaged disk (or a hand edit) would: no checksum is updated."""
+    opened = LookupTable.open(path, verify=False)
+    arr = getattr(opened, name)
+    at = arr.offset + state * arr.itemsize
+    raw = bytearray(path.read_bytes())
+    raw[at : at + arr.itemsize] = np.array([value], dtype=arr.dtype).tobytes()
+    del opened, arr
+    path.write_bytes(bytes(raw))
+
+
+@pytest.mark.parametrize(
+    "name, value, needle",
+    [
+        ("p", "flip", "impossible p"),  # one flipped bit of the exponent
+        ("p", 0.99, "do not match their checksum"),  # a possible value, but not this table's
+        ("solution", -1, "impossible solution -1"),  # would wrap to the last state
+        ("solution", 10**6, "impossible solution 1000000"),  # would be an IndexError
+        ("support", -7, "impossible distance"),
+    ],
+)
+def test_a_damaged_binary_table_never_answers_even_unverified(
+    tmp_path, tower_model, name, value, needle
+):
+    tab = build_table(tower_model, epsilon=0.6)
+    path = tmp_path / "t.table"
+    tab.save(path, "binary")
+    vals = midpoint_values(tower_model, (0,) * len(tower_model.space.shape))
+    state = tower_model.space.flat(tower_model.space.state_of(vals))
+    if name == "support" and not tab.p[state] > tab.epsilon:
+        state = int(tab.solution[state])  # the support read is the correction's
+    if value == "flip":
+        bits = np.array([tab.p[state]], dtype="<f8").view("<u8") ^ np.uint64(1 << 62)
+        value = float(bits.view("<f8")[0])
+        assert value > 1 or value < 0
+    _patch(path, tab, name, state, value)
+    opened = LookupTable.open(path)  # memory-mapped, its arrays not read
+    with pytest.raises(TableError, match="do not match their checksum"):
+        opened.lookup(vals)
+    # damage after the block was checked (the file changed under the open table)
+    path.unlink()
+    tab.save(path, "binary")
+    opened = LookupTable.open(path)
+    assert opened.lookup(vals) == tab.lookup(vals)
+    _patch(path, tab, name, state, value)
+    if name == "p" and value == 0.99:
+        return  # a block checked once is not hashed again: the ranges are what remains
+    with pytest.raises(TableError, match=needle):
+        opened.lookup(vals)
