@@ -77,7 +77,7 @@ def section_reference(repeat: int) -> dict:
             print(f"{name}: reference files absent, skipped")
             continue
         levels = json.loads((REF / f"{name}.levels.json").read_text())
-        data = bn.read_csv(REF / f"{name}.codes.csv.gz", levels)
+        data = bn.read_csv(REF / f"{name}.codes.csv.gz", levels, codes=True)
         ref = json.loads((REF / f"{name}.pc-stable-x2-a0.05.json").read_text())
         res, first, best = timed(lambda data=data: bn.pc_stable(data), repeat)
         same = (

@@ -65,7 +65,7 @@ for (i in seq_len(nrow(a))) cat(a[i, 1], a[i, 2], "\n")
 
 def alarm_network() -> bn.DiscreteBN:
     levels = json.loads((REF / "alarm.levels.json").read_text())
-    data = bn.read_csv(REF / "alarm.codes.csv.gz", levels)
+    data = bn.read_csv(REF / "alarm.codes.csv.gz", levels, codes=True)
     dag = bn.parse_modelstring((REF / "alarm.modelstring.txt").read_text())
     return bn.fit(dag, data, iss=10)
 

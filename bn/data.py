@@ -5,6 +5,9 @@ labels, so counting is a matter of ``np.bincount``. Declared levels that never o
 kept: they change the degrees of freedom of the x2 test exactly as in bnlearn, where a
 factor keeps its unused levels. Columns are stored separately and contiguously because
 every hot loop reads whole columns.
+
+Rows are counted from 1 in every message (row 1 is the first row of data, the line after a CSV
+file's header), as everywhere in the project.
 """
 
 from __future__ import annotations
@@ -52,11 +55,11 @@ def _check_codes(name: str, values: np.ndarray, n_levels: int) -> np.ndarray:
         bad = np.isnan(values)
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
-            msg = f"column {name!r} has {int(bad.sum())} missing value(s) (first at row {row})"
+            msg = f"column {name!r} has {int(bad.sum())} missing value(s) (first at row {row + 1})"
             raise DataError(msg)
         if not np.all(values == np.round(values)):
             row = int(np.flatnonzero(values != np.round(values))[0])
-            msg = f"column {name!r}: code {values[row]!r} at row {row} is not an integer"
+            msg = f"column {name!r}: code {values[row]!r} at row {row + 1} is not an integer"
             raise DataError(msg)
     elif values.dtype.kind not in "iub":
         msg = f"column {name!r}: expected integer codes, got dtype {values.dtype}"
@@ -67,7 +70,7 @@ def _check_codes(name: str, values: np.ndarray, n_levels: int) -> np.ndarray:
             bad_value = lo if lo < 0 else hi
             row = int(np.flatnonzero(values == bad_value)[0])
             msg = (
-                f"column {name!r}: code {int(bad_value)} at row {row} is outside its "
+                f"column {name!r}: code {int(bad_value)} at row {row + 1} is outside its "
                 f"{n_levels} levels (expected 0 .. {n_levels - 1})"
             )
             raise DataError(msg)
@@ -166,7 +169,7 @@ class DiscreteData:
                     row = int(np.flatnonzero(codes < 0)[0])
                     msg = (
                         f"column {key!r} has {int((codes < 0).sum())} missing value(s) (first "
-                        f"at row {row})"
+                        f"at row {row + 1})"
                     )
                     raise DataError(msg)
                 if key in levels:
@@ -191,7 +194,7 @@ class DiscreteData:
                     row = int(np.flatnonzero(s.isna().to_numpy())[0])
                     msg = (
                         f"column {key!r} has {int(s.isna().sum())} missing value(s) (first at "
-                        f"row {row})"
+                        f"row {row + 1})"
                     )
                     raise DataError(msg)
                 labels = s.astype(str).to_numpy()
@@ -308,19 +311,78 @@ class DiscreteData:
 
 
 def read_csv(
-    path: str | os.PathLike, levels: Mapping[str, Sequence[str]] | None = None
+    path: str | os.PathLike,
+    levels: Mapping[str, Sequence[str]] | None = None,
+    *,
+    codes: bool = False,
 ) -> DiscreteData:
-    """Read a CSV file (plain or gzip-compressed, by extension) with a header row.
+    """Read a CSV file (plain or compressed, by extension) with a header row.
 
-    Integer columns with declared ``levels`` are codes (as in the reference files
-    ``*.codes.csv.gz``); other columns are labels, see :meth:`DiscreteData.from_frame`.
+    A discrete label is the text in the file: ``01`` and ``1``, ``TRUE`` and ``True``,
+    ``1.50`` and ``1.5`` are different labels (no type inference), and an empty cell is a
+    missing value (refused).
+
+    Parameters
+    ----------
+    path
+        The CSV file.
+    levels
+        ``name -> labels`` of some columns (their order is the codes'); the other columns'
+        levels are their sorted distinct values.
+    codes
+        The columns with declared ``levels`` hold codes ``0 .. r - 1`` (whole numbers) into
+        those labels, as the reference files ``*.codes.csv.gz`` do; otherwise every column
+        holds labels.
+
+    Returns
+    -------
+    DiscreteData
+        The data set.
+
+    Raises
+    ------
+    DataError
+        On a malformed file, a missing value, a label outside the declared levels or a code
+        that is not a whole number in range, naming the file, the column and the row.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "d.csv"
+    >>> _ = f.write_text("A,B\\n01,TRUE\\n1,FALSE\\n")
+    >>> read_csv(f).levels("A"), read_csv(f).levels("B")
+    (('01', '1'), ('FALSE', 'TRUE'))
     """
     from stackfix.csvfile import read_csv as read_table
 
     p = Path(path)
-    frame = read_table(p, "data file", DataError)
+    frame = read_table(p, "data file", DataError, text=True)
     try:
+        for name in frame.columns:
+            empty = (frame[name] == "").to_numpy()
+            if empty.any():
+                row = int(np.flatnonzero(empty)[0])
+                msg = (
+                    f"column {name!r} has {int(empty.sum())} missing value(s) (first at row "
+                    f"{row + 1})"
+                )
+                raise DataError(msg)
+        if codes:
+            for name in levels or {}:
+                if name in frame.columns:
+                    frame[name] = _codes_of_text(str(name), frame[name])
         return DiscreteData.from_frame(frame, levels)
     except DataError as exc:
         msg = f"{str(p)!r}: {exc}"
         raise DataError(msg) from exc
+
+
+def _codes_of_text(name: str, column) -> np.ndarray:
+    """A text column of whole-number codes as int64 codes (range checked later)."""
+    text = column.to_numpy(dtype=object)
+    ok = np.array([t.isascii() and t.isdigit() for t in text], dtype=bool)
+    if not ok.all():
+        row = int(np.flatnonzero(~ok)[0])
+        msg = f"column {name!r}: code {text[row]!r} at row {row + 1} is not a whole number"
+        raise DataError(msg)
+    return np.array([int(t) for t in text], dtype=np.int64)

@@ -205,6 +205,13 @@ def read_bif(path: str | os.PathLike) -> DiscreteBN:
             msg = f"{src}: variable {m.group(1)!r} is not 'type discrete [ k ] {{ ... }}'"
             raise ModelFileError(msg)
         labs = [s.strip() for s in t.group(2).split(",") if s.strip()]
+        if m.group(1) in levels:
+            msg = f"{src}: variable {m.group(1)!r} is defined more than once"
+            raise ModelFileError(msg)
+        repeated = sorted({lab for lab in labs if labs.count(lab) > 1})
+        if repeated:
+            msg = f"{src}: variable {m.group(1)!r} lists the level(s) {repeated} more than once"
+            raise ModelFileError(msg)
         if len(labs) != int(t.group(1)):
             msg = (
                 f"{src}: variable {m.group(1)!r} declares {t.group(1)} levels but lists {len(labs)}"
@@ -221,6 +228,12 @@ def read_bif(path: str | os.PathLike) -> DiscreteBN:
         ps = [s.strip() for s in (m.group(2) or "").split(",") if s.strip()]
         body = m.group(3)
         where = f"{src}: probability of {node!r}"
+        if node in cpts:
+            msg = f"{where} is defined more than once"
+            raise ModelFileError(msg)
+        if len(set(ps)) != len(ps):
+            msg = f"{where} names a parent more than once: {ps}"
+            raise ModelFileError(msg)
         if node not in levels or any(q not in levels for q in ps):
             msg = (
                 f"{where} refers to undeclared variable(s) "
@@ -254,6 +267,9 @@ def read_bif(path: str | os.PathLike) -> DiscreteBN:
                 except ValueError:
                     msg = f"{where}: row ({row.group(1)}) has a state not among the parents' levels"
                     raise ModelFileError(msg) from None
+                if not np.isnan(arr[idx]).all():
+                    msg = f"{where}: row ({row.group(1)}) is given more than once"
+                    raise ModelFileError(msg)
                 vals = _floats(row.group(2), where)
                 if len(vals) != r:
                     msg = f"{where}: row ({row.group(1)}) has {len(vals)} values, expected {r}"

@@ -23,13 +23,27 @@ __all__ = ["read_csv"]
 _OPENERS = {".gz": gzip.open, ".bz2": bz2.open, ".xz": lzma.open}
 
 
-def read_csv(path: str | os.PathLike, what: str, error: type[Exception]) -> Any:
+def read_csv(
+    path: str | os.PathLike, what: str, error: type[Exception], *, text: bool = False
+) -> Any:
     """Read ``path`` as a pandas frame, raising ``error`` (one line) for a malformed table.
 
-    Args:
-        path: the CSV file.
-        what: how the message names the file (``"params file"``, ``"data file"``, ...).
-        error: the domain error to raise (a :class:`stackfix.StackfixError` subclass).
+    Parameters
+    ----------
+    path
+        The CSV file.
+    what
+        How the message names the file (``"params file"``, ``"data file"``, ...).
+    error
+        The domain error to raise (a :class:`stackfix.StackfixError` subclass).
+    text
+        Every cell as the text in the file (no type inference, no missing-value markers:
+        an empty cell is ``""``), for tables of labels.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The table.
     """
     import pandas as pd
 
@@ -56,6 +70,10 @@ def read_csv(path: str | os.PathLike, what: str, error: type[Exception]) -> Any:
         raise error(msg)
     try:
         # the pyarrow parser refuses a row whose field count is not the header's
+        if text:
+            return pd.read_csv(
+                p, engine="pyarrow", compression="infer", dtype=str, keep_default_na=False
+            )
         return pd.read_csv(p, engine="pyarrow", compression="infer")
     except (ValueError, OSError, UnicodeDecodeError, EOFError, pd.errors.ParserError) as exc:
         msg = f"cannot read {name}: {_first_line(exc)}"

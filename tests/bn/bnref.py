@@ -33,7 +33,7 @@ _DATA: dict[str, bn.DiscreteData] = {}
 def ref_data(name: str) -> bn.DiscreteData:
     if name not in _DATA:
         levels = ref_json(f"{name}.levels.json")
-        _DATA[name] = bn.read_csv(ref_path(f"{name}.codes.csv.gz"), levels)
+        _DATA[name] = bn.read_csv(ref_path(f"{name}.codes.csv.gz"), levels, codes=True)
     return _DATA[name]
 
 

@@ -68,9 +68,9 @@ def test_read_csv_plain_and_gz_with_labels(tmp_path):
         (
             np.array([[0], [2]]),
             {"A": ["a", "b"]},
-            r"code 2 at row 1 is outside its 2 levels \(expected 0 .. 1\)",
+            r"code 2 at row 2 is outside its 2 levels \(expected 0 .. 1\)",
         ),
-        (np.array([[0], [-1]]), {"A": ["a", "b"]}, "code -1 at row 1"),
+        (np.array([[0], [-1]]), {"A": ["a", "b"]}, "code -1 at row 2"),
         (np.array([[0.5], [1]]), {"A": ["a", "b"]}, "is not an integer"),
         (np.array([[0, 1]]), {"A": ["a", "b"]}, "2 columns but levels name 1"),
         (np.array([[0]]), {"A": ["a", "a"]}, "duplicate level labels"),
@@ -92,7 +92,7 @@ def test_bad_frames_and_files(tmp_path):
         bn.read_csv(tmp_path / "nope.csv")
     (tmp_path / "bad.csv").write_text("A\n0\n5\n")
     with pytest.raises(bn.DataError, match=r"bad.csv.*code 5"):
-        bn.read_csv(tmp_path / "bad.csv", levels={"A": ["a", "b"]})
+        bn.read_csv(tmp_path / "bad.csv", levels={"A": ["a", "b"]}, codes=True)
     # a row with a field more than the header would shift the columns in pandas' reader
     (tmp_path / "shift.csv").write_text("A,B\na,b\nb,a,a\n")
     with pytest.raises(bn.DataError, match="Expected 2 columns, got 3"):
@@ -102,3 +102,29 @@ def test_bad_frames_and_files(tmp_path):
         bn.read_csv(tmp_path / "twice.csv")
     with pytest.raises(bn.DataError, match="unknown variable 'Q'"):
         ref_data("asia").column("Q")
+
+
+def test_a_label_is_the_text_in_the_file(tmp_path):
+    (tmp_path / "d.csv").write_text("A,B,C,D\n01,TRUE,1.50,NA\n1,True,1.5,None\n1,FALSE,2,x\n")
+    data = bn.read_csv(tmp_path / "d.csv")
+    assert data.levels("A") == ("01", "1")  # not one level 1
+    assert data.levels("B") == ("FALSE", "TRUE", "True")
+    assert data.levels("C") == ("1.5", "1.50", "2")
+    assert data.levels("D") == ("NA", "None", "x")  # text, not missing values
+    np.testing.assert_array_equal(data.labels("A"), ["01", "1", "1"])
+    with_levels = bn.read_csv(tmp_path / "d.csv", levels={"A": ["1", "01"]})
+    np.testing.assert_array_equal(with_levels.column("A"), [1, 0, 0])
+
+
+@pytest.mark.parametrize(
+    ("text", "kwargs", "match"),
+    [
+        ("A,B\na,b\n,a\nb,b\n", {}, r"'A' has 1 missing value\(s\) \(first at row 2\)"),
+        ("A\n0\n1.0\n", {"levels": {"A": ["a", "b"]}, "codes": True}, "'1.0' at row 2 is not"),
+        ("A\n0\n1\n", {"levels": {"A": ["a", "b"]}}, r"\['0', '1'\] are not among the levels"),
+    ],
+)
+def test_missing_cells_and_codes_are_refused_with_their_row(tmp_path, text, kwargs, match):
+    (tmp_path / "d.csv").write_text(text)
+    with pytest.raises(bn.DataError, match=match):
+        bn.read_csv(tmp_path / "d.csv", **kwargs)

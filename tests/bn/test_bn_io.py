@@ -121,6 +121,27 @@ probability ( B | A ) { table 0.1, 0.2, 0.7, 0.3, 0.3, 0.4; }
             "{ table 0.5, 0.6; }\n",
             "does not sum to 1",
         ),
+        (
+            "network x { }\nvariable A { type discrete [ 2 ] { a, b }; }\n"
+            "variable A { type discrete [ 2 ] { c, d }; }\nprobability ( A ) { table 0.5, 0.5; }\n",
+            "variable 'A' is defined more than once",
+        ),
+        (
+            "network x { }\nvariable A { type discrete [ 2 ] { a, a }; }\n"
+            "probability ( A ) { table 0.5, 0.5; }\n",
+            r"lists the level\(s\) \['a'\] more than once",
+        ),
+        (
+            "network x { }\nvariable A { type discrete [ 2 ] { a, b }; }\n"
+            "probability ( A ) { table 0.5, 0.5; }\nprobability ( A ) { table 0.1, 0.9; }\n",
+            "probability of 'A' is defined more than once",
+        ),
+        (
+            "network x { }\nvariable A { type discrete [ 2 ] { a, b }; }\n"
+            "variable B { type discrete [ 2 ] { a, b }; }\nprobability ( A ) { table 0.5, 0.5; }\n"
+            "probability ( B | A ) { (a) 0.5, 0.5; (a) 0.1, 0.9; (b) 0.5, 0.5; }\n",
+            r"row \(a\) is given more than once",
+        ),
     ],
 )
 def test_bad_bif(tmp_path, text, match):
