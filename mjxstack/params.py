@@ -19,6 +19,7 @@ from mjxstack.errors import ParamsError
 from mjxstack.experiments import MAX_CUBES
 from mjxstack.sampling import BOUNDS
 from stackfix.csvfile import read_csv
+from stackfix.values import whole_numbers
 from stackfix.variables import KINDS, treatment_names
 
 __all__ = ["check_params", "params_from_frame", "params_sha256", "read_params"]
@@ -84,24 +85,8 @@ def params_from_frame(
             out[:, i - 1, k] = values
     labels = None
     if "sample" in frame.columns:
-        labels = _sample_labels(frame["sample"], source)
+        labels = whole_numbers(frame["sample"], "sample", source, ParamsError)
     return check_params(out, labels, source)
-
-
-def _sample_labels(column: pd.Series, source: str) -> np.ndarray:
-    """The ``sample`` column as int64 labels: whole numbers in the int64 range, or an error."""
-    if pd.api.types.is_integer_dtype(column.dtype) and not column.isna().any():
-        return column.to_numpy(dtype=np.int64)
-    values = pd.to_numeric(column, errors="coerce").to_numpy(dtype=np.float64)
-    bad = ~np.isfinite(values) | (values != np.floor(values)) | (np.abs(values) >= 2.0**63)
-    if bad.any():
-        row = int(np.flatnonzero(bad)[0])
-        msg = (
-            f"{source}: sample in row {row + 1} is {column.iloc[row]!r}; expected a whole "
-            "number in [-2^63, 2^63)"
-        )
-        raise ParamsError(msg)
-    return values.astype(np.int64)
 
 
 def check_params(params, labels=None, source: str = "params") -> tuple[np.ndarray, np.ndarray]:

@@ -75,6 +75,9 @@ class TruncNormal:
         if not (math.isfinite(self.sd) and self.sd > 0):
             msg = f"distribution {text}: expected sd > 0"
             raise ConfigError(msg)
+        if not math.isfinite(self.mean):
+            msg = f"distribution {text}: expected a finite mean"
+            raise ConfigError(msg)
         if self._mass() <= 1e-12:
             msg = f"distribution {text}: [lo, hi] holds no probability mass"
             raise ConfigError(msg)
@@ -133,6 +136,10 @@ def parse_dist(text: str) -> tuple[str, Distribution]:
     except ValueError:
         msg = f"distribution {text!r}: arguments must be numbers"
         raise ConfigError(msg) from None
+    bad = [a.strip() for a, v in zip(args.split(","), values, strict=True) if not math.isfinite(v)]
+    if bad:
+        msg = f"distribution {text!r}: argument {bad[0]!r} is not a finite number"
+        raise ConfigError(msg)
     lo_b, hi_b = BOUNDS[base]
     if kind == "uniform":
         if len(values) != 2:

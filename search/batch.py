@@ -151,16 +151,12 @@ def correct_frame(table, frame, clip: bool = False):
     import pandas as pd
 
     from search.errors import InputError
+    from stackfix.values import whole_numbers
 
     names = table.space.names
     values = numeric_columns(frame, names)
     if "sample" in frame.columns:
-        sample = pd.to_numeric(frame["sample"], errors="coerce")
-        if sample.isna().any() or (sample % 1 != 0).any():
-            row = int(np.flatnonzero((sample.isna() | (sample % 1 != 0)).to_numpy())[0])
-            msg = f"row {row + 1}: sample {frame['sample'].iloc[row]!r} is not an integer"
-            raise InputError(msg)
-        sample = sample.to_numpy(dtype=np.int64)
+        sample = whole_numbers(frame["sample"], "sample", "the actions", InputError)
     else:
         sample = np.arange(len(frame), dtype=np.int64)
     ans = table_answers(table, values, clip)

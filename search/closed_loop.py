@@ -39,6 +39,7 @@ import pandas as pd
 from search.batch import TableAnswers, numeric_columns, table_answers
 from search.errors import InputError
 from search.table import LookupTable
+from stackfix.values import outcomes
 from stackfix.variables import KINDS, cube_vars, treatment_names
 
 __all__ = ["MODES", "Confusion", "Evaluation", "StageDecision", "evaluate", "test_plans"]
@@ -241,6 +242,7 @@ def test_plans(frame: pd.DataFrame) -> tuple[pd.DataFrame, np.ndarray, int]:
         raise InputError(msg)
     need = list(treatment_names(n_cubes))
     numeric_columns(frame, need, "the test data set")
+    _on_top(frame, n_cubes)  # outcomes checked in the rows as given, before sorting
     frame = frame.copy()
     if "sample" not in frame.columns:
         frame["sample"] = np.arange(len(frame), dtype=np.int64)
@@ -256,9 +258,11 @@ def test_plans(frame: pd.DataFrame) -> tuple[pd.DataFrame, np.ndarray, int]:
 
 
 def _on_top(frame: pd.DataFrame, n_cubes: int) -> np.ndarray:
+    """(n, N) whether each stage stood: an outcome is 0, 1 or missing (a failure), any other
+    value is refused (:func:`stackfix.values.outcomes`)."""
     return np.stack(
         [
-            (frame[f"onTop_{i}"] == 1).fillna(False).to_numpy(dtype=bool)
+            outcomes(frame[f"onTop_{i}"], f"onTop_{i}", "the test data set", InputError) == 1
             for i in range(1, n_cubes + 1)
         ],
         axis=1,

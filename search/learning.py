@@ -41,6 +41,7 @@ from search.errors import InputError, ModelError
 from search.goal import Goal
 from search.model import CorrectionModel
 from search.options import SearchOptions
+from stackfix.values import outcomes as outcome_values
 from stackfix.variables import KINDS, cube_of
 
 __all__ = [
@@ -268,7 +269,8 @@ def learn(
         )
         raise ModelError(msg)
     step("reading")
-    cols = {c: _numbers(frame, c) for c in (*treatments, *outcomes)}
+    cols = {c: _numbers(frame, c) for c in treatments}
+    cols |= {o: outcome_values(frame[o], o, "data set", ModelError) for o in outcomes}
     ok_t = np.logical_and.reduce([np.isfinite(cols[t]) for t in treatments])
     ok_o = np.logical_and.reduce([~np.isnan(cols[o]) for o in outcomes])
     keep = ok_t & ok_o
@@ -281,12 +283,6 @@ def learn(
             f"outcomes and {dropped['treatments']} with missing offsets"
         )
         raise ModelError(msg)
-    for o in outcomes:
-        vals = cols[o][keep]
-        bad = (vals != 0) & (vals != 1)
-        if bad.any():
-            msg = f"column {o} must hold 0/1, found {vals[bad][0]!r}"
-            raise ModelError(msg)
     if goal.variable in cols:
         seen = np.unique(cols[goal.variable][keep])
         if len(seen) < 2:

@@ -59,6 +59,10 @@ def test_user_distributions_and_cube_count():
         ("xOff=uniform(-1,1)", "valid range"),
         ("xOff=normal(0,-1)", "sd > 0"),
         ("xOff=uniform(a,b)", "numbers"),
+        # non-finite arguments are refused like the others, not sampled as NaN
+        ("xOff=normal(nan,0.01)", "'nan' is not a finite number"),
+        ("xOff=normal(0,0.01,-inf,0.03)", "'-inf' is not a finite number"),
+        ("xOff=uniform(0,inf)", "'inf' is not a finite number"),
     ],
 )
 def test_bad_distributions_are_clear_errors(text, match):
@@ -69,3 +73,10 @@ def test_bad_distributions_are_clear_errors(text, match):
 def test_unknown_experiment_lists_known_ones():
     with pytest.raises(ConfigError, match=r"unknown experiment 'e3'; known: \['e1', 'e2'\]"):
         experiment("e3")
+
+
+def test_a_normal_with_a_non_finite_mean_is_refused_in_python_too():
+    from mjxstack.sampling import TruncNormal
+
+    with pytest.raises(ConfigError, match="finite mean"):
+        TruncNormal(float("nan"), 0.01, -0.03, 0.03)

@@ -561,3 +561,15 @@ def test_a_model_path_that_looks_like_markup_is_written_and_named(files, tmp_pat
     r = run("learn", files / "e1.csv", "--experiment", "e1", "--out", out)
     assert r.exit_code == 0, r.output
     assert "a[/b]c.json" in r.output and load_model(out).space.names[0] == "xOff_1"
+
+
+@pytest.mark.parametrize("sample", ["1e30", "9223372036854775808", "1.5"])
+def test_a_sample_label_that_would_not_survive_being_written_out_is_refused(
+    files, tmp_path, sample
+):
+    actions = tmp_path / "a.csv"
+    actions.write_text(f"xOff_1,yOff_1,dropOff_1,sample\n0.01,0.0,0.02,{sample}\n")
+    out = tmp_path / "fixed.csv"
+    r = run("correct", files / "t1.json", "--input", actions, "--out", out)
+    assert_one_line_error(r, "sample in row 1", "whole number in [-2^63, 2^63)")
+    assert not out.exists()

@@ -8,6 +8,8 @@ what the rule says of the corrected plans.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -222,3 +224,16 @@ def test_bad_inputs_are_one_line_errors(tower_models):
 
     with pytest.raises(InputError, match="exactly once"):
         evaluate(table3, test, lossy)
+
+
+@pytest.mark.parametrize("value", [2, -1, 0.5])
+def test_an_outcome_other_than_0_or_1_is_refused_by_evaluate_and_learn_alike(tower_models, value):
+    model3, _ = tower_models
+    test = towers(200, 3, seed=13)
+    test["onTop_2"] = test["onTop_2"].astype("float64")
+    test.loc[test.index[5], "onTop_2"] = value
+    needle = f"onTop_2 in row 6 is {float(value)!r}; expected 0, 1 or missing"
+    with pytest.raises(InputError, match=re.escape(needle)):
+        evaluate(search.build_table(model3), test, Physics())
+    with pytest.raises(search.ModelError, match=re.escape(needle)):
+        search.learn(test, "e2")
