@@ -21,12 +21,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from mjxstack.cluster import connect, run_on_ray
 from mjxstack.config import PhysicsConfig
 from mjxstack.dataset import DatasetWriter, read_dataset, read_manifest
 from mjxstack.errors import ConfigError, SimError
 from mjxstack.experiments import experiment as make_experiment
 from mjxstack.params import check_params, params_sha256, read_params
-from mjxstack.simulate import BACKENDS, simulate
+from mjxstack.part import PartWork, compute_part
+from mjxstack.simulate import BACKENDS
 from mjxstack.tower import Status
 
 #: Where the parts of a job run: this machine's worker processes, or Ray tasks.
@@ -113,10 +115,17 @@ class Plan:
     labels: np.ndarray | None = None
 
     def parameters(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
+        """The offsets and ``sample`` labels of the rows ``[start, stop)``."""
         if self.params is not None:
             return self.params[start:stop], self.labels[start:stop]
         exp = make_experiment(self.job.experiment, self.job.cubes, list(self.job.dists))
         return exp.sample(self.job.seed, start, stop), np.arange(start, stop, dtype=np.int64)
+
+    def work(self, start: int, stop: int) -> PartWork:
+        """The rows ``[start, stop)`` as work to simulate anywhere (they travel with it)."""
+        params, labels = self.parameters(start, stop)
+        job = self.job
+        return PartWork(params, labels, job.physics, job.backend, job.batch)
 
 
 def plan(job: Job) -> Plan:
@@ -155,35 +164,13 @@ def plan(job: Job) -> Plan:
     return Plan(job, int(job.n), exp.n_cubes, identity)
 
 
-def compute_part(
-    pl: Plan, start: int, stop: int, progress: Callable[[int, int], None] | None = None
-) -> tuple[pd.DataFrame, dict[str, float]]:
-    """Simulate the rows ``[start, stop)`` of a plan: the part's frame and its statistics
-    (env-steps, wall time). The same code runs in a local worker and in a Ray task."""
-    params, labels = pl.parameters(start, stop)
-    t0 = time.perf_counter()
-    frame = simulate(
-        params, pl.job.physics, backend=pl.job.backend, batch=pl.job.batch, progress=progress
-    )
-    frame["sample"] = labels
-    return frame, {
-        "env_steps": env_steps(frame, pl.n_cubes, pl.job.physics),
-        "wall_s": time.perf_counter() - t0,
-    }
-
-
 def simulate_part(
     pl: Plan, writer: DatasetWriter, p: int, progress: Callable[[int, int], None] | None = None
 ) -> dict[str, float]:
     """Simulate part ``p`` and write it; returns its env-steps and wall time."""
-    frame, stats = compute_part(pl, *writer.part_range(p), progress)
+    frame, stats = compute_part(pl.work(*writer.part_range(p)), progress)
     writer.write_part(p, frame)
     return stats
-
-
-def env_steps(frame: pd.DataFrame, n_cubes: int, physics: PhysicsConfig) -> float:
-    total = sum(np.nansum(frame[f"stageTime_{i}"].to_numpy()) for i in range(1, n_cubes + 1))
-    return float(round(total / physics.timestep))
 
 
 def _die_with_parent(parent: int) -> None:
@@ -233,8 +220,6 @@ def prepare(job: Job) -> tuple[Plan, DatasetWriter]:
     """Validate a job and open (or resume) its data set; raises before any work is done."""
     pl = plan(job)
     if job.cluster == "ray":  # an unreachable cluster is an error before anything is written
-        from mjxstack.cluster import connect
-
         connect()
     return pl, DatasetWriter(Path(job.out), pl.identity, force=job.force)
 
@@ -276,8 +261,6 @@ def _execute(
             log(hint)
     if todo:
         if job.cluster == "ray":
-            from mjxstack.cluster import run_on_ray
-
             stats = run_on_ray(pl, writer, todo, progress, log)
             workers = len(todo)
         elif workers <= 1:

@@ -124,6 +124,12 @@ class LookupTable:
         self._blocks: np.ndarray | None = None
         self._block_states = BLOCK_STATES
         self._checked: np.ndarray | None = None
+        # plain views of the arrays (a memory map's own indexing costs a Python call) and of
+        # their bytes, for the checks of the values a query reads
+        self._view = {k: np.asarray(getattr(self, k)) for k in _ARRAYS}
+        self._bytes = [
+            (memoryview(self._view[k]).cast("B"), self._view[k].itemsize) for k in _ARRAYS
+        ]
         for name in _ARRAYS:
             if len(getattr(self, name)) != n:
                 msg = (
@@ -261,7 +267,7 @@ class LookupTable:
         checked = self._checked
         if checked is not None and not checked[i // self._block_states]:
             self._check_block(i // self._block_states)
-        return getattr(self, name)[i]
+        return self._view[name][i]
 
     def _p(self, i: int) -> float:
         p = float(self._read("p", i))
@@ -285,8 +291,8 @@ class LookupTable:
         lo = b * self._block_states
         hi = min(self.n_states, lo + self._block_states)
         h = hashlib.sha256()
-        for name in _ARRAYS:
-            h.update(getattr(self, name)[lo:hi])
+        for raw, size in self._bytes:
+            h.update(raw[lo * size : hi * size])
         if h.digest() != self._blocks[b].tobytes():
             where = f"{str(self._path)!r}: " if self._path is not None else ""
             msg = (
@@ -514,7 +520,7 @@ class LookupTable:
                 )
             table = cls(space=space, **_head_fields(d), **arrays)
             if blocks is not None:
-                table._blocks, table._block_states = blocks, states
+                table._blocks, table._block_states = np.asarray(blocks), states
                 table._checked = np.zeros(len(blocks), dtype=bool)
         except TableError as exc:
             if str(exc).startswith(source):

@@ -117,3 +117,132 @@ def test_evaluate_simulates_its_corrections_on_ray_with_the_same_result(tmp_path
         runs[cluster] = ev.to_json()
         assert record["simulator"]["cluster"] == cluster
     assert runs["ray"] == runs["local"] and runs["local"]["changed"] > 0
+
+
+def test_a_params_file_need_not_reach_the_nodes(tmp_path):
+    """The rows travel with the tasks: the params file is read once, where the command runs."""
+    params = tmp_path / "towers.csv"
+    pd.DataFrame(
+        {
+            "xOff_1": [0.0, 0.01, 0.02, 0.04] * 5,
+            "yOff_1": [0.0, -0.01, 0.0, 0.0] * 5,
+            "dropOff_1": [0.01, 0.02, 0.05, 0.01] * 5,
+            "sample": range(100, 120),
+        }
+    ).to_csv(params, index=False)
+    args = {"params_file": str(params), "part_size": 5, "backend": "native"}
+    execute(*prepare(Job(out=str(tmp_path / "local"), **args)))
+    prepared = prepare(Job(out=str(tmp_path / "ray"), cluster="ray", **args))
+    params.unlink()  # the nodes have no copy of it
+    summary = execute(*prepared)
+    assert summary["simulated_rows"] == 20
+    pd.testing.assert_frame_equal(read_dataset(tmp_path / "ray"), read_dataset(tmp_path / "local"))
+
+
+def test_mjxstack_has_no_import_cycle():
+    import ast
+
+    package = Path(__file__).resolve().parents[2] / "mjxstack"
+    imports = {}
+    for path in package.glob("*.py"):
+        found = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("mjxstack."):
+                found.add(node.module.split(".")[1])
+            elif isinstance(node, ast.Import):
+                found |= {
+                    a.name.split(".")[1] for a in node.names if a.name.startswith("mjxstack.")
+                }
+        imports[path.stem] = found
+
+    def reaches(start, goal, seen=()):
+        return any(
+            m == goal or (m not in seen and reaches(m, goal, (*seen, m)))
+            for m in imports.get(start, ())
+        )
+
+    assert [m for m in imports if reaches(m, m)] == []
+
+
+def _ours(tag: str) -> list[tuple[int, str]]:
+    """``(pid, command line)`` of the processes whose command line names ``tag``."""
+    found = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit() and int(d.name) != os.getpid():
+            try:
+                cmd = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="ignore")
+            except OSError:
+                continue
+            if tag in cmd:
+                found.append((int(d.name), cmd))
+    return found
+
+
+@pytest.mark.slow
+def test_a_node_lost_mid_run_ends_in_one_line_and_a_rerun_completes(local):
+    import shutil
+    import signal
+    import socket
+    import subprocess
+    import sys
+    import tempfile
+
+    temp = tempfile.mkdtemp(prefix="rk", dir="/tmp")  # Ray's socket paths must stay short
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    env = {
+        **os.environ,
+        "RAY_health_check_period_ms": "500",
+        "RAY_health_check_timeout_ms": "500",
+        "RAY_health_check_failure_threshold": "3",
+        "RAY_health_check_initial_delay_ms": "0",
+    }
+    env.pop("RAY_ADDRESS", None)
+    ray_cli = [sys.executable, "-m", "ray.scripts.scripts"]
+    out = Path(temp) / "data"
+    cmd = [sys.executable, "-m", "mjxstack.rollout", "--experiment", "e2", "--n", "60"]
+    cmd += ["--seed", "21", "--part-size", "10", "--backend", "native", "--out", str(out)]
+    try:
+        for extra in (
+            ["--head", "--num-cpus", "0", "--port", str(port), "--temp-dir", temp],
+            ["--address", f"127.0.0.1:{port}", "--num-cpus", "2"],
+        ):
+            subprocess.run(
+                [*ray_cli, "start", *extra, "--disable-usage-stats"],
+                env=env,
+                check=True,
+                capture_output=True,
+                timeout=120,
+            )
+        run = subprocess.Popen(
+            [*cmd, "--cluster", "ray"],
+            env={**env, "RAY_ADDRESS": f"127.0.0.1:{port}"},
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not any(
+            c.startswith("ray::_task") for _, c in _ours("ray::_task")
+        ):
+            time.sleep(0.1)
+        raylets = sorted(p for p, c in _ours(temp) if "raylet/raylet " in c and "raylet.1" in c)
+        assert raylets, "the second node's raylet was not found"
+        os.kill(raylets[0], signal.SIGKILL)  # the node is lost with parts running on it
+        output, _ = run.communicate(timeout=180)
+    finally:
+        for pid, _ in _ours(temp):
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        shutil.rmtree(temp, ignore_errors=True)
+    assert run.returncode == 2, output
+    assert "Traceback" not in output
+    errors = [ln for ln in output.splitlines() if ln.startswith("error:")]
+    assert len(errors) == 1 and "node(s) were lost" in errors[0], output
+    assert output.strip().splitlines()[-1] == errors[0]
+    rerun = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stdout + rerun.stderr
+    pd.testing.assert_frame_equal(read_dataset(out), local)
