@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/pc_speed.py                 # both networks, bnlearn if found
     .venv/bin/python benchmarks/pc_speed.py --repeat 3 --json out.json
+    .venv/bin/python benchmarks/pc_speed.py --busy 0,1,2     # ours beside 0, 1, 2 busy cores
 
 Two networks of the usual benchmark shapes, sampled with a fixed seed:
 
@@ -17,6 +18,13 @@ and median of ``--repeat``, same data written as CSV) when an R with bnlearn is 
 count, the time per test, and the bound set by memory traffic: every joint table counted reads
 its columns once (one byte per value), at the read bandwidth measured here on an array far
 larger than the caches.
+
+``--busy 0,1,2`` times ours alone (no bnlearn) with that many other processes spinning (a busy
+core each), three ways in turn, best and median of ``--repeat``: as it runs (the thread count
+adapted to the free cores, :mod:`bn.cores`), on one thread, and on every thread always (the
+kernels' split over every core whatever the load). The goal: as it runs, never slower than one
+thread by more than the share of the machine it gets; one thread timed beside the same load
+already runs at that share, so the ratio of the two medians should not exceed 1.
 """
 
 from __future__ import annotations
@@ -169,12 +177,74 @@ def bnlearn(data: bn.DiscreteData, repeat: int, work: Path) -> dict | None:
     }
 
 
+def _timed(data: bn.DiscreteData, repeat: int) -> tuple[float, float]:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        bn.pc_stable(data)
+        times.append(time.perf_counter() - t0)
+    return min(times), float(np.median(times))
+
+
+def under_load(datasets: dict, busy_counts: list[int], repeat: int) -> dict:
+    """Ours as it runs, on one thread and on every thread, beside ``k`` spinning processes."""
+    import numba
+
+    import bn.cores as cores
+
+    limit = numba.config.NUMBA_NUM_THREADS
+    adaptive = cores.kernel_threads
+    results: dict = {}
+    for k in busy_counts:
+        spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(k)]
+        try:
+            time.sleep(1.0)  # the spinners run, and the monitor has seen them
+            for name, data in datasets.items():
+                row = {}
+                for mode in ("adaptive", "one thread", "every thread"):
+                    numba.set_num_threads(1 if mode == "one thread" else limit)
+                    if mode == "every thread":
+                        cores.kernel_threads = lambda n: n
+                    try:
+                        bn.pc_stable(data)  # warm: tables and kernels of this mode
+                        row[mode] = _timed(data, repeat)
+                    finally:
+                        cores.kernel_threads = adaptive
+                        numba.set_num_threads(limit)
+                ratio = row["adaptive"][1] / row["one thread"][1]
+                print(
+                    f"  {k} busy core(s), {name}: as it runs best {row['adaptive'][0]:.3f} s "
+                    f"median {row['adaptive'][1]:.3f} s; one thread {row['one thread'][0]:.3f} / "
+                    f"{row['one thread'][1]:.3f} s; every thread {row['every thread'][0]:.3f} / "
+                    f"{row['every thread'][1]:.3f} s; as it runs / one thread (medians, beside "
+                    f"the same load) {ratio:.2f}"
+                )
+                results.setdefault(str(k), {})[name] = row | {"ratio_to_one_thread": ratio}
+        finally:
+            for proc in spinners:
+                proc.kill()
+                proc.wait()
+    return results
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--busy", help="comma-separated counts of busy cores: time ours beside them")
     args = ap.parse_args(argv)
     import numba
+
+    if args.busy:
+        datasets = {
+            name: bn.sample(network(), rows, np.random.default_rng(seed))
+            for name, (network, rows, seed) in CASES.items()
+        }
+        counts = [int(v) for v in args.busy.split(",")]
+        out = {"busy": under_load(datasets, counts, args.repeat)}
+        if args.json:
+            args.json.write_text(json.dumps(out, indent=1) + "\n")
+        return 0
 
     bandwidth = read_bandwidth()
     print(

@@ -8,7 +8,8 @@ whose expected count is zero; ``df = (R - 1)(C - 1) * prod(levels of Z)`` with t
 Counting is done by compiled kernels (:mod:`bn.kernels`): the joint table of a test's
 variables is counted once in a pass over the rows and kept, since PC tests the same set of
 variables for several pairs; a whole batch of tests is counted and reduced in two calls,
-spread over the cores. :func:`table_statistics` is the numpy reference of the statistic
+spread over the cores that other processes leave free (:mod:`bn.cores`).
+:func:`table_statistics` is the numpy reference of the statistic
 (used for tables with too many strata to count densely).
 """
 
@@ -17,6 +18,7 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from collections.abc import Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -151,9 +153,7 @@ class CountingTest:
 
     def _count(self, keys: Sequence[tuple[int, ...]]) -> None:
         """Count and keep the joint tables of ``keys`` (sorted variable tuples, dense)."""
-        import numba
-
-        from bn.kernels import count_joints
+        from bn.kernels import count_joints, count_joints_serial
 
         if not keys:
             return
@@ -164,9 +164,10 @@ class CountingTest:
         setlen = np.array([len(k) for k in keys], dtype=np.int64)
         offsets = np.zeros(len(keys) + 1, dtype=np.int64)
         np.cumsum([self._cells(k) for k in keys], out=offsets[1:])
-        with _KERNEL_LOCK:
-            parts = numba.get_num_threads() if len(keys) < 4 * numba.get_num_threads() else 1
-            flat = count_joints(self._matrix(), self._card, sets, setlen, offsets, parts)
+        with _KERNEL_LOCK, _threads() as threads:
+            parts = threads if len(keys) < 4 * threads else 1
+            kernel = count_joints if threads > 1 else count_joints_serial
+            flat = kernel(self._matrix(), self._card, sets, setlen, offsets, parts)
         for s, key in enumerate(keys):
             # a copy, so that evicting one table frees its memory
             self._joints[key] = flat[offsets[s] : offsets[s + 1]].copy()
@@ -252,7 +253,7 @@ class CountingTest:
         The joint tables not yet kept are counted in one kernel call, then every test's
         statistic is read off its joint in another.
         """
-        from bn.kernels import joint_statistics
+        from bn.kernels import joint_statistics, joint_statistics_serial
 
         self.ntests += len(tests)
         m = len(tests)
@@ -304,8 +305,9 @@ class CountingTest:
         base = np.array([slot[k] for k in keys], dtype=np.int64)
         table = np.array(rows, dtype=np.int64)
         zs = table[:, 5:].reshape(len(dense), width, 2)
-        with _KERNEL_LOCK:
-            stats[dense] = joint_statistics(
+        with _KERNEL_LOCK, _threads() as threads:
+            kernel = joint_statistics if threads > 1 else joint_statistics_serial
+            stats[dense] = kernel(
                 np.concatenate(joints),
                 base,
                 table[:, 0],
@@ -324,6 +326,25 @@ _KIND = {"x2": 0, "mi": 1}
 # Numba's default threading layer (workqueue) aborts the process when two threads launch
 # parallel kernels at once; tests from several threads take turns.
 _KERNEL_LOCK = threading.Lock()
+
+
+@contextmanager
+def _threads():
+    """The threads of the next kernel call (:func:`bn.cores.kernel_threads`): numba's
+    thread count set to them for the call, and set back after it."""
+    import numba
+
+    from bn.cores import kernel_threads
+
+    limit = numba.get_num_threads()
+    threads = kernel_threads(limit)
+    if 1 < threads < limit:
+        numba.set_num_threads(threads)
+    try:
+        yield threads
+    finally:
+        if 1 < threads < limit:
+            numba.set_num_threads(limit)
 
 
 def _chi2_sf(df, stat):

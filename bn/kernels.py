@@ -15,6 +15,10 @@ two kernels:
   cells contribute nothing) and strata are visited in the same order; only the summation
   order within a stratum differs, so the two agree to rounding.
 
+Each kernel comes in two builds, parallel (the batch spread over numba's threads) and serial
+(the calling thread alone, no hand-off to other threads); :mod:`bn.cores` says which a batch
+uses. Both give the same numbers, bit for bit.
+
 Numba compiles the kernels on first use and caches the machine code next to this file (or
 in ``NUMBA_CACHE_DIR``); :mod:`bn` imports this module only when a data-driven test runs.
 """
@@ -24,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["count_joints", "joint_statistics"]
+__all__ = ["count_joints", "count_joints_serial", "joint_statistics", "joint_statistics_serial"]
 
 #: tables of more cells than this are counted in one copy (four would not stay in cache)
 SMALL_TABLE = 1 << 14
@@ -53,6 +57,41 @@ def _histogram(code, cells, out):
             out[j] += t[k * cells + j]
 
 
+@njit(cache=True, nogil=True)
+def _count_item(cols, card, sets, setlen, offsets, parts, item, partial):
+    """Count block ``item % parts`` of the rows of set ``item // parts`` into ``partial``."""
+    n = cols.shape[1]
+    block = (n + parts - 1) // parts
+    s, p = item // parts, item % parts
+    lo, hi = p * block, min(n, (p + 1) * block)
+    if lo >= hi:
+        return
+    m = hi - lo
+    code = np.empty(m, np.uint32)
+    first = cols[sets[s, 0], lo:hi]
+    for i in range(m):
+        code[i] = first[i]
+    stride = card[sets[s, 0]]
+    for k in range(1, setlen[s]):
+        col = cols[sets[s, k], lo:hi]
+        for i in range(m):
+            code[i] += np.uint32(col[i]) * np.uint32(stride)
+        stride *= card[sets[s, k]]
+    cells = offsets[s + 1] - offsets[s]
+    at = offsets[s] * parts + p * cells
+    _histogram(code, cells, partial[at : at + cells])
+
+
+@njit(cache=True, nogil=True)
+def _sum_parts(offsets, parts, s, partial, out):
+    """Add the ``parts`` partial tables of set ``s`` into ``out``."""
+    cells = offsets[s + 1] - offsets[s]
+    for p in range(parts):
+        at = offsets[s] * parts + p * cells
+        for j in range(cells):
+            out[offsets[s] + j] += partial[at + j]
+
+
 @njit(cache=True, nogil=True, parallel=True)
 def count_joints(cols, card, sets, setlen, offsets, parts):
     """Joint counts of variable sets ``sets[s, :setlen[s]]``, concatenated.
@@ -62,37 +101,79 @@ def count_joints(cols, card, sets, setlen, offsets, parts):
     varying fastest. The rows of each set are split in ``parts`` blocks counted in
     parallel, so a batch of one set still uses every core.
     """
-    n = cols.shape[1]
     n_sets = sets.shape[0]
-    block = (n + parts - 1) // parts
     partial = np.zeros(offsets[-1] * parts, np.int64)
     for item in prange(n_sets * parts):
-        s, p = item // parts, item % parts
-        lo, hi = p * block, min(n, (p + 1) * block)
-        if lo >= hi:
-            continue
-        m = hi - lo
-        code = np.empty(m, np.uint32)
-        first = cols[sets[s, 0], lo:hi]
-        for i in range(m):
-            code[i] = first[i]
-        stride = card[sets[s, 0]]
-        for k in range(1, setlen[s]):
-            col = cols[sets[s, k], lo:hi]
-            for i in range(m):
-                code[i] += np.uint32(col[i]) * np.uint32(stride)
-            stride *= card[sets[s, k]]
-        cells = offsets[s + 1] - offsets[s]
-        at = offsets[s] * parts + p * cells
-        _histogram(code, cells, partial[at : at + cells])
+        _count_item(cols, card, sets, setlen, offsets, parts, item, partial)
     out = np.zeros(offsets[-1], np.int64)
     for s in prange(n_sets):
-        cells = offsets[s + 1] - offsets[s]
-        for p in range(parts):
-            at = offsets[s] * parts + p * cells
-            for j in range(cells):
-                out[offsets[s] + j] += partial[at + j]
+        _sum_parts(offsets, parts, s, partial, out)
     return out
+
+
+@njit(cache=True, nogil=True)
+def count_joints_serial(cols, card, sets, setlen, offsets, parts):
+    """:func:`count_joints` in the calling thread alone (the same counts)."""
+    n_sets = sets.shape[0]
+    partial = np.zeros(offsets[-1] * parts, np.int64)
+    for item in range(n_sets * parts):
+        _count_item(cols, card, sets, setlen, offsets, parts, item, partial)
+    out = np.zeros(offsets[-1], np.int64)
+    for s in range(n_sets):
+        _sum_parts(offsets, parts, s, partial, out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _statistic(joints, base, sx, sy, rx, cy, zstride, zcard, zlen, kind, t):
+    """The statistic of test ``t`` (see :func:`joint_statistics`)."""
+    r, c, d = rx[t], cy[t], zlen[t]
+    ni = np.empty(r, np.float64)
+    nj = np.empty(c, np.float64)
+    obs = np.empty(r * c, np.float64)
+    digit = np.zeros(max(d, 1), np.int64)
+    q = 1
+    for k in range(d):
+        q *= zcard[t, k]
+    total = 0.0
+    at = base[t]
+    for _ in range(q):
+        for i in range(r):
+            ni[i] = 0.0
+        for j in range(c):
+            nj[j] = 0.0
+        nk = 0.0
+        for i in range(r):
+            for j in range(c):
+                v = float(joints[at + i * sx[t] + j * sy[t]])
+                obs[i * c + j] = v
+                ni[i] += v
+                nj[j] += v
+                nk += v
+        if nk > 0.0:
+            for i in range(r):
+                if ni[i] == 0.0:
+                    continue
+                for j in range(c):
+                    if nj[j] == 0.0:
+                        continue
+                    o = obs[i * c + j]
+                    if kind == 0:
+                        e = ni[i] * (nj[j] / nk)
+                        if e > 0.0:
+                            dev = o - e
+                            total += dev * dev / e
+                    elif o > 0.0:
+                        total += 2.0 * o * np.log(o * nk / (ni[i] * nj[j]))
+        # next stratum: mixed-radix increment, first conditioning variable fastest
+        for k in range(d):
+            digit[k] += 1
+            at += zstride[t, k]
+            if digit[k] < zcard[t, k]:
+                break
+            at -= digit[k] * zstride[t, k]
+            digit[k] = 0
+    return total
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -106,51 +187,16 @@ def joint_statistics(joints, base, sx, sy, rx, cy, zstride, zcard, zlen, kind):
     n_tests = base.shape[0]
     stats = np.zeros(n_tests, np.float64)
     for t in prange(n_tests):
-        r, c, d = rx[t], cy[t], zlen[t]
-        ni = np.empty(r, np.float64)
-        nj = np.empty(c, np.float64)
-        obs = np.empty(r * c, np.float64)
-        digit = np.zeros(max(d, 1), np.int64)
-        q = 1
-        for k in range(d):
-            q *= zcard[t, k]
-        total = 0.0
-        at = base[t]
-        for _ in range(q):
-            for i in range(r):
-                ni[i] = 0.0
-            for j in range(c):
-                nj[j] = 0.0
-            nk = 0.0
-            for i in range(r):
-                for j in range(c):
-                    v = float(joints[at + i * sx[t] + j * sy[t]])
-                    obs[i * c + j] = v
-                    ni[i] += v
-                    nj[j] += v
-                    nk += v
-            if nk > 0.0:
-                for i in range(r):
-                    if ni[i] == 0.0:
-                        continue
-                    for j in range(c):
-                        if nj[j] == 0.0:
-                            continue
-                        o = obs[i * c + j]
-                        if kind == 0:
-                            e = ni[i] * (nj[j] / nk)
-                            if e > 0.0:
-                                dev = o - e
-                                total += dev * dev / e
-                        elif o > 0.0:
-                            total += 2.0 * o * np.log(o * nk / (ni[i] * nj[j]))
-            # next stratum: mixed-radix increment, first conditioning variable fastest
-            for k in range(d):
-                digit[k] += 1
-                at += zstride[t, k]
-                if digit[k] < zcard[t, k]:
-                    break
-                at -= digit[k] * zstride[t, k]
-                digit[k] = 0
-        stats[t] = total
+        stats[t] = _statistic(joints, base, sx, sy, rx, cy, zstride, zcard, zlen, kind, t)
+    return stats
+
+
+@njit(cache=True, nogil=True)
+def joint_statistics_serial(joints, base, sx, sy, rx, cy, zstride, zcard, zlen, kind):
+    """:func:`joint_statistics` in the calling thread alone (the same statistics: each test
+    is summed by one thread, in one order, either way)."""
+    n_tests = base.shape[0]
+    stats = np.zeros(n_tests, np.float64)
+    for t in range(n_tests):
+        stats[t] = _statistic(joints, base, sx, sy, rx, cy, zstride, zcard, zlen, kind, t)
     return stats

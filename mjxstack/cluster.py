@@ -20,6 +20,7 @@ from collections.abc import Callable
 from typing import Any
 
 from mjxstack.errors import ConfigError, SimError
+from mjxstack.mujoco_log import warnings_to
 from mjxstack.part import PartWork, compute_part
 
 __all__ = ["RETRIES", "connect", "run_on_ray"]
@@ -78,7 +79,8 @@ def _reachable(address: str, timeout: float = 5.0) -> None:
 
 
 def _task(work: PartWork):
-    return compute_part(work)
+    with warnings_to():  # the node's own log: the data set is not on this node
+        return compute_part(work)
 
 
 def run_on_ray(

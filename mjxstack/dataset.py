@@ -175,7 +175,7 @@ class DatasetWriter:
                 "remove it and rerun the same command, or use --force to replace the data set"
             )
             raise DatasetError(msg)
-        own = {"manifest.json", LOCK_NAME}
+        own = {"manifest.json", LOCK_NAME, "mujoco.log"}
         if (
             not self.manifest_path.exists()
             and self.out.exists()

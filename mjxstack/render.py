@@ -210,9 +210,8 @@ def write_animation(
     fps: float = 30.0,
 ) -> dict:
     """Write an animated GIF at ``out`` (``.gif``) and the key-frame filmstrip beside it
-    (``.png``; ``out`` itself when it is a ``.png``). Returns what was written."""
-    from stackfix.files import atomic_write
-
+    (``.png``; ``out`` itself when it is a ``.png``), both or neither. Returns what was
+    written."""
     out = Path(out)
     keys = rec.keyframes()
     images, index = render_frames(rec, size=size, fps=fps, keep=[k for k, _ in keys])
@@ -220,13 +219,25 @@ def write_animation(
     strip = _filmstrip([(by_index[k], label) for k, label in keys], _outcome_text(rec))
     png = out if out.suffix.lower() == ".png" else out.with_suffix(".png")
     written = {"filmstrip": str(png), "keyframes": [label for _, label in keys]}
-    atomic_write(png, lambda tmp: strip.save(tmp, format="PNG"))
+    frames = [by_index[i] for i in index]
+    _write_both(png, strip, None if out.suffix.lower() == ".png" else out, frames, fps)
     if out.suffix.lower() != ".png":
-        frames = [by_index[i] for i in index]
-        _write_gif(out, frames, fps)
         written["animation"] = str(out)
         written["frames"] = len(frames)
     return written
+
+
+def _write_both(png: Path, picture, gif: Path | None, frames: list, fps: float) -> None:
+    """The PNG and the GIF, both or neither: the GIF is published while the PNG is still a
+    temporary file, so a GIF that cannot be written leaves no PNG behind."""
+    from stackfix.files import atomic_write
+
+    def write_png(tmp: str) -> None:
+        picture.save(tmp, format="PNG")
+        if gif is not None:
+            _write_gif(gif, frames, fps)
+
+    atomic_write(png, write_png)
 
 
 def _write_gif(out: Path, frames: list, fps: float) -> None:
@@ -275,8 +286,6 @@ def write_comparison(
 
     from PIL import Image, ImageDraw
 
-    from stackfix.files import atomic_write
-
     out = Path(out)
     a, _ = render_frames(left, size=size, fps=fps)
     b, _ = render_frames(right, size=size, fps=fps)
@@ -300,10 +309,9 @@ def write_comparison(
 
     frames = [pair(x, y) for x, y in zip(a, b, strict=True)]
     png = out if out.suffix.lower() == ".png" else out.with_suffix(".png")
-    atomic_write(png, lambda tmp: frames[-1].save(tmp, format="PNG"))
+    _write_both(png, frames[-1], None if out.suffix.lower() == ".png" else out, frames, fps)
     written = {"picture": str(png)}
     if out.suffix.lower() != ".png":
-        _write_gif(out, frames, fps)
         written["animation"] = str(out)
     return written
 
@@ -444,10 +452,12 @@ def _app():
         size: Annotated[str, typer.Option("--size", help="WIDTHxHEIGHT pixels.")] = "320x240",
     ) -> None:
         """Re-simulate one tower (native MuJoCo) and render it: a GIF and a key-frame strip."""
+        from mjxstack.mujoco_log import warnings_to
         from stackfix.errors import StackfixError
 
         try:
-            _main(values, data, sample, params, row, out, fps, size)
+            with warnings_to():
+                _main(values, data, sample, params, row, out, fps, size)
         except (StackfixError, OSError) as exc:
             typer.echo(f"error: {str(exc).splitlines()[0]}", err=True)
             raise typer.Exit(2) from None

@@ -26,6 +26,7 @@ from mjxstack.config import PhysicsConfig
 from mjxstack.dataset import DatasetWriter, read_dataset, read_manifest
 from mjxstack.errors import ConfigError, SimError
 from mjxstack.experiments import experiment as make_experiment
+from mjxstack.mujoco_log import warnings_to
 from mjxstack.params import check_params, params_sha256, read_params
 from mjxstack.part import PartWork, compute_part
 from mjxstack.simulate import BACKENDS
@@ -33,6 +34,9 @@ from mjxstack.tower import Status
 
 #: Where the parts of a job run: this machine's worker processes, or Ray tasks.
 CLUSTERS = ("local", "ray")
+
+#: The data set's log of native MuJoCo's warnings.
+LOG_NAME = "mujoco.log"
 
 #: Rows per written part, unless a job says otherwise.
 PART_SIZE = 4096
@@ -199,21 +203,25 @@ def _worker(job: Job, tasks: Any, cpu: int | None, q: Any, wid: int, parent: int
         pl = plan(job)
         # the parent holds the data set's lock for the whole run
         writer = DatasetWriter(Path(job.out), pl.identity, force=False, lock=False)
-        while True:
-            try:
-                p = tasks.get_nowait()
-            except queue.Empty:
-                break
-            if os.getppid() != parent:
-                os._exit(1)
-            q.put(("start", wid, p))
-            stats = simulate_part(
-                pl, writer, p, progress=lambda d, t: q.put(("progress", wid, d, t))
-            )
-            q.put(("part", wid, p, stats))
+        with warnings_to(writer.out / LOG_NAME):
+            _take_parts(pl, writer, tasks, q, wid, parent)
         q.put(("done", wid))
     except BaseException as exc:  # reported to the parent, which prints one line
         q.put(("error", wid, f"{type(exc).__name__}: {exc}"))
+
+
+def _take_parts(pl: Plan, writer: DatasetWriter, tasks: Any, q: Any, wid: int, parent: int):
+    """Simulate and write parts from ``tasks`` until it is empty."""
+    while True:
+        try:
+            p = tasks.get_nowait()
+        except queue.Empty:
+            return
+        if os.getppid() != parent:
+            os._exit(1)
+        q.put(("start", wid, p))
+        stats = simulate_part(pl, writer, p, progress=lambda d, t: q.put(("progress", wid, d, t)))
+        q.put(("part", wid, p, stats))
 
 
 def prepare(job: Job) -> tuple[Plan, DatasetWriter]:
@@ -232,9 +240,10 @@ def execute(
 ) -> dict[str, Any]:
     """Simulate the missing parts of a prepared job and finalize its data set.
 
-    The writer's lock is released when this returns or raises.
+    The writer's lock is released when this returns or raises. Native MuJoCo's warnings go
+    to ``OUT/mujoco.log`` (:mod:`mjxstack.mujoco_log`).
     """
-    with writer:
+    with writer, warnings_to(writer.out / LOG_NAME):
         return _execute(pl, writer, progress, log)
 
 
@@ -252,7 +261,8 @@ def _execute(
     if skipped and todo and log:
         log(f"resuming: {skipped} part(s) already on disk, {len(todo)} to simulate")
     cpus = sorted(os.sched_getaffinity(0))
-    workers = job.workers or min(len(cpus), max(1, len(todo)))
+    # never more processes than parts: an idle worker still starts (and compiles)
+    workers = min(job.workers or len(cpus), max(1, len(todo)))
     if job.backend == "native":
         workers = 1  # mujoco.rollout is multi-threaded already
     if log and job.cluster == "local" and job.backend == "mjx" and todo and not skipped:

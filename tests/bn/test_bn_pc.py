@@ -156,3 +156,51 @@ def test_bad_arguments(kwargs, exc, match):
 def test_statistical_test_needs_data():
     with pytest.raises(bn.DataError, match="DiscreteData"):
         bn.pc_stable(["A", "B"], test="x2")
+
+
+def test_pc_stable_is_bit_identical_on_one_thread_and_on_every_thread(monkeypatch):
+    import bn.cores
+
+    data = ref_data("alarm")
+    runs = {}
+    for threads in (1, 2):
+        monkeypatch.setattr(bn.cores, "kernel_threads", lambda n, t=threads: min(n, t))
+        res = bn.pc_stable(data)
+        runs[threads] = (
+            sorted(res.cpdag.edges),
+            {k: (v.z, v.p_value) for k, v in res.sepsets.items()},
+            res.ntests,
+        )
+    assert runs[1] == runs[2]
+
+
+def _stat(path, busy_ticks):
+    """A /proc/stat of two CPUs, CPU 0 with ``busy_ticks`` of user time."""
+    path.write_text(
+        f"cpu  {busy_ticks} 0 0 1000 0 0 0 0 0 0\n"
+        f"cpu0 {busy_ticks} 0 0 500 0 0 0 0 0 0\ncpu1 0 0 0 500 0 0 0 0 0 0\n"
+    )
+
+
+def test_a_batch_runs_on_the_calling_thread_alone_while_another_process_keeps_a_core(
+    tmp_path, monkeypatch
+):
+    import time
+
+    from bn.cores import WINDOW_S, FreeCores, kernel_threads
+
+    monkeypatch.setattr("os.sched_getaffinity", lambda _pid: {0, 1})
+    stat = tmp_path / "stat"
+    _stat(stat, 0)
+    cores = FreeCores(str(stat))
+    tick = cores._tick
+    assert kernel_threads(2, cores) == 2  # nothing seen yet: every thread
+    # another process kept CPU 0 busy for the whole window; this process did nothing
+    t0 = time.monotonic()
+    time.sleep(WINDOW_S * 1.5)
+    _stat(stat, int((time.monotonic() - t0) * tick) + 1)
+    assert kernel_threads(2, cores) == 1
+    assert cores() < 1.5
+    # the other process stopped: both cores are free again
+    time.sleep(WINDOW_S * 1.5)
+    assert kernel_threads(2, cores) == 2

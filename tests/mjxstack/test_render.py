@@ -125,3 +125,13 @@ def test_explain_renders_the_action_and_its_correction(tmp_path):
         assert picture.size[0] == 2 * 320
     with Image.open(gif) as anim:
         assert anim.n_frames > 10
+
+
+def test_a_render_that_cannot_write_its_animation_leaves_no_filmstrip(tmp_path):
+    (tmp_path / "t.gif").mkdir()  # the animation's path is taken by a directory
+    r = CliRunner().invoke(
+        _app(), ["xOff_1=0", "yOff_1=0", "dropOff_1=0.01", "--out", str(tmp_path / "t.gif")]
+    )
+    assert r.exit_code == 2 and r.output.startswith("error:"), r.output
+    assert "Traceback" not in r.output and len(r.output.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.gif"]  # no t.png, no temporary

@@ -243,3 +243,32 @@ def test_an_output_path_that_looks_like_markup_is_written_and_named(tmp_path):
     assert r.exit_code == 0, r.output
     assert "a[/x]ds" in r.output.replace("\n", "")
     assert len(read_dataset(out)) == 4
+
+
+def test_native_mujoco_warnings_go_to_the_data_set_not_the_working_directory(tmp_path, monkeypatch):
+    cwd = tmp_path / "cwd"
+    cwd.mkdir()
+    monkeypatch.chdir(cwd)
+    out = tmp_path / "d"
+    r = invoke("--n", 2, "--backend", "native", "--friction", "1e300", "--out", out)  # blows up
+    assert r.exit_code == 0, r.output
+    assert list(cwd.iterdir()) == []  # no MUJOCO_LOG.TXT
+    assert "Nan, Inf or huge value" in (out / "mujoco.log").read_text()
+    assert "WARNING" not in r.output
+    assert read_dataset(out)["nonfinite_1"].all()
+
+
+def test_no_more_worker_processes_than_parts(tmp_path, monkeypatch):
+    from mjxstack.run import Job, execute, prepare
+
+    seen = {}
+
+    def parallel(job, todo, workers, *rest):
+        seen["workers"] = workers
+        raise KeyboardInterrupt  # counted; nothing to simulate here
+
+    monkeypatch.setattr(run_mod, "_run_parallel", parallel)
+    job = Job(out=str(tmp_path / "d"), n=20, part_size=10, workers=8, backend="mjx")
+    with pytest.raises(KeyboardInterrupt):
+        execute(*prepare(job))
+    assert seen["workers"] == 2
