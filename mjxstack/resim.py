@@ -10,6 +10,7 @@ set named by the hash of its identity (plans, physics, backend).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import tempfile
@@ -74,8 +75,12 @@ def resimulate(
         cluster=cluster,
     )
     name = "resim-" + identity_sha256(plan(job).identity)[:20]
-    with tempfile.TemporaryDirectory(prefix="mjxstack-resim-") as tmp:
-        folder = Path(store) if store is not None else Path(tmp)
+    with contextlib.ExitStack() as stack:
+        folder = (
+            Path(store)
+            if store is not None
+            else Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="mjxstack-resim-")))
+        )
         job = dataclasses.replace(job, out=str(folder / name))
         execute(*prepare(job), progress=progress, log=log)
         return read_dataset(job.out)

@@ -28,6 +28,7 @@ module is pure: the same inputs give the same :class:`Evaluation`. A non-finite 
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
@@ -530,6 +531,32 @@ def _online(tables: _Tables, plan, base, n_cubes: int, resim: _Resimulator, step
 
 
 # ----------------------------------------------------------------------------- files
+@contextlib.contextmanager
+def _terminate_as_exit():
+    """While the block runs, a SIGTERM (``kill``, a job manager's stop) ends the process as
+    ``SystemExit(143)`` raised in the main thread, so the block's temporary folders and
+    worker processes are cleaned up on the way out (by default Python dies at once and leaves
+    them). A handler someone else installed is left alone."""
+    import signal
+    import threading
+
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+    ):
+        yield
+        return
+
+    def stop(signum, frame):
+        raise SystemExit(128 + signum)
+
+    signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def evaluate_files(
     source_path,
     test_path,
@@ -548,7 +575,8 @@ def evaluate_files(
     The corrections are simulated with ``mjxstack.resimulate`` under the physics of the test
     data set's manifest (so that corrected and uncorrected towers obey the same physics) and,
     unless ``backend`` says otherwise, its backend. Each re-simulated set of plans is kept in
-    ``work`` (resumable, named by the plans' content) or in a temporary folder.
+    ``work`` (resumable, named by the plans' content) or in a temporary folder, which is
+    removed when the evaluation ends, is interrupted or is stopped by SIGTERM.
 
     Progress goes to ``console`` (rich; stderr by default) unless ``quiet``. Returns the
     evaluation and a JSON record of it with its provenance (source fingerprint, test data
@@ -571,7 +599,7 @@ def evaluate_files(
         else mjxstack.default_physics()
     )
     backend = backend or identity.get("backend", "mjx")
-    with tempfile.TemporaryDirectory(prefix="stackfix-evaluate-") as tmp:
+    with _terminate_as_exit(), tempfile.TemporaryDirectory(prefix="stackfix-evaluate-") as tmp:
         folder = Path(work) if work is not None else Path(tmp)
 
         def simulate(plans: pd.DataFrame) -> pd.DataFrame:

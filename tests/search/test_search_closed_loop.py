@@ -237,3 +237,38 @@ def test_an_outcome_other_than_0_or_1_is_refused_by_evaluate_and_learn_alike(tow
         evaluate(search.build_table(model3), test, Physics())
     with pytest.raises(search.ModelError, match=re.escape(needle)):
         search.learn(test, "e2")
+
+
+def test_a_stopped_evaluate_leaves_no_temporary_folders(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from mjxstack.run import Job, execute, prepare
+
+    test = tmp_path / "test"
+    execute(*prepare(Job(out=str(test), n=6000, seed=5, part_size=1000, backend="native")))
+    model = Path(__file__).resolve().parents[2] / "benchmarks/results/models/e1_paper.json"
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    code = (
+        "import sys; from search.closed_loop import evaluate_files; "
+        "evaluate_files(sys.argv[1], sys.argv[2], backend='mjx', quiet=True)"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, str(model), str(test)],
+        env={**os.environ, "TMPDIR": str(tmp)},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+    )
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list(tmp.glob("*/resim-*/parts")):
+        time.sleep(0.1)  # the corrections are being simulated
+    assert list(tmp.glob("stackfix-evaluate-*")), "the evaluation never started"
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 143, out
+    assert list(tmp.iterdir()) == [], out
