@@ -13,6 +13,12 @@ A three-cube model with 10 equal-width intervals for every x/y offset and 3 for 
   (``query_warm_us``: every block read before, only the ranges of the values checked).
 
     python benchmarks/table_speed.py [--intervals 10] [--json OUT.json]
+    git show REV:search/table.py > /tmp/table_rev.py
+    python benchmarks/table_speed.py --against /tmp/table_rev.py   # paired with another version
+
+``--against FILE`` also opens the same file with the ``LookupTable`` of another version of
+``search/table.py`` and times both in turn on the same actions (1,000 queries each, the order
+alternating), cold and warm: ``paired_us``.
 """
 
 from __future__ import annotations
@@ -46,11 +52,37 @@ def _median(fn, repeat: int) -> float:
     return statistics.median(times)
 
 
+def paired(path: Path, rows: list[dict], other: Path) -> dict:
+    """Per-query microseconds of this version and ``other``, freshly opened on ``path``, in
+    turn on the same rows: cold (each block's first read), then warm (the same rows again)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("table_other", other)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    tables = {"this": LookupTable.open(path), "other": module.LookupTable.open(path)}
+    for table in tables.values():
+        table.lookup(rows[0])
+    out = {}
+    for phase in ("cold", "warm"):
+        total = dict.fromkeys(tables, 0.0)
+        for r in range(0, len(rows), 1000):
+            order = list(tables) if (r // 1000) % 2 == 0 else list(tables)[::-1]
+            for name in order:
+                t0 = time.perf_counter()
+                for values in rows[r : r + 1000]:
+                    tables[name].lookup(values)
+                total[name] += time.perf_counter() - t0
+        out[phase] = {name: t / len(rows) * 1e6 for name, t in total.items()}
+    return out
+
+
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--intervals", type=int, default=10, help="x/y intervals of every cube")
     ap.add_argument("--rows", type=int, default=200_000, help="synthetic training towers")
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--against", type=Path, default=None, help="another search/table.py")
     args = ap.parse_args(argv)
     k = args.intervals
     frame = stack_frame(args.rows, 3, np.random.default_rng(0))
@@ -109,6 +141,8 @@ def main(argv: list[str] | None = None) -> dict:
         for _ in range(reps):
             sum(j * j for j in range(40))
         out["reference_loop_us"] = (time.perf_counter() - t0) / reps * 1e6
+        if args.against is not None:
+            out["paired_us"] = paired(path, rows[:reps], args.against)
         src, dst = Path(tmp) / "actions.csv", Path(tmp) / "corrected.csv"
         actions.to_csv(src, index=False)
 
@@ -117,7 +151,11 @@ def main(argv: list[str] | None = None) -> dict:
 
         out["csv_40k_s"] = _median(batch, 5)
     for key, value in out.items():
-        print(f"{key:>18}: {value:,.4g}" if isinstance(value, float) else f"{key:>18}: {value:,}")
+        if isinstance(value, dict):
+            text = json.dumps(value)
+        else:
+            text = f"{value:,.4g}" if isinstance(value, float) else f"{value:,}"
+        print(f"{key:>18}: {text}")
     if args.json:
         args.json.write_text(json.dumps(out, indent=1) + "\n")
     return out

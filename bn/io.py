@@ -77,6 +77,10 @@ def model_from_dict(d: Any, source: str = "<dict>") -> DiscreteBN:
             raise bad(msg)
     try:
         nodes = [str(n) for n in d["nodes"]]
+        repeated = sorted({n for n in nodes if nodes.count(n) > 1})
+        if repeated:
+            msg = f"node(s) {repeated} are listed more than once"
+            raise bad(msg)
         parents = {n: d["parents"][n] for n in nodes}
         levels = {n: d["levels"][n] for n in nodes}
         cpts = {n: np.array(d["cpts"][n], dtype=np.float64) for n in nodes}

@@ -94,6 +94,11 @@ class DiscreteBN:
             if len(self._levels[n]) < 2:
                 msg = f"node {n!r} has {len(self._levels[n])} level(s); at least 2 are needed"
                 raise StructureError(msg)
+            labels = self._levels[n]
+            repeated = sorted({v for v in labels if labels.count(v) > 1})
+            if repeated:
+                msg = f"node {n!r} lists the level(s) {repeated} more than once"
+                raise StructureError(msg)
         self._cpts = {}
         for n in names:
             arr = np.array(cpts[n], dtype=np.float64)

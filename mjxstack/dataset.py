@@ -34,7 +34,13 @@ import pandas as pd
 from mjxstack.errors import DatasetError
 from mjxstack.lock import LOCK_NAME, DatasetLock
 from stackfix.csvfile import read_csv
-from stackfix.files import atomic_write, atomic_write_bytes, atomic_write_text, file_sha256
+from stackfix.files import (
+    atomic_write,
+    atomic_write_bytes,
+    atomic_write_text,
+    file_sha256,
+    unique_keys,
+)
 
 SCHEMA = "mjxstack.dataset/1"
 FORMATS = ("parquet", "csv")
@@ -486,7 +492,7 @@ def read_manifest(path: str | Path) -> dict[str, Any]:
     """The manifest of a data set directory."""
     mpath = Path(path) / "manifest.json"
     try:
-        body = json.loads(mpath.read_text())
+        body = json.loads(mpath.read_text(), object_pairs_hook=unique_keys)
     except FileNotFoundError:
         msg = f"{str(path)!r} is not a data set: no manifest.json"
         raise DatasetError(msg) from None

@@ -62,7 +62,7 @@ from search.errors import FingerprintError, InputError, TableError
 from search.goal import Goal
 from search.options import SearchOptions, TieBreak
 from search.space import StateSpace
-from stackfix.files import atomic_write, atomic_write_text
+from stackfix.files import DuplicateKeyError, atomic_write, atomic_write_text, unique_keys
 from stackfix.variables import cube_of
 
 __all__ = ["FORMAT", "FORMATS", "SCHEMA_VERSION", "LookupTable", "build_table"]
@@ -683,7 +683,10 @@ def _support_none(x) -> int | None:
 
 def _parse_json(raw: bytes, source: str):
     try:
-        return json.loads(raw.decode("utf-8"))
+        return json.loads(raw.decode("utf-8"), object_pairs_hook=unique_keys)
+    except DuplicateKeyError as exc:
+        msg = f"{source}: {exc}; damaged table file?"
+        raise TableError(msg) from None
     except UnicodeDecodeError:
         msg = f"{source}: neither a JSON nor a binary table (not UTF-8 text, no table magic)"
         raise TableError(msg) from None

@@ -71,13 +71,26 @@ def read_csv(
     try:
         # the pyarrow parser refuses a row whose field count is not the header's
         if text:
-            return pd.read_csv(
-                p, engine="pyarrow", compression="infer", dtype=str, keep_default_na=False
-            )
+            return _read_text(p, header)
         return pd.read_csv(p, engine="pyarrow", compression="infer")
     except (ValueError, OSError, UnicodeDecodeError, EOFError, pd.errors.ParserError) as exc:
         msg = f"cannot read {name}: {_first_line(exc)}"
         raise error(msg) from None
+
+
+def _read_text(path: Path, header: list[str]) -> Any:
+    """Every cell as its text: Arrow's parser told each column is a string with no null
+    markers (pandas' ``dtype=str`` converts after inferring, in some versions: ``01`` -> ``1``)."""
+    import pyarrow as pa
+    from pyarrow import csv as pcsv
+
+    options = pcsv.ConvertOptions(
+        column_types=dict.fromkeys(header, pa.string()),
+        null_values=[],
+        strings_can_be_null=False,
+        quoted_strings_can_be_null=False,
+    )
+    return pcsv.read_csv(path, convert_options=options).to_pandas()
 
 
 def _header(path: Path) -> list[str] | None:

@@ -19,7 +19,15 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text", "file_sha256", "read_json"]
+__all__ = [
+    "DuplicateKeyError",
+    "atomic_write",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "file_sha256",
+    "read_json",
+    "unique_keys",
+]
 
 
 def _umask() -> int:
@@ -76,11 +84,30 @@ def file_sha256(path: str | os.PathLike) -> str:
     return h.hexdigest()
 
 
+class DuplicateKeyError(ValueError):
+    """A JSON object names one key twice (``json.loads`` would keep the last value)."""
+
+    def __init__(self, key: str) -> None:
+        super().__init__(f"the key {key!r} appears twice in one object")
+        self.key = key
+
+
+def unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """``object_pairs_hook`` for :func:`json.loads` that refuses a repeated key."""
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise DuplicateKeyError(key)
+        out[key] = value
+    return out
+
+
 def read_json(path: str | os.PathLike, what: str, error: type[Exception]) -> Any:
     """Parse ``path`` as JSON.
 
     A missing, unreadable or damaged file raises ``error`` with one line naming the file and
-    the problem; ``what`` names the kind of file ("model file", "table file", ...).
+    the problem; ``what`` names the kind of file ("model file", "table file", ...). An object
+    that names a key twice is damage too (``json.loads`` alone keeps the last value).
     """
     p = Path(path)
     try:
@@ -95,7 +122,10 @@ def read_json(path: str | os.PathLike, what: str, error: type[Exception]) -> Any
         msg = f"{str(p)!r}: cannot read {what} ({exc})"
         raise error(msg) from None
     try:
-        return json.loads(text)
+        return json.loads(text, object_pairs_hook=unique_keys)
+    except DuplicateKeyError as exc:
+        msg = f"{str(p)!r}: the key {exc.key!r} appears twice in one object; damaged {what}?"
+        raise error(msg) from None
     except RecursionError:
         msg = f"{str(p)!r}: JSON nested too deeply; damaged or not a {what}"
         raise error(msg) from None

@@ -64,6 +64,23 @@ def test_save_overwrites_atomically(tmp_path, alarm):
             '"levels": {"A": ["a", "b"]}, "parents": {"A": []}, "cpts": {"A": [0.9, 0.3]}}',
             "does not sum to 1",
         ),
+        # a repeated name never silently takes the last value
+        (
+            '{"format": "bn.DiscreteBN", "schema_version": 1, "nodes": ["A"], '
+            '"levels": {"A": ["a", "b"]}, "parents": {"A": []}, "cpts": {"A": [0.5, 0.5]}, '
+            '"cpts": {"A": [0.1, 0.9]}}',
+            "the key 'cpts' appears twice",
+        ),
+        (
+            '{"format": "bn.DiscreteBN", "schema_version": 1, "nodes": ["A"], '
+            '"levels": {"A": ["a", "a"]}, "parents": {"A": []}, "cpts": {"A": [0.5, 0.5]}}',
+            r"lists the level\(s\) \['a'\] more than once",
+        ),
+        (
+            '{"format": "bn.DiscreteBN", "schema_version": 1, "nodes": ["A", "A"], '
+            '"levels": {"A": ["a", "b"]}, "parents": {"A": []}, "cpts": {"A": [0.5, 0.5]}}',
+            r"node\(s\) \['A'\] are listed more than once",
+        ),
     ],
 )
 def test_damaged_or_foreign_model_files(tmp_path, content, match):

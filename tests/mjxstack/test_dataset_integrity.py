@@ -361,3 +361,12 @@ def test_a_manifest_with_a_wrong_physics_value_is_one_line_in_evaluate(tmp_path,
     model = Path(__file__).resolve().parents[2] / "benchmarks/results/models/e1_paper.json"
     with pytest.raises(ConfigError, match=re.escape(needle)):
         evaluate_files(model, out, backend="native", quiet=True)
+
+
+def test_a_manifest_naming_a_key_twice_is_damaged(tmp_path):
+    out = tmp_path / "d"
+    _make(out)
+    text = (out / "manifest.json").read_text()
+    (out / "manifest.json").write_text(text.replace('"rows": 40', '"rows": 40, "rows": 10', 1))
+    with pytest.raises(DatasetError, match="damaged manifest.*'rows' appears twice"):
+        read_dataset(out)
