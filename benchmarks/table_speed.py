@@ -115,6 +115,7 @@ def main(argv: list[str] | None = None) -> dict:
         out["open_s"] = _median(lambda: LookupTable.open(path), 7)
         opened = LookupTable.open(path)
         out["verify_s"] = _median(opened.verify, 3)
+        opened = LookupTable.open(path)  # unverified: each block is checked on its first read
         rng = np.random.default_rng(1)
         n = 40_000
         actions = pd.DataFrame(

@@ -42,13 +42,17 @@ class FreeCores:
     Examples
     --------
     >>> cores = FreeCores()
-    >>> 0 <= cores() <= len(os.sched_getaffinity(0))
+    >>> 0 <= cores() <= len(cores.cpus)
     True
     """
 
     def __init__(self, stat: str = "/proc/stat") -> None:
         self.stat = stat
-        self.cpus = sorted(os.sched_getaffinity(0))
+        self.cpus = (
+            sorted(os.sched_getaffinity(0))
+            if hasattr(os, "sched_getaffinity")
+            else list(range(os.cpu_count() or 1))
+        )
         self._tick = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
         self._lock = threading.Lock()
         self._last = self._sample()
