@@ -593,11 +593,15 @@ def evaluate_files(
     frame = mjxstack.read_dataset(test_path)
     manifest = mjxstack.read_manifest(test_path) if test_path.is_dir() else None
     identity = (manifest or {}).get("identity", {})
-    physics = (
-        mjxstack.PhysicsConfig.from_dict(identity["physics"])
-        if "physics" in identity
-        else mjxstack.default_physics()
-    )
+    try:
+        physics = (
+            mjxstack.PhysicsConfig.from_dict(identity["physics"])
+            if "physics" in identity
+            else mjxstack.default_physics()
+        )
+    except mjxstack.ConfigError as exc:
+        msg = f"the manifest of test data set {str(test_path)!r}: {exc}"
+        raise mjxstack.ConfigError(msg) from None
     backend = backend or identity.get("backend", "mjx")
     with _terminate_as_exit(), tempfile.TemporaryDirectory(prefix="stackfix-evaluate-") as tmp:
         folder = Path(work) if work is not None else Path(tmp)
