@@ -178,6 +178,13 @@ def _ours(tag: str) -> list[tuple[int, str]]:
     return found
 
 
+def _parent(pid: int) -> int | None:
+    try:
+        return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 @pytest.mark.slow
 def test_a_node_lost_mid_run_ends_in_one_line_and_a_rerun_completes(local):
     import shutil
@@ -201,6 +208,7 @@ def test_a_node_lost_mid_run_ends_in_one_line_and_a_rerun_completes(local):
     env.pop("RAY_ADDRESS", None)
     ray_cli = [sys.executable, "-m", "ray.scripts.scripts"]
     out = Path(temp) / "data"
+    run = None
     cmd = [sys.executable, "-m", "mjxstack.rollout", "--experiment", "e2", "--n", "60"]
     cmd += ["--seed", "21", "--part-size", "10", "--backend", "native", "--out", str(out)]
     try:
@@ -222,16 +230,20 @@ def test_a_node_lost_mid_run_ends_in_one_line_and_a_rerun_completes(local):
             stderr=subprocess.STDOUT,
             text=True,
         )
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and not any(
-            c.startswith("ray::_task") for _, c in _ours("ray::_task")
-        ):
-            time.sleep(0.1)
         raylets = sorted(p for p, c in _ours(temp) if "raylet/raylet " in c and "raylet.1" in c)
         assert raylets, "the second node's raylet was not found"
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not any(  # a part runs on that node
+            c.startswith("ray::_task") and _parent(pid) == raylets[0]
+            for pid, c in _ours("ray::_task")
+        ):
+            time.sleep(0.1)
         os.kill(raylets[0], signal.SIGKILL)  # the node is lost with parts running on it
         output, _ = run.communicate(timeout=180)
     finally:
+        if run is not None and run.poll() is None:
+            run.kill()
+            run.communicate()
         for pid, _ in _ours(temp):
             try:
                 os.kill(pid, signal.SIGKILL)
