@@ -186,7 +186,7 @@ def _parent(pid: int) -> int | None:
 
 
 @pytest.mark.slow
-def test_a_node_lost_mid_run_ends_in_one_line_and_a_rerun_completes(local):
+def test_a_node_lost_mid_run_ends_in_one_line_and_a_rerun_completes(tmp_path, local):
     import shutil
     import signal
     import socket
@@ -207,7 +207,7 @@ def test_a_node_lost_mid_run_ends_in_one_line_and_a_rerun_completes(local):
     }
     env.pop("RAY_ADDRESS", None)
     ray_cli = [sys.executable, "-m", "ray.scripts.scripts"]
-    out = Path(temp) / "data"
+    out = tmp_path / "data"
     run = None
     cmd = [sys.executable, "-m", "mjxstack.rollout", "--experiment", "e2", "--n", "60"]
     cmd += ["--seed", "21", "--part-size", "10", "--backend", "native", "--out", str(out)]
