@@ -21,16 +21,22 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from mjxstack.cluster import connect, run_on_ray
 from mjxstack.config import PhysicsConfig
 from mjxstack.dataset import DatasetWriter, read_dataset, read_manifest
 from mjxstack.errors import ConfigError, SimError
 from mjxstack.experiments import experiment as make_experiment
+from mjxstack.mujoco_log import warnings_to
 from mjxstack.params import check_params, params_sha256, read_params
-from mjxstack.simulate import BACKENDS, simulate
+from mjxstack.part import PartWork, compute_part
+from mjxstack.simulate import BACKENDS
 from mjxstack.tower import Status
 
 #: Where the parts of a job run: this machine's worker processes, or Ray tasks.
 CLUSTERS = ("local", "ray")
+
+#: The data set's log of native MuJoCo's warnings.
+LOG_NAME = "mujoco.log"
 
 #: Rows per written part, unless a job says otherwise.
 PART_SIZE = 4096
@@ -113,10 +119,17 @@ class Plan:
     labels: np.ndarray | None = None
 
     def parameters(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
+        """The offsets and ``sample`` labels of the rows ``[start, stop)``."""
         if self.params is not None:
             return self.params[start:stop], self.labels[start:stop]
         exp = make_experiment(self.job.experiment, self.job.cubes, list(self.job.dists))
         return exp.sample(self.job.seed, start, stop), np.arange(start, stop, dtype=np.int64)
+
+    def work(self, start: int, stop: int) -> PartWork:
+        """The rows ``[start, stop)`` as work to simulate anywhere (they travel with it)."""
+        params, labels = self.parameters(start, stop)
+        job = self.job
+        return PartWork(params, labels, job.physics, job.backend, job.batch)
 
 
 def plan(job: Job) -> Plan:
@@ -155,35 +168,13 @@ def plan(job: Job) -> Plan:
     return Plan(job, int(job.n), exp.n_cubes, identity)
 
 
-def compute_part(
-    pl: Plan, start: int, stop: int, progress: Callable[[int, int], None] | None = None
-) -> tuple[pd.DataFrame, dict[str, float]]:
-    """Simulate the rows ``[start, stop)`` of a plan: the part's frame and its statistics
-    (env-steps, wall time). The same code runs in a local worker and in a Ray task."""
-    params, labels = pl.parameters(start, stop)
-    t0 = time.perf_counter()
-    frame = simulate(
-        params, pl.job.physics, backend=pl.job.backend, batch=pl.job.batch, progress=progress
-    )
-    frame["sample"] = labels
-    return frame, {
-        "env_steps": env_steps(frame, pl.n_cubes, pl.job.physics),
-        "wall_s": time.perf_counter() - t0,
-    }
-
-
 def simulate_part(
     pl: Plan, writer: DatasetWriter, p: int, progress: Callable[[int, int], None] | None = None
 ) -> dict[str, float]:
     """Simulate part ``p`` and write it; returns its env-steps and wall time."""
-    frame, stats = compute_part(pl, *writer.part_range(p), progress)
+    frame, stats = compute_part(pl.work(*writer.part_range(p)), progress)
     writer.write_part(p, frame)
     return stats
-
-
-def env_steps(frame: pd.DataFrame, n_cubes: int, physics: PhysicsConfig) -> float:
-    total = sum(np.nansum(frame[f"stageTime_{i}"].to_numpy()) for i in range(1, n_cubes + 1))
-    return float(round(total / physics.timestep))
 
 
 def _die_with_parent(parent: int) -> None:
@@ -212,29 +203,31 @@ def _worker(job: Job, tasks: Any, cpu: int | None, q: Any, wid: int, parent: int
         pl = plan(job)
         # the parent holds the data set's lock for the whole run
         writer = DatasetWriter(Path(job.out), pl.identity, force=False, lock=False)
-        while True:
-            try:
-                p = tasks.get_nowait()
-            except queue.Empty:
-                break
-            if os.getppid() != parent:
-                os._exit(1)
-            q.put(("start", wid, p))
-            stats = simulate_part(
-                pl, writer, p, progress=lambda d, t: q.put(("progress", wid, d, t))
-            )
-            q.put(("part", wid, p, stats))
+        with warnings_to(writer.out / LOG_NAME):
+            _take_parts(pl, writer, tasks, q, wid, parent)
         q.put(("done", wid))
     except BaseException as exc:  # reported to the parent, which prints one line
         q.put(("error", wid, f"{type(exc).__name__}: {exc}"))
+
+
+def _take_parts(pl: Plan, writer: DatasetWriter, tasks: Any, q: Any, wid: int, parent: int):
+    """Simulate and write parts from ``tasks`` until it is empty."""
+    while True:
+        try:
+            p = tasks.get_nowait()
+        except queue.Empty:
+            return
+        if os.getppid() != parent:
+            os._exit(1)
+        q.put(("start", wid, p))
+        stats = simulate_part(pl, writer, p, progress=lambda d, t: q.put(("progress", wid, d, t)))
+        q.put(("part", wid, p, stats))
 
 
 def prepare(job: Job) -> tuple[Plan, DatasetWriter]:
     """Validate a job and open (or resume) its data set; raises before any work is done."""
     pl = plan(job)
     if job.cluster == "ray":  # an unreachable cluster is an error before anything is written
-        from mjxstack.cluster import connect
-
         connect()
     return pl, DatasetWriter(Path(job.out), pl.identity, force=job.force)
 
@@ -247,9 +240,10 @@ def execute(
 ) -> dict[str, Any]:
     """Simulate the missing parts of a prepared job and finalize its data set.
 
-    The writer's lock is released when this returns or raises.
+    The writer's lock is released when this returns or raises. Native MuJoCo's warnings go
+    to ``OUT/mujoco.log`` (:mod:`mjxstack.mujoco_log`).
     """
-    with writer:
+    with writer, warnings_to(writer.out / LOG_NAME):
         return _execute(pl, writer, progress, log)
 
 
@@ -267,7 +261,8 @@ def _execute(
     if skipped and todo and log:
         log(f"resuming: {skipped} part(s) already on disk, {len(todo)} to simulate")
     cpus = sorted(os.sched_getaffinity(0))
-    workers = job.workers or min(len(cpus), max(1, len(todo)))
+    # never more processes than parts: an idle worker still starts (and compiles)
+    workers = min(job.workers or len(cpus), max(1, len(todo)))
     if job.backend == "native":
         workers = 1  # mujoco.rollout is multi-threaded already
     if log and job.cluster == "local" and job.backend == "mjx" and todo and not skipped:
@@ -276,8 +271,6 @@ def _execute(
             log(hint)
     if todo:
         if job.cluster == "ray":
-            from mjxstack.cluster import run_on_ray
-
             stats = run_on_ray(pl, writer, todo, progress, log)
             workers = len(todo)
         elif workers <= 1:

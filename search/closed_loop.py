@@ -28,6 +28,7 @@ module is pure: the same inputs give the same :class:`Evaluation`. A non-finite 
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
@@ -39,6 +40,7 @@ import pandas as pd
 from search.batch import TableAnswers, numeric_columns, table_answers
 from search.errors import InputError
 from search.table import LookupTable
+from stackfix.values import outcomes
 from stackfix.variables import KINDS, cube_vars, treatment_names
 
 __all__ = ["MODES", "Confusion", "Evaluation", "StageDecision", "evaluate", "test_plans"]
@@ -241,6 +243,7 @@ def test_plans(frame: pd.DataFrame) -> tuple[pd.DataFrame, np.ndarray, int]:
         raise InputError(msg)
     need = list(treatment_names(n_cubes))
     numeric_columns(frame, need, "the test data set")
+    _on_top(frame, n_cubes)  # outcomes checked in the rows as given, before sorting
     frame = frame.copy()
     if "sample" not in frame.columns:
         frame["sample"] = np.arange(len(frame), dtype=np.int64)
@@ -256,9 +259,11 @@ def test_plans(frame: pd.DataFrame) -> tuple[pd.DataFrame, np.ndarray, int]:
 
 
 def _on_top(frame: pd.DataFrame, n_cubes: int) -> np.ndarray:
+    """(n, N) whether each stage stood: an outcome is 0, 1 or missing (a failure), any other
+    value is refused (:func:`stackfix.values.outcomes`)."""
     return np.stack(
         [
-            (frame[f"onTop_{i}"] == 1).fillna(False).to_numpy(dtype=bool)
+            outcomes(frame[f"onTop_{i}"], f"onTop_{i}", "the test data set", InputError) == 1
             for i in range(1, n_cubes + 1)
         ],
         axis=1,
@@ -526,6 +531,32 @@ def _online(tables: _Tables, plan, base, n_cubes: int, resim: _Resimulator, step
 
 
 # ----------------------------------------------------------------------------- files
+@contextlib.contextmanager
+def _terminate_as_exit():
+    """While the block runs, a SIGTERM (``kill``, a job manager's stop) ends the process as
+    ``SystemExit(143)`` raised in the main thread, so the block's temporary folders and
+    worker processes are cleaned up on the way out (by default Python dies at once and leaves
+    them). A handler someone else installed is left alone."""
+    import signal
+    import threading
+
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+    ):
+        yield
+        return
+
+    def stop(signum, frame):
+        raise SystemExit(128 + signum)
+
+    signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def evaluate_files(
     source_path,
     test_path,
@@ -544,7 +575,8 @@ def evaluate_files(
     The corrections are simulated with ``mjxstack.resimulate`` under the physics of the test
     data set's manifest (so that corrected and uncorrected towers obey the same physics) and,
     unless ``backend`` says otherwise, its backend. Each re-simulated set of plans is kept in
-    ``work`` (resumable, named by the plans' content) or in a temporary folder.
+    ``work`` (resumable, named by the plans' content) or in a temporary folder, which is
+    removed when the evaluation ends, is interrupted or is stopped by SIGTERM.
 
     Progress goes to ``console`` (rich; stderr by default) unless ``quiet``. Returns the
     evaluation and a JSON record of it with its provenance (source fingerprint, test data
@@ -561,13 +593,17 @@ def evaluate_files(
     frame = mjxstack.read_dataset(test_path)
     manifest = mjxstack.read_manifest(test_path) if test_path.is_dir() else None
     identity = (manifest or {}).get("identity", {})
-    physics = (
-        mjxstack.PhysicsConfig.from_dict(identity["physics"])
-        if "physics" in identity
-        else mjxstack.default_physics()
-    )
+    try:
+        physics = (
+            mjxstack.PhysicsConfig.from_dict(identity["physics"])
+            if "physics" in identity
+            else mjxstack.default_physics()
+        )
+    except mjxstack.ConfigError as exc:
+        msg = f"the manifest of test data set {str(test_path)!r}: {exc}"
+        raise mjxstack.ConfigError(msg) from None
     backend = backend or identity.get("backend", "mjx")
-    with tempfile.TemporaryDirectory(prefix="stackfix-evaluate-") as tmp:
+    with _terminate_as_exit(), tempfile.TemporaryDirectory(prefix="stackfix-evaluate-") as tmp:
         folder = Path(work) if work is not None else Path(tmp)
 
         def simulate(plans: pd.DataFrame) -> pd.DataFrame:

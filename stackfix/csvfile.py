@@ -23,13 +23,27 @@ __all__ = ["read_csv"]
 _OPENERS = {".gz": gzip.open, ".bz2": bz2.open, ".xz": lzma.open}
 
 
-def read_csv(path: str | os.PathLike, what: str, error: type[Exception]) -> Any:
+def read_csv(
+    path: str | os.PathLike, what: str, error: type[Exception], *, text: bool = False
+) -> Any:
     """Read ``path`` as a pandas frame, raising ``error`` (one line) for a malformed table.
 
-    Args:
-        path: the CSV file.
-        what: how the message names the file (``"params file"``, ``"data file"``, ...).
-        error: the domain error to raise (a :class:`stackfix.StackfixError` subclass).
+    Parameters
+    ----------
+    path
+        The CSV file.
+    what
+        How the message names the file (``"params file"``, ``"data file"``, ...).
+    error
+        The domain error to raise (a :class:`stackfix.StackfixError` subclass).
+    text
+        Every cell as the text in the file (no type inference, no missing-value markers:
+        an empty cell is ``""``), for tables of labels.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The table.
     """
     import pandas as pd
 
@@ -56,10 +70,27 @@ def read_csv(path: str | os.PathLike, what: str, error: type[Exception]) -> Any:
         raise error(msg)
     try:
         # the pyarrow parser refuses a row whose field count is not the header's
+        if text:
+            return _read_text(p, header)
         return pd.read_csv(p, engine="pyarrow", compression="infer")
     except (ValueError, OSError, UnicodeDecodeError, EOFError, pd.errors.ParserError) as exc:
         msg = f"cannot read {name}: {_first_line(exc)}"
         raise error(msg) from None
+
+
+def _read_text(path: Path, header: list[str]) -> Any:
+    """Every cell as its text: Arrow's parser told each column is a string with no null
+    markers (pandas' ``dtype=str`` converts after inferring, in some versions: ``01`` -> ``1``)."""
+    import pyarrow as pa
+    from pyarrow import csv as pcsv
+
+    options = pcsv.ConvertOptions(
+        column_types=dict.fromkeys(header, pa.string()),
+        null_values=[],
+        strings_can_be_null=False,
+        quoted_strings_can_be_null=False,
+    )
+    return pcsv.read_csv(path, convert_options=options).to_pandas()
 
 
 def _header(path: Path) -> list[str] | None:

@@ -64,6 +64,23 @@ def test_save_overwrites_atomically(tmp_path, alarm):
             '"levels": {"A": ["a", "b"]}, "parents": {"A": []}, "cpts": {"A": [0.9, 0.3]}}',
             "does not sum to 1",
         ),
+        # a repeated name never silently takes the last value
+        (
+            '{"format": "bn.DiscreteBN", "schema_version": 1, "nodes": ["A"], '
+            '"levels": {"A": ["a", "b"]}, "parents": {"A": []}, "cpts": {"A": [0.5, 0.5]}, '
+            '"cpts": {"A": [0.1, 0.9]}}',
+            "the key 'cpts' appears twice",
+        ),
+        (
+            '{"format": "bn.DiscreteBN", "schema_version": 1, "nodes": ["A"], '
+            '"levels": {"A": ["a", "a"]}, "parents": {"A": []}, "cpts": {"A": [0.5, 0.5]}}',
+            r"lists the level\(s\) \['a'\] more than once",
+        ),
+        (
+            '{"format": "bn.DiscreteBN", "schema_version": 1, "nodes": ["A", "A"], '
+            '"levels": {"A": ["a", "b"]}, "parents": {"A": []}, "cpts": {"A": [0.5, 0.5]}}',
+            r"node\(s\) \['A'\] are listed more than once",
+        ),
     ],
 )
 def test_damaged_or_foreign_model_files(tmp_path, content, match):
@@ -120,6 +137,27 @@ probability ( B | A ) { table 0.1, 0.2, 0.7, 0.3, 0.3, 0.4; }
             "network x { }\nvariable A { type discrete [ 2 ] { a, b }; }\nprobability ( A ) "
             "{ table 0.5, 0.6; }\n",
             "does not sum to 1",
+        ),
+        (
+            "network x { }\nvariable A { type discrete [ 2 ] { a, b }; }\n"
+            "variable A { type discrete [ 2 ] { c, d }; }\nprobability ( A ) { table 0.5, 0.5; }\n",
+            "variable 'A' is defined more than once",
+        ),
+        (
+            "network x { }\nvariable A { type discrete [ 2 ] { a, a }; }\n"
+            "probability ( A ) { table 0.5, 0.5; }\n",
+            r"lists the level\(s\) \['a'\] more than once",
+        ),
+        (
+            "network x { }\nvariable A { type discrete [ 2 ] { a, b }; }\n"
+            "probability ( A ) { table 0.5, 0.5; }\nprobability ( A ) { table 0.1, 0.9; }\n",
+            "probability of 'A' is defined more than once",
+        ),
+        (
+            "network x { }\nvariable A { type discrete [ 2 ] { a, b }; }\n"
+            "variable B { type discrete [ 2 ] { a, b }; }\nprobability ( A ) { table 0.5, 0.5; }\n"
+            "probability ( B | A ) { (a) 0.5, 0.5; (a) 0.1, 0.9; (b) 0.5, 0.5; }\n",
+            r"row \(a\) is given more than once",
         ),
     ],
 )
