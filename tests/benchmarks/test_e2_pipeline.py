@@ -10,6 +10,7 @@ from typer.testing import CliRunner
 
 from benchmarks import e2_three_stack as e2
 from search.cli import app
+from tests.benchmarks.golden import differences, golden, view
 from tests.benchmarks.mtimes import data_mtimes
 
 TRAIN_N, ONE_N, TEST_N = 2400, 1200, 300
@@ -47,6 +48,12 @@ def first_run(tmp_path_factory):
     argv = [*ARGS, "--out-dir", str(root / "data"), "--results", str(root / "results")]
     r = e2.main(argv)
     return root, argv, r
+
+
+def test_the_run_reproduces_the_recorded_figures_choices_and_report(first_run):
+    root, _, r = first_run
+    diffs = differences(view(r, root), golden("e2.json"))
+    assert not diffs, "\n".join(diffs[:20])
 
 
 def test_results_files_and_fields(first_run):

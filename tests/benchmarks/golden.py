@@ -1,0 +1,85 @@
+"""What a driver run must reproduce: its figures, its choices and its report, recorded once.
+
+The drivers' golden files (``tests/benchmarks/data/*.json``) were recorded from the drivers
+before they became recipes over a shared skeleton; a run at the tests' tiny scale must give
+the same evaluations, the same held-out choices, the same worked examples and the same report
+text (wall times, paths and package versions masked).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+DATA = Path(__file__).with_name("data")
+_MASKS = (
+    (re.compile(r"wall time of this run [\d.]+ s"), "wall time of this run T s"),
+    (re.compile(r"data sets took \d+ s"), "data sets took T s"),
+    (re.compile(r"simulated this run, [\d.]+ s\)"), "simulated this run, T s)"),
+    (re.compile(r"Package versions: [^\n]*"), "Package versions: V"),
+)
+
+
+def _choices(ours: dict[str, Any] | None) -> dict[str, Any] | None:
+    if ours is None:
+        return None
+    learner, thr = ours["learner"], ours["thresholds"]
+    return {
+        "learner": {
+            "held_out": learner["held_out"],
+            "fit": learner["fit"],
+            "chosen": learner["chosen"],
+            "chosen_name": learner["chosen_name"],
+            "scores": [
+                {
+                    k: s[k]
+                    for k in ("name", "log_loss", "n", "by_epsilon", "arcs", "states", "latent")
+                }
+                for s in learner["scores"]
+            ],
+        },
+        "thresholds": {k: thr[k] for k in ("rule", "held_out_towers", "points", "chosen")},
+    }
+
+
+def view(r: dict[str, Any], root: Path) -> dict[str, Any]:
+    """The parts of a driver's result record that a refactor must not change."""
+    text = (root / "results" / f"{r['experiment']}.md").read_text()
+    text = text.replace(str(root), "ROOT")
+    for pattern, repl in _MASKS:
+        text = pattern.sub(repl, text)
+    out = {
+        "evaluations": r["evaluations"],
+        "choices": _choices(r.get("ours")),
+        "targets": r["targets"],
+        "goal": r["goal"],
+        "markdown": text,
+    }
+    for key in ("example", "examples", "history", "history_examples", "model", "models"):
+        if key in r:
+            out[key] = r[key]
+    return json.loads(json.dumps(out).replace(str(root), "ROOT"))
+
+
+def golden(name: str) -> dict[str, Any]:
+    return json.loads((DATA / name).read_text())
+
+
+def differences(got, want, where: str = "") -> list[str]:
+    """Where two JSON values differ (paths), for an assertion message."""
+    if isinstance(want, dict) and isinstance(got, dict):
+        diffs = [f"{where}/{k}: missing" for k in want if k not in got]
+        diffs += [f"{where}/{k}: unexpected" for k in got if k not in want]
+        for k in want:
+            if k in got:
+                diffs += differences(got[k], want[k], f"{where}/{k}")
+        return diffs
+    if isinstance(want, list) and isinstance(got, list) and len(want) == len(got):
+        return [
+            d
+            for i, (a, b) in enumerate(zip(got, want, strict=True))
+            for d in differences(a, b, f"{where}[{i}]")
+        ]
+    return [] if got == want else [f"{where}: {str(got)[:300]!r} != {str(want)[:300]!r}"]
