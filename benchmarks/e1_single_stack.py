@@ -129,7 +129,8 @@ def _learn_model(
     def build():
         from mjxstack import read_dataset
 
-        return search.learn(read_dataset(train_dir), "e1", intervals=intervals, alpha=args.alpha)[0]
+        config = search.LearnConfig("e1", intervals, alpha=args.alpha)
+        return search.learn(read_dataset(train_dir), config)[0]
 
     inputs = {
         "step": "learn",
@@ -215,7 +216,12 @@ def _ours(args, train_dir: Path, results: Path, sim, console):
     train = read_dataset(train_dir)
     identity = dataset_identity(train_dir)
     configs = ours.candidate_configs(
-        args.grid, "e1", args.drop_intervals, towers=False, balance=(False, True)
+        args.grid,
+        "e1",
+        args.drop_intervals,
+        towers=False,
+        balance=(False, True),
+        max_sx=args.max_sx,
     )
     models = results / "models"
     learner, thr, _, model, reused = ours.choose_and_fit(

@@ -211,7 +211,7 @@ def _learn(args, train_dir: Path, name: str):
         frame = _train_frame(train_dir, rows)
         if not three:
             frame = frame[[*cube_vars(1), "onTop_1"]]
-        return search.learn(frame, experiment, alpha=args.alpha)[0]
+        return search.learn(frame, search.LearnConfig(experiment, alpha=args.alpha))[0]
 
     inputs = {
         "step": "learn",
@@ -365,7 +365,9 @@ def _ours(args, train_dir: Path, results: Path, sim, console):
 
     train = _train_frame(train_dir, args.train_n)
     identity = f"{dataset_identity(train_dir)}:{args.train_n}"
-    configs = ours.candidate_configs(args.grid, "e2", args.drop_intervals, towers=True)
+    configs = ours.candidate_configs(
+        args.grid, "e2", args.drop_intervals, towers=True, max_sx=args.max_sx
+    )
     models = results / "models"
     learner, thr, options, model3, reused3 = ours.choose_and_fit(
         args,
@@ -380,6 +382,8 @@ def _ours(args, train_dir: Path, results: Path, sim, console):
     cfg = learner["config"]
     cfg1 = {
         **cfg,
+        "experiment": "e1",
+        "goal": None,
         "intervals": {t: v for t, v in cfg["intervals"].items() if t.endswith("_1")},
         "structure_intervals": {
             t: v for t, v in cfg["structure_intervals"].items() if t.endswith("_1")

@@ -219,6 +219,12 @@ def add_arguments(
         "--grid", default=grid, help="our model: candidate discretizations and x/y interval counts"
     )
     ap.add_argument("--drop-intervals", type=int, default=3)
+    ap.add_argument(
+        "--max-sx",
+        type=lambda v: None if v == "none" else int(v),
+        default=2,
+        help="our model: PC-stable's largest conditioning set ('none': no limit)",
+    )
     ap.add_argument("--epsilons", default="0.5,0.6,0.7,0.8,0.9,0.95")
     ap.add_argument(
         "--targets",

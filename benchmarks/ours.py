@@ -43,8 +43,13 @@ __all__ = [
 
 
 def candidate_configs(
-    grid: str, experiment: str, drop: int, towers: bool, balance: tuple[bool, ...] = (True,)
-) -> list[dict]:
+    grid: str,
+    experiment: str,
+    drop: int,
+    towers: bool,
+    balance: tuple[bool, ...] = (True,),
+    max_sx: int | None = 2,
+) -> list:
     """Learning configurations from ``"interval:8,10;supervised:10"``.
 
     Every configuration learns the structure on the paper's quantile intervals with
@@ -61,16 +66,16 @@ def candidate_configs(
         for k in (int(c) for c in counts.split(",") if c.strip()):
             intervals = {t: (drop if t.startswith("dropOff") else k) for t in structure}
             for bal in balance:
-                cfg = {
-                    "intervals": intervals,
-                    "discretization": method.strip(),
-                    "structure_intervals": structure,
-                    "stage_aware": towers,
-                    "max_sx": 2,
-                    "balance": bal,
-                }
-                if cfg["discretization"] == "supervised":
-                    cfg["candidates"] = SUPERVISED_CANDIDATES
+                cfg = search.LearnConfig(
+                    experiment,
+                    intervals,
+                    discretization=method.strip(),
+                    candidates=SUPERVISED_CANDIDATES if method.strip() == "supervised" else None,
+                    structure_intervals=structure,
+                    stage_aware=towers,
+                    max_sx=max_sx,
+                    balance=bal,
+                )
                 out.append(cfg)
     return out
 
@@ -109,7 +114,6 @@ def choose_learner(
         scores = search.compare_learners(
             fit,
             held,
-            experiment,
             configs,
             epsilons=[epsilon],
             progress=lambda s: console.print(s, highlight=False),
@@ -128,7 +132,7 @@ def choose_learner(
     inputs = {
         "step": "choose learner",
         "train": identity,
-        "configs": configs,
+        "configs": [c.to_json() for c in configs],
         "epsilon": epsilon,
         "experiment": experiment,
     }
@@ -155,7 +159,7 @@ def choose_thresholds(
 
     def build():
         fit, held = search.holdout(train)
-        model, _ = search.learn(fit, experiment, **config)
+        model, _ = search.learn(fit, search.LearnConfig.from_json(config))
         sample = held.sort_values("sample").head(tradeoff_n)
         points = search.tradeoff(
             model,
@@ -244,7 +248,7 @@ def final_model(path: Path, train, experiment: str, config: dict, options: dict,
 
     def build():
         opts = search.SearchOptions.from_json(options)
-        return search.learn(train, experiment, options=opts, **config)[0]
+        return search.learn(train, search.LearnConfig.from_json(config), options=opts)[0]
 
     inputs = {
         "step": "final model",

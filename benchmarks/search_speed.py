@@ -30,6 +30,7 @@ import numpy as np  # noqa: E402
 import bn  # noqa: E402
 from search.bfs import closest_success  # noqa: E402
 from search.goal import Goal  # noqa: E402
+from search.learn_config import LearnConfig  # noqa: E402
 from search.learning import learn  # noqa: E402
 from search.model import CorrectionModel  # noqa: E402
 from search.table import build_table  # noqa: E402
@@ -153,9 +154,11 @@ def main() -> None:
     out: dict = {"python": sys.version.split()[0], "numpy": np.__version__, "cpus": os.cpu_count()}
 
     t0 = time.perf_counter()
-    e1, _ = learn(stack_frame(10_000 if opts.quick else 40_000, 1, np.random.default_rng(1)), "e1")
+    e1_rows = 10_000 if opts.quick else 40_000
+    e1, _ = learn(stack_frame(e1_rows, 1, np.random.default_rng(1)), LearnConfig("e1"))
     e2, rep2 = learn(
-        stack_frame(50_000 if opts.quick else 200_000, 3, np.random.default_rng(2)), "e2"
+        stack_frame(50_000 if opts.quick else 200_000, 3, np.random.default_rng(2)),
+        LearnConfig("e2"),
     )
     out["learn_s"] = time.perf_counter() - t0
     out["e2_arcs"] = len(rep2.arcs)

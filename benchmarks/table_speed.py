@@ -29,6 +29,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from search.batch import correct_frame, write_csv  # noqa: E402
+from search.learn_config import LearnConfig  # noqa: E402
 from search.learning import learn  # noqa: E402
 from search.table import LookupTable, build_table  # noqa: E402
 from tests.search.synth import stack_frame  # noqa: E402
@@ -58,15 +59,10 @@ def main(argv: list[str] | None = None) -> dict:
         for kind in ("xOff", "yOff", "dropOff")
     }
     t0 = time.perf_counter()
-    model, _ = learn(
-        frame,
-        "e2",
-        intervals=intervals,
-        discretization="interval",
-        stage_aware=True,
-        balance=True,
-        max_sx=2,
+    config = LearnConfig(
+        "e2", intervals, discretization="interval", stage_aware=True, balance=True, max_sx=2
     )
+    model, _ = learn(frame, config)
     out = {"states": model.space.size, "learn_s": time.perf_counter() - t0}
     t0 = time.perf_counter()
     table = build_table(model.with_options(target=0.9))

@@ -32,7 +32,9 @@ __all__ = [
     "Evaluation",
     "FingerprintError",
     "Goal",
+    "DISCRETIZATIONS",
     "InputError",
+    "LearnConfig",
     "LearnReport",
     "LookupTable",
     "ModelError",
@@ -101,13 +103,15 @@ _WHERE = {
     "blacklist": "search.learning",
     "build_table": "search.table",
     "closest_success": "search.bfs",
-    "default_intervals": "search.learning",
+    "default_intervals": "search.learn_config",
+    "DISCRETIZATIONS": "search.learn_config",
+    "LearnConfig": "search.learn_config",
     "explain_change": "search.explain",
     "learn": "search.learning",
     "load_model": "search.model",
     "nearest_success_grid": "search.bfs",
     "parse_goal": "search.goal",
-    "parse_intervals": "search.learning",
+    "parse_intervals": "search.learn_config",
     "prevent": "search.prevention",
     "sampled_probability": "search.inference",
     "success_grid": "search.inference",
@@ -136,7 +140,8 @@ if TYPE_CHECKING:
     from search.explain import explain_change
     from search.goal import Goal, parse_goal
     from search.inference import sampled_probability, success_grid, support_grid
-    from search.learning import LearnReport, blacklist, default_intervals, learn, parse_intervals
+    from search.learn_config import DISCRETIZATIONS, LearnConfig, default_intervals, parse_intervals
+    from search.learning import LearnReport, blacklist, learn
     from search.model import CorrectionModel, load_model
     from search.options import DEFAULT_EPSILON, SearchOptions, TieBreak
     from search.prevention import prevent

@@ -61,7 +61,7 @@ def table_answers(table, values: dict[str, Any], clip: bool = False) -> TableAns
     p = np.asarray(table.p)[flat]
     solution = np.asarray(table.solution)[flat]
     reached = np.asarray(table.reached)[flat].astype(bool)
-    ok = p > table.epsilon
+    ok = ~table.options.flags(p)
     solution = np.where(ok, flat, solution)
     sol_state = np.stack(np.unravel_index(solution, space.shape), axis=1)
     reached = reached | ok

@@ -22,10 +22,11 @@ from typing import Annotated
 import typer
 
 from search.errors import InputError
-from search.goal import parse_assignments, parse_goal
+from search.goal import parse_goal
 from search.options import TieBreak
 from search.sources import load_source, require_model
 from search.table import LookupTable
+from stackfix.assignments import parse_assignments as _parse_assignments
 from stackfix.cli import OneLineErrorsGroup
 from stackfix.errors import StackfixError
 from stackfix.files import atomic_write_text
@@ -206,6 +207,10 @@ _SOURCE = Annotated[Path, typer.Argument(metavar="SOURCE", help="Model or table 
 
 
 # ---------------------------------------------------------------- helpers
+def parse_assignments(items, *, what: str):
+    return _parse_assignments(items, what=what, error=InputError)
+
+
 def _names(items: list[str] | None) -> list[str]:
     return [n.strip() for item in items or () for n in item.split(",") if n.strip()]
 
@@ -417,8 +422,11 @@ def learn(
         ),
     ] = Discretization.QUANTILE,
     candidates: Annotated[
-        int, typer.Option("--candidates", min=2, help="Supervised: candidate breaks per variable.")
-    ] = 100,
+        int | None,
+        typer.Option(
+            "--candidates", min=2, help="Supervised: candidate breaks per variable (default 100)."
+        ),
+    ] = None,
     structure_intervals: Annotated[
         str | None,
         typer.Option(
@@ -456,38 +464,34 @@ def learn(
     defaults of its tables and queries.
     """
     import mjxstack
+    from search.learn_config import LearnConfig, parse_intervals
     from search.learning import learn as learn_model
-    from search.learning import parse_intervals
     from search.options import SearchOptions
 
-    per = parse_intervals(intervals, experiment.value)
     coarse = None
     if structure_intervals:
         text = "" if structure_intervals == "paper" else structure_intervals
         coarse = parse_intervals(text, experiment.value)
-    goal_obj = parse_goal(goal) if goal else None
+    config = LearnConfig(
+        experiment.value,
+        parse_intervals(intervals, experiment.value),
+        discretization=Discretization(discretize).value,
+        candidates=candidates,
+        structure_intervals=coarse,
+        alpha=alpha,
+        max_sx=max_sx,
+        iss=iss,
+        goal=parse_goal(goal) if goal else None,
+        stage_aware=stage_aware,
+        balance=balance,
+    )
     options = SearchOptions().replace(
         epsilon=epsilon, target=target, min_support=min_support, tie_break=tie_break
     )
     with _steps(5, as_json) as step:
         step("reading data set")
         frame = mjxstack.read_dataset(data)
-        model, report = learn_model(
-            frame,
-            experiment.value,
-            intervals=per,
-            discretization=Discretization(discretize).value,
-            candidates=candidates,
-            structure_intervals=coarse,
-            alpha=alpha,
-            max_sx=max_sx,
-            iss=iss,
-            goal=goal_obj,
-            stage_aware=stage_aware,
-            balance=balance,
-            options=options,
-            progress=step,
-        )
+        model, report = learn_model(frame, config, options=options, progress=step)
         model.save(out)
     summary = {
         "model": str(out),

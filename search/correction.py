@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 from search.explain import explain_change
+from search.options import SearchOptions
 from search.space import StateSpace
 
 __all__ = ["Correction", "make_correction"]
@@ -22,21 +23,21 @@ __all__ = ["Correction", "make_correction"]
 class Correction:
     """One parametrization, its prediction and (if needed) its correction.
 
-    ``solution_state`` is ``None`` when no change is needed (``p_current > epsilon``).
-    A plan that needs a change is corrected to the closest state with ``p > target`` (target
-    >= epsilon; the paper's rule is target = epsilon) whose CPT cells rest on at least
-    ``min_support`` training rows. ``reached`` is False when no state within reach is such a
-    success; the solution is then the best reachable state (highest p, then closest), never a
-    silent non-answer. ``support`` is the training rows behind the solution's cells (None if
-    the model records none).
+    ``solution_state`` is ``None`` when no change is needed (the plan is not flagged by
+    ``options``, :meth:`search.SearchOptions.flags`). A flagged plan is corrected to the
+    closest state with ``p > target`` (target >= epsilon; the paper's rule is target =
+    epsilon) whose CPT cells rest on at least ``min_support`` training rows. ``reached`` is
+    False when no state within reach is such a success; the solution is then the best
+    reachable state (highest p, then closest), never a silent non-answer. ``support`` is the
+    training rows behind the solution's cells (None if the model records none).
     ``corrected`` holds every treatment variable (metres): changed variables sit at the middle
-    of their new interval, the others keep their input value.
-    The interval labels and the explanation are worded when first read: a robot that only
-    needs ``corrected`` does not pay for the sentences.
+    of their new interval, the others keep their input value. The interval labels and the
+    explanation are worded when first read: a robot that only needs ``corrected`` does not
+    pay for the sentences.
     """
 
     goal: str
-    epsilon: float
+    options: SearchOptions
     input: dict[str, float]
     input_state: tuple[int, ...]
     p_current: float
@@ -51,13 +52,45 @@ class Correction:
     evidence: dict[str, str] = field(default_factory=dict)
     method: str = "exact"
     n_samples: int | None = None
-    target: float | None = None
-    min_support: int = 0
     support: int | None = None
 
     @property
+    def epsilon(self) -> float:
+        """The flag threshold the answer was given at."""
+        return self.options.epsilon
+
+    @property
+    def target(self) -> float:
+        """The success bar of a correction (``p > target``)."""
+        return self.options.target
+
+    @property
+    def min_support(self) -> int:
+        """The training rows a correction's cells rest on at least."""
+        return self.options.min_support
+
+    @property
     def needs_correction(self) -> bool:
-        return not self.p_current > self.epsilon
+        """Whether the plan is flagged (``not p_current > epsilon``)."""
+        return self.options.flags(self.p_current)
+
+    @property
+    def unreached(self) -> str | None:
+        """What no reachable state met, for a flagged plan left uncorrected; else None.
+
+        Examples
+        --------
+        >>> from search.space import StateSpace
+        >>> space = StateSpace(("xOff_1",), ((-0.03, 0.0, 0.03),), (("a", "b"),), ((-0.01, 0.01),))
+        >>> opts = SearchOptions(epsilon=0.5, target=0.9, min_support=20)
+        >>> c = make_correction(space, {"xOff_1": -0.01}, 0.2, (1,), 0.6, 1, False, options=opts)
+        >>> c.unreached
+        'P > 0.9 on at least 20 training rows'
+        """
+        if self.reached or not self.needs_correction:
+            return None
+        rows = f" on at least {self.min_support} training rows" if self.min_support else ""
+        return f"P > {self.target:g}{rows}"
 
     @cached_property
     def input_intervals(self) -> dict[str, str]:
@@ -80,11 +113,10 @@ class Correction:
         text = explain_change(self.space, self.input_state, solution)
         if self.reached:
             return text
-        bar = self.epsilon if self.target is None else self.target
         rows = f" on at least {self.min_support} training rows" if self.min_support else ""
         head = (
-            f"No reachable state has P({self.goal}) > {bar:g}{rows}; the best reachable one "
-            f"has p = {_fmt(self.p_solution)}."
+            f"No reachable state has P({self.goal}) > {self.target:g}{rows}; the best reachable "
+            f"one has p = {_fmt(self.p_solution)}."
         )
         return (
             [head, *text] if self.changed else [head, "No change improves on the current action."]
@@ -94,7 +126,7 @@ class Correction:
         return {
             "goal": self.goal,
             "epsilon": self.epsilon,
-            "target": self.epsilon if self.target is None else self.target,
+            "target": self.target,
             "min_support": self.min_support,
             "support": self.support,
             "input": dict(self.input),
@@ -135,26 +167,52 @@ def make_correction(
     distance: int,
     reached: bool,
     *,
-    epsilon: float,
-    goal: str,
+    options: SearchOptions,
+    goal: str = "",
     fixed: Sequence[str] = (),
     evidence: Mapping[str, str] | None = None,
     method: str = "exact",
     n_samples: int | None = None,
-    target: float | None = None,
-    min_support: int = 0,
     support: int | None = None,
     state: tuple[int, ...] | None = None,
 ) -> Correction:
     """Assemble a :class:`Correction` (Algorithm 2's lines 3-8) from a search result.
 
-    ``solution`` is the closest successful state (or the best reachable one); it equals the
-    input state when nothing needs to change.
+    Parameters
+    ----------
+    space
+        The treatment state space.
+    values
+        The action (metres), already checked against the space's ranges.
+    p_current
+        Its success probability.
+    solution, p_solution, distance, reached
+        The closest successful state (or the best reachable one), its p, the interval moves to
+        it and whether it is a success; ignored when the plan is not flagged.
+    options
+        The search options the answer was given with.
+    goal, fixed, evidence, method, n_samples, support, state
+        What the answer records: the goal's text, the variables held, the observed outcomes,
+        how p was computed, the training rows of the action that will run, and the input's
+        state (computed from ``values`` when None).
+
+    Returns
+    -------
+    Correction
+        Changed variables at the middle of their new interval, the others as given.
+
+    Examples
+    --------
+    >>> from search.space import StateSpace
+    >>> space = StateSpace(("xOff_1",), ((-0.03, 0.0, 0.03),), (("a", "b"),), ((-0.015, 0.015),))
+    >>> opts = SearchOptions()
+    >>> c = make_correction(space, {"xOff_1": 0.02}, 0.3, (0,), 0.9, 1, True, options=opts)
+    >>> c.changed, c.corrected
+    (('xOff_1',), {'xOff_1': -0.015})
     """
     state = space.state_of(values) if state is None else state
     solution = tuple(int(k) for k in solution)
-    ok = p_current > epsilon
-    if ok:
+    if not options.flags(p_current):
         solution, p_solution, distance, reached = state, p_current, 0, True
     changed = tuple(n for n, a, b in zip(space.names, state, solution, strict=True) if a != b)
     corrected = {}
@@ -166,7 +224,7 @@ def make_correction(
         )
     return Correction(
         goal=goal,
-        epsilon=float(epsilon),
+        options=options,
         input={n: float(values[n]) for n in space.names},
         input_state=state,
         p_current=float(p_current),
@@ -181,7 +239,5 @@ def make_correction(
         evidence=dict(evidence or {}),
         method=method,
         n_samples=n_samples,
-        target=None if target is None else float(target),
-        min_support=int(min_support),
         support=None if support is None else int(support),
     )

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 from search.errors import InputError
 
-__all__ = ["Goal", "parse_assignments", "parse_goal"]
+__all__ = ["Goal", "parse_goal"]
 
 
 @dataclass(frozen=True)
@@ -52,26 +52,3 @@ def parse_goal(text: str) -> Goal:
         msg = f"goal {text!r} must look like NAME=LEVEL, e.g. onTop_3=1"
         raise InputError(msg)
     return Goal(name, tuple(v.strip() for v in value.split("|") if v.strip()))
-
-
-def parse_assignments(items, *, what: str = "value") -> dict[str, str]:
-    """``["xOff_1=0.02", "yOff_1=0"]`` -> ``{"xOff_1": "0.02", "yOff_1": "0"}`` (text kept).
-
-    Items may also be comma-separated lists. A repeated name is an error, not a silent overwrite.
-    """
-    out: dict[str, str] = {}
-    for item in items or ():
-        for part in str(item).split(","):
-            part = part.strip()
-            if not part:
-                continue
-            name, sep, value = part.partition("=")
-            name, value = name.strip(), value.strip()
-            if not sep or not name or not value:
-                msg = f"{what} {part!r} must look like NAME=VALUE, e.g. xOff_1=0.02"
-                raise InputError(msg)
-            if name in out:
-                msg = f"{what} for {name!r} given twice ({out[name]!r} and {value!r})"
-                raise InputError(msg)
-            out[name] = value
-    return out

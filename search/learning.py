@@ -4,33 +4,13 @@
 paper's interval counts by default), learn a CPDAG with PC-stable and x2 tests, extend it to a
 DAG and fit BDeu CPTs. Background knowledge enters as a blacklist: the treatments are
 randomised, so no arc points into one; and time runs forward, so no outcome or treatment of a
-later cube points into an outcome of an earlier one.
-
-Options beyond the paper, each off by default (so the default reproduces it):
-
-* ``discretization``: ``"interval"`` (equal widths, bnlearn's) or ``"supervised"`` (breaks that
-  tell the most about the tower's outcome, see :func:`bn.supervised_breaks`; the target is
-  the stage at which the tower fell, 0 if it stands);
-* ``stage_aware``: the CI tests that involve ``onTop_k`` use only the towers that reached stage
-  k (where ``onTop_{k-1} = 1``). A tower that fell earlier has ``onTop_k = 0`` whatever cube k's
-  offsets were, so those rows only add degrees of freedom; the chain arcs
-  ``onTop_{k-1} -> onTop_k`` are known (a fallen tower stays fallen) and whitelisted;
-* ``structure_intervals``: learn the structure on coarser quantile intervals (bnlearn's,
-  e.g. the paper's counts: more power per test, and breaks that resolve the middle of each
-  offset) and fit the parameters on the finer ``intervals``;
-* ``max_sx``: the largest conditioning set PC-stable tries (bnlearn's ``max.sx``). An x2 test
-  given five variables has thousands of degrees of freedom and no power at a few hundred
-  thousand towers, so PC would drop a real arc (xOff_1 -> onTop_3) on such a test;
-* ``balance``: a tower stands after cube k only if it stood before and it balances along x and
-  along y (and, if the drop height matters, it survives the drop). The CPT of ``onTop_k`` is
-  then the AND of ``onTop_{k-1}`` and one latent cause per kind of treatment parent
-  (``xOk_k`` over the xOff parents, ``yOk_k``, ``dropOk_k``), fitted by EM
-  (:func:`bn.fit_and_gate`): two 3-dimensional tables instead of one 6-dimensional one.
+later cube points into an outcome of an earlier one. What is learned, and how, is one
+:class:`search.LearnConfig` (its options beyond the paper are described there), recorded in the
+model from itself.
 """
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -38,76 +18,20 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from search.errors import InputError, ModelError
-from search.goal import Goal
+from search.learn_config import LearnConfig, _experiment
 from search.model import CorrectionModel
 from search.options import SearchOptions
-from stackfix.variables import KINDS, cube_of
+from stackfix.variables import cube_of
 
 __all__ = [
-    "DISCRETIZATIONS",
     "LearnReport",
     "StageAwareTest",
     "blacklist",
-    "default_intervals",
     "learn",
-    "parse_intervals",
 ]
 
-DISCRETIZATIONS = ("quantile", "interval", "supervised")
 #: The name of the latent cause of kind ``k`` of stage ``i``: xOff -> ``xOk_i``, ...
 LATENT = {"xOff": "xOk", "yOff": "yOk", "dropOff": "dropOk"}
-
-
-def _experiment(name: str):
-    """The experiment of :mod:`mjxstack.experiments` (one registry for simulation and models)."""
-    from mjxstack.errors import ConfigError
-    from mjxstack.experiments import experiment
-
-    try:
-        return experiment(name)
-    except ConfigError as exc:
-        raise InputError(str(exc)) from None
-
-
-def default_intervals(experiment: str) -> dict[str, int]:
-    """The paper's interval count per treatment variable (e1: 5/5/3; e2: 5/5/3 and 3/3/3)."""
-    return dict(_experiment(experiment).intervals)
-
-
-def parse_intervals(text: str | None, experiment: str) -> dict[str, int]:
-    """Override interval counts: ``"xOff=4,dropOff_2=5"``; a kind sets every cube's variable.
-
-    Full names win over kinds regardless of order. Unknown names and counts < 2 are errors.
-    """
-    out = default_intervals(experiment)
-    if not text:
-        return out
-    by_kind: dict[str, int] = {}
-    by_name: dict[str, int] = {}
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        name, sep, value = part.partition("=")
-        name = name.strip()
-        try:
-            k = int(value)
-        except ValueError:
-            k = None
-        if not sep or k is None or k < 2:
-            msg = f"interval count {part!r} must look like NAME=K with K >= 2, e.g. xOff=5"
-            raise InputError(msg)
-        if name in KINDS:
-            by_kind[name] = k
-        elif name in out:
-            by_name[name] = k
-        else:
-            msg = f"unknown variable {name!r} in --intervals; known: {list(KINDS)} or {list(out)}"
-            raise InputError(msg)
-    for var in out:
-        kind = var.rsplit("_", 1)[0]
-        out[var] = by_name.get(var, by_kind.get(kind, out[var]))
-    return out
 
 
 def blacklist(treatments: Sequence[str], outcomes: Sequence[str]) -> list[tuple[str, str]]:
@@ -212,49 +136,64 @@ def _first_failed_stage(cols: Mapping[str, np.ndarray], outcomes: Sequence[str])
 
 def learn(
     frame,
-    experiment: str = "e1",
+    config: LearnConfig | None = None,
     *,
-    intervals: Mapping[str, int] | None = None,
-    discretization: str = "quantile",
-    candidates: int = 100,
-    structure_intervals: Mapping[str, int] | None = None,
-    alpha: float = 0.05,
-    max_sx: int | None = None,
-    iss: float = 1.0,
-    goal: Goal | None = None,
-    stage_aware: bool = False,
-    balance: bool = False,
     options: SearchOptions | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> tuple[CorrectionModel, LearnReport]:
-    """Learn a correction model from a simulated data set (pandas DataFrame).
+    """Learn a correction model from a simulated data set.
 
-    Rows whose outcomes are missing (<NA>: a non-finite simulation) or whose offsets are not
-    finite are dropped and counted in the report. ``intervals`` maps every treatment
-    variable to its interval count (default: :func:`default_intervals`); the other options
-    are described in the module docstring. ``options`` are the search options stored with
-    the model (the defaults of its tables).
+    Parameters
+    ----------
+    frame
+        A pandas DataFrame with every treatment and outcome column of the experiment (a data
+        set read with ``mjxstack.read_dataset``). Rows whose outcomes are missing (<NA>: a
+        non-finite simulation) or whose offsets are not finite are dropped and counted in
+        the report.
+    config
+        How to learn (:class:`search.LearnConfig`; default: the paper's E1 model).
+    options
+        The search options stored with the model (the defaults of its tables and queries).
+    progress
+        Called with a short description before each step.
+
+    Returns
+    -------
+    model : CorrectionModel
+        The model; its ``meta`` holds ``config.to_json()`` and what learning found.
+    report : LearnReport
+        Rows used and dropped, the arcs found and the tests run.
+
+    Raises
+    ------
+    ModelError
+        When the data cannot make a model (missing columns, too few rows, outcomes all equal).
+
+    Examples
+    --------
+    >>> import numpy as np, pandas as pd
+    >>> rng = np.random.default_rng(0)
+    >>> x, y = rng.uniform(-0.03, 0.03, (2, 2000))
+    >>> frame = pd.DataFrame({"xOff_1": x, "yOff_1": y, "dropOff_1": rng.uniform(0.005, 0.1, 2000)})
+    >>> frame["onTop_1"] = ((abs(x) < 0.02) & (abs(y) < 0.02)).astype(int)
+    >>> model, report = learn(frame, LearnConfig("e1"))
+    >>> report.arcs
+    (('xOff_1', 'onTop_1'), ('yOff_1', 'onTop_1'))
+    >>> model.meta["alpha"], model.meta["n_rows"]
+    (0.05, 2000)
     """
     import bn
 
-    if not isinstance(alpha, int | float) or not math.isfinite(alpha) or not 0 < alpha < 1:
-        msg = f"alpha must be in (0, 1), got {alpha!r}"
+    config = LearnConfig() if config is None else config
+    if not isinstance(config, LearnConfig):
+        msg = f"config must be a search.LearnConfig, got {type(config).__name__}"
         raise InputError(msg)
-    if not isinstance(iss, int | float) or not math.isfinite(iss) or iss <= 0:
-        msg = f"iss must be a positive number, got {iss!r}"
-        raise InputError(msg)
-    if discretization not in DISCRETIZATIONS:
-        msg = f"unknown discretization {discretization!r}; known: {list(DISCRETIZATIONS)}"
-        raise InputError(msg)
+    experiment, goal, discretization = config.experiment, config.goal, config.discretization
+    candidates, structure_intervals = config.candidates, config.structure_intervals
     step = progress or (lambda _name: None)
     exp = _experiment(experiment)
-    per = dict(intervals) if intervals is not None else dict(exp.intervals)
+    per = dict(config.intervals)
     treatments, outcomes = exp.treatments, exp.outcomes
-    goal = goal or Goal(outcomes[-1], ("1",))
-    for what, counts in (("intervals", per), ("structure_intervals", structure_intervals)):
-        if counts is not None and set(counts) != set(treatments):
-            msg = f"{what} must list exactly {list(treatments)}, got {sorted(counts)}"
-            raise InputError(msg)
     missing = [c for c in (*treatments, *outcomes) if c not in frame.columns]
     if missing:
         msg = f"data set lacks column(s) {missing} needed for experiment {experiment!r}"
@@ -302,13 +241,8 @@ def learn(
         step("discretizing")
 
         def coded(counts, method):
-            disc = bn.discretize(
-                {t: kept[t] for t in treatments},
-                counts,
-                method,
-                target=target,
-                candidates=candidates,
-            )
+            extra = {"target": target, "candidates": candidates} if method == "supervised" else {}
+            disc = bn.discretize({t: kept[t] for t in treatments}, counts, method, **extra)
             data_cols = {t: disc.interval_index(t, kept[t]) for t in treatments}
             data_cols |= {o: kept[o].astype(np.int8) for o in outcomes}
             levels = {t: disc.labels(t) for t in treatments}
@@ -321,20 +255,21 @@ def learn(
         )
         step("learning structure (PC-stable)")
         chain = [(a, b) for a, b in zip(outcomes, outcomes[1:], strict=False)]
-        test = StageAwareTest(structure_data) if stage_aware else "x2"
+        test = StageAwareTest(structure_data) if config.stage_aware else "x2"
         pc = bn.pc_stable(
             structure_data,
-            alpha=alpha,
+            alpha=config.alpha,
             test=test,
+            max_sx=config.max_sx,
             blacklist=blacklist(treatments, outcomes),
-            whitelist=chain if stage_aware else None,
+            whitelist=chain if config.stage_aware else None,
         )
         dag = bn.cextend(pc.cpdag)
         step("fitting CPTs")
-        net = bn.fit(dag, data, iss=iss)
+        net = bn.fit(dag, data, iss=config.iss)
         em = {}
-        if balance:
-            net, em = _balance(net, data, outcomes, iss)
+        if config.balance:
+            net, em = _balance(net, data, outcomes, config.iss)
     except bn.BNError as exc:
         msg = f"learning failed: {exc}"
         raise ModelError(msg) from None
@@ -344,23 +279,12 @@ def learn(
         raise ModelError(msg)
     arcs = tuple(sorted((str(u), str(v)) for u, v in dag.edges))
     meta = {
-        "experiment": experiment,
-        "intervals": per,
-        "discretization": discretization,
-        "alpha": float(alpha),
-        "max_sx": max_sx,
-        "iss": float(iss),
-        "stage_aware": bool(stage_aware),
-        "balance": bool(balance),
+        **config.to_json(),
         "n_rows": n_rows,
         "n_dropped": n_dropped,
         "ntests": int(pc.ntests),
         "arcs": [list(a) for a in arcs],
     }
-    if discretization == "supervised":
-        meta["candidates"] = int(candidates)
-    if structure_intervals is not None:
-        meta["structure_intervals"] = dict(structure_intervals)
     if em:
         meta["em"] = em
         meta["latent"] = [f for rec in em.values() for f in rec["causes"]]

@@ -1,23 +1,25 @@
-"""Search options shared by the model path and the table path.
+"""Search options shared by the model path and the table path, and the one rule that flags a plan.
 
-Two thresholds (DESIGN.md, decided 2026-12-14): a plan is *flagged* when its success
-probability is not above ``epsilon`` (0.8, the paper's); a flagged plan is corrected to the
-closest state with ``p > target`` (``target >= epsilon``; target = epsilon is the paper's rule)
-whose CPT cells rest on at least ``min_support`` training rows (BDeu with iss 1 makes a cell
-with one tower look certain). The tie-break picks among equally close corrections. A model
-file stores its chosen :class:`SearchOptions`, so a table built from it with no further options
-is the table used in the results.
+Two thresholds: a plan is *flagged* when its success probability is not above ``epsilon`` (0.8,
+the paper's): :meth:`SearchOptions.flags` is that rule, and every place that decides whether a
+plan needs a correction asks it. A flagged plan is corrected to the closest state with
+``p > target`` (``target >= epsilon``; target = epsilon is the paper's rule) whose CPT cells rest
+on at least ``min_support`` training rows (BDeu with iss 1 makes a cell with one tower look
+certain). The tie-break picks among equally close corrections. A model file stores its chosen
+:class:`SearchOptions`, so a table built from it with no further options is the table used in
+the results.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 from enum import StrEnum
+from typing import Any
 
 from search.errors import InputError
 
-__all__ = ["DEFAULT_EPSILON", "SearchOptions", "TieBreak", "check_epsilon"]
+__all__ = ["DEFAULT_EPSILON", "SearchOptions", "TieBreak"]
 
 DEFAULT_EPSILON = 0.8  # the paper's threshold in its Table 6 examples
 
@@ -30,6 +32,13 @@ class TieBreak(StrEnum):
 
     @classmethod
     def parse(cls, value) -> TieBreak:
+        """The tie-break named ``value``.
+
+        Examples
+        --------
+        >>> TieBreak.parse("best")
+        <TieBreak.BEST: 'best'>
+        """
         try:
             return cls(value)
         except ValueError:
@@ -37,22 +46,44 @@ class TieBreak(StrEnum):
             raise InputError(msg) from None
 
 
-def check_epsilon(epsilon) -> float:
-    """``epsilon`` as a float in the open interval (0, 1), else an :class:`InputError`."""
+def _open_unit(name: str, value) -> float:
     try:
-        eps = float(epsilon)
+        x = float(value)
     except (TypeError, ValueError):
-        msg = f"epsilon must be a number in (0, 1), got {epsilon!r}"
+        msg = f"{name}={value!r} is not a number in the open interval (0, 1)"
         raise InputError(msg) from None
-    if not 0 < eps < 1:
-        msg = f"epsilon must be in (0, 1), got {epsilon!r}"
+    if isinstance(value, bool) or not (math.isfinite(x) and 0 < x < 1):
+        msg = f"{name}={value!r} is not in the open interval (0, 1)"
         raise InputError(msg)
-    return eps
+    return x
 
 
 @dataclass(frozen=True)
 class SearchOptions:
-    """Flag threshold, correction target, least support of a target, tie-break rule."""
+    """Flag threshold, correction target, least support of a target, tie-break rule.
+
+    Parameters
+    ----------
+    epsilon
+        A plan with ``p <= epsilon`` is flagged (corrected); in (0, 1).
+    target
+        A flagged plan is corrected to a state with ``p > target``; in ``[epsilon, 1)``.
+        None: epsilon (the paper's single threshold).
+    min_support
+        A correction's CPT cells rest on at least this many training rows.
+    tie_break
+        Among equally close corrections, the first found or the best.
+
+    Examples
+    --------
+    >>> opts = SearchOptions(epsilon=0.8, target=0.9)
+    >>> opts.flags(0.8), opts.flags(0.85)
+    (True, False)
+    >>> SearchOptions(epsilon=0.8, target=0.7)
+    Traceback (most recent call last):
+    ...
+    search.errors.InputError: target must be in [epsilon, 1) = [0.8, 1), got 0.7
+    """
 
     epsilon: float = DEFAULT_EPSILON
     target: float | None = None  # None: epsilon (the paper's single threshold)
@@ -60,49 +91,124 @@ class SearchOptions:
     tie_break: TieBreak = TieBreak.FIRST
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "epsilon", check_epsilon(self.epsilon))
-        target = self.epsilon if self.target is None else self.target
-        try:
-            target = float(target)
-        except (TypeError, ValueError):
-            msg = f"target must be a number in [epsilon, 1), got {self.target!r}"
-            raise InputError(msg) from None
-        if not (math.isfinite(target) and self.epsilon <= target < 1):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "target" and value is None:
+                value = self.epsilon
+            object.__setattr__(self, f.name, self.check(f.name, value))
+        if not self.epsilon <= self.target:
             msg = f"target must be in [epsilon, 1) = [{self.epsilon:g}, 1), got {self.target!r}"
             raise InputError(msg)
-        object.__setattr__(self, "target", target)
-        if (
-            isinstance(self.min_support, bool)
-            or not isinstance(self.min_support, int)
-            or self.min_support < 0
-        ):
-            msg = f"min_support must be an integer >= 0, got {self.min_support!r}"
-            raise InputError(msg)
-        object.__setattr__(self, "tie_break", TieBreak.parse(self.tie_break))
+
+    @staticmethod
+    def check(name: str, value: Any) -> Any:
+        """One option's value on its own (the target's bound by epsilon is checked with both).
+
+        Parameters
+        ----------
+        name
+            ``"epsilon"``, ``"target"``, ``"min_support"`` or ``"tie_break"``.
+        value
+            Its proposed value.
+
+        Returns
+        -------
+        object
+            The value normalised (a float, an int, a :class:`TieBreak`).
+
+        Raises
+        ------
+        InputError
+            Naming the option, the value and what was expected.
+
+        Examples
+        --------
+        >>> SearchOptions.check("epsilon", "0.5")
+        0.5
+        >>> SearchOptions.check("epsilon", 1.5)
+        Traceback (most recent call last):
+        ...
+        search.errors.InputError: epsilon=1.5 is not in the open interval (0, 1)
+        """
+        if name in ("epsilon", "target"):
+            return _open_unit(name, value)
+        if name == "min_support":
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                msg = f"min_support must be an integer >= 0, got {value!r}"
+                raise InputError(msg)
+            return value
+        if name == "tie_break":
+            return TieBreak.parse(value)
+        msg = f"unknown search option {name!r}"
+        raise InputError(msg)
+
+    def flags(self, p):
+        """The flag rule: a plan is flagged when its p is not above epsilon.
+
+        An undefined p (NaN: evidence of probability zero) is flagged too.
+
+        Parameters
+        ----------
+        p
+            One success probability, or an array of them.
+
+        Returns
+        -------
+        bool or numpy.ndarray
+            ``not p > epsilon``, elementwise for an array.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> SearchOptions(epsilon=0.5).flags(np.array([0.2, 0.5, 0.7, np.nan]))
+        array([ True,  True, False,  True])
+        """
+        if isinstance(p, int | float):
+            return not p > self.epsilon
+        import numpy as np
+
+        return ~(np.asarray(p) > self.epsilon)
 
     def replace(self, **changes) -> SearchOptions:
-        """A copy with some options changed (``None`` values keep the current one)."""
+        """A copy with some options changed (``None`` values keep the current one).
+
+        A target that followed epsilon keeps following it when epsilon changes.
+
+        Examples
+        --------
+        >>> SearchOptions().replace(epsilon=0.6, min_support=None).target
+        0.6
+        """
         changes = {k: v for k, v in changes.items() if v is not None}
         if "epsilon" in changes and "target" not in changes and self.target == self.epsilon:
             changes["target"] = None  # a target that followed epsilon keeps following it
         return replace(self, **changes)
 
     def to_json(self) -> dict:
-        return {
-            "epsilon": self.epsilon,
-            "target": self.target,
-            "min_support": self.min_support,
-            "tie_break": self.tie_break.value,
-        }
+        """Every option, as :func:`dataclasses.asdict` gives it (the tie-break by name).
+
+        Examples
+        --------
+        >>> SearchOptions().to_json()
+        {'epsilon': 0.8, 'target': 0.8, 'min_support': 0, 'tie_break': 'first'}
+        """
+        return asdict(self) | {"tie_break": self.tie_break.value}
 
     @classmethod
     def from_json(cls, obj) -> SearchOptions:
+        """The options of a record (:meth:`to_json`); None gives the defaults.
+
+        Examples
+        --------
+        >>> SearchOptions.from_json({"epsilon": 0.7}).target
+        0.7
+        """
         if obj is None:
             return cls()
         if not isinstance(obj, dict):
             msg = f"search options must be an object, got {type(obj).__name__}"
             raise InputError(msg)
-        unknown = sorted(set(obj) - {"epsilon", "target", "min_support", "tie_break"})
+        unknown = sorted(set(obj) - {f.name for f in fields(cls)})
         if unknown:
             msg = f"unknown search option(s) {unknown}"
             raise InputError(msg)

@@ -88,7 +88,7 @@ def prevent(
     eligible = None if mask is None else (lambda state: bool(mask[state]))
 
     p0 = p_of(start)
-    if p0 > options.epsilon:  # not flagged: no search (the answer is the action itself)
+    if not options.flags(p0):  # not flagged: no search (the answer is the action itself)
         res_state, res_p, res_d, res_reached = start, p0, 0, True
     else:
         res = closest_success(
@@ -109,13 +109,11 @@ def prevent(
         res_p,
         res_d,
         res_reached,
-        epsilon=options.epsilon,
+        options=options,
         goal=str(model.goal),
         fixed=tuple(space.names[a] for a in fixed_axes),
         evidence=evidence,
         method=method,
         n_samples=n_used,
-        target=options.target,
-        min_support=options.min_support,
         support=None if support is None else int(support[res_state]),
     )

@@ -26,6 +26,7 @@ import pandas as pd
 from search.batch import table_answers
 from search.closed_loop import Simulator, score, test_plans
 from search.errors import InputError
+from search.learn_config import LearnConfig
 
 __all__ = [
     "MemoSimulator",
@@ -268,14 +269,13 @@ def choose(
 def compare_learners(
     train: pd.DataFrame,
     held: pd.DataFrame,
-    experiment: str,
-    configs: Sequence[dict],
+    configs: Sequence[LearnConfig],
     *,
     epsilons: Sequence[float] = (0.8,),
     progress: Callable[[str], None] | None = None,
 ) -> list[dict]:
-    """Learn one model per configuration (keyword arguments of :func:`search.learn`) on
-    ``train`` and score its predictions on ``held`` (:func:`prediction_scores`).
+    """Learn one model per configuration on ``train`` and score its predictions on ``held``
+    (:func:`prediction_scores`).
 
     Returns one record per configuration: the configuration, the held-out log loss and
     rates, the arcs and the number of states.
@@ -285,12 +285,12 @@ def compare_learners(
     step = progress or (lambda _text: None)
     out = []
     for cfg in configs:
-        step(f"learning {cfg}")
-        model, report = learn(train, experiment, **cfg)
+        step(f"learning {cfg.to_json()}")
+        model, report = learn(train, cfg)
         scores = prediction_scores(model, held, epsilons)
         out.append(
             {
-                "config": dict(cfg),
+                "config": cfg.to_json(),
                 **scores,
                 "arcs": [list(a) for a in report.arcs],
                 "states": model.space.size,

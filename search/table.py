@@ -209,7 +209,7 @@ class LookupTable:
         i = space.flat(state)
         j = int(self.solution[i])
         p_i = float(self.p[i])
-        sup = int(self.support[i if p_i > self.epsilon else j])  # the action that will run
+        sup = int(self.support[j if self.options.flags(p_i) else i])  # the action that will run
         return make_correction(
             space,
             vals,
@@ -218,13 +218,11 @@ class LookupTable:
             float(self.p[j]),
             int(self.distance[i]),
             bool(self.reached[i]),
-            epsilon=self.epsilon,
+            options=self.options,
             goal=str(self.goal),
             fixed=self.fixed,
             evidence=self.evidence,
             method="table",
-            target=self.target,
-            min_support=self.min_support,
             support=None if sup < 0 else sup,
             state=state,
         )

@@ -19,6 +19,7 @@ _MASKS = (
     (re.compile(r"data sets took \d+ s"), "data sets took T s"),
     (re.compile(r"simulated this run, [\d.]+ s\)"), "simulated this run, T s)"),
     (re.compile(r"Package versions: [^\n]*"), "Package versions: V"),
+    (re.compile(r"Command: `python benchmarks/[^`]*`"), "Command: `CMD`"),
 )
 
 
@@ -44,27 +45,46 @@ def _choices(ours: dict[str, Any] | None) -> dict[str, Any] | None:
     }
 
 
+def _meta(obj):
+    """Model records with their learning configuration as the model keeps it: a field left at
+    None (no structure intervals, no candidates) is the same as one not recorded, and the goal
+    is the model's own (``goal`` in the record)."""
+    if isinstance(obj, dict):
+        out = {k: _meta(v) for k, v in obj.items()}
+        if isinstance(out.get("meta"), dict) and "fingerprint" in out:
+            meta = out["meta"]
+            out["meta"] = {k: v for k, v in meta.items() if k != "goal" and v is not None}
+        return out
+    if isinstance(obj, list):
+        return [_meta(v) for v in obj]
+    return obj
+
+
+def _masked(rec: dict[str, Any]) -> dict[str, Any]:
+    text = rec["markdown"]
+    for pattern, repl in _MASKS:
+        text = pattern.sub(repl, text)
+    return {**rec, "markdown": text}
+
+
 def view(r: dict[str, Any], root: Path) -> dict[str, Any]:
     """The parts of a driver's result record that a refactor must not change."""
     text = (root / "results" / f"{r['experiment']}.md").read_text()
-    text = text.replace(str(root), "ROOT")
-    for pattern, repl in _MASKS:
-        text = pattern.sub(repl, text)
     out = {
         "evaluations": r["evaluations"],
         "choices": _choices(r.get("ours")),
         "targets": r["targets"],
         "goal": r["goal"],
-        "markdown": text,
+        "markdown": text.replace(str(root), "ROOT"),
     }
     for key in ("example", "examples", "history", "history_examples", "model", "models"):
         if key in r:
             out[key] = r[key]
-    return json.loads(json.dumps(out).replace(str(root), "ROOT"))
+    return _masked(_meta(json.loads(json.dumps(out).replace(str(root), "ROOT"))))
 
 
 def golden(name: str) -> dict[str, Any]:
-    return json.loads((DATA / name).read_text())
+    return _masked(_meta(json.loads((DATA / name).read_text())))
 
 
 def differences(got, want, where: str = "") -> list[str]:
@@ -82,4 +102,13 @@ def differences(got, want, where: str = "") -> list[str]:
             for i, (a, b) in enumerate(zip(got, want, strict=True))
             for d in differences(a, b, f"{where}[{i}]")
         ]
+    if isinstance(want, str) and isinstance(got, str) and "\n" in want:
+        lines = [
+            f"{where} line {i + 1}: {a!r} != {b!r}"
+            for i, (a, b) in enumerate(zip(got.splitlines(), want.splitlines(), strict=False))
+            if a != b
+        ]
+        if lines or got != want:
+            return lines or [f"{where}: differs in length"]
+        return []
     return [] if got == want else [f"{where}: {str(got)[:300]!r} != {str(want)[:300]!r}"]

@@ -39,6 +39,9 @@ ARGS = [
     "0,10",
     "--tradeoff-n",
     "300",
+    # the golden run was recorded when the conditioning-set limit was not applied
+    "--max-sx",
+    "none",
 ]
 
 

@@ -79,8 +79,8 @@ def towers(n: int, n_cubes: int, seed: int, spread: float = 0.02) -> pd.DataFram
 def tower_models():
     """A three-cube model learned from rigid-block towers, and a one-cube model."""
     train3 = towers(30_000, 3, seed=1)
-    model3, _ = search.learn(train3, "e2")
-    model1, _ = search.learn(towers(20_000, 1, seed=2), "e1")
+    model3, _ = search.learn(train3, search.LearnConfig("e2"))
+    model1, _ = search.learn(towers(20_000, 1, seed=2), search.LearnConfig("e1"))
     return model3, model1
 
 

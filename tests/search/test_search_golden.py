@@ -199,7 +199,7 @@ def _learned() -> dict:
     }
     out = {}
     for name, (experiment, cfg) in LEARN_CONFIGS.items():
-        model, report = search.learn(frames[experiment], experiment, **cfg)
+        model, report = search.learn(frames[experiment], search.LearnConfig(experiment, **cfg))
         out[name] = {
             "fingerprint": model.fingerprint,
             "arcs": [list(a) for a in report.arcs],

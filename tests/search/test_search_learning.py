@@ -8,6 +8,7 @@ import pytest
 
 import bn
 from search.errors import InputError
+from search.learn_config import LearnConfig
 from search.learning import StageAwareTest, learn
 from search.model import load_model
 from tests.search.test_search_closed_loop import towers
@@ -66,10 +67,9 @@ def test_balance_learns_latent_causes_that_predict_better(train, held, tmp_path)
         for i in (1, 2, 3)
         for k in ("xOff", "yOff", "dropOff")
     }
-    plain, _ = learn(train, "e2", intervals=intervals, discretization="interval", stage_aware=True)
-    bal, _ = learn(
-        train, "e2", intervals=intervals, discretization="interval", stage_aware=True, balance=True
-    )
+    cfg = LearnConfig("e2", intervals, discretization="interval", stage_aware=True)
+    plain, _ = learn(train, cfg)
+    bal, _ = learn(train, cfg.replace(balance=True))
     net = bal.network
     assert set(bal.latent) >= {"xOk_3", "yOk_3"} and "xOk_3" in net.parents("onTop_3")
     assert set(net.parents("xOk_3")) <= {"xOff_1", "xOff_2", "xOff_3"}
@@ -96,13 +96,13 @@ def test_supervised_intervals_put_breaks_at_the_face_edge():
             "onTop_1": (np.abs(x) < 0.025).astype(int),
         }
     )
-    model, _ = learn(
-        frame,
+    cfg = LearnConfig(
         "e1",
-        intervals={"xOff_1": 3, "yOff_1": 2, "dropOff_1": 2},
+        {"xOff_1": 3, "yOff_1": 2, "dropOff_1": 2},
         discretization="supervised",
         candidates=300,
     )
+    model, _ = learn(frame, cfg)
     inner = model.discretizer.edges("xOff_1")[1:-1]
     np.testing.assert_allclose(inner, [-0.025, 0.025], atol=3e-4)
     assert model.meta["discretization"] == "supervised"

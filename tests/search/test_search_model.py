@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from search.errors import InputError, ModelError
-from search.learning import blacklist, default_intervals, learn, parse_intervals
+from search.learn_config import LearnConfig, default_intervals, parse_intervals
+from search.learning import blacklist, learn
 from search.model import load_model
 from tests.search.synth import stack_frame
 
@@ -16,13 +17,13 @@ from tests.search.synth import stack_frame
 @pytest.fixture(scope="module")
 def e1_learned():
     frame = stack_frame(20_000, 1, np.random.default_rng(1), n_nan=9)
-    return learn(frame, "e1")
+    return learn(frame, LearnConfig("e1"))
 
 
 @pytest.fixture(scope="module")
 def e2_learned():
     frame = stack_frame(60_000, 3, np.random.default_rng(2), n_nan=4)
-    return learn(frame, "e2")
+    return learn(frame, LearnConfig("e2"))
 
 
 def test_e1_learns_the_three_causes(e1_learned):
@@ -93,6 +94,6 @@ def test_intervals():
 def test_learn_errors():
     frame = stack_frame(500, 1, np.random.default_rng(0))
     with pytest.raises(ModelError, match="lacks column"):
-        learn(frame.drop(columns=["yOff_1"]), "e1")
+        learn(frame.drop(columns=["yOff_1"]), LearnConfig("e1"))
     with pytest.raises(InputError, match="alpha"):
-        learn(frame, "e1", alpha=1.5)
+        learn(frame, LearnConfig("e1", alpha=1.5))

@@ -136,8 +136,8 @@ def test_logic_method_reports_samples(e1_model):
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"epsilon": 0}, "epsilon must be in"),
-        ({"epsilon": 1.2}, "epsilon must be in"),
+        ({"epsilon": 0}, "epsilon=0 is not in the open interval"),
+        ({"epsilon": 1.2}, "epsilon=1.2 is not in the open interval"),
         ({"fixed": ["zOff_1"]}, "unknown variable"),
         ({"evidence": {"xOff_1": "1"}}, "treatment"),
         ({"tie_break": "random"}, "unknown tie-break"),

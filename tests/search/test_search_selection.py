@@ -7,6 +7,7 @@ import pytest
 
 from search.closed_loop import evaluate
 from search.errors import InputError
+from search.learn_config import LearnConfig
 from search.learning import learn
 from search.selection import MemoSimulator, Point, choose, holdout, prediction_scores, tradeoff
 from search.table import build_table
@@ -17,7 +18,7 @@ from tests.search.test_search_closed_loop import Physics, towers
 def split():
     frame = towers(24_000, 3, seed=31)
     train, held = holdout(frame)
-    model, _ = learn(train, "e2")
+    model, _ = learn(train, LearnConfig("e2"))
     return model, held
 
 

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from search.errors import InputError
+from search.learn_config import LearnConfig
 from search.learning import learn
 from search.options import SearchOptions
 from search.prevention import prevent
@@ -30,7 +31,7 @@ def tower():
         for i in (1, 2, 3)
         for k in ("xOff", "yOff", "dropOff")
     }
-    return learn(frame, "e2", intervals=intervals)[0]
+    return learn(frame, LearnConfig("e2", intervals))[0]
 
 
 def _hand_support(model, state):
