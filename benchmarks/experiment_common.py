@@ -1,12 +1,10 @@
-"""The steps the experiment drivers share: data sets, cached models and tables, the simulator.
+"""The bookkeeping the experiment drivers share: data sets, cached outputs, result files.
 
 A driver is a recipe of library calls; what it needs beyond the library is bookkeeping:
 
 * :func:`dataset`: run (or resume, or skip) a ``mjxstack.rollout`` job with a progress bar;
 * :func:`cached`: rebuild an output (model, table, figure) only when its inputs changed; a
   sidecar ``<output>.inputs.json`` holds the hash of the inputs;
-* :func:`simulator`: ``mjxstack.resimulate`` with the test data's physics, a progress bar and a
-  store folder, as the ``simulate`` argument of ``search.evaluate``;
 * :func:`write_results`, :func:`versions`, :func:`pct`: the result files.
 """
 
@@ -29,7 +27,9 @@ __all__ = [
     "dataset_identity",
     "identity_hash",
     "pct",
-    "simulator",
+    "publish_model",
+    "render_example",
+    "simulation_seconds",
     "versions",
     "write_results",
 ]
@@ -108,50 +108,6 @@ def dataset(job, label: str, console=None) -> dict[str, Any]:
     }
 
 
-def simulator(
-    test_dir: str | os.PathLike,
-    store: str | os.PathLike,
-    *,
-    backend: str,
-    batch: int,
-    workers: int,
-    label: str,
-    console=None,
-    records: list[dict[str, Any]] | None = None,
-):
-    """``simulate(plans)`` for ``search.evaluate``: the test data's physics, kept in ``store``.
-
-    Each call appends ``{"label", "rows", "wall_s"}`` to ``records`` (``wall_s`` is about 0 when
-    the store already held those plans).
-    """
-    import time
-
-    from mjxstack import PhysicsConfig, read_manifest, resimulate, rollout_progress
-
-    physics = PhysicsConfig.from_dict(read_manifest(test_dir)["identity"]["physics"])
-
-    def simulate(plans):
-        t0 = time.perf_counter()
-        with rollout_progress(label, console) as (progress, log):
-            frame = resimulate(
-                plans,
-                physics=physics,
-                backend=backend,
-                batch=batch,
-                workers=workers,
-                store=store,
-                progress=progress,
-                log=log,
-            )
-        if records is not None:
-            records.append(
-                {"label": label, "rows": len(plans), "wall_s": round(time.perf_counter() - t0, 3)}
-            )
-        return frame
-
-    return simulate
-
-
 def write_results(results: Path, name: str, record: dict[str, Any], markdown: str) -> None:
     """Write ``NAME.json`` (with the hash of its inputs) and ``NAME.md`` atomically."""
     record["inputs_sha256"] = identity_hash(
@@ -159,6 +115,37 @@ def write_results(results: Path, name: str, record: dict[str, Any], markdown: st
     )
     atomic_write_text(results / f"{name}.json", json.dumps(record, indent=2, allow_nan=True) + "\n")
     atomic_write_text(results / f"{name}.md", markdown)
+
+
+def backend_note(backend: str) -> list[str]:
+    """The note a results page makes of a run simulated without MJX."""
+    return (
+        [] if backend == "mjx" else [f"Simulated with the `{backend}` backend (MuJoCo C), not MJX."]
+    )
+
+
+def closing_sections(r: dict[str, Any], *, timed: bool) -> list[str]:
+    """The last sections of a results page: where we differ from the paper (the record's
+    notes) and the provenance (package versions; data sets, with their simulation time if
+    ``timed``)."""
+
+    def data_set(k: str, v: dict[str, Any]) -> str:
+        took = f", {v['sim_wall_s']:.1f} s" if timed else ""
+        rows = f"{v['rows']:,} rows, {v['simulated_rows']:,} simulated this run{took}"
+        return f"{k}: `{v['path']}` ({rows})"
+
+    return [
+        "## Where we differ from the paper, and why",
+        "",
+        *(f"- {note}" for note in r["notes"]),
+        "",
+        "## Provenance",
+        "",
+        "Package versions: " + ", ".join(f"{k} {v}" for k, v in r["versions"].items()) + ".",
+        "",
+        "Data sets: " + "; ".join(data_set(k, v) for k, v in r["datasets"].items()) + ".",
+        "",
+    ]
 
 
 def simulation_seconds(datasets: dict[str, dict[str, Any]]) -> float:
@@ -185,68 +172,6 @@ def versions() -> dict[str, str]:
             out[name] = "not installed"
     out["python"] = sys.version.split()[0]
     return out
-
-
-def add_arguments(
-    ap,
-    *,
-    unit: str,
-    train_n: int,
-    test_n: int,
-    seeds: tuple[int, int],
-    out_dir: str,
-    grid: str,
-    min_supports: str,
-    tradeoff_n: int,
-    targets: str = "eps,0.9,0.95,0.98",
-) -> None:
-    """The options both experiment drivers take: sizes and seeds, simulator, our model."""
-    from pathlib import Path as _Path
-
-    ap.add_argument("--train-n", type=int, default=train_n, help=f"training {unit}")
-    ap.add_argument("--test-n", type=int, default=test_n, help=f"test {unit}")
-    ap.add_argument("--train-seed", type=int, default=seeds[0])
-    ap.add_argument("--test-seed", type=int, default=seeds[1])
-    ap.add_argument("--epsilon", type=float, default=0.8, help="flag threshold (the paper's)")
-    ap.add_argument("--alpha", type=float, default=0.05, help="PC-stable significance level")
-    ap.add_argument("--out-dir", type=_Path, default=_Path(out_dir))
-    ap.add_argument("--results", type=_Path, default=_Path("benchmarks/results"))
-    ap.add_argument("--backend", choices=("mjx", "native"), default="mjx")
-    ap.add_argument("--batch", type=int, default=256)
-    ap.add_argument("--workers", type=int, default=0, help="0: one per core (MJX)")
-    ap.add_argument("--no-figure", action="store_true", help="skip the PNGs (matplotlib)")
-    ap.add_argument(
-        "--grid", default=grid, help="our model: candidate discretizations and x/y interval counts"
-    )
-    ap.add_argument("--drop-intervals", type=int, default=3)
-    ap.add_argument(
-        "--max-sx",
-        type=lambda v: None if v == "none" else int(v),
-        default=2,
-        help="our model: PC-stable's largest conditioning set ('none': no limit)",
-    )
-    ap.add_argument("--epsilons", default="0.5,0.6,0.7,0.8,0.9,0.95")
-    ap.add_argument(
-        "--targets",
-        default=targets,
-        help="correction targets tried ('eps': the flag threshold itself)",
-    )
-    ap.add_argument("--min-supports", default=min_supports)
-    ap.add_argument(
-        "--tradeoff-n",
-        type=int,
-        default=tradeoff_n,
-        help=f"held-out training {unit} simulated for the trade-off",
-    )
-    ap.add_argument("--no-ours", action="store_true", help="only the paper's model(s)")
-
-
-def check_arguments(ap, args, sizes: tuple[str, ...] = ("train_n", "test_n")) -> None:
-    if args.train_seed == args.test_seed:
-        ap.error("--train-seed and --test-seed must differ (the paper tests on another seed)")
-    for name in sizes:
-        if getattr(args, name) < 2:
-            ap.error(f"--{name.replace('_', '-')} must be >= 2")
 
 
 def publish_model(model, path: Path) -> str:

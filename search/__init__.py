@@ -1,20 +1,29 @@
-"""search: contrastive BFS corrections, predict & prevent, explanations, lookup tables, and
-the closed loop that scores them.
+"""search: contrastive BFS corrections, predict & prevent, explanations, lookup tables, the
+closed loop that scores them, and the held-out choice of a model and its thresholds.
 
 Public API (each name is imported on first use, so that ``stackfix`` starts without loading
 numpy, pandas or bn for a command that does not need them):
 
-* models: :class:`CorrectionModel`, :func:`learn`, :func:`load_model`, :func:`blacklist`,
-  :func:`default_intervals`, :func:`parse_intervals`, :class:`Goal`, :func:`parse_goal`
-* inference: :func:`success_grid` (exact, all states at once), :func:`sampled_probability`
-* Algorithm 1: :func:`closest_success` (per state), :func:`nearest_success_grid` (all states),
-  :class:`TieBreak`; Algorithm 2: :func:`prevent`, :class:`Correction`
-* explanations: :func:`explain_change`; tables: :class:`LookupTable`, :func:`build_table`,
-  :func:`table_answers` (many actions at once)
+* models: :class:`CorrectionModel`, :func:`learn` with one :class:`LearnConfig`,
+  :func:`load_model`, :func:`blacklist`, :func:`default_intervals`, :func:`parse_intervals`,
+  :class:`Goal`, :func:`parse_goal`, :class:`StateSpace`
+* options: :class:`SearchOptions` (its :meth:`~SearchOptions.flags` is the one flag rule),
+  :class:`TieBreak`
+* the query interface over models and tables (:class:`Source`): :class:`Query`,
+  :func:`predict`, :func:`correct`, :func:`explanation`, :func:`correct_many`,
+  :func:`load_source`, :func:`open_source`
+* inference: :func:`success_grid` (exact, all states at once), :func:`sampled_probability`,
+  :func:`support_grid`
+* Algorithm 1: :func:`closest_success` (per state), :func:`nearest_success_grid` (all states);
+  Algorithm 2: :func:`prevent`, :class:`Correction`; explanations: :func:`explain_change`
+* tables: :class:`LookupTable`, :func:`build_table`, :func:`table_answers` (many actions)
 * the closed loop: :func:`evaluate` (predict, correct, re-simulate, score), :class:`Evaluation`,
-  :class:`Confusion`, :func:`evaluate_files`; :func:`load_source` (a model or a table file)
-* choosing on held-out training towers: :func:`holdout`, :func:`prediction_scores`,
-  :func:`tradeoff`, :func:`choose`; options: :class:`SearchOptions`
+  :class:`Confusion`, :func:`evaluate_files`, :class:`DataSetSimulator` (a data set's physics),
+  :func:`disagreement` (where two policies decide differently)
+* choosing on held-out training towers: :func:`select` (the recipe, ``stackfix choose``) with
+  one :class:`SelectionConfig`, its steps :func:`choose_learner`, :func:`choose_thresholds`,
+  :func:`final_model`, and the tools :func:`holdout`, :func:`prediction_scores`,
+  :func:`compare_learners`, :func:`tradeoff`, :func:`choose`
 * errors: :class:`SearchError` and subclasses
 """
 
@@ -24,46 +33,66 @@ from importlib import import_module
 from typing import TYPE_CHECKING
 
 __all__ = [
-    "DEFAULT_EPSILON",
     "BFSResult",
     "Confusion",
     "Correction",
     "CorrectionModel",
+    "DEFAULT_EPSILON",
+    "DISCRETIZATIONS",
+    "DataSetSimulator",
+    "Disagreement",
     "Evaluation",
     "FingerprintError",
     "Goal",
-    "DISCRETIZATIONS",
     "InputError",
     "LearnConfig",
     "LearnReport",
+    "LearnerChoice",
     "LookupTable",
     "ModelError",
     "Point",
-    "SearchOptions",
+    "Prediction",
+    "Query",
     "SearchError",
+    "SearchOptions",
+    "Selected",
+    "SelectionConfig",
+    "Source",
     "StateSpace",
     "TableAnswers",
     "TableError",
+    "ThresholdChoice",
     "TieBreak",
     "blacklist",
     "build_table",
     "choose",
-    "compare_learners",
+    "choose_learner",
+    "choose_thresholds",
     "closest_success",
+    "compare_learners",
+    "correct",
+    "correct_many",
     "default_intervals",
+    "describe",
+    "disagreement",
     "evaluate",
     "evaluate_files",
     "explain_change",
+    "explanation",
+    "final_model",
     "holdout",
     "learn",
     "load_model",
     "load_source",
     "nearest_success_grid",
+    "open_source",
     "parse_goal",
     "parse_intervals",
+    "predict",
     "prediction_scores",
     "prevent",
     "sampled_probability",
+    "select",
     "success_grid",
     "support_grid",
     "table_answers",
@@ -71,50 +100,70 @@ __all__ = [
 ]
 
 _WHERE = {
-    "DEFAULT_EPSILON": "search.options",
-    "BFSResult": "search.bfs",
-    "Confusion": "search.closed_loop",
-    "Correction": "search.correction",
-    "Evaluation": "search.closed_loop",
-    "evaluate": "search.closed_loop",
-    "evaluate_files": "search.closed_loop",
-    "load_source": "search.sources",
-    "CorrectionModel": "search.model",
-    "FingerprintError": "search.errors",
-    "Goal": "search.goal",
-    "InputError": "search.errors",
-    "LearnReport": "search.learning",
-    "LookupTable": "search.table",
-    "ModelError": "search.errors",
     "SearchError": "search.errors",
-    "StateSpace": "search.space",
-    "TableAnswers": "search.batch",
-    "table_answers": "search.batch",
-    "Point": "search.selection",
-    "SearchOptions": "search.options",
-    "choose": "search.selection",
-    "compare_learners": "search.selection",
-    "holdout": "search.selection",
-    "prediction_scores": "search.selection",
-    "support_grid": "search.inference",
-    "tradeoff": "search.selection",
+    "InputError": "search.errors",
+    "ModelError": "search.errors",
     "TableError": "search.errors",
+    "FingerprintError": "search.errors",
+    "DEFAULT_EPSILON": "search.options",
+    "SearchOptions": "search.options",
     "TieBreak": "search.options",
-    "blacklist": "search.learning",
-    "build_table": "search.table",
-    "closest_success": "search.bfs",
-    "default_intervals": "search.learn_config",
     "DISCRETIZATIONS": "search.learn_config",
     "LearnConfig": "search.learn_config",
-    "explain_change": "search.explain",
-    "learn": "search.learning",
-    "load_model": "search.model",
-    "nearest_success_grid": "search.bfs",
-    "parse_goal": "search.goal",
+    "default_intervals": "search.learn_config",
     "parse_intervals": "search.learn_config",
-    "prevent": "search.prevention",
-    "sampled_probability": "search.inference",
+    "LearnReport": "search.learning",
+    "blacklist": "search.learning",
+    "learn": "search.learning",
+    "CorrectionModel": "search.model",
+    "load_model": "search.model",
+    "Goal": "search.goal",
+    "parse_goal": "search.goal",
+    "StateSpace": "search.space",
     "success_grid": "search.inference",
+    "sampled_probability": "search.inference",
+    "support_grid": "search.inference",
+    "BFSResult": "search.bfs",
+    "closest_success": "search.bfs",
+    "nearest_success_grid": "search.bfs",
+    "prevent": "search.prevention",
+    "Correction": "search.correction",
+    "explain_change": "search.explain",
+    "LookupTable": "search.table",
+    "build_table": "search.table",
+    "TableAnswers": "search.batch",
+    "table_answers": "search.batch",
+    "Query": "search.query",
+    "Prediction": "search.query",
+    "Source": "search.query",
+    "predict": "search.query",
+    "correct": "search.query",
+    "explanation": "search.query",
+    "correct_many": "search.query",
+    "load_source": "search.sources",
+    "open_source": "search.sources",
+    "evaluate": "search.closed_loop",
+    "evaluate_files": "search.closed_loop",
+    "Evaluation": "search.closed_loop",
+    "Confusion": "search.closed_loop",
+    "DataSetSimulator": "search.simulator",
+    "disagreement": "search.disagreement",
+    "Disagreement": "search.disagreement",
+    "holdout": "search.selection",
+    "prediction_scores": "search.selection",
+    "compare_learners": "search.selection",
+    "tradeoff": "search.selection",
+    "choose": "search.selection",
+    "Point": "search.selection",
+    "SelectionConfig": "search.selection",
+    "LearnerChoice": "search.selection",
+    "ThresholdChoice": "search.selection",
+    "Selected": "search.selection",
+    "choose_learner": "search.selection",
+    "choose_thresholds": "search.selection",
+    "final_model": "search.selection",
+    "select": "search.selection",
+    "describe": "search.selection",
 }
 
 
@@ -136,6 +185,7 @@ if TYPE_CHECKING:
     from search.bfs import BFSResult, closest_success, nearest_success_grid
     from search.closed_loop import Confusion, Evaluation, evaluate, evaluate_files
     from search.correction import Correction
+    from search.disagreement import Disagreement, disagreement
     from search.errors import FingerprintError, InputError, ModelError, SearchError, TableError
     from search.explain import explain_change
     from search.goal import Goal, parse_goal
@@ -145,14 +195,25 @@ if TYPE_CHECKING:
     from search.model import CorrectionModel, load_model
     from search.options import DEFAULT_EPSILON, SearchOptions, TieBreak
     from search.prevention import prevent
+    from search.query import Prediction, Query, Source, correct, correct_many, explanation, predict
     from search.selection import (
+        LearnerChoice,
         Point,
+        Selected,
+        SelectionConfig,
+        ThresholdChoice,
         choose,
+        choose_learner,
+        choose_thresholds,
         compare_learners,
+        describe,
+        final_model,
         holdout,
         prediction_scores,
+        select,
         tradeoff,
     )
-    from search.sources import load_source
+    from search.simulator import DataSetSimulator
+    from search.sources import load_source, open_source
     from search.space import StateSpace
     from search.table import LookupTable, build_table

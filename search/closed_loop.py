@@ -287,16 +287,7 @@ class _Tables:
         evidence = dict(evidence or {})
         key = (tuple(fixed), tuple(sorted(evidence.items())))
         if key not in self._cache:
-            if isinstance(self.source, LookupTable):
-                if fixed or evidence:
-                    msg = (
-                        "online evaluation needs the model file: a lookup table answers only "
-                        "the options it was built with (no fixed cubes, no evidence)"
-                    )
-                    raise InputError(msg)
-                self._cache[key] = self.source
-            else:
-                self._cache[key] = self.build(self.source, fixed=list(fixed), evidence=evidence)
+            self._cache[key] = self.source.table(fixed=fixed, evidence=evidence, build=self.build)
         return self._cache[key]
 
 
@@ -533,7 +524,7 @@ def evaluate_files(
     online: bool = False,
     backend: str | None = None,
     workers: int = 0,
-    batch: int = 256,
+    batch: int | None = None,
     work=None,
     console=None,
     quiet: bool = False,
@@ -554,51 +545,39 @@ def evaluate_files(
     from pathlib import Path
 
     import mjxstack
+    from search.simulator import DataSetSimulator
     from search.sources import load_source
 
     src = load_source(source_path)
     test_path = Path(test_path)
     frame = mjxstack.read_dataset(test_path)
-    manifest = mjxstack.read_manifest(test_path) if test_path.is_dir() else None
-    identity = (manifest or {}).get("identity", {})
-    physics = (
-        mjxstack.PhysicsConfig.from_dict(identity["physics"])
-        if "physics" in identity
-        else mjxstack.default_physics()
-    )
-    backend = backend or identity.get("backend", "mjx")
     with tempfile.TemporaryDirectory(prefix="stackfix-evaluate-") as tmp:
         folder = Path(work) if work is not None else Path(tmp)
-
-        def simulate(plans: pd.DataFrame) -> pd.DataFrame:
-            with mjxstack.rollout_progress("corrections", console, enabled=not quiet) as bar:
-                return mjxstack.resimulate(
-                    plans,
-                    physics=physics,
-                    backend=backend,
-                    batch=batch,
-                    workers=workers,
-                    store=folder,
-                    cluster=cluster,
-                    progress=bar[0],
-                    log=bar[1],
-                )
-
+        simulate = DataSetSimulator(
+            test_path,
+            folder,
+            backend=backend,
+            batch=batch,
+            workers=workers,
+            cluster=cluster,
+            console=console,
+            quiet=quiet,
+        )
         say = (
             (lambda text: console.print(text, highlight=False, markup=False))
             if console is not None and not quiet
             else None
         )
         ev = evaluate(src, frame, simulate, mode="online" if online else None, progress=say)
-    kind = "table" if isinstance(src, LookupTable) else "model"
+    identity = simulate.identity
     record = {
-        "source": {"path": str(source_path), "kind": kind, "fingerprint": src.fingerprint},
+        "source": {"path": str(source_path), "kind": src.kind, "fingerprint": src.fingerprint},
         "test_data": {
             "path": str(test_path),
             "rows": len(frame),
             "identity_sha256": mjxstack.identity_sha256(identity) if identity else None,
         },
-        "simulator": {"backend": backend, "physics": physics.to_dict(), "cluster": cluster},
+        "simulator": simulate.record(),
         "evaluation": ev.to_json(),
         "versions": mjxstack.package_versions(),
     }

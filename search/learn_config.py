@@ -326,6 +326,28 @@ class LearnConfig:
         """
         return replace(self, **changes)
 
+    def first_cube(self) -> LearnConfig:
+        """The same choices for cube 1 alone: a one-cube model (experiment e1) of the first
+        stacking action, with cube 1's interval counts and no stage-aware tests.
+
+        Examples
+        --------
+        >>> LearnConfig("e2", balance=True).first_cube().intervals
+        {'xOff_1': 5, 'yOff_1': 5, 'dropOff_1': 3}
+        """
+
+        def cube1(counts):
+            return None if counts is None else {t: k for t, k in counts.items() if t.endswith("_1")}
+
+        return replace(
+            self,
+            experiment="e1",
+            intervals=cube1(self.intervals),
+            structure_intervals=cube1(self.structure_intervals),
+            goal=None,
+            stage_aware=False,
+        )
+
     def to_json(self) -> dict[str, Any]:
         """Every field, as :func:`dataclasses.asdict` gives it (the record a model keeps).
 

@@ -221,6 +221,113 @@ class CorrectionModel:
             raise InputError(msg)
         return support >= min_support
 
+    # ------------------------------------------------------- the query interface
+    #: What :class:`search.query.Source` calls this kind of source.
+    kind = "model"
+
+    def p_of(self, states, evidence: Mapping[str, str] | None = None) -> np.ndarray:
+        """P(goal | state, evidence) of many states at once (exact).
+
+        Parameters
+        ----------
+        states
+            ``(n, k)`` interval indices (:meth:`search.StateSpace.states_of`).
+        evidence
+            Observed outcomes (labels).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n,)`` probabilities (NaN where the evidence is impossible).
+
+        Examples
+        --------
+        >>> from tests.search.models import E1_SIZES, make_model
+        >>> model = make_model(1, E1_SIZES, seed=11)
+        >>> model.p_of([[0, 0, 0], [2, 2, 0]]).round(3).tolist()
+        [0.976, 0.55]
+        """
+        grid = self.success_grid(evidence)
+        return grid[tuple(np.asarray(states, dtype=np.int64).reshape(-1, grid.ndim).T)]
+
+    def table(self, *, fixed=None, evidence=None, build=None, **options):
+        """The lookup table that answers for these fixed variables, evidence and options.
+
+        Parameters
+        ----------
+        fixed, evidence
+            Treatment variables held, observed outcomes (None: none).
+        build
+            ``build(model, fixed=..., evidence=..., **options)``; default
+            :func:`search.build_table`.
+        **options
+            Search options in place of the model's (``epsilon``, ``target``, ...).
+
+        Examples
+        --------
+        >>> from tests.search.models import E1_SIZES, make_model
+        >>> make_model(1, E1_SIZES, seed=11).table(epsilon=0.5).n_states
+        75
+        """
+        if build is None:
+            from search.table import build_table as build
+        return build(self, fixed=list(fixed or ()), evidence=dict(evidence or {}), **options)
+
+    def answers(self, values, clip: bool = False, *, fixed=None, evidence=None):
+        """:meth:`search.LookupTable.lookup` for many actions (the table is built first).
+
+        Examples
+        --------
+        >>> from tests.search.models import E1_SIZES, make_model
+        >>> model = make_model(1, E1_SIZES, seed=11)
+        >>> values = {"xOff_1": [0.0, 0.02], "yOff_1": [0.0, 0.0], "dropOff_1": [0.01, 0.01]}
+        >>> model.answers(values).needs
+        array([ True, False])
+        """
+        return self.table(fixed=fixed, evidence=evidence).answers(values, clip)
+
+    def check(self, query) -> None:
+        """A model answers any query whose options, variables and evidence are valid."""
+        query.options(self.options)
+        self.space.axes(query.fixed)
+        self.check_evidence(query.evidence)
+
+    def predict(self, state: tuple[int, ...], query) -> dict:
+        """P(goal) of one state: exact, or by logic sampling (``query.method``)."""
+        evidence = query.evidence or {}
+        if query.method == "logic":
+            rng = np.random.default_rng(query.seed)
+            res = self.sampled_p(state, evidence, n=query.samples, rng=rng)
+            return {
+                "p": res.p,
+                "n_samples": res.n,
+                "n_accepted": res.n_accepted,
+                "standard_error": res.standard_error,
+                "evidence": evidence,
+            }
+        return {"p": float(self.success_grid(evidence)[state]), "evidence": evidence}
+
+    def correct(self, values, query):
+        """Algorithm 2 for one action with the query's options (:func:`search.prevent`)."""
+        from search.prevention import prevent
+
+        return prevent(
+            self,
+            values,
+            **query.overrides(),
+            fixed=query.fixed,
+            evidence=query.evidence,
+            method=query.method,
+            n_samples=query.samples,
+            rng=np.random.default_rng(query.seed),
+            clip=query.clip,
+        )
+
+    def with_table(self, table):
+        """``table`` to answer in this model's place, once it is known to be this model's."""
+        table.check_model(self)
+        return table
+
     def with_options(self, **changes) -> CorrectionModel:
         """The same model with other search options (``epsilon``, ``target``, ...)."""
         return CorrectionModel(

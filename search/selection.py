@@ -1,46 +1,82 @@
 """Choosing a model and its thresholds on held-out *training* towers, never on the test set.
 
 The training towers are split by sample index (every ``every``-th one held out), so the split
-is the same for any data set of the same seed. Three tools:
+is the same for any data set of the same seed. The recipe, :func:`select` (``stackfix choose``;
+the experiment drivers run its steps and keep each one):
 
-* :func:`prediction_scores` (and :func:`compare_learners` for many learning configurations):
-  how a model predicts held-out towers (false alarms among those
-  that stood, missed failures among those that fell, at each flag threshold, and the log
-  loss): no simulation needed, so every candidate model can be scored;
-* :func:`tradeoff`: the closed loop on held-out towers for a grid of flag thresholds, correction
-  targets and least supports: every corrected plan is simulated once (a plan's outcome does
-  not depend on which setting proposed it) and each setting scored by
-  :func:`search.evaluate`, giving failures prevented against false alarms;
-* :func:`choose`: the rule that picks a setting from those points.
+1. :func:`choose_learner`: learn one model per candidate configuration
+   (:meth:`SelectionConfig.candidates`: discretization method and interval count, structure on
+   the paper's quantile intervals, stage-aware tests for towers, latent balance causes) on the
+   rest and keep the one with the lowest held-out log loss (a proper scoring rule: the best
+   calibrated and sharpest probabilities, before any threshold is chosen);
+2. :func:`choose_thresholds`: with that configuration, the closed loop on the first
+   ``tradeoff_n`` held-out towers for a grid of flag thresholds, correction targets and least
+   supports (:func:`tradeoff`, every corrected plan simulated once); at the flag threshold
+   ``epsilon`` keep the setting that prevents the most failures (:func:`choose`);
+3. :func:`final_model`: the chosen configuration learned on every training tower, with the
+   chosen thresholds stored in it (its tables need no further option).
+
+The tools underneath: :func:`holdout`, :func:`prediction_scores` (how a model predicts held-out
+towers at each flag threshold, and its log loss: no simulation needed) and
+:func:`compare_learners` (many configurations).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from search.batch import table_answers
 from search.closed_loop import Simulator, score, test_plans
 from search.errors import InputError
-from search.learn_config import LearnConfig
+from search.learn_config import LearnConfig, default_intervals
+from search.options import SearchOptions
 
 __all__ = [
+    "LearnerChoice",
     "MemoSimulator",
     "Point",
+    "Selected",
+    "SelectionConfig",
+    "ThresholdChoice",
     "choose",
+    "choose_learner",
+    "choose_thresholds",
     "compare_learners",
+    "describe",
+    "final_model",
     "holdout",
     "prediction_scores",
+    "select",
     "tradeoff",
 ]
 
 
 def holdout(frame: pd.DataFrame, every: int = 5) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """``(train, held)``: the rows whose ``sample % every == 0`` are held out."""
+    """Split towers by sample index into the rows to learn from and the rows held out.
+
+    Parameters
+    ----------
+    frame
+        Towers with a ``sample`` column.
+    every
+        Every ``every``-th sample (``sample % every == 0``) is held out.
+
+    Returns
+    -------
+    (train, held) : tuple of pandas.DataFrame
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> train, held = holdout(pd.DataFrame({"sample": range(10)}))
+    >>> held["sample"].tolist(), len(train)
+    ([0, 5], 8)
+    """
     if "sample" not in frame.columns:
         msg = "holding out by sample index needs a 'sample' column"
         raise InputError(msg)
@@ -51,37 +87,43 @@ def holdout(frame: pd.DataFrame, every: int = 5) -> tuple[pd.DataFrame, pd.DataF
     return frame[~held].reset_index(drop=True), frame[held].reset_index(drop=True)
 
 
-def _p_of(source, frame: pd.DataFrame) -> np.ndarray:
-    """P(goal) of each row's plan under a model or a table (its treatments' intervals)."""
-    space = source.space
-    grid = np.asarray(
-        source.success_grid()
-        if hasattr(source, "success_grid")
-        else np.asarray(source.p).reshape(space.shape)
-    )
-    idx = tuple(
-        np.searchsorted(
-            np.asarray(space.edges[i][1:-1]), frame[n].to_numpy(dtype=np.float64), side="left"
-        )
-        for i, n in enumerate(space.names)
-    )
-    return grid[idx]
-
-
 def prediction_scores(source, frame: pd.DataFrame, epsilons: Sequence[float]) -> dict:
     """Prediction quality on towers with known outcomes (no simulation).
 
-    Returns ``{"log_loss", "n", "by_epsilon": [{"epsilon", "false_alarm_rate",
-    "missed_failure_rate", "flagged"}, ...]}``; a tower stands when its goal variable is 1.
+    Parameters
+    ----------
+    source
+        A model or a lookup table (:class:`search.query.Source`).
+    frame
+        Towers with the source's treatment columns and its goal variable.
+    epsilons
+        Flag thresholds to score at (:meth:`search.SearchOptions.flags`).
+
+    Returns
+    -------
+    dict
+        ``{"log_loss", "n", "by_epsilon": [{"epsilon", "false_alarm_rate",
+        "missed_failure_rate", "flagged"}, ...]}``; a tower stands when its goal variable is 1.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from tests.search.models import E1_SIZES, make_model
+    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> frame = pd.DataFrame({"xOff_1": [0.0, 0.02], "yOff_1": [0.0, 0.0]})
+    >>> frame["dropOff_1"], frame["onTop_1"] = 0.01, [1, 0]
+    >>> prediction_scores(model, frame, [0.6])["by_epsilon"][0]["flagged"]
+    1
     """
     goal = source.goal.variable
     ok = (frame[goal] == 1).fillna(False).to_numpy(dtype=bool)
-    p = _p_of(source, frame)
+    space = source.space
+    p = source.p_of(space.states_of({n: frame[n].to_numpy(dtype=np.float64) for n in space.names}))
     q = np.clip(np.nan_to_num(p, nan=0.5), 1e-6, 1 - 1e-6)
     log_loss = float(-np.mean(np.where(ok, np.log(q), np.log1p(-q))))
     rows = []
     for eps in epsilons:
-        flag = ~(p > eps)
+        flag = SearchOptions(epsilon=eps).flags(p)
         rows.append(
             {
                 "epsilon": float(eps),
@@ -180,9 +222,6 @@ def tradeoff(
     table is in memory at a time (tens of millions of states each), and every corrected plan
     of every setting is simulated together, once.
     """
-    from search.table import build_table as default_build
-
-    build = build_table or (lambda m, **kw: default_build(m, **kw))
     step = progress or (lambda _text: None)
     plans, base, _ = test_plans(frame)
     names = list(model.space.names)
@@ -198,9 +237,9 @@ def tradeoff(
     decisions = []
     for (t, m), eps_list in keys.items():
         step(f"table: target {t:g}, least support {m}")
-        table = build(model, epsilon=min(eps_list), target=t, min_support=m)
+        table = model.table(epsilon=min(eps_list), target=t, min_support=m, build=build_table)
         for eps in sorted(set(eps_list)):
-            ans = table_answers(table.with_options(epsilon=eps), values)
+            ans = table.with_options(epsilon=eps).answers(values)
             unreached = int((ans.needs & ~ans.reached).sum())
             decisions.append((eps, t, m, ans.corrected, ans.needs, unreached))
         del table
@@ -298,3 +337,426 @@ def compare_learners(
             }
         )
     return out
+
+
+def _distinct(name: str, values, option: str, *, allow_none: bool = False) -> tuple:
+    """``values`` checked as the search option ``option`` each, none given twice."""
+    out = []
+    for v in values:
+        x = None if (allow_none and v is None) else SearchOptions.check(option, v)
+        if x in out:
+            msg = f"{name}: {v!r} given twice"
+            raise InputError(msg)
+        out.append(x)
+    if not out:
+        msg = f"{name}: give at least one value"
+        raise InputError(msg)
+    return tuple(out)
+
+
+#: The recipe's grid for each of the paper's experiments (what the drivers run by default).
+_EXPERIMENT_GRIDS: dict[str, dict[str, Any]] = {
+    "e1": {
+        "grid": (("quantile", (10,)), ("interval", (10,)), ("supervised", (4, 6, 8, 10))),
+        "balance": (False, True),
+        "targets": (None, 0.9, 0.95, 0.98),
+        "min_supports": (0, 20),
+        "tradeoff_n": 8_000,
+    },
+    "e2": {
+        "grid": (("interval", (8, 10, 12)), ("supervised", (8, 10, 12))),
+        "balance": (True,),
+        # one table per target and support (tens of millions of states each): explicit
+        # targets rather than one per flag threshold; 0.8 with epsilon 0.8 is the paper's rule
+        "targets": (0.8, 0.9, 0.95, 0.98, 0.99, 0.995),
+        "min_supports": (0, 100),
+        "tradeoff_n": 10_000,
+    },
+}
+
+
+@dataclass(frozen=True)
+class SelectionConfig:
+    """The held-out choice's candidates and grid, checked when made.
+
+    Parameters
+    ----------
+    experiment
+        ``"e1"`` or ``"e2"``.
+    grid
+        Candidate learners: ``(method, x/y interval counts)`` pairs, e.g.
+        ``(("interval", (8, 10)), ("supervised", (10,)))`` (:func:`parse_grid` reads
+        ``"interval:8,10;supervised:10"``).
+    drop_intervals
+        Intervals of every dropOff in every candidate.
+    balance
+        Try each candidate with (True) and/or without (False) latent balance causes.
+    max_sx
+        PC-stable's largest conditioning set in every candidate (None: no limit).
+    supervised_candidates
+        Candidate breaks of the supervised discretization: one per 0.06 mm over a 6 cm range,
+        so that breaks can sit on the face edge, where the outcome changes within 0.2 mm.
+    epsilon
+        The flag threshold at which the learner is scored and the thresholds are chosen.
+    epsilons, targets, min_supports
+        The trade-off's grid (a target of None follows the flag threshold).
+    tradeoff_n
+        Held-out towers simulated for the trade-off (the first by sample index).
+    every
+        Every ``every``-th training tower is held out.
+
+    Examples
+    --------
+    >>> cfg = SelectionConfig.for_experiment("e1", grid=parse_grid("interval:4,6"))
+    >>> [describe(c) for c in cfg.candidates()]
+    ['interval 4', 'interval 4, balance', 'interval 6', 'interval 6, balance']
+    >>> SelectionConfig.for_experiment("e1", epsilons=(0.8, 0.8))
+    Traceback (most recent call last):
+    ...
+    search.errors.InputError: epsilons: 0.8 given twice
+    """
+
+    experiment: str
+    grid: tuple[tuple[str, tuple[int, ...]], ...]
+    drop_intervals: int = 3
+    balance: tuple[bool, ...] = (True,)
+    max_sx: int | None = 2
+    supervised_candidates: int = 1000
+    epsilon: float = 0.8
+    epsilons: tuple[float, ...] = (0.5, 0.6, 0.7, 0.8, 0.9, 0.95)
+    targets: tuple[float | None, ...] = (None,)
+    min_supports: tuple[int, ...] = (0,)
+    tradeoff_n: int = 10_000
+    every: int = 5
+
+    def __post_init__(self) -> None:
+        LearnConfig.check("experiment", self.experiment)
+        grid = []
+        for method, counts in self.grid:
+            LearnConfig.check("discretization", method)
+            ks = tuple(counts)
+            if not ks or any(isinstance(k, bool) or not isinstance(k, int) or k < 2 for k in ks):
+                msg = f"grid {method}:{counts!r}: expected interval counts >= 2"
+                raise InputError(msg)
+            grid.append((method, ks))
+        if not grid:
+            msg = "grid: give at least one candidate, e.g. interval:10"
+            raise InputError(msg)
+        object.__setattr__(self, "grid", tuple(grid))
+        object.__setattr__(
+            self, "balance", tuple(LearnConfig.check("balance", b) for b in self.balance)
+        )
+        LearnConfig.check("max_sx", self.max_sx)
+        object.__setattr__(self, "epsilon", SearchOptions.check("epsilon", self.epsilon))
+        epsilons = _distinct("epsilons", self.epsilons, "epsilon")
+        targets = _distinct("targets", self.targets, "target", allow_none=True)
+        supports = _distinct("min_supports", self.min_supports, "min_support")
+        object.__setattr__(self, "epsilons", epsilons)
+        object.__setattr__(self, "targets", targets)
+        object.__setattr__(self, "min_supports", supports)
+        for name in ("drop_intervals", "supervised_candidates", "tradeoff_n", "every"):
+            v = getattr(self, name)
+            low = 1 if name == "tradeoff_n" else 2
+            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                msg = f"{name}={v!r}: expected a whole number >= {low}"
+                raise InputError(msg)
+        if self.epsilon not in self.epsilons:
+            msg = f"epsilon {self.epsilon:g} is not among the trade-off's epsilons {self.epsilons}"
+            raise InputError(msg)
+
+    @classmethod
+    def for_experiment(cls, experiment: str, **changes) -> SelectionConfig:
+        """The recipe's grid for one of the paper's experiments, with ``changes``.
+
+        Examples
+        --------
+        >>> SelectionConfig.for_experiment("e2").targets[:2]
+        (0.8, 0.9)
+        """
+        if experiment not in _EXPERIMENT_GRIDS:
+            msg = f"no default selection grid for experiment {experiment!r}; give grid=..."
+            raise InputError(msg)
+        return cls(experiment, **{**_EXPERIMENT_GRIDS[experiment], **changes})
+
+    def candidates(self) -> list[LearnConfig]:
+        """The learning configurations to compare, in grid order.
+
+        Every candidate learns the structure on the paper's quantile intervals, with
+        stage-aware tests for towers and at most ``max_sx`` conditioning variables, and
+        ``drop_intervals`` intervals for every dropOff.
+        """
+        structure = default_intervals(self.experiment)
+        towers = self.experiment != "e1" and len({t.rsplit("_", 1)[1] for t in structure}) > 1
+        out = []
+        for method, counts in self.grid:
+            for k in counts:
+                intervals = {
+                    t: (self.drop_intervals if t.startswith("dropOff") else k) for t in structure
+                }
+                for bal in self.balance:
+                    out.append(
+                        LearnConfig(
+                            self.experiment,
+                            intervals,
+                            discretization=method,
+                            candidates=self.supervised_candidates
+                            if method == "supervised"
+                            else None,
+                            structure_intervals=structure,
+                            stage_aware=towers,
+                            max_sx=self.max_sx,
+                            balance=bal,
+                        )
+                    )
+        return out
+
+    def to_json(self) -> dict[str, Any]:
+        """Every field, as :func:`dataclasses.asdict` gives it."""
+        return asdict(self)
+
+
+def parse_grid(text: str) -> tuple[tuple[str, tuple[int, ...]], ...]:
+    """Candidate learners from text: ``"interval:8,10;supervised:10"``.
+
+    Examples
+    --------
+    >>> parse_grid("interval:8,10;supervised:10")
+    (('interval', (8, 10)), ('supervised', (10,)))
+    """
+    out = []
+    for part in str(text).split(";"):
+        if not part.strip():
+            continue
+        method, sep, counts = part.partition(":")
+        try:
+            ks = tuple(int(c) for c in counts.split(",") if c.strip())
+        except ValueError:
+            ks = ()
+        if not sep or not ks:
+            msg = f"grid {part.strip()!r} must look like METHOD:K[,K...], e.g. interval:8,10"
+            raise InputError(msg)
+        out.append((method.strip(), ks))
+    return tuple(out)
+
+
+def parse_values(text: str, *, targets: bool = False) -> tuple:
+    """Numbers from comma-separated text; with ``targets``, ``eps`` is None (follow epsilon).
+
+    Examples
+    --------
+    >>> parse_values("eps,0.9", targets=True)
+    (None, 0.9)
+    """
+    out = []
+    for v in str(text).split(","):
+        v = v.strip()
+        if not v:
+            continue
+        if targets and v == "eps":
+            out.append(None)
+            continue
+        try:
+            out.append(int(v) if v.lstrip("-").isdigit() else float(v))
+        except ValueError:
+            msg = f"{v!r} is not a number" + (" (or 'eps')" if targets else "")
+            raise InputError(msg) from None
+    return tuple(out)
+
+
+def describe(config: LearnConfig) -> str:
+    """A candidate's short name: its discretization, x/y interval count and balance.
+
+    Examples
+    --------
+    >>> describe(LearnConfig("e1", {"xOff_1": 8, "yOff_1": 8, "dropOff_1": 3}, balance=True))
+    'quantile 8, balance'
+    """
+    k = max(v for t, v in config.intervals.items() if not t.startswith("dropOff"))
+    return f"{config.discretization} {k}" + (", balance" if config.balance else "")
+
+
+@dataclass(frozen=True)
+class LearnerChoice:
+    """Step 1's outcome: every candidate's held-out scores and the one chosen."""
+
+    rule: str
+    held_out: int
+    fit: int
+    scores: tuple[dict[str, Any], ...]
+    chosen: int
+    config: LearnConfig
+
+    @property
+    def chosen_name(self) -> str:
+        return self.scores[self.chosen]["name"]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "rule": self.rule,
+            "held_out": self.held_out,
+            "fit": self.fit,
+            "scores": list(self.scores),
+            "chosen": self.chosen,
+            "chosen_name": self.chosen_name,
+            "config": self.config.to_json(),
+        }
+
+    @classmethod
+    def from_json(cls, obj: dict[str, Any]) -> LearnerChoice:
+        kw = {f.name: obj[f.name] for f in fields(cls)}
+        kw["scores"] = tuple(kw["scores"])
+        kw["config"] = LearnConfig.from_json(kw["config"])
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class ThresholdChoice:
+    """Step 2's outcome: the trade-off's points and the setting chosen."""
+
+    rule: str
+    held_out_towers: int
+    points: tuple[Point, ...]
+    chosen: Point
+
+    @property
+    def options(self) -> SearchOptions:
+        """The chosen setting as the search options a model stores."""
+        c = self.chosen
+        return SearchOptions(c.epsilon, c.target, c.min_support)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "rule": self.rule,
+            "held_out_towers": self.held_out_towers,
+            "points": [p.to_json() for p in self.points],
+            "chosen": self.chosen.to_json(),
+        }
+
+    @classmethod
+    def from_json(cls, obj: dict[str, Any]) -> ThresholdChoice:
+        return cls(
+            obj["rule"],
+            obj["held_out_towers"],
+            tuple(Point(**p) for p in obj["points"]),
+            Point(**obj["chosen"]),
+        )
+
+
+def choose_learner(
+    train: pd.DataFrame,
+    selection: SelectionConfig,
+    *,
+    progress: Callable[[str], None] | None = None,
+) -> LearnerChoice:
+    """Step 1: the candidate with the lowest held-out log loss (ties: the first).
+
+    Every candidate of ``selection`` is learned on the training towers not held out and scored
+    on those held out at ``selection.epsilon``; ``progress`` hears of each candidate.
+    """
+    fit, held = holdout(train, selection.every)
+    scores = compare_learners(
+        fit, held, selection.candidates(), epsilons=[selection.epsilon], progress=progress
+    )
+    best = min(range(len(scores)), key=lambda i: (scores[i]["log_loss"], i))
+    named = tuple({"name": describe(LearnConfig.from_json(s["config"])), **s} for s in scores)
+    return LearnerChoice(
+        "lowest held-out log loss",
+        len(held),
+        len(fit),
+        named,
+        best,
+        LearnConfig.from_json(scores[best]["config"]),
+    )
+
+
+def choose_thresholds(
+    train: pd.DataFrame,
+    config: LearnConfig,
+    simulate: Simulator,
+    selection: SelectionConfig,
+    *,
+    progress: Callable[[str], None] | None = None,
+) -> ThresholdChoice:
+    """Step 2: the closed-loop trade-off on held-out training towers and the setting chosen.
+
+    The model is learned with ``config`` on the towers not held out; the trade-off runs on
+    the first ``selection.tradeoff_n`` held-out towers (by sample index), every corrected
+    plan simulated with ``simulate``; the rule is :func:`choose` at ``selection.epsilon``.
+    """
+    from search.learning import learn
+
+    fit, held = holdout(train, selection.every)
+    model, _ = learn(fit, config)
+    sample = held.sort_values("sample").head(selection.tradeoff_n)
+    points = tradeoff(
+        model,
+        sample,
+        simulate,
+        epsilons=list(selection.epsilons),
+        targets=list(selection.targets),
+        min_supports=list(selection.min_supports),
+        progress=progress,
+    )
+    eps = selection.epsilon
+    return ThresholdChoice(
+        f"at epsilon {eps}: most failures prevented, then fewest new failures, fewest changed "
+        "plans, lowest target",
+        len(sample),
+        tuple(points),
+        choose(points, epsilon=eps),
+    )
+
+
+def final_model(train: pd.DataFrame, config: LearnConfig, options: SearchOptions):
+    """Step 3: ``config`` learned on every training tower, with ``options`` stored in it."""
+    from search.learning import learn
+
+    return learn(train, config, options=options)[0]
+
+
+@dataclass(frozen=True)
+class Selected:
+    """The whole held-out choice: the learner, the thresholds and the final model."""
+
+    learner: LearnerChoice
+    thresholds: ThresholdChoice
+    model: Any = field(repr=False)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "learner": self.learner.to_json(),
+            "thresholds": self.thresholds.to_json(),
+            "fingerprint": self.model.fingerprint,
+        }
+
+
+def select(
+    train: pd.DataFrame,
+    selection: SelectionConfig,
+    simulate: Simulator,
+    *,
+    progress: Callable[[str], None] | None = None,
+) -> Selected:
+    """The recipe: steps 1-3 in order (see the module's description).
+
+    Parameters
+    ----------
+    train
+        The training towers (a data set read with ``mjxstack.read_dataset``).
+    selection
+        The candidates and the trade-off's grid (:class:`SelectionConfig`).
+    simulate
+        The simulator of the trade-off's corrected plans (:data:`search.closed_loop.Simulator`),
+        under the training data's physics.
+    progress
+        Called with a short description before each step.
+
+    Returns
+    -------
+    Selected
+        The choices and the model, learned on every training tower with the chosen options.
+    """
+    learner = choose_learner(train, selection, progress=progress)
+    thresholds = choose_thresholds(train, learner.config, simulate, selection, progress=progress)
+    model = final_model(train, learner.config, thresholds.options)
+    return Selected(learner, thresholds, model)

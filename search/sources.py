@@ -14,12 +14,28 @@ from search.errors import InputError
 from search.table import MAGIC, LookupTable
 from stackfix.files import read_json
 
-__all__ = ["load_source", "require_model"]
+__all__ = ["load_source", "open_source", "require_model"]
 
 
 def load_source(path: str | os.PathLike):
-    """A :class:`search.CorrectionModel` for a model file, a :class:`LookupTable` for a table
-    (JSON or binary; a binary table's whole-file checksum is verified)."""
+    """The source in a model or table file, recognised by its content.
+
+    Parameters
+    ----------
+    path
+        A model file (``stackfix learn``) or a lookup table (``stackfix table build``, JSON or
+        binary; a binary table's whole-file checksum is verified).
+
+    Returns
+    -------
+    CorrectionModel or LookupTable
+        Either answers the query interface (:class:`search.query.Source`).
+
+    Examples
+    --------
+    >>> load_source("benchmarks/results/models/e1.json").kind
+    'model'
+    """
     p = Path(path)
     try:
         with open(p, "rb") as fh:
@@ -46,10 +62,36 @@ def load_source(path: str | os.PathLike):
     raise InputError(msg)
 
 
-def require_model(path: str | os.PathLike):
-    """The model in ``path``; a lookup table there is a one-line error naming the file."""
+def open_source(path: str | os.PathLike, table: str | os.PathLike | None = None):
+    """The source a query is answered from: the file at ``path``, or ``table`` in its place.
+
+    Parameters
+    ----------
+    path
+        A model or a table file (:func:`load_source`).
+    table
+        A lookup table to answer from instead of the model at ``path``; refused when it was
+        built for another model, or when ``path`` is itself a table.
+
+    Examples
+    --------
+    >>> open_source("benchmarks/results/models/e1_paper.json").goal.variable
+    'onTop_1'
+    """
     src = load_source(path)
-    if isinstance(src, LookupTable):
+    return src if table is None else src.with_table(LookupTable.load(table))
+
+
+def require_model(path: str | os.PathLike):
+    """The model in ``path``; a lookup table there is a one-line error naming the file.
+
+    Examples
+    --------
+    >>> require_model("benchmarks/results/models/e1_paper.json").space.size
+    75
+    """
+    src = load_source(path)
+    if src.kind != "model":
         msg = f"{str(path)!r} is a lookup table; this command needs a model file"
         raise InputError(msg)
     return src

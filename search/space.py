@@ -18,6 +18,7 @@ from bisect import bisect_left
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from itertools import pairwise
+from typing import Any
 
 from search.errors import InputError
 from stackfix.variables import KINDS, SUPPORT, cube_of, kind_of
@@ -151,17 +152,74 @@ class StateSpace:
         return out
 
     def interval(self, name: str, value: float) -> int:
-        """Interval index of ``value`` for variable ``name`` (bnlearn's closed-right rule)."""
-        e = self.edges[self.position(name)]
-        # bisect_left over the inner breaks counts those strictly below value: value == c_k
-        # stays in interval k-1 (right-closed), anything past either end is clipped.
-        return bisect_left(e, value, 1, len(e) - 1) - 1
+        """Interval index of ``value`` for variable ``name`` (bnlearn's closed-right rule).
+
+        Examples
+        --------
+        >>> space = StateSpace(("xOff_1",), ((-0.03, 0.0, 0.03),), (("a", "b"),), ((-0.01, 0.01),))
+        >>> space.interval("xOff_1", 0.0), space.interval("xOff_1", 0.001)
+        (0, 1)
+        """
+        return _interval(self.edges[self.position(name)], value)
 
     def state_of(self, values: Mapping[str, float]) -> tuple[int, ...]:
-        return tuple(
-            bisect_left(e, values[n], 1, len(e) - 1) - 1
-            for n, e in zip(self.names, self.edges, strict=True)
-        )
+        """The state of one action (every treatment variable's interval index).
+
+        Examples
+        --------
+        >>> space = StateSpace(("xOff_1",), ((-0.03, 0.0, 0.03),), (("a", "b"),), ((-0.01, 0.01),))
+        >>> space.state_of({"xOff_1": 0.02})
+        (1,)
+        """
+        return tuple(_interval(e, values[n]) for n, e in zip(self.names, self.edges, strict=True))
+
+    def states_of(self, values: Mapping[str, Any]):
+        """The states of many actions at once, by the same rule as :meth:`state_of`.
+
+        Parameters
+        ----------
+        values
+            Every treatment variable -> an array of values (metres), one per action.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n, len(names))`` interval indices (int64).
+
+        Examples
+        --------
+        >>> space = StateSpace(("xOff_1",), ((-0.03, 0.0, 0.03),), (("a", "b"),), ((-0.01, 0.01),))
+        >>> space.states_of({"xOff_1": [-0.05, 0.0, 0.001]}).ravel().tolist()
+        [0, 0, 1]
+        """
+        import numpy as np
+
+        n = len(np.asarray(values[self.names[0]]))
+        out = np.empty((n, len(self.names)), dtype=np.int64)
+        for i, (name, e) in enumerate(zip(self.names, self.edges, strict=True)):
+            # searchsorted "left" over the inner breaks is bisect_left's rule, for arrays
+            inner = np.asarray(e[1:-1], dtype=np.float64)
+            out[:, i] = np.searchsorted(inner, np.asarray(values[name], dtype=np.float64))
+        return out
+
+    def flat_of(self, states):
+        """The flat (C-order) indices of ``(n, k)`` states (:meth:`flat` for arrays).
+
+        Examples
+        --------
+        >>> space = StateSpace(
+        ...     ("xOff_1", "yOff_1"),
+        ...     ((0.0, 1.0, 2.0), (0.0, 1.0, 2.0, 3.0)),
+        ...     (("a", "b"), ("c", "d", "e")),
+        ...     ((0.5, 1.5), (0.5, 1.5, 2.5)),
+        ...     ((0.0, 2.0), (0.0, 3.0)),
+        ... )
+        >>> space.flat_of([[0, 0], [1, 2]]).tolist()
+        [0, 5]
+        """
+        import numpy as np
+
+        return np.ravel_multi_index(tuple(np.asarray(states, dtype=np.int64).T), self._shape)
 
     def flat(self, state: Sequence[int]) -> int:
         i = 0
@@ -212,3 +270,9 @@ class StateSpace:
         except (KeyError, TypeError, ValueError) as exc:
             msg = f"malformed state space: {exc}"
             raise InputError(msg) from None
+
+
+def _interval(edges: Sequence[float], value: float) -> int:
+    # bisect_left over the inner breaks counts those strictly below value: value == c_k stays
+    # in interval k-1 (right-closed), anything past either end is in the end interval.
+    return bisect_left(edges, value, 1, len(edges) - 1) - 1

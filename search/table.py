@@ -227,6 +227,56 @@ class LookupTable:
             state=state,
         )
 
+    # ------------------------------------------------------- the query interface
+    #: What :class:`search.query.Source` calls this kind of source.
+    kind = "table"
+
+    def p_of(self, states, evidence: Mapping[str, str] | None = None) -> np.ndarray:
+        """P(goal) of many states at once, as the table holds it.
+
+        ``evidence``, if given, must be the table's own.
+        """
+        self.check_options(evidence=evidence or None)
+        return np.asarray(self.p)[self.space.flat_of(states)]
+
+    def table(self, *, fixed=None, evidence=None, build=None, **options) -> LookupTable:
+        """This table, when the fixed variables, evidence and options asked are its own.
+
+        Anything else needs the model (:class:`FingerprintError` says what differs);
+        ``build`` is not used (a table is never rebuilt from itself).
+        """
+        self.check_options(fixed=fixed or None, evidence=evidence or None, **options)
+        return self
+
+    def answers(self, values, clip: bool = False, *, fixed=None, evidence=None):
+        """:meth:`lookup` for many actions at once (:func:`search.table_answers`)."""
+        from search.batch import table_answers
+
+        return table_answers(self.table(fixed=fixed, evidence=evidence), values, clip)
+
+    def check(self, query) -> None:
+        """Refuse a query this table cannot answer: other options, or logic sampling."""
+        if query.method != "exact":
+            msg = "a lookup table holds exact answers; --method logic needs the model file"
+            raise InputError(msg)
+        self.check_options(
+            fixed=query.fixed or None, evidence=query.evidence or None, **query.overrides()
+        )
+
+    def predict(self, state: tuple[int, ...], query) -> dict:
+        """P(goal) of one state, as the table holds it."""
+        return {"p": float(self.p[self.space.flat(state)]), "evidence": self.evidence}
+
+    def correct(self, values, query) -> Correction:
+        """:meth:`lookup`, once the query is known to ask for this table's options."""
+        self.check(query)
+        return self.lookup(values, query.clip)
+
+    def with_table(self, table) -> LookupTable:
+        """Refused: a table answers for itself; another table goes with its model file."""
+        msg = "a lookup table answers for itself; give another table with its model file"
+        raise InputError(msg)
+
     def check_model(self, model) -> None:
         """Refuse a model other than the one this table was built for."""
         if model.fingerprint != self.fingerprint:
@@ -266,7 +316,7 @@ class LookupTable:
             msg = (
                 "table was built with other options: "
                 + "; ".join(diffs)
-                + "; rebuild it or query the model"
+                + "; rebuild it, or answer from the model file"
             )
             raise FingerprintError(msg)
 

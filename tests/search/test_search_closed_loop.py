@@ -204,7 +204,7 @@ def test_bad_inputs_are_one_line_errors(tower_models):
     model3, model1 = tower_models
     table3 = search.build_table(model3)
     test = towers(100, 3, seed=11)
-    with pytest.raises(InputError, match="online evaluation needs the model file"):
+    with pytest.raises(search.SearchError, match="answer from the model file"):
         evaluate(table3, test, Physics(), mode="online")
     with pytest.raises(InputError, match="covers 3 cube"):
         evaluate(table3, towers(100, 2, seed=12), Physics())

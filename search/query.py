@@ -1,0 +1,278 @@
+"""One query interface over correction models and lookup tables.
+
+A *source* answers queries about actions: a :class:`search.CorrectionModel` (computes) or a
+:class:`search.LookupTable` (reads what was computed for one model and one set of options).
+Both implement :class:`Source`; nothing outside these two classes asks which one it holds.
+
+* ``space``, ``goal``, ``fingerprint``, ``options``, ``kind``: what the source answers about;
+* ``p_of(states)``: P(goal) of many states at once;
+* ``table(...)``: the lookup table that answers given fixed variables, evidence and options (a
+  model builds it, a table is itself when they are its own);
+* ``answers(values)``: :meth:`search.LookupTable.lookup` for many actions at once
+  (:class:`search.TableAnswers`);
+* ``check(query)``, ``predict(state, query)``, ``correct(values, query)``: one action, with
+  the :class:`Query` options (a table refuses options other than its own).
+
+:func:`predict`, :func:`correct`, :func:`explanation` and :func:`correct_many` are the query engine
+that ``stackfix predict/correct/explain`` print; the flag rule is
+:meth:`search.SearchOptions.flags`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from search.correction import Correction
+from search.errors import InputError
+from search.options import SearchOptions, TieBreak
+from search.prevention import METHODS
+
+__all__ = [
+    "Prediction",
+    "Query",
+    "Source",
+    "correct",
+    "correct_many",
+    "explanation",
+    "predict",
+]
+
+
+@dataclass(frozen=True)
+class Query:
+    """What a query asks beyond the action: options, held variables, evidence, method.
+
+    Options left at None are the source's own (a model's chosen options; a table's).
+
+    Parameters
+    ----------
+    epsilon, target, min_support, tie_break
+        The search options (:class:`search.SearchOptions`) to answer with.
+    fixed
+        Treatment variables that may not change (cubes already placed).
+    evidence
+        Observed outcomes, e.g. ``{"onTop_1": "1"}``.
+    method
+        ``"exact"`` (the vectorised grid) or ``"logic"`` (logic sampling, needs a model).
+    samples, seed
+        Logic sampling: forward samples per query and the generator's seed.
+    clip
+        Move a value outside its variable's range to the range's nearest end (else refuse).
+
+    Examples
+    --------
+    >>> Query(epsilon=0.6).options(SearchOptions()).target
+    0.6
+    >>> Query(method="magic")
+    Traceback (most recent call last):
+    ...
+    search.errors.InputError: unknown method 'magic'; known: ['exact', 'logic']
+    """
+
+    epsilon: float | None = None
+    target: float | None = None
+    min_support: int | None = None
+    tie_break: TieBreak | str | None = None
+    fixed: tuple[str, ...] = ()
+    evidence: Mapping[str, str] = field(default_factory=dict)
+    method: str = "exact"
+    samples: int = 100_000
+    seed: int = 0
+    clip: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("epsilon", "target", "min_support", "tie_break"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, SearchOptions.check(name, value))
+        if self.method not in METHODS:
+            msg = f"unknown method {self.method!r}; known: {list(METHODS)}"
+            raise InputError(msg)
+        object.__setattr__(self, "fixed", tuple(self.fixed))
+        object.__setattr__(self, "evidence", dict(self.evidence))
+
+    def options(self, base: SearchOptions) -> SearchOptions:
+        """``base`` with this query's options in place of its own."""
+        return base.replace(
+            epsilon=self.epsilon,
+            target=self.target,
+            min_support=self.min_support,
+            tie_break=self.tie_break,
+        )
+
+    def overrides(self) -> dict[str, Any]:
+        """The options this query sets (for :func:`search.build_table` and friends)."""
+        names = ("epsilon", "target", "min_support", "tie_break")
+        return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
+
+
+class Source(Protocol):
+    """What :class:`search.CorrectionModel` and :class:`search.LookupTable` both answer."""
+
+    kind: str
+    space: Any
+    goal: Any
+    fingerprint: str
+    options: SearchOptions
+
+    def p_of(self, states, evidence: Mapping[str, str] | None = None): ...
+
+    def table(self, *, fixed=None, evidence=None, build=None, **options): ...
+
+    def answers(self, values, clip: bool = False, *, fixed=None, evidence=None): ...
+
+    def check(self, query: Query) -> None: ...
+
+    def predict(self, state: tuple[int, ...], query: Query) -> dict[str, Any]: ...
+
+    def correct(self, values: Mapping[str, object], query: Query) -> Correction: ...
+
+    def with_table(self, table) -> Source: ...
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """P(goal) of one action, its intervals and how p was computed."""
+
+    goal: str
+    method: str
+    input: dict[str, float]
+    input_intervals: dict[str, str]
+    p: float
+    evidence: dict[str, str]
+    sampling: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """The record ``stackfix predict --json`` prints (an undefined p is null)."""
+        out = {
+            "input": self.input,
+            "input_intervals": self.input_intervals,
+            "method": self.method,
+            "goal": self.goal,
+            "p": None if math.isnan(self.p) else self.p,
+        }
+        if self.sampling:
+            out |= {"p": self.p, "n_samples": self.sampling["n_samples"]}
+            out |= {k: self.sampling[k] for k in ("n_accepted", "standard_error")}
+        return out | {"evidence": self.evidence}
+
+
+def _bound(source, query: Query):
+    source.check(query)
+    return source
+
+
+def predict(source, values: Mapping[str, object], query: Query | None = None) -> Prediction:
+    """P(goal) of one action under a model or a table.
+
+    Parameters
+    ----------
+    source
+        A :class:`search.CorrectionModel` or a :class:`search.LookupTable`.
+    values
+        Every treatment variable -> its value in metres (text is parsed).
+    query
+        Evidence, method, clipping (:class:`Query`).
+
+    Returns
+    -------
+    Prediction
+
+    Examples
+    --------
+    >>> from tests.search.models import E1_SIZES, make_model
+    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> pred = predict(model, {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01})
+    >>> pred.input_intervals["xOff_1"], round(pred.p, 3)
+    ('(-0.006,0.006]', 0.55)
+    """
+    query = query or Query()
+    space = _bound(source, query).space
+    vals = space.parse_values(values, query.clip)
+    state = space.state_of(vals)
+    rec = source.predict(state, query)
+    return Prediction(
+        goal=str(source.goal),
+        method=query.method,
+        input=vals,
+        input_intervals=space.interval_labels(state),
+        p=rec["p"],
+        evidence=rec["evidence"],
+        sampling={k: v for k, v in rec.items() if k not in ("p", "evidence")},
+    )
+
+
+def correct(source, values: Mapping[str, object], query: Query | None = None) -> Correction:
+    """Predict and prevent one action (Algorithm 2) with a model or a table.
+
+    Examples
+    --------
+    >>> from tests.search.models import E1_SIZES, make_model
+    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> c = correct(model, {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01})
+    >>> c.needs_correction, c.changed
+    (True, ('xOff_1',))
+    """
+    query = query or Query()
+    return _bound(source, query).correct(values, query)
+
+
+def explanation(source, values: Mapping[str, object], query: Query | None = None) -> dict[str, Any]:
+    """The contrastive explanation of one action (what ``stackfix explain`` prints).
+
+    A plan the model predicts to succeed has no contrast to draw: its explanation says so.
+
+    Examples
+    --------
+    >>> from tests.search.models import E1_SIZES, make_model
+    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> explanation(model, {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01})["explanation"][:38]
+    'The first cube was stacked too far to '
+    """
+    c = correct(source, values, query)
+    keys = (
+        "input",
+        "input_intervals",
+        "p_current",
+        "solution_intervals",
+        "p_solution",
+        "changed",
+        "explanation",
+    )
+    obj = {k: v for k, v in c.to_json().items() if k in keys}
+    if not c.needs_correction:
+        p = "undefined" if math.isnan(c.p_current) else f"{c.p_current:.3f}"
+        obj["explanation"] = (
+            f"The model expected this action to succeed (P({c.goal}) = {p} > {c.epsilon:g}); "
+            "it cannot explain the failure."
+        )
+    return obj
+
+
+def correct_many(source, frame, query: Query | None = None):
+    """Correct many actions at once (:func:`search.batch.correct_frame` on the source's table).
+
+    A model builds the table of the query's options first; logic sampling takes one action.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from tests.search.models import E1_SIZES, make_model
+    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> frame = pd.DataFrame({"xOff_1": [0.0, 0.02], "yOff_1": [0.0, 0.0], "dropOff_1": 0.01})
+    >>> correct_many(model, frame)["changed"].tolist()
+    ['xOff_1', '']
+    """
+    from search.batch import correct_frame
+
+    query = query or Query()
+    if query.method != "exact":
+        msg = "batch correction reads exact answers; --method logic takes one action"
+        raise InputError(msg)
+    table = _bound(source, query).table(
+        fixed=query.fixed, evidence=query.evidence, **query.overrides()
+    )
+    return correct_frame(table, frame, query.clip)
