@@ -310,16 +310,16 @@ def write_comparison(
 
 # ---------------------------------------------------------------------- command line
 def _tower_of_values(values: list[str]) -> np.ndarray:
+    from stackfix.assignments import parse_assignments
     from stackfix.variables import KINDS
 
     pairs = {}
-    for text in values:
-        name, sep, raw = text.partition("=")
-        if not sep:
-            msg = f"{text!r}: expected NAME=VALUE, e.g. xOff_1=0.01"
-            raise RenderError(msg)
+    given = parse_assignments(
+        values, what="value", example="xOff_1=0.01", split=False, error=RenderError
+    )
+    for name, raw in given.items():
         try:
-            pairs[name.strip()] = float(raw)
+            pairs[name] = float(raw)
         except ValueError:
             msg = f"{name}={raw!r} is not a number"
             raise RenderError(msg) from None
@@ -444,13 +444,7 @@ def _app():
         size: Annotated[str, typer.Option("--size", help="WIDTHxHEIGHT pixels.")] = "320x240",
     ) -> None:
         """Re-simulate one tower (native MuJoCo) and render it: a GIF and a key-frame strip."""
-        from stackfix.errors import StackfixError
-
-        try:
-            _main(values, data, sample, params, row, out, fps, size)
-        except (StackfixError, OSError) as exc:
-            typer.echo(f"error: {str(exc).splitlines()[0]}", err=True)
-            raise typer.Exit(2) from None
+        _main(values, data, sample, params, row, out, fps, size)
 
     return app
 

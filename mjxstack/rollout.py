@@ -7,13 +7,17 @@ Examples::
     python -m mjxstack.rollout --params corrected.csv --out data/e1-corrected
 
 Rerunning the same command continues an interrupted run; a different command onto an
-existing data set is refused unless ``--force``.  Bad input is a one-line error, exit code 2.
+existing data set is refused unless ``--force``.  Bad input is a one-line error, exit code 2
+(the contract of :mod:`stackfix.cli`); the choices and defaults are the library's (``Job``,
+``PhysicsConfig``, ``BACKENDS``, ``CLUSTERS``, ``FORMATS``, ``EXPERIMENTS``).
 """
 
 from __future__ import annotations
 
 import json
 import sys
+from dataclasses import fields
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
@@ -23,9 +27,13 @@ from rich.table import Table
 from rich.text import Text
 
 from mjxstack.config import PhysicsConfig
-from mjxstack.errors import SimError
+from mjxstack.dataset import FORMATS
+from mjxstack.errors import ConfigError
+from mjxstack.experiments import EXPERIMENTS
 from mjxstack.progress import rollout_progress
-from mjxstack.run import Job, execute, prepare
+from mjxstack.run import CLUSTERS, Job, execute, prepare
+from mjxstack.simulate import BACKENDS
+from stackfix.assignments import parse_assignments
 from stackfix.cli import OneLineErrorsCommand
 
 app = typer.Typer(
@@ -35,21 +43,32 @@ app = typer.Typer(
 )
 err = Console(stderr=True, markup=False)
 
+#: The defaults of a job and of the physics, as the library defines them.
+JOB = {f.name: f.default for f in fields(Job)}
+PHYSICS = {f.name: f.default for f in fields(PhysicsConfig)}
 
-def fail(message: str) -> None:
-    # user text (paths, distribution specs) is printed as it is, never read as rich markup
-    err.print(Text.assemble(("error:", "bold red"), " ", message), highlight=False, soft_wrap=True)
-    raise typer.Exit(2)
+
+def _choice(name: str, values) -> type[StrEnum]:
+    return StrEnum(name, {v.upper(): v for v in values})
+
+
+Experiment = _choice("Experiment", EXPERIMENTS)
+Backend = _choice("Backend", BACKENDS)
+Format = _choice("Format", FORMATS)
+Cluster = _choice("Cluster", CLUSTERS)
 
 
 @app.command(cls=OneLineErrorsCommand)
 def main(
     out: Annotated[Path, typer.Option(help="Output data set directory.")] = Path("data/e1"),
     experiment: Annotated[
-        str, typer.Option(help="Sampling design: e1 (single stack) or e2 (three-cube tower).")
-    ] = "e1",
-    n: Annotated[int, typer.Option(help="Number of samples (towers).")] = 1000,
-    seed: Annotated[int, typer.Option(help="Seed; sample i depends only on (seed, i).")] = 0,
+        Experiment,
+        typer.Option(help="Sampling design: e1 (single stack) or e2 (three-cube tower)."),
+    ] = Experiment(JOB["experiment"]),
+    n: Annotated[int, typer.Option(help="Number of samples (towers).")] = JOB["n"],
+    seed: Annotated[int, typer.Option(help="Seed; sample i depends only on (seed, i).")] = JOB[
+        "seed"
+    ],
     cubes: Annotated[
         int | None,
         typer.Option(help="Upper cubes per tower (default: the experiment's, 1 for e1, 3 for e2)."),
@@ -58,7 +77,7 @@ def main(
         list[str] | None,
         typer.Option(
             help="Override a distribution, e.g. 'xOff=normal(0,0.01)' or "
-            "'dropOff_2=uniform(0.005,0.05)'. Repeatable."
+            "'dropOff_2=uniform(0.005,0.05)'. Repeatable, each name once."
         ),
     ] = None,
     params: Annotated[
@@ -68,55 +87,62 @@ def main(
             "instead of sampling."
         ),
     ] = None,
-    backend: Annotated[str, typer.Option(help="mjx or native.")] = "mjx",
+    backend: Annotated[Backend, typer.Option(help="mjx or native.")] = Backend(JOB["backend"]),
     batch: Annotated[
-        int, typer.Option(help="Lanes simulated together (256 measured fastest here).")
-    ] = 256,
-    part_size: Annotated[int, typer.Option(help="Rows per written part.")] = 4096,
-    fmt: Annotated[str, typer.Option("--format", help="parquet or csv.")] = "parquet",
-    workers: Annotated[int, typer.Option(help="Worker processes (0: one per core).")] = 0,
+        int, typer.Option(help="Lanes simulated together (the default measured fastest).")
+    ] = JOB["batch"],
+    part_size: Annotated[int, typer.Option(help="Rows per written part.")] = JOB["part_size"],
+    fmt: Annotated[Format, typer.Option("--format", help="parquet or csv.")] = Format(JOB["fmt"]),
+    workers: Annotated[int, typer.Option(help="Worker processes (0: one per core).")] = JOB[
+        "workers"
+    ],
     cluster: Annotated[
-        str,
+        Cluster,
         typer.Option(
             help="local (this machine's worker processes) or ray (one Ray task per part, on "
             "RAY_ADDRESS or a local Ray instance)."
         ),
-    ] = "local",
-    friction: Annotated[float, typer.Option(help="Cube friction coefficient.")] = 0.6,
-    time_limit: Annotated[float, typer.Option(help="Seconds per stage at most.")] = 3.0,
+    ] = Cluster(JOB["cluster"]),
+    friction: Annotated[float, typer.Option(help="Cube friction coefficient.")] = PHYSICS[
+        "friction"
+    ],
+    time_limit: Annotated[float, typer.Option(help="Seconds per stage at most.")] = PHYSICS[
+        "time_limit"
+    ],
     free_base: Annotated[
         bool, typer.Option(help="Make CubeDown a free body on the table.")
-    ] = False,
+    ] = PHYSICS["free_base"],
     force: Annotated[
         bool, typer.Option(help="Replace an existing data set of another command.")
     ] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
 ) -> None:
     """Simulate a data set and print its summary."""
+    parse_assignments(
+        dist, what="distribution", example="xOff=normal(0,0.01)", split=False, error=ConfigError
+    )
+    physics = PhysicsConfig(friction=friction, time_limit=time_limit, free_base=free_base)
+    job = Job(
+        out=str(out),
+        experiment=Experiment(experiment).value,
+        n=None if params else n,
+        seed=seed,
+        cubes=cubes,
+        dists=tuple(dist or ()),
+        params_file=str(params) if params else None,
+        physics=physics,
+        backend=Backend(backend).value,
+        batch=batch,
+        part_size=part_size,
+        fmt=Format(fmt).value,
+        workers=workers,
+        force=force,
+        cluster=Cluster(cluster).value,
+    )
     try:
-        physics = PhysicsConfig(friction=friction, time_limit=time_limit, free_base=free_base)
-        job = Job(
-            out=str(out),
-            experiment=experiment,
-            n=None if params else n,
-            seed=seed,
-            cubes=cubes,
-            dists=tuple(dist or ()),
-            params_file=str(params) if params else None,
-            physics=physics,
-            backend=backend,
-            batch=batch,
-            part_size=part_size,
-            fmt=fmt,
-            workers=workers,
-            force=force,
-            cluster=cluster,
-        )
         prepared = prepare(job)
         with rollout_progress("rollouts", err) as (progress, log):
             summary = execute(*prepared, progress=progress, log=log)
-    except (SimError, ValueError) as exc:
-        fail(str(exc))
     except KeyboardInterrupt:
         err.print("interrupted: finished parts are kept; rerun the same command to resume")
         raise typer.Exit(130) from None

@@ -52,12 +52,8 @@ def table_answers(table, values: dict[str, Any], clip: bool = False) -> TableAns
 
     space = table.space
     vals = in_ranges(space, {n: values[n] for n in space.names}, clip)
-    n = len(next(iter(vals.values())))
-    state = np.empty((n, len(space.names)), dtype=np.int64)
-    for i, name in enumerate(space.names):
-        inner = np.asarray(space.edges[i][1:-1], dtype=np.float64)
-        state[:, i] = np.searchsorted(inner, vals[name], side="left")
-    flat = np.ravel_multi_index(tuple(state.T), space.shape)
+    state = space.states_of(vals)
+    flat = space.flat_of(state)
     p = np.asarray(table.p)[flat]
     solution = np.asarray(table.solution)[flat]
     reached = np.asarray(table.reached)[flat].astype(bool)
@@ -88,7 +84,7 @@ def in_ranges(space, values: dict[str, Any], clip: bool = False) -> dict:
     nearest end of the range."""
     import numpy as np
 
-    from search.errors import InputError
+    from search.errors import RangeError
 
     out = {}
     for name, raw in values.items():
@@ -98,12 +94,9 @@ def in_ranges(space, values: dict[str, Any], clip: bool = False) -> dict:
         if outside.any():
             if not clip:
                 row = int(np.flatnonzero(outside)[0])
-                msg = (
-                    f"row {row + 1}: {name}={float(v[row])!r} is outside its range "
-                    f"[{lo:g}, {hi:g}] m; clip it to the range explicitly (--clip) if that is "
-                    "meant"
-                )
-                raise InputError(msg)
+                bad = f"{name}={float(v[row])!r}"
+                msg = f"row {row + 1}: {bad} is outside its range [{lo:g}, {hi:g}] m"
+                raise RangeError(msg)
             v = np.clip(v, lo, hi)
         out[name] = v
     return out

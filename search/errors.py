@@ -10,7 +10,9 @@ __all__ = [
     "FingerprintError",
     "InputError",
     "ModelError",
+    "RangeError",
     "SearchError",
+    "StoreBusyError",
     "TableError",
 ]
 
@@ -23,6 +25,24 @@ class SearchError(StackfixError):
 
 class InputError(SearchError, ValueError):
     """A query is malformed: a missing or unknown variable, a non-number, an option out of range."""
+
+
+class RangeError(InputError):
+    """A value lies outside its variable's range (the experiments' support).
+
+    A call that takes ``clip=True`` (a command that takes ``--clip``) moves it to the nearest
+    end of the range instead; the command line adds that remedy where the command has it.
+    """
+
+    option = "clip"
+    remedy = "clip it to the range explicitly (--clip) if that is meant"
+
+
+class StoreBusyError(SearchError):
+    """The folder that keeps re-simulations is being written by another run."""
+
+    option = "work"
+    remedy = "or keep this run's re-simulations in another --work folder"
 
 
 class ModelError(SearchError, ValueError):

@@ -15,6 +15,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from search.errors import StoreBusyError
+
 __all__ = ["DataSetSimulator"]
 
 
@@ -97,18 +99,26 @@ class DataSetSimulator:
 
         t0 = time.perf_counter()
         enabled = not self.quiet
-        with mjxstack.rollout_progress(self.label, self.console, enabled=enabled) as bar:
-            frame = mjxstack.resimulate(
-                plans,
-                physics=self.physics,
-                backend=self.backend,
-                batch=self.batch,
-                workers=self.workers,
-                store=self.store,
-                cluster=self.cluster,
-                progress=bar[0],
-                log=bar[1],
-            )
+        try:
+            with mjxstack.rollout_progress(self.label, self.console, enabled=enabled) as bar:
+                frame = mjxstack.resimulate(
+                    plans,
+                    physics=self.physics,
+                    backend=self.backend,
+                    batch=self.batch,
+                    workers=self.workers,
+                    store=self.store,
+                    cluster=self.cluster,
+                    progress=bar[0],
+                    log=bar[1],
+                )
+        except mjxstack.DatasetError as exc:
+            # the lock's advice names the rollout command's option; the store is ours
+            text, advice = str(exc), "; wait for it to finish, or use another --out"
+            if text.endswith(advice):
+                msg = text.removesuffix(advice) + "; wait for it to finish"
+                raise StoreBusyError(msg) from None
+            raise
         wall = round(time.perf_counter() - t0, 3)
         self.calls.append({"label": self.label, "rows": len(plans), "wall_s": wall})
         return frame

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from itertools import pairwise
 from typing import Any
 
-from search.errors import InputError
+from search.errors import InputError, RangeError
 from stackfix.variables import KINDS, SUPPORT, cube_of, kind_of
 
 __all__ = ["StateSpace"]
@@ -142,11 +142,8 @@ class StateSpace:
             lo, hi = self.ranges[self._pos[name]]
             if not lo <= x <= hi:
                 if not clip:
-                    msg = (
-                        f"{name}={raw!r} is outside its range [{lo:g}, {hi:g}] m; "
-                        "clip it to the range explicitly (--clip) if that is meant"
-                    )
-                    raise InputError(msg)
+                    msg = f"{name}={raw!r} is outside its range [{lo:g}, {hi:g}] m"
+                    raise RangeError(msg)
                 x = min(max(x, lo), hi)
             out[name] = x
         return out

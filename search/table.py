@@ -55,11 +55,13 @@ from search.space import StateSpace
 from stackfix.files import atomic_write, atomic_write_text
 from stackfix.variables import cube_of
 
-__all__ = ["FORMAT", "FORMATS", "SCHEMA_VERSION", "LookupTable", "build_table"]
+__all__ = ["EXPORT_FORMATS", "FORMAT", "FORMATS", "SCHEMA_VERSION", "LookupTable", "build_table"]
 
 FORMAT = "stackfix.table"
 SCHEMA_VERSION = 3
 FORMATS = ("json", "binary")
+#: The formats a table exports its rows to (:meth:`LookupTable.export`).
+EXPORT_FORMATS = ("csv", "json")
 MAGIC = b"STACKFIX-TABLE\n\x00"
 #: Tables with more states than this are written in the binary format unless told otherwise.
 BINARY_ABOVE = 250_000

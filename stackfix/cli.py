@@ -1,37 +1,152 @@
-"""One look for every command-line error of the project: one ``error:`` line, exit code 2.
+"""The command-line contract of every command of the project, written once.
 
-typer prints a value it refuses (``--n 1.5``, an unknown option) in a boxed panel of several
-lines, while the project's own errors are one line; the command classes here print typer's
-refusals the same way as the project's, with the ``--help`` to try::
+Every refusal is one ``error:`` line on stderr with exit code 2, never a traceback:
 
-    error: Invalid value for '--n': '1.5' is not a valid integer. (try 'stackfix learn --help')
+* a value typer refuses (``--n 1.5``, an unknown option, a choice not offered), with the
+  ``--help`` to try; typer prints these in a boxed panel of several lines, the command classes
+  here print them as one line::
 
-Use ``typer.Typer(cls=OneLineErrorsGroup)`` for an app of several commands and
-``@app.command(cls=OneLineErrorsCommand)`` for an app of one. Unlike the rest of
-:mod:`stackfix`, this module imports typer (only the command lines import it).
+      error: Invalid value for '--n': '1.5' is not a valid integer. (try 'stackfix learn --help')
+
+* an option given twice (single-valued options take one value: the last one is not silently
+  kept); a name given twice in a list is refused where the list is read
+  (:mod:`stackfix.assignments`);
+* a domain error of the library, recognised by its type (:class:`stackfix.StackfixError`): its
+  first line; an error that names the parameter that would accept the value (its ``option``
+  attribute, e.g. ``"clip"``) gets its ``remedy`` added when the running command has that
+  parameter, so no command suggests an option it does not have;
+* a file-system failure (:class:`OSError`: a read-only folder, a file where a folder should
+  be, a full disk), naming the path and what is wrong.
+
+Anything else is a bug and keeps its traceback. Use ``cls=OneLineErrorsGroup`` for an app of
+several commands (``LazyCommands`` loads each command's module when it is run) and
+``cls=OneLineErrorsCommand`` for each command. Unlike the rest of :mod:`stackfix`, this module
+imports typer (only the command lines import it), through its public API only.
 """
 
 from __future__ import annotations
 
+import errno
 import sys
+from importlib import import_module
 from typing import Any
 
 import typer
-from typer._click import exceptions as _exceptions
 from typer.core import TyperCommand, TyperGroup
 
-__all__ = ["OneLineErrorsCommand", "OneLineErrorsGroup", "usage_line"]
+from stackfix.errors import StackfixError
+
+try:  # typer >= 0.22 carries its own click; its command-line errors derive from this
+    from typer import TyperException as _CommandLineError
+except ImportError:  # pragma: no cover - older typer raises click's own
+    from click import ClickException as _CommandLineError
+
+__all__ = [
+    "LazyCommands",
+    "OneLineErrorsCommand",
+    "OneLineErrorsGroup",
+    "error_line",
+    "usage_line",
+]
+
+#: What a file-system failure means, by errno, in the words of a one-line error.
+_OS_WORDS = {
+    errno.ENOENT: "does not exist",
+    errno.ENOTDIR: "a part of the path is a file, not a folder",
+    errno.EISDIR: "is a folder, not a file",
+    errno.EEXIST: "already exists",
+    errno.EACCES: "permission denied",
+    errno.EPERM: "operation not permitted",
+    errno.EROFS: "the file system is read-only",
+    errno.ENOSPC: "no space left on the device",
+    errno.EDQUOT: "disk quota exceeded",
+    errno.ENAMETOOLONG: "the name is too long",
+}
 
 
-def usage_line(exc: _exceptions.UsageError) -> str:
+def usage_line(exc) -> str:
     """A refused command line as one line, naming what to try."""
     text = " ".join(exc.format_message().split())
-    ctx = exc.ctx
+    ctx = getattr(exc, "ctx", None)
     hint = f" (try '{ctx.command_path} --help')" if ctx is not None else ""
     return f"error: {text}{hint}"
 
 
+def error_line(exc: BaseException, params: set[str] | frozenset[str] = frozenset()) -> str:
+    """The one line a domain or file-system error is reported as.
+
+    Parameters
+    ----------
+    exc
+        A :class:`StackfixError` or an :class:`OSError`.
+    params
+        The parameter names of the running command: an error whose ``option`` is among them
+        gets its ``remedy``.
+
+    Examples
+    --------
+    >>> import errno
+    >>> error_line(NotADirectoryError(errno.ENOTDIR, "Not a directory", "afile/out.json"))
+    "error: 'afile/out.json': a part of the path is a file, not a folder"
+    >>> class RangeError(StackfixError):
+    ...     option, remedy = "clip", "clip it to the range explicitly (--clip) if that is meant"
+    >>> error_line(RangeError("x=3 is outside its range"), {"clip"})
+    'error: x=3 is outside its range; clip it to the range explicitly (--clip) if that is meant'
+    >>> error_line(RangeError("x=3 is outside its range"))
+    'error: x=3 is outside its range'
+    """
+    if isinstance(exc, OSError) and not isinstance(exc, StackfixError):
+        words = _OS_WORDS.get(exc.errno, exc.strerror or type(exc).__name__)
+        where = [str(f) for f in (exc.filename, exc.filename2) if f is not None]
+        head = " -> ".join(repr(w) for w in where)
+        return f"error: {head}: {words}" if head else f"error: {words}"
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    option = getattr(exc, "option", None)
+    if option and option in params and getattr(exc, "remedy", ""):
+        text = f"{text}; {exc.remedy}"
+    return f"error: {text}"
+
+
+def _given(args: list[str], opts: list[str], flag: bool) -> list[str]:
+    """The values (or the spellings, for a flag) an option was given in ``args``."""
+    out = []
+    it = iter(range(len(args)))
+    for i in it:
+        tok = args[i]
+        if tok == "--":
+            break
+        for o in opts:
+            if tok == o:
+                out.append(o if flag or i + 1 >= len(args) else args[i + 1])
+                if not flag:
+                    next(it, None)
+            elif o.startswith("--") and tok.startswith(o + "="):
+                out.append(tok[len(o) + 1 :])
+            elif not o.startswith("--") and tok.startswith(o) and len(tok) > len(o):
+                out.append(tok[len(o) :])
+    return out
+
+
+def _refuse_repeats(command, ctx, args: list[str]) -> None:
+    """Refuse a single-valued option given more than once (the one rule of every command)."""
+    parser = command.make_parser(ctx)
+    _, _, order = parser.parse_args(args=list(args))
+    seen: dict[str, int] = {}
+    for param in order:
+        if getattr(param, "param_type_name", "") != "option" or getattr(param, "multiple", False):
+            continue
+        seen[param.name] = seen.get(param.name, 0) + 1
+        if seen[param.name] == 2:
+            opts = [*param.opts, *param.secondary_opts]
+            values = _given(args, opts, bool(getattr(param, "is_flag", False)))
+            shown = " and ".join(repr(v) for v in values[:2]) or "twice"
+            msg = f"given more than once ({shown}); give it once"
+            raise typer.BadParameter(msg, ctx=ctx, param=param)
+
+
 class _OneLine:
+    """``main`` for one-line usage errors; ``parse_args`` for the rule on repeated options."""
+
     def main(  # noqa: PLR0913 - click's signature
         self,
         args=None,
@@ -45,23 +160,53 @@ class _OneLine:
             return call(args, prog_name, complete_var, standalone_mode=False, **extra)
         try:
             rv = call(args, prog_name, complete_var, standalone_mode=False, **extra)
-        except _exceptions.NoArgsIsHelpError as exc:  # no arguments: typer printed its help
-            sys.exit(exc.exit_code)
-        except _exceptions.UsageError as exc:
-            typer.echo(usage_line(exc), err=True)
-            sys.exit(exc.exit_code)
-        except _exceptions.ClickException as exc:
-            typer.echo(f"error: {' '.join(exc.format_message().split())}", err=True)
-            sys.exit(exc.exit_code)
-        except _exceptions.Abort:
+        except _CommandLineError as exc:
+            if type(exc).__name__ == "NoArgsIsHelpError":  # typer printed the help already
+                sys.exit(exc.exit_code)
+            line = usage_line(exc) if hasattr(exc, "ctx") else error_line(exc)
+            typer.echo(line, err=True)
+            sys.exit(getattr(exc, "exit_code", 2))
+        except typer.Abort:
             typer.echo("aborted", err=True)
             sys.exit(1)
         sys.exit(rv if isinstance(rv, int) else 0)
 
+    def parse_args(self, ctx, args):
+        if args:
+            _refuse_repeats(self, ctx, args)
+        return super().parse_args(ctx, args)  # type: ignore[misc]
+
 
 class OneLineErrorsCommand(_OneLine, TyperCommand):
-    """A typer command whose refused command lines are one ``error:`` line."""
+    """A typer command whose refusals and failures are one ``error:`` line, exit code 2."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except (StackfixError, OSError) as exc:
+            typer.echo(error_line(exc, {p.name for p in self.params}), err=True)
+            raise typer.Exit(2) from None
 
 
 class OneLineErrorsGroup(_OneLine, TyperGroup):
     """A typer app of several commands whose refused command lines are one ``error:`` line."""
+
+
+class LazyCommands(OneLineErrorsGroup):
+    """A group that imports a command's module only when the command is asked for.
+
+    ``commands_from`` maps each command name to ``"package.module:attribute"``, a
+    :class:`typer.Typer` of that one command (or of a group of them), so that a fast command
+    never loads the modules (and their dependencies) of a slow one.
+    """
+
+    commands_from: dict[str, str] = {}
+
+    def list_commands(self, ctx) -> list[str]:
+        return [*super().list_commands(ctx), *self.commands_from]
+
+    def get_command(self, ctx, cmd_name: str):
+        if cmd_name in self.commands_from:
+            module, _, attr = self.commands_from[cmd_name].partition(":")
+            return typer.main.get_command(getattr(import_module(module), attr))
+        return super().get_command(ctx, cmd_name)

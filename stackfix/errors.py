@@ -11,4 +11,12 @@ __all__ = ["StackfixError"]
 
 
 class StackfixError(Exception):
-    """Base class of every error that reports bad input or bad state, not a bug."""
+    """Base class of every error that reports bad input or bad state, not a bug.
+
+    A subclass may name, as ``option``, the parameter of the call (the option of a command)
+    that would accept the refused value, and say how in ``remedy``; a command line adds the
+    remedy only when the command has that option (:mod:`stackfix.cli`).
+    """
+
+    option: str | None = None
+    remedy: str = ""

@@ -11,6 +11,7 @@ file written over keeps its permissions.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import os
@@ -33,12 +34,18 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> None:
 
     ``write`` may write the file any way it likes (``frame.to_parquet(tmp)``,
     ``fig.savefig(tmp)``); if it raises, ``path`` is untouched and the temporary file removed.
-    The parent folder is created if needed.
+    The parent folder is created if needed. A file-system failure is an :class:`OSError` that
+    names ``path`` (a file where a folder of the path should be: :class:`NotADirectoryError`).
     """
     p = Path(path)
     folder = p.parent if str(p.parent) else Path(".")
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name[:64]}.", suffix=".tmp", dir=folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name[:64]}.", suffix=".tmp", dir=folder)
+    except FileExistsError:  # a file stands where a folder of the path should be
+        raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(p)) from None
+    except OSError as exc:
+        raise _naming(exc, p) from None
     os.close(fd)
     try:
         mode = p.stat().st_mode & 0o7777 if p.is_file() else 0o666 & ~_umask()
@@ -47,9 +54,16 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> None:
             os.fsync(fh.fileno())
         os.chmod(tmp, mode)
         os.replace(tmp, p)
-    except BaseException:
+    except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError) and tmp in (exc.filename, exc.filename2):
+            raise _naming(exc, p) from None
         raise
+
+
+def _naming(exc: OSError, path: Path) -> OSError:
+    """The same failure, naming the file being written rather than its temporary file."""
+    return type(exc)(exc.errno, exc.strerror or str(exc), str(path))
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:

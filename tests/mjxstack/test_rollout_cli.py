@@ -140,9 +140,10 @@ def test_a_different_command_is_refused_without_force(tmp_path):
     [
         (["--n", 0], ["--n=0", "[1, 100,000,000]"]),
         (["--n", -5], ["--n=-5"]),
-        (["--experiment", "e3"], ["unknown experiment 'e3'", "['e1', 'e2']"]),
-        (["--backend", "gpu"], ["unknown backend 'gpu'"]),
-        (["--format", "xlsx"], ["format='xlsx'"]),
+        # choices are the library's (EXPERIMENTS, BACKENDS, FORMATS), checked by typer
+        (["--experiment", "e3"], ["Invalid value for '--experiment'", "'e3' is not one of"]),
+        (["--backend", "gpu"], ["'gpu' is not one of 'mjx', 'native'"]),
+        (["--format", "xlsx"], ["'xlsx' is not one of 'parquet', 'csv'"]),
         (["--dist", "xOff=uniform(-1,1)"], ["valid range"]),
         (["--friction", "-1"], ["friction"]),
         (["--seed", 2**64], ["--seed=18446744073709551616", "[0, 2^64)"]),
@@ -229,7 +230,7 @@ def test_writers_opening_one_directory_at_once_do_not_trip_each_other(tmp_path):
     "args, needles",
     [
         (["--dist", "[/foo]"], ["distribution '[/foo]'"]),
-        (["--experiment", "[/x]"], ["unknown experiment '[/x]'"]),
+        (["--experiment", "[/x]"], ["'[/x]' is not one of 'e1', 'e2'"]),
         (["--dist", "xOff=normal(1,0.001,-0.01,0.01)"], ["[lo, hi] holds no probability mass"]),
     ],
 )

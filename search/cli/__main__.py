@@ -1,0 +1,5 @@
+"""``python -m search.cli``: the ``stackfix`` command."""
+
+from search.cli import main
+
+main()

@@ -1,0 +1,351 @@
+"""``stackfix learn`` and ``stackfix choose``: a model from a training data set.
+
+``learn`` builds one :class:`search.LearnConfig` from its options (the paper's model by
+default) and learns it; ``choose`` runs the held-out choice of ``search.select`` (learner,
+thresholds, final model) with the training data's physics for the trade-off's corrections.
+Both write the model with its search options, the defaults of its tables.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from mjxstack.experiments import EXPERIMENTS
+from mjxstack.run import CLUSTERS, Job
+from mjxstack.simulate import BACKENDS
+from search.cli import _options as o
+from search.cli._output import steps
+from search.learn_config import DISCRETIZATIONS, LearnConfig
+from search.options import SearchOptions
+
+__all__ = ["choose_app", "learn_app"]
+
+Experiment = o.choice("Experiment", EXPERIMENTS)
+Discretization = o.choice("Discretization", DISCRETIZATIONS)
+Backend = o.choice("Backend", BACKENDS)
+Cluster = o.choice("Cluster", CLUSTERS)
+
+DATA = Annotated[
+    Path,
+    typer.Argument(
+        metavar="DATA", help="Data set: mjxstack.rollout directory, .csv(.gz) or .parquet."
+    ),
+]
+OUT = Annotated[
+    Path, typer.Option("--out", "-o", callback=o.writable, help="Model file to write (JSON).")
+]
+EXPERIMENT = Annotated[
+    Experiment, typer.Option("--experiment", help="e1 (single stack) or e2 (three-cube tower).")
+]
+
+
+def _learn_check(name: str):
+    return o.checked(lambda v: LearnConfig.check(name, v))
+
+
+def learn(
+    data: DATA,
+    out: OUT,
+    experiment: EXPERIMENT = Experiment(LearnConfig.experiment),
+    intervals: Annotated[
+        str | None,
+        typer.Option(
+            "--intervals", help="Interval counts, e.g. 'xOff=5,yOff=5,dropOff=3,xOff_3=3'."
+        ),
+    ] = None,
+    alpha: Annotated[
+        float,
+        typer.Option(
+            "--alpha", callback=_learn_check("alpha"), help="PC-stable significance level."
+        ),
+    ] = LearnConfig.alpha,
+    iss: Annotated[
+        float,
+        typer.Option("--iss", callback=_learn_check("iss"), help="BDeu imaginary sample size."),
+    ] = LearnConfig.iss,
+    goal: Annotated[
+        str | None,
+        typer.Option("--goal", help="Success, e.g. onTop_3=1; default: the last cube on top."),
+    ] = None,
+    discretize: Annotated[
+        Discretization,
+        typer.Option(
+            "--discretize",
+            help="quantile (bnlearn's, the paper's), interval (equal widths) or supervised "
+            "(breaks that tell the most about the stage at which a tower falls).",
+        ),
+    ] = Discretization(LearnConfig.discretization),
+    candidates: Annotated[
+        int | None,
+        typer.Option("--candidates", help="Supervised: candidate breaks per variable (100)."),
+    ] = None,
+    structure_intervals: Annotated[
+        str | None,
+        typer.Option(
+            "--structure-intervals",
+            help="Learn the structure on these (coarser) quantile interval counts ('paper': the "
+            "paper's), fit the CPTs on --intervals.",
+        ),
+    ] = None,
+    max_sx: Annotated[
+        int | None,
+        typer.Option(
+            "--max-sx", callback=_learn_check("max_sx"), help="PC-stable: largest conditioning set."
+        ),
+    ] = None,
+    stage_aware: Annotated[
+        bool,
+        typer.Option(
+            "--stage-aware", help="Test onTop_k's dependencies on the towers that reached stage k."
+        ),
+    ] = False,
+    balance: Annotated[
+        bool,
+        typer.Option(
+            "--balance", help="onTop_k = onTop_(k-1) AND latent x/y/drop causes, fitted by EM."
+        ),
+    ] = False,
+    epsilon: o.EPSILON = None,
+    target: o.TARGET = None,
+    min_support: o.MIN_SUPPORT = None,
+    tie_break: o.TIE = None,
+    as_json: o.JSON = False,
+) -> None:
+    """Learn a correction model: discretize, PC-stable, extend to a DAG, fit the CPTs.
+
+    --epsilon, --target, --min-support and --tie-break are stored in the model as the
+    defaults of its tables and queries.
+    """
+    import mjxstack
+    from search.goal import parse_goal
+    from search.learn_config import parse_intervals
+    from search.learning import learn as learn_model
+
+    exp = Experiment(experiment).value
+    coarse = None
+    if structure_intervals:
+        text = "" if structure_intervals == "paper" else structure_intervals
+        coarse = parse_intervals(text, exp)
+    config = LearnConfig(
+        exp,
+        parse_intervals(intervals, exp),
+        discretization=Discretization(discretize).value,
+        candidates=candidates,
+        structure_intervals=coarse,
+        alpha=alpha,
+        max_sx=max_sx,
+        iss=iss,
+        goal=parse_goal(goal) if goal else None,
+        stage_aware=stage_aware,
+        balance=balance,
+    )
+    options = SearchOptions().replace(
+        epsilon=epsilon, target=target, min_support=min_support, tie_break=tie_break
+    )
+    with steps(5, as_json) as step:
+        step("reading data set")
+        frame = mjxstack.read_dataset(data)
+        model, report = learn_model(frame, config, options=options, progress=step)
+        model.save(out)
+    summary = {
+        "model": str(out),
+        "experiment": exp,
+        "rows": report.n_rows,
+        "dropped_rows": report.n_dropped,
+        "dropped": report.dropped,
+        "intervals": report.intervals,
+        "arcs": [list(a) for a in report.arcs],
+        "ntests": report.ntests,
+        "goal": str(model.goal),
+        "latent": list(model.latent),
+        "options": model.options.to_json(),
+        "fingerprint": model.fingerprint,
+    }
+    if as_json:
+        typer.echo(json.dumps(summary))
+        return
+    typer.echo(
+        f"learned {exp} model from {report.n_rows} rows "
+        f"({report.dropped.get('outcomes', 0)} dropped for non-finite simulations (<NA> "
+        f"outcomes), {report.dropped.get('treatments', 0)} for missing offsets) -> {out}"
+    )
+    typer.echo(f"arcs ({len(report.arcs)}): " + ", ".join(f"{u} -> {v}" for u, v in report.arcs))
+    typer.echo(f"goal: {model.goal}; fingerprint {model.fingerprint[:12]}")
+
+
+def _grid(text: str):
+    from search.selection import parse_grid
+
+    return parse_grid(text)
+
+
+def _values(text: str):
+    from search.selection import parse_values
+
+    return parse_values(text)
+
+
+def _targets(text: str):
+    from search.selection import parse_values
+
+    return parse_values(text, targets=True)
+
+
+def choose(
+    data: Annotated[
+        Path,
+        typer.Argument(
+            metavar="TRAIN_DATA",
+            help="Training towers: mjxstack.rollout directory (its physics simulates the "
+            "trade-off's corrections), .csv or .parquet (default physics).",
+        ),
+    ],
+    out: OUT,
+    experiment: EXPERIMENT = Experiment(LearnConfig.experiment),
+    grid: Annotated[
+        str | None,
+        typer.Option(
+            "--grid",
+            callback=o.checked(_grid),
+            help="Candidate learners, e.g. 'interval:8,10;supervised:10'; default: the "
+            "experiment's (benchmarks/README.md).",
+        ),
+    ] = None,
+    drop_intervals: Annotated[
+        int | None, typer.Option("--drop-intervals", help="Intervals of every dropOff (3).")
+    ] = None,
+    max_sx: Annotated[
+        int | None,
+        typer.Option(
+            "--max-sx",
+            callback=_learn_check("max_sx"),
+            help="PC-stable's largest conditioning set in every candidate (2).",
+        ),
+    ] = None,
+    epsilon: o.EPSILON = None,
+    epsilons: Annotated[
+        str | None,
+        typer.Option(
+            "--epsilons", callback=o.checked(_values), help="Flag thresholds of the trade-off."
+        ),
+    ] = None,
+    targets: Annotated[
+        str | None,
+        typer.Option(
+            "--targets",
+            callback=o.checked(_targets),
+            help="Correction targets of the trade-off ('eps': the flag threshold itself).",
+        ),
+    ] = None,
+    min_supports: Annotated[
+        str | None,
+        typer.Option(
+            "--min-supports",
+            callback=o.checked(_values),
+            help="Least supports of the trade-off.",
+        ),
+    ] = None,
+    tradeoff_n: Annotated[
+        int | None,
+        typer.Option("--tradeoff-n", min=1, help="Held-out towers simulated for the trade-off."),
+    ] = None,
+    backend: Annotated[
+        Backend | None,
+        typer.Option("--backend", help="Simulator of the corrections; default: the data's."),
+    ] = None,
+    workers: Annotated[
+        int, typer.Option("--workers", min=0, help="Simulation processes (0: one per core).")
+    ] = Job.workers,
+    batch: Annotated[
+        int, typer.Option("--batch", min=1, help="Lanes simulated together.")
+    ] = Job.batch,
+    cluster: Annotated[
+        Cluster, typer.Option("--cluster", help="Where corrections are simulated.")
+    ] = Cluster(Job.cluster),
+    work: Annotated[
+        Path | None,
+        typer.Option(
+            "--work",
+            help="Keep the re-simulations here (resumable); default: a temporary folder.",
+        ),
+    ] = None,
+    record: Annotated[
+        Path | None,
+        typer.Option(
+            "--record",
+            callback=o.writable,
+            help="Write the choices (every candidate's scores, the trade-off) as JSON.",
+        ),
+    ] = None,
+    as_json: o.JSON = False,
+) -> None:
+    """Choose a model on held-out training towers: the learner, its thresholds, the model.
+
+    The learner with the lowest held-out log loss among the candidates; then the closed loop
+    on held-out towers, every correction simulated, for the grid of flag thresholds, targets
+    and least supports, keeping the setting that prevents the most failures at --epsilon;
+    then that learner on every training tower, with those thresholds stored in the model.
+    """
+    import tempfile
+
+    import mjxstack
+    import search
+    from search.cli._output import stderr_console
+    from stackfix.files import atomic_write_text
+
+    exp = Experiment(experiment).value
+    given = {
+        "grid": grid,
+        "drop_intervals": drop_intervals,
+        "max_sx": max_sx,
+        "epsilon": epsilon,
+        "epsilons": epsilons,
+        "targets": targets,
+        "min_supports": min_supports,
+        "tradeoff_n": tradeoff_n,
+    }
+    selection = search.SelectionConfig.for_experiment(
+        exp, **{k: v for k, v in given.items() if v is not None}
+    )
+    console = None if as_json else stderr_console()
+    say = (lambda s: console.print(s, highlight=False, markup=False)) if console else None
+    train = mjxstack.read_dataset(data)
+    with tempfile.TemporaryDirectory(prefix="stackfix-choose-") as tmp:
+        simulate = search.DataSetSimulator(
+            data,
+            Path(work) if work is not None else Path(tmp),
+            backend=Backend(backend).value if backend else None,
+            batch=batch,
+            workers=workers,
+            cluster=Cluster(cluster).value,
+            label="held-out training towers",
+            console=console,
+            quiet=as_json,
+        )
+        chosen = search.select(train, selection, simulate, progress=say)
+    chosen.model.save(out)
+    rec = {"model": str(out), "selection": selection.to_json(), **chosen.to_json()}
+    if record is not None:
+        atomic_write_text(record, json.dumps(rec, indent=1) + "\n")
+    if as_json:
+        typer.echo(json.dumps(rec))
+        return
+    point, learner = chosen.thresholds.chosen, chosen.learner
+    typer.echo(
+        f"learner: {learner.chosen_name} (held-out log loss "
+        f"{learner.scores[learner.chosen]['log_loss']:.4f}, {len(learner.scores)} candidates)"
+    )
+    typer.echo(
+        f"thresholds: epsilon {point.epsilon:g}, target {point.target:g}, least support "
+        f"{point.min_support} ({100 * point.prevented:.2f}% prevented, "
+        f"{100 * point.false_alarm_rate:.1f}% false alarms on {point.n:,} held-out towers)"
+    )
+    typer.echo(f"model -> {out} (fingerprint {chosen.model.fingerprint[:12]})")
+
+
+learn_app = o.command(learn)
+choose_app = o.command(choose)

@@ -1,0 +1,82 @@
+"""``stackfix show``: a model's variables, intervals, DAG and options, and its figure."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from search.cli import _options as o
+
+__all__ = ["app"]
+
+
+def show(
+    model_path: o.MODEL,
+    plot: Annotated[
+        Path | None,
+        typer.Option(
+            "--plot",
+            callback=o.writable,
+            help="Write a PNG of the DAG and the success probability (paper Fig. 4).",
+        ),
+    ] = None,
+    counts: Annotated[
+        bool,
+        typer.Option("--counts", help="With --plot: the training rows behind each cell."),
+    ] = False,
+    as_json: o.JSON = False,
+) -> None:
+    """Variables and intervals, the DAG, and optionally a figure."""
+    from search.sources import require_model
+
+    model = require_model(model_path)
+    net = model.network
+    info = {
+        "goal": str(model.goal),
+        "treatments": {t: list(model.space.labels[i]) for i, t in enumerate(model.treatments)},
+        "outcomes": {o_: list(net.levels(o_)) for o_ in model.outcomes},
+        "parents": {n: list(net.parents(n)) for n in net.nodes},
+        "latent": list(model.latent),
+        "options": model.options.to_json(),
+        "fingerprint": model.fingerprint,
+        "meta": model.meta,
+    }
+    if plot is not None:
+        from search.plots import plot_model
+
+        drawn = plot_model(model, plot, counts=counts)
+        info["plot"] = str(plot)
+        info["plot_panels"] = drawn.panels
+    if as_json:
+        typer.echo(json.dumps(info))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    con = Console(highlight=False, soft_wrap=True, markup=False)
+    t = Table(title="variables")
+    t.add_column("variable")
+    t.add_column("intervals / levels")
+    for n, labs in [*info["treatments"].items(), *info["outcomes"].items()]:
+        t.add_row(n, "  ".join(labs))
+    con.print(t)
+    con.print("DAG:")
+    for n, ps in info["parents"].items():
+        if ps:
+            con.print(f"  {n} <- {', '.join(ps)}")
+    if model.latent:
+        con.print(f"latent causes (never observed): {', '.join(model.latent)}")
+    opts = model.options
+    con.print(
+        f"goal: {info['goal']}; flag at p <= {opts.epsilon:g}, correct to p > "
+        f"{opts.target:g} on >= {opts.min_support} rows ({opts.tie_break.value} tie-break); "
+        f"fingerprint {model.fingerprint[:12]}"
+    )
+    if plot is not None:
+        con.print(f"figure -> {plot}")
+
+
+app = o.command(show)

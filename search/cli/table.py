@@ -1,0 +1,118 @@
+"""``stackfix table build`` and ``stackfix table export``: lookup tables of a model."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from search.cli import _options as o
+from search.cli._output import steps
+from search.table import EXPORT_FORMATS, FORMATS
+from stackfix.cli import OneLineErrorsCommand, OneLineErrorsGroup
+
+__all__ = ["app"]
+
+TableFormat = o.choice("TableFormat", FORMATS)
+ExportFormat = o.choice("ExportFormat", EXPORT_FORMATS)
+
+app = typer.Typer(
+    cls=OneLineErrorsGroup,
+    name="table",
+    help="Build and export lookup tables.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+@app.command("build", cls=OneLineErrorsCommand)
+def table_build(
+    model_path: o.MODEL,
+    out: Annotated[
+        Path, typer.Option("--out", "-o", callback=o.writable, help="Table file to write.")
+    ],
+    epsilon: o.EPSILON = None,
+    target: o.TARGET = None,
+    min_support: o.MIN_SUPPORT = None,
+    fixed: o.FIXED = None,
+    evidence: o.EVIDENCE = None,
+    tie_break: o.TIE = None,
+    fmt: Annotated[
+        TableFormat | None,
+        typer.Option(
+            "--format",
+            help="json or binary (memory-mapped); default: binary above 250,000 states.",
+        ),
+    ] = None,
+    as_json: o.JSON = False,
+) -> None:
+    """Build the lookup table: p, correction, its p and distance for every treatment state.
+
+    Options left out are the model's own (the ones chosen for it when it was learned).
+    """
+    import numpy as np
+
+    from search.sources import require_model
+
+    q = o.query(
+        epsilon=epsilon,
+        target=target,
+        min_support=min_support,
+        tie_break=tie_break,
+        fixed=fixed,
+        evidence=evidence,
+    )
+    with steps(4, as_json) as step:
+        step("loading model")
+        model = require_model(model_path)
+        model.check(q)
+        tab = model.table(fixed=q.fixed, evidence=q.evidence, **q.overrides(), progress=step)
+        step("writing table")
+        written = tab.save(out, TableFormat(fmt).value if fmt else None)
+    n_ok = int(np.count_nonzero(~tab.options.flags(np.asarray(tab.p))))
+    n_unreached = int(tab.n_states - np.count_nonzero(tab.reached))
+    summary = {
+        "table": str(out),
+        "format": written,
+        "states": tab.n_states,
+        "above_epsilon": n_ok,
+        "unreached": n_unreached,
+        "options": tab.options.to_json(),
+        "fixed": list(tab.fixed),
+        "evidence": tab.evidence,
+    }
+    typer.echo(
+        json.dumps(summary)
+        if as_json
+        else f"{tab.n_states:,} states ({n_ok:,} above epsilon {tab.epsilon:g}, {n_unreached:,} "
+        f"cannot reach target {tab.target:g}) -> {out} ({written})"
+    )
+
+
+@app.command("export", cls=OneLineErrorsCommand)
+def table_export(
+    table_path: Annotated[Path, typer.Argument(metavar="TABLE", help="Table file.")],
+    fmt: Annotated[
+        ExportFormat, typer.Option("--format", "-f", help="csv or json (one object per state).")
+    ] = ExportFormat(EXPORT_FORMATS[0]),
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out",
+            "-o",
+            callback=o.writable,
+            help="Output file; default: TABLE with .csv / .rows.json.",
+        ),
+    ] = None,
+) -> None:
+    """Export a table as CSV or row-wise JSON."""
+    from search.table import LookupTable
+
+    tab = LookupTable.load(table_path)
+    kind = ExportFormat(fmt).value
+    dest = out or table_path.with_suffix(".csv" if kind == "csv" else ".rows.json")
+    tab.export(dest, kind)
+    typer.echo(f"{tab.n_states} states -> {dest}")
