@@ -9,7 +9,8 @@ and test count; (2) PC-stable on a synthetic data set sampled from a 12-node net
 100k..800k rows, for linearity and memory; (3) logic sampling throughput on that
 network; (4) the same PC task in pgmpy and causal-learn when installed. Times are
 best-of-k wall clock after one warm-up run (steady state); the first run is reported
-separately. bnlearn times are those measured on this machine kind (shared/README.md).
+separately. bnlearn times are quoted from runs of R bnlearn 5.2.1 on this machine kind
+(benchmarks/README.md).
 """
 
 from __future__ import annotations

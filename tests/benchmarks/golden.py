@@ -1,9 +1,9 @@
 """What a driver run must reproduce: its figures, its choices and its report, recorded once.
 
-The drivers' golden files (``tests/benchmarks/data/*.json``) were recorded from the drivers
-before they became recipes over a shared skeleton; a run at the tests' tiny scale must give
-the same evaluations, the same held-out choices, the same worked examples and the same report
-text (wall times, paths and package versions masked).
+The drivers' golden files (``tests/benchmarks/data/*.json``) hold what a run at the tests' tiny
+scale gives: the same evaluations, the same held-out choices, the same worked examples and the
+same report text (wall times, paths, package versions and the command masked) must come out of
+every run.
 """
 
 from __future__ import annotations

@@ -39,7 +39,7 @@ ARGS = [
     "0,10",
     "--tradeoff-n",
     "300",
-    # the golden run was recorded when the conditioning-set limit was not applied
+    # the recorded run (tests/benchmarks/data/e2.json) learns without a conditioning-set limit
     "--max-sx",
     "none",
 ]

@@ -1,4 +1,4 @@
-"""Sampling: counter-based determinism and the resolved distributions of DESIGN.md."""
+"""Sampling: counter-based determinism and the resolved distributions (docs/design.md)."""
 
 import numpy as np
 import pytest
@@ -29,7 +29,7 @@ def test_e1_is_uniform_on_the_paper_ranges():
 
 
 def test_e2_quantiles_match_the_papers_discretization():
-    # DESIGN.md: the paper's E2 breaks are the quintiles/tertiles of N(0, 0.02) truncated to
+    # The paper's E2 breaks (its Table 5) are the quintiles/tertiles of N(0, 0.02) truncated to
     # +-0.03 (+-0.004, +-0.014; +-0.007) and dropOff breaks 0.019 / 0.036 of N(0.01, 0.03)
     # truncated to [0.005, 0.1].
     x = experiment("e2").sample(3, 0, 100000)

@@ -1,12 +1,11 @@
 """Results stay the results: the committed models and a fixed synthetic workload give exactly the
 answers recorded in ``tests/search/data/golden.json``.
 
-The file was recorded from the code before the package was reorganised (one query interface,
-typed learning configuration, the CLI split by command group); every value here must stay equal
-to the last bit: the lookup tables of the committed models (a SHA-256 of each array), the
+The file holds the answers the project publishes; every value here must stay equal to the last
+bit: the lookup tables of the committed models (a SHA-256 of each array), the
 ``stackfix`` answers on them, the closed loop on synthetic towers, the held-out scores and the
 trade-off, and models learned from synthetic data. A change that moves any of them changes a
-result and needs its own reason, not a refactor.
+result and needs its own reason, never a reorganisation of the code.
 
 Regenerate only on purpose: ``python -m tests.search.test_search_golden --write``.
 """

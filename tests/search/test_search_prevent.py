@@ -167,7 +167,7 @@ def test_bad_values(e1_model, values, match):
 def _paper_tower():
     """A tower whose third cube falls when the offsets to the right add up (paper Table 6).
 
-    Intervals as DESIGN.md / the paper's Table 5; cube 1 alone falls only from x5.
+    Intervals as the paper's Table 5; cube 1 alone falls only from x5.
     """
     import bn
     from search.goal import Goal
