@@ -339,7 +339,30 @@ def ci_test(
 ) -> CITestResult:
     """Test ``x`` independent of ``y`` given ``z`` on discrete data, as bnlearn's ``ci.test``.
 
-    Returns a :class:`CITestResult` with ``statistic``, ``df`` and ``p_value``.
+    Parameters
+    ----------
+    data
+        The discrete data.
+    x, y
+        The two variables.
+    z
+        The conditioning set.
+    test
+        ``"x2"`` (Pearson's chi-square) or ``"mi"`` (the G-test).
+
+    Returns
+    -------
+    CITestResult
+        The statistic, its degrees of freedom and the p-value.
+
+    Examples
+    --------
+    >>> from bn.data import read_csv
+    >>> levels = dict.fromkeys("ASTLBEXD", ("no", "yes"))
+    >>> data = read_csv("tests/bn/data/asia.codes.csv.gz", levels=levels)
+    >>> res = ci_test(data, "S", "L")
+    >>> res.test, round(res.statistic, 2), res.df, res.independent()
+    ('x2', 219.37, 1.0, False)
     """
     if isinstance(z, str):
         z = (z,)

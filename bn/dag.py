@@ -21,8 +21,26 @@ __all__ = ["ancestral_nodes", "check_dag", "modelstring", "parse_modelstring", "
 def ancestral_nodes(network, targets) -> list[str]:
     """``targets`` and all their ancestors, in ``network.nodes`` order.
 
-    ``network`` is any object with ``nodes`` and ``parents(node)`` (e.g. :class:`bn.DiscreteBN`).
     The other nodes are barren for a query on ``targets``: summed out, their CPTs give one.
+
+    Parameters
+    ----------
+    network
+        Any object with ``nodes`` and ``parents(node)`` (e.g. :class:`bn.DiscreteBN`).
+    targets
+        The query's variables.
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> parents = {"A": (), "B": ("A",), "C": ("B",), "D": ()}
+    >>> net = SimpleNamespace(nodes=list(parents), parents=parents.get)
+    >>> ancestral_nodes(net, ["C"])
+    ['A', 'B', 'C']
     """
     keep: set[str] = set()
     stack = list(targets)
@@ -60,7 +78,24 @@ def check_dag(graph, what: str = "graph") -> nx.DiGraph:
 
 
 def topological_order(dag: nx.DiGraph, priority: Sequence[str] | None = None) -> list[str]:
-    """Topological order; among ready nodes the one earliest in ``priority`` comes first."""
+    """A topological order of ``dag``; among ready nodes the one earliest in ``priority`` first.
+
+    Parameters
+    ----------
+    dag
+        A fully directed acyclic ``networkx.DiGraph``.
+    priority
+        Tie-breaking order of the nodes (default: the graph's node order).
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> topological_order(parse_modelstring("[C][A][B|A:C]"), priority=["A", "B", "C"])
+    ['A', 'C', 'B']
+    """
     check_dag(dag, "dag")
     rank = {n: i for i, n in enumerate(priority if priority is not None else list(dag.nodes))}
     missing = [n for n in dag.nodes if n not in rank]
@@ -73,7 +108,27 @@ _TOKEN = re.compile(r"\[([^\[\]|]+)(?:\|([^\[\]]*))?\]")
 
 
 def parse_modelstring(text: str) -> nx.DiGraph:
-    """Read a bnlearn model string such as ``[A][C][B|A:C]`` into a DAG."""
+    """Read a bnlearn model string such as ``[A][C][B|A:C]`` into a DAG.
+
+    Parameters
+    ----------
+    text
+        One ``[node|parent:parent...]`` group per node.
+
+    Returns
+    -------
+    networkx.DiGraph
+
+    Raises
+    ------
+    StructureError
+        For a malformed string or a cyclic graph.
+
+    Examples
+    --------
+    >>> sorted(parse_modelstring("[A][C][B|A:C]").edges)
+    [('A', 'B'), ('C', 'B')]
+    """
     text = text.strip()
     g = nx.DiGraph()
     pos = 0
@@ -94,7 +149,25 @@ def parse_modelstring(text: str) -> nx.DiGraph:
 
 
 def modelstring(dag: nx.DiGraph, priority: Sequence[str] | None = None) -> str:
-    """bnlearn-style model string of a DAG, nodes in topological order."""
+    """bnlearn's model string of a DAG, nodes in topological order.
+
+    Parameters
+    ----------
+    dag
+        A fully directed acyclic ``networkx.DiGraph``.
+    priority
+        Tie-breaking order of the nodes and of each node's parents.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> import networkx as nx
+    >>> modelstring(nx.DiGraph([("A", "B"), ("C", "B")]))
+    '[A][C][B|A:C]'
+    """
     order = topological_order(dag, priority)
     rank = {n: i for i, n in enumerate(priority or order)}
     parts = []

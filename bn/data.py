@@ -312,8 +312,25 @@ def read_csv(
 ) -> DiscreteData:
     """Read a CSV file (plain or gzip-compressed, by extension) with a header row.
 
-    Integer columns with declared ``levels`` are codes (as in the reference files
-    ``*.codes.csv.gz``); other columns are labels, see :meth:`DiscreteData.from_frame`.
+    Parameters
+    ----------
+    path
+        The file.
+    levels
+        Variable -> its level labels. Integer columns with declared ``levels`` are codes (as
+        in the reference files ``*.codes.csv.gz``); other columns are labels, see
+        :meth:`DiscreteData.from_frame`.
+
+    Returns
+    -------
+    DiscreteData
+
+    Examples
+    --------
+    >>> levels = dict.fromkeys("ASTLBEXD", ("no", "yes"))
+    >>> data = read_csv("tests/bn/data/asia.codes.csv.gz", levels=levels)
+    >>> data.names[:3], data.levels("S")
+    (('A', 'S', 'T'), ('no', 'yes'))
     """
     from stackfix.csvfile import read_csv as read_table
 

@@ -45,7 +45,26 @@ _VERSION = 1
 
 
 def quantile_breaks(values: np.ndarray, k: int) -> np.ndarray:
-    """Type-7 quantiles at ``0, 1/k, ..., 1``, shape ``(k + 1,)``."""
+    """Type-7 quantiles at ``0, 1/k, ..., 1``: the breaks of ``k`` quantile intervals.
+
+    Parameters
+    ----------
+    values
+        The continuous values.
+    k
+        The number of intervals.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(k + 1,)`` breaks.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> quantile_breaks(np.arange(11.0), 2)
+    array([ 0.,  5., 10.])
+    """
     x = np.sort(np.asarray(values, dtype=np.float64))
     n = x.size
     # R's seq(0, 1, length.out = k + 1) is i * (1 / k) with the last value exactly 1.
@@ -62,7 +81,26 @@ def quantile_breaks(values: np.ndarray, k: int) -> np.ndarray:
 
 
 def interval_breaks(values: np.ndarray, k: int) -> np.ndarray:
-    """``k`` intervals of equal width from the smallest to the largest value, ``(k + 1,)``."""
+    """``k`` intervals of equal width from the smallest to the largest value.
+
+    Parameters
+    ----------
+    values
+        The continuous values.
+    k
+        The number of intervals.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(k + 1,)`` breaks.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> interval_breaks(np.array([0.0, 1.0, 4.0]), 2)
+    array([0., 2., 4.])
+    """
     x = np.asarray(values, dtype=np.float64)
     lo, hi = float(x.min()), float(x.max())
     out = lo + (hi - lo) * (np.arange(k + 1) / k)
@@ -83,10 +121,37 @@ def supervised_breaks(
 ) -> np.ndarray:
     """Breaks of the ``k`` intervals that minimise the entropy of ``target`` given the interval.
 
-    ``target`` holds one discrete label (any hashable values) per value. The inner breaks are
-    chosen among the ``candidates`` (type-7 quantile points at ``1/m, ..., (m-1)/m``, ties
-    merged) by dynamic programming; among optimal choices the one with the leftmost breaks
-    wins. Raises when fewer than ``k - 1`` distinct candidate points exist.
+    The inner breaks are chosen among the ``candidates`` (type-7 quantile points at ``1/m, ...,
+    (m-1)/m``, ties merged) by dynamic programming; among optimal choices the one with the
+    leftmost breaks wins.
+
+    Parameters
+    ----------
+    values
+        The continuous values.
+    target
+        One discrete label (any hashable values) per value.
+    k
+        The number of intervals.
+    candidates
+        The number of candidate quantile points.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(k + 1,)`` breaks.
+
+    Raises
+    ------
+    DiscretizationError
+        When fewer than ``k - 1`` distinct candidate points exist.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.linspace(-1, 1, 201)
+    >>> supervised_breaks(x, (abs(x) < 0.5).astype(int), 3, candidates=40)
+    array([-1. , -0.5,  0.5,  1. ])
     """
     x = np.asarray(values, dtype=np.float64)
     _, y = np.unique(np.asarray(target), return_inverse=True)
@@ -349,6 +414,18 @@ def discretize(
     target, candidates
         For ``"supervised"``: one discrete label per row, and the number of candidate
         quantile points the breaks are chosen among.
+
+    Returns
+    -------
+    Discretizer
+        The breaks and interval labels of every variable.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> disc = discretize({"x": np.linspace(-1, 1, 201)}, 2)
+    >>> disc.edges("x"), disc.labels("x")
+    (array([-1.,  0.,  1.]), ('[-1,0]', '(0,1]'))
     """
     import pandas as pd
 

@@ -18,12 +18,29 @@ __all__ = ["cextend"]
 
 
 def cextend(cpdag: nx.DiGraph) -> nx.DiGraph:
-    """A DAG in the equivalence class of ``cpdag`` (undirected edges stored both ways).
+    """A DAG in the equivalence class of ``cpdag`` (Dor and Tarsi's consistent extension).
+
+    Parameters
+    ----------
+    cpdag
+        A ``networkx.DiGraph`` whose undirected edges are stored in both directions.
+
+    Returns
+    -------
+    networkx.DiGraph
+        The same skeleton and v-structures, every edge directed.
 
     Raises
     ------
     StructureError
         If the graph is not a DiGraph or has no consistent extension.
+
+    Examples
+    --------
+    >>> import networkx as nx
+    >>> cpdag = nx.DiGraph([("A", "B"), ("B", "A"), ("B", "C"), ("D", "C")])
+    >>> sorted(cextend(cpdag).edges)
+    [('B', 'A'), ('B', 'C'), ('D', 'C')]
     """
     if not isinstance(cpdag, nx.DiGraph):
         msg = f"cpdag must be a networkx.DiGraph, got {type(cpdag).__name__}"

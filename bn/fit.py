@@ -1,5 +1,9 @@
 """Bayesian parameter estimation with the BDeu prior, as bnlearn's ``bn.fit(method="bayes")``.
 
+The BDeu prior (likelihood-equivalent uniform Dirichlet) is that of D. Heckerman, D. Geiger
+and D. M. Chickering, "Learning Bayesian networks: The combination of knowledge and statistical
+data", *Machine Learning* 20 (1995) 197-243.
+
 For node i with r_i levels and q_i parent configurations (declared levels), and counts
 n_ijk of level k under configuration j::
 
@@ -34,11 +38,37 @@ def counts(data: DiscreteData, node: str, parents: tuple[str, ...]) -> np.ndarra
 
 
 def fit(dag: nx.DiGraph, data: DiscreteData, iss: float = 1.0, **extra) -> DiscreteBN:
-    """Fit the CPTs of ``dag`` to ``data`` with the BDeu posterior (imaginary sample size ``iss``).
+    """Fit the CPTs of ``dag`` to ``data``: BDeu posterior means.
 
-    ``dag`` must be fully directed and acyclic, over exactly the data's variables; parents
-    are ordered as the data's columns. ``extra`` (``discretizer=``, ``meta=``) is passed to
-    :class:`DiscreteBN`.
+    With the BDeu score's prior (Heckerman, Geiger & Chickering 1995), each CPT column is
+    the posterior mean under a uniform Dirichlet prior of total weight ``iss`` spread over the
+    node's parent configurations and levels; every cell also records its training rows
+    (``support``).
+
+    Parameters
+    ----------
+    dag
+        Fully directed and acyclic, over exactly the data's variables; parents are ordered
+        as the data's columns.
+    data
+        The discrete data.
+    iss
+        The imaginary sample size (> 0).
+    **extra
+        ``discretizer=``, ``meta=``, passed to :class:`DiscreteBN`.
+
+    Returns
+    -------
+    DiscreteBN
+
+    Examples
+    --------
+    >>> from bn import cextend, pc_stable, read_csv
+    >>> levels = dict.fromkeys("ASTLBEXD", ("no", "yes"))
+    >>> data = read_csv("tests/bn/data/asia.codes.csv.gz", levels=levels)
+    >>> model = fit(cextend(pc_stable(data).cpdag), data, iss=1.0)
+    >>> model.parents("E"), model.cpt("S").shape
+    (('T', 'L'), (2, 2))
     """
     check_dag(dag, "dag")
     if not isinstance(data, DiscreteData):

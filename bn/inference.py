@@ -1,8 +1,10 @@
 """Queries on a fitted network: forward sampling, logic sampling and exact inference.
 
 * :func:`sample` draws complete observations by forward sampling in topological order.
-* :func:`logic_sampling` estimates ``P(event | evidence)`` as bnlearn's ``cpquery``
-  (``method = "ls"``): draw forward samples in vectorized batches, keep those that agree
+* :func:`logic_sampling` estimates ``P(event | evidence)`` by the probabilistic logic sampling
+  of M. Henrion, "Propagating uncertainty in Bayesian networks by probabilistic logic
+  sampling", in *Uncertainty in Artificial Intelligence 2* (1988) 149-163, as bnlearn's
+  ``cpquery`` (``method = "ls"``): draw forward samples in vectorized batches, keep those that agree
   with the evidence, and report the share of them in which the event holds. Only
   ancestors of the queried variables are sampled; the others cannot change the answer.
   When no sample matches the evidence the answer is undefined and an error is raised.
@@ -153,7 +155,33 @@ def _rng(rng) -> np.random.Generator:
 
 
 def sample(model: DiscreteBN, n: int, rng: np.random.Generator) -> DiscreteData:
-    """``n`` forward samples of every node, as a :class:`DiscreteData` in column order."""
+    """``n`` forward samples of every node (logic sampling's draws, without evidence).
+
+    Parameters
+    ----------
+    model
+        The network.
+    n
+        The number of samples.
+    rng
+        The random generator.
+
+    Returns
+    -------
+    DiscreteData
+        One row per sample, the columns in the model's column order.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from bn import cextend, fit, pc_stable, read_csv
+    >>> levels = dict.fromkeys("ASTLBEXD", ("no", "yes"))
+    >>> data = read_csv("tests/bn/data/asia.codes.csv.gz", levels=levels)
+    >>> model = fit(cextend(pc_stable(data).cpdag), data)
+    >>> draws = sample(model, 5, np.random.default_rng(1))
+    >>> draws.names == data.names, len(draws.column("A"))
+    (True, 5)
+    """
     rng = _rng(rng)
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
         msg = f"n must be a positive integer, got {n!r}"
@@ -185,10 +213,47 @@ def logic_sampling(
     rng: np.random.Generator | None = None,
     batch_size: int = _BATCH,
 ) -> LogicSamplingResult:
-    """Estimate ``P(event | evidence)`` by logic (rejection) sampling.
+    """Estimate ``P(event | evidence)`` by logic (rejection) sampling (Henrion 1988).
 
-    ``n`` samples are drawn (default :func:`default_samples`) in batches of
-    ``batch_size``. Raises :class:`InferenceError` if no sample matches the evidence.
+    Forward samples of the whole network are drawn; those that do not match the evidence are
+    rejected, and the estimate is the share of the rest in which the event holds.
+
+    Parameters
+    ----------
+    model
+        The network.
+    event
+        Variable -> level label of the event.
+    evidence
+        Variable -> level label observed.
+    n
+        Samples to draw (default :func:`default_samples`, bnlearn's rule).
+    rng
+        The random generator.
+    batch_size
+        Samples drawn at once.
+
+    Returns
+    -------
+    LogicSamplingResult
+        The estimate, the samples drawn and accepted, and its standard error.
+
+    Raises
+    ------
+    InferenceError
+        If no sample matches the evidence.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from bn import cextend, fit, pc_stable, read_csv
+    >>> levels = dict.fromkeys("ASTLBEXD", ("no", "yes"))
+    >>> data = read_csv("tests/bn/data/asia.codes.csv.gz", levels=levels)
+    >>> model = fit(cextend(pc_stable(data).cpdag), data)
+    >>> rng = np.random.default_rng(0)
+    >>> res = logic_sampling(model, {"L": "yes"}, {"S": "yes"}, n=20000, rng=rng)
+    >>> round(res.p, 3), res.n_accepted
+    (0.118, 10095)
     """
     if rng is None:
         msg = "logic_sampling needs an explicit rng=np.random.default_rng(seed)"
@@ -282,7 +347,32 @@ def _eliminate(factors: list[tuple[tuple[str, ...], np.ndarray]]) -> float:
 def exact_query(model: DiscreteBN, event: Mapping, evidence: Mapping | None = None) -> float:
     """``P(event | evidence)`` by variable elimination over the ancestors of the query.
 
-    Raises :class:`InferenceError` if the evidence has probability zero.
+    Parameters
+    ----------
+    model
+        The network.
+    event
+        Variable -> level label of the event.
+    evidence
+        Variable -> level label observed.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    InferenceError
+        If the evidence has probability zero.
+
+    Examples
+    --------
+    >>> from bn import cextend, fit, pc_stable, read_csv
+    >>> levels = dict.fromkeys("ASTLBEXD", ("no", "yes"))
+    >>> data = read_csv("tests/bn/data/asia.codes.csv.gz", levels=levels)
+    >>> model = fit(cextend(pc_stable(data).cpdag), data)
+    >>> round(exact_query(model, {"L": "yes"}, {"S": "yes"}), 4)
+    0.1178
     """
     ev = _constraints(model, event, "event")
     if not ev:

@@ -109,13 +109,55 @@ def model_from_dict(d: Any, source: str = "<dict>") -> DiscreteBN:
 
 
 def save(model: DiscreteBN, path: str | os.PathLike) -> None:
-    """Write ``model`` as versioned JSON, atomically; :func:`load` reads it back losslessly."""
+    """Write ``model`` as versioned JSON, atomically; :func:`load` reads it back losslessly.
+
+    Parameters
+    ----------
+    model
+        The network (with its discretizer, support and meta, if any).
+    path
+        The file to write.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from bn.dag import parse_modelstring
+    >>> from bn.data import read_csv
+    >>> from bn.fit import fit
+    >>> levels = dict.fromkeys("ASTLBEXD", ("no", "yes"))
+    >>> data = read_csv("tests/bn/data/asia.codes.csv.gz", levels=levels)
+    >>> model = fit(parse_modelstring("[A][S][T|A][L|S][B|S][E|T:L][X|E][D|E:B]"), data)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     save(model, tmp + "/asia.json")
+    ...     load(tmp + "/asia.json").nodes == model.nodes
+    True
+    """
     text = json.dumps(model_to_dict(model), indent=1, allow_nan=False)
     atomic_write_text(path, text + "\n")
 
 
 def load(path: str | os.PathLike) -> DiscreteBN:
-    """Read a model written by :func:`save`; a damaged or foreign file is a ModelFileError."""
+    """Read a model written by :func:`save`.
+
+    Parameters
+    ----------
+    path
+        A model file.
+
+    Returns
+    -------
+    DiscreteBN
+
+    Raises
+    ------
+    ModelFileError
+        For a missing, damaged or foreign file, naming it.
+
+    Examples
+    --------
+    >>> load("benchmarks/results/models/e1_paper.json").nodes
+    ('xOff_1', 'yOff_1', 'dropOff_1', 'onTop_1')
+    """
     p = Path(path)
     return model_from_dict(read_json(p, "model file", ModelFileError), repr(str(p)))
 
@@ -135,7 +177,26 @@ def _check_bif_name(kind: str, name: str, node: str | None = None) -> None:
 
 
 def write_bif(model: DiscreteBN, path: str | os.PathLike, name: str = "bn") -> None:
-    """Write ``model`` in BIF (atomically). Names and labels must be BIF identifiers."""
+    """Write ``model`` in BIF (atomically), the format pgmpy and bnlearn read.
+
+    Parameters
+    ----------
+    model
+        The network; its names and labels must be BIF identifiers.
+    path
+        The file to write.
+    name
+        The network's name in the file.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> model = read_bif("tests/bn/data/asia.pgmpy.bif")
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     write_bif(model, tmp + "/asia.bif")
+    ...     sorted(read_bif(tmp + "/asia.bif").nodes) == sorted(model.nodes)
+    True
+    """
     _check_bif_name("network name", name)
     lines = [f"network {name} {{", "}"]
     for n in model.column_order:
@@ -182,7 +243,23 @@ def _floats(text: str, where: str) -> list[float]:
 
 
 def read_bif(path: str | os.PathLike) -> DiscreteBN:
-    """Read a discrete network from a BIF file (as written by us, pgmpy or bnlearn)."""
+    """Read a discrete network from a BIF file (as written by us, pgmpy or bnlearn).
+
+    Parameters
+    ----------
+    path
+        A BIF file.
+
+    Returns
+    -------
+    DiscreteBN
+
+    Examples
+    --------
+    >>> model = read_bif("tests/bn/data/asia.pgmpy.bif")
+    >>> len(model.nodes)
+    8
+    """
     p = Path(path)
     src = repr(str(p))
     try:

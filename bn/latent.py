@@ -83,6 +83,10 @@ def fit_and_gate(
     data
         Discrete data holding ``child``, the ``gates`` and every cause's parents (not the
         causes: they are latent). ``child`` and the gates are binary with a level ``"1"``.
+    child
+        The AND-gated outcome.
+    gates
+        Observed binary parents that must be 1 (e.g. the previous stage's outcome).
     causes
         ``{cause name: (its parents, ...)}``; one cause or more, disjoint from the data's
         variables.
@@ -91,6 +95,22 @@ def fit_and_gate(
         probability ``prod_f a_f`` moves by more than ``tol`` (the split between the causes
         may still drift along the likelihood's flat direction: it does not change a
         prediction), or after ``max_iter``.
+
+    Returns
+    -------
+    AndGate
+        Each cause's CPT and support, the child's deterministic CPT, the EM's report.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from bn.data import DiscreteData
+    >>> x, y = np.random.default_rng(0).integers(0, 2, (2, 2000))
+    >>> lv = ("0", "1")
+    >>> data = DiscreteData.from_columns({"x": x, "y": y, "c": x & y}, {"x": lv, "y": lv, "c": lv})
+    >>> gate = fit_and_gate(data, "c", [], {"xOk": ("x",), "yOk": ("y",)})
+    >>> gate.cpts["xOk"][:, 1].round(2), gate.converged
+    (array([0., 1.]), True)
     """
     if not causes:
         msg = "an AND gate needs at least one latent cause"

@@ -14,7 +14,25 @@ __all__ = ["dseparation_test"]
 
 
 def dseparation_test(dag: nx.DiGraph):
-    """A callable ``f(x, y, z) -> p``: 1.0 if x and y are d-separated by z in ``dag``, else 0.0."""
+    """A CI test for :func:`bn.pc_stable` that answers from the true DAG's d-separation.
+
+    Parameters
+    ----------
+    dag
+        The true DAG.
+
+    Returns
+    -------
+    callable
+        ``f(x, y, z) -> p``: 1.0 if ``x`` and ``y`` are d-separated by ``z`` in ``dag``, else 0.0.
+
+    Examples
+    --------
+    >>> from bn.dag import parse_modelstring
+    >>> dsep = dseparation_test(parse_modelstring("[A][B|A][C|B]"))
+    >>> dsep("A", "C", ("B",)), dsep("A", "C")
+    (1.0, 0.0)
+    """
     check_dag(dag, "dag")
     g = dag.copy()
 

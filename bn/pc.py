@@ -1,5 +1,10 @@
 """PC-stable structure learning, matching bnlearn 5.2.1's ``pc.stable``.
 
+PC-stable is the order-independent PC algorithm of D. Colombo and M. H. Maathuis,
+"Order-independent constraint-based causal structure learning", *Journal of Machine Learning
+Research* 15 (2014) 3741-3782: the adjacencies are frozen at the start of each conditioning
+level, so the skeleton does not depend on the order in which the pairs are tested.
+
 Skeleton (order-independent variant): start from the complete graph; at conditioning-set
 size ``d = 0, 1, ...`` every still-adjacent pair ``(x, y)`` (x first in column order) is
 tested against the adjacencies *frozen at the start of the level*:
@@ -275,6 +280,25 @@ def pc_stable(
         bookkeeping, which can keep an edge whose separating set lies only on the second
         endpoint's side; ``False`` gives textbook PC-stable (the same tests, plus those
         bnlearn skips), which returns the true CPDAG under a d-separation oracle.
+
+    Returns
+    -------
+    PCResult
+        The CPDAG (undirected edges stored both ways), the separating sets, the test count.
+
+    Examples
+    --------
+    >>> from bn.data import read_csv
+    >>> levels = dict.fromkeys("ASTLBEXD", ("no", "yes"))
+    >>> data = read_csv("tests/bn/data/asia.codes.csv.gz", levels=levels)
+    >>> res = pc_stable(data, alpha=0.05, test="x2")
+    >>> res.ntests, sorted(res.cpdag.edges)[:2]
+    (128, [('B', 'D'), ('B', 'S')])
+    >>> from bn.oracle import dseparation_test
+    >>> from bn.dag import parse_modelstring
+    >>> true = parse_modelstring("[A][C][B|A:C]")
+    >>> sorted(pc_stable(list(true.nodes), test=dseparation_test(true)).cpdag.edges)
+    [('A', 'B'), ('C', 'B')]
     """
     if isinstance(data, DiscreteData):
         names = data.names

@@ -42,11 +42,32 @@ class TableAnswers:
 def table_answers(table, values: dict[str, Any], clip: bool = False) -> TableAnswers:
     """Vectorised lookup: the same answers as ``table.lookup`` row by row, in one pass.
 
-    ``values`` maps every treatment variable of the table to an array (metres). Intervals
-    follow bnlearn's rule as :meth:`search.StateSpace.interval` (first closed, then
-    right-closed, values beyond the training range in the end intervals). A value outside
-    its variable's range is an :class:`search.InputError` naming the row, or with ``clip``
-    moved to the nearest end of the range, as ``lookup`` does.
+    Intervals follow bnlearn's rule as :meth:`search.StateSpace.states_of`; a value outside its
+    variable's range is a :class:`search.RangeError` naming the row, or with ``clip`` moved to
+    the nearest end of the range, as ``lookup`` does.
+
+    Parameters
+    ----------
+    table
+        The lookup table.
+    values
+        Every treatment variable of the table -> an array (metres).
+    clip
+        Move values outside their range to its nearest end.
+
+    Returns
+    -------
+    TableAnswers
+
+    Examples
+    --------
+    >>> from search.table import build_table
+    >>> from tests.search.models import E1_SIZES, make_model
+    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> values = {"xOff_1": [0.0, 0.02], "yOff_1": [0.0, 0.0], "dropOff_1": [0.01, 0.01]}
+    >>> ans = table_answers(build_table(model), values)
+    >>> ans.needs.tolist(), ans.changed.sum(axis=1).tolist()
+    ([True, False], [1, 0])
     """
     import numpy as np
 

@@ -60,7 +60,7 @@ def closest_success(
     tie_break: TieBreak | str = TieBreak.FIRST,
     eligible: Callable[[tuple[int, ...]], bool] | None = None,
 ) -> BFSResult:
-    """Algorithm 1 (GetClosestSuccIntervals) from ``start``.
+    """Algorithm 1 (GetClosestSuccIntervals) from ``start``: breadth-first over one-interval moves.
 
     A state is a success when ``p > target`` (the paper's test with target = epsilon; NaN is
     never a success) and, if ``eligible`` is given, ``eligible(state)`` holds (e.g. its CPT
@@ -68,6 +68,36 @@ def closest_success(
     (distance 0): Algorithm 2 asks before calling this. When no success is reachable, the
     answer is the best reachable state: the highest p among the eligible states (among all if
     none is eligible), then the closest, then the first found.
+
+    Parameters
+    ----------
+    p_of
+        ``p_of(state) -> float``, the success probability of a state.
+    shape
+        The number of intervals of each treatment.
+    start
+        The state to search from.
+    target
+        The success bar.
+    fixed_axes
+        Treatments that may not change.
+    tie_break
+        Among equally close successes: the first found, or the best p.
+    eligible
+        ``eligible(state) -> bool``; default every state.
+
+    Returns
+    -------
+    BFSResult
+        The state, its p, its distance and whether it is a success.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> p = np.array([[0.1, 0.2, 0.9], [0.3, 0.95, 0.4]])
+    >>> res = closest_success(lambda s: p[s], p.shape, (0, 0), 0.8)
+    >>> res.state, res.distance, res.reached
+    ((1, 1), 2, True)
     """
     tie_break = TieBreak.parse(tie_break)
     shape = tuple(int(n) for n in shape)
@@ -218,13 +248,36 @@ def nearest_success_grid(
     tie_break: TieBreak | str = TieBreak.FIRST,
     eligible: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Algorithm 1 for every state of the grid ``p`` (shape = the treatment grid).
+    """Algorithm 1 for every state of the grid ``p`` at once (a multi-source BFS).
 
-    A success is a state with ``p > target`` where ``eligible`` (a bool grid, default all)
-    holds. Returns flat arrays ``(solution, distance, reached)``: the flat index of each
-    state's answer, its BFS distance, and whether it is a success. Unreached states (no
-    success shares their fixed variables) get the best reachable state, exactly as
-    :func:`closest_success` would.
+    Unreached states (no success shares their fixed variables) get the best reachable state,
+    exactly as :func:`closest_success` would.
+
+    Parameters
+    ----------
+    p
+        The success probability of every state (shape = the treatment grid).
+    target
+        The success bar (``p > target``).
+    fixed_axes
+        Treatments that may not change.
+    tie_break
+        Among equally close successes: the first found, or the best p.
+    eligible
+        A bool grid of the states that may be answers (default all).
+
+    Returns
+    -------
+    (solution, distance, reached) : tuple of numpy.ndarray
+        Flat arrays: each state's answer (flat index), its BFS distance, whether it is a success.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> p = np.array([[0.1, 0.2, 0.9], [0.3, 0.95, 0.4]])
+    >>> solution, distance, reached = nearest_success_grid(p, 0.8)
+    >>> solution.tolist(), distance.tolist()
+    ([4, 4, 2, 4, 4, 2], [2, 1, 0, 1, 0, 1])
     """
     tie_break = TieBreak.parse(tie_break)
     p = np.asarray(p, dtype=np.float64)

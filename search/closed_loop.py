@@ -308,20 +308,43 @@ def evaluate(
 ) -> Evaluation:
     """Score a model or lookup table on a test data set in the closed loop.
 
-    Args:
-        source: a :class:`search.LookupTable` or a :class:`search.CorrectionModel`.
-        test: the uncorrected test towers: ``xOff_i, yOff_i, dropOff_i, onTop_i`` (i = 1..N)
-            and ``sample`` (a data set read with ``mjxstack.read_dataset``).
-        simulate: the simulator for corrected plans (see :data:`Simulator`).
-        mode: ``"plan"`` (default for a model of the towers' height), ``"online"`` or
-            ``"per-cube"`` (default, and the only mode, for a one-cube model on taller towers).
-        build_table: ``build_table(model, fixed=..., evidence=...)`` for the tables a model
-            source needs; default :func:`search.build_table` with the model's stored options.
-        progress: called with a short description before each step.
+    Parameters
+    ----------
+    source
+        A :class:`search.LookupTable` or a :class:`search.CorrectionModel`.
+    test
+        The uncorrected test towers: ``xOff_i, yOff_i, dropOff_i, onTop_i`` (i = 1..N) and
+        ``sample`` (a data set read with ``mjxstack.read_dataset``).
+    simulate
+        The simulator for corrected plans (see :data:`Simulator`).
+    mode
+        ``"plan"`` (default for a model of the towers' height), ``"online"`` or ``"per-cube"``
+        (default, and the only mode, for a one-cube model on taller towers).
+    build_table
+        ``build_table(model, fixed=..., evidence=...)`` for the tables a model source needs;
+        default :func:`search.build_table` with the model's stored options.
+    progress
+        Called with a short description before each step.
 
-    Returns:
-        The :class:`Evaluation`; its ``towers`` frame holds, per test tower, the flag, whether
-        the plan changed, the corrected plan and the outcomes before and after.
+    Returns
+    -------
+    Evaluation
+        Its ``towers`` frame holds, per test tower, the flag, whether the plan changed, the
+        corrected plan and the outcomes before and after.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from tests.search.models import E1_SIZES, make_model
+    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> test = pd.DataFrame({"xOff_1": [0.0, 0.027], "yOff_1": [0.0, 0.0], "dropOff_1": 0.01})
+    >>> test["onTop_1"], test["sample"] = [1, 0], [0, 1]
+    >>> def physics(plans):  # a cube stands within 2.5 cm of the centre
+    ...     ok = (plans["xOff_1"].abs() < 0.025) & (plans["yOff_1"].abs() < 0.025)
+    ...     return pd.DataFrame({"sample": plans["sample"], "onTop_1": ok.astype(int)})
+    >>> ev = evaluate(model, test, physics)
+    >>> ev.baseline_failures, ev.failures, ev.changed
+    (1, 1, 1)
     """
     step = progress or (lambda _text: None)
     plans, base, n_cubes = test_plans(test)
@@ -532,14 +555,45 @@ def evaluate_files(
 ) -> tuple[Evaluation, dict[str, Any]]:
     """:func:`evaluate` on files: a model or table file and a test data set on disk.
 
-    The corrections are simulated with ``mjxstack.resimulate`` under the physics of the test
-    data set's manifest (so that corrected and uncorrected towers obey the same physics) and,
-    unless ``backend`` says otherwise, its backend. Each re-simulated set of plans is kept in
-    ``work`` (resumable, named by the plans' content) or in a temporary folder.
+    The corrections are simulated by :class:`search.DataSetSimulator`: ``mjxstack.resimulate``
+    under the physics of the test data set's manifest (so that corrected and uncorrected towers
+    obey the same physics) and, unless ``backend`` says otherwise, its backend. Each
+    re-simulated set of plans is kept in ``work`` (resumable, named by the plans' content) or
+    in a temporary folder.
 
-    Progress goes to ``console`` (rich; stderr by default) unless ``quiet``. Returns the
-    evaluation and a JSON record of it with its provenance (source fingerprint, test data
-    identity, simulator settings, package versions).
+    Parameters
+    ----------
+    source_path
+        A model or a table file.
+    test_path
+        The test towers: a ``mjxstack.rollout`` directory, or a CSV or Parquet file.
+    online
+        Correct cube by cube (needs a model).
+    backend, workers, batch, cluster
+        The simulator of the corrections (``mjxstack.rollout``'s options).
+    work
+        The folder that keeps the re-simulations.
+    console, quiet
+        Progress goes to ``console`` (rich; stderr by default) unless ``quiet``.
+
+    Returns
+    -------
+    (Evaluation, dict)
+        The evaluation, and a JSON record of it with its provenance (source fingerprint, test
+        data identity, simulator settings, package versions).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from tests.search.synth import stack_frame
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     stack_frame(20, 1, np.random.default_rng(2)).to_csv(tmp + "/test.csv", index=False)
+    ...     ev, record = evaluate_files(
+    ...         "benchmarks/results/models/e1_paper.json", tmp + "/test.csv",
+    ...         backend="native", work=tmp, quiet=True)
+    >>> ev.n, record["source"]["kind"], record["simulator"]["backend"]
+    (20, 'model', 'native')
     """
     import tempfile
     from pathlib import Path

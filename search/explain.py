@@ -57,7 +57,27 @@ def change_sentence(name: str, current_label: str, solution_label: str, too_high
 
 
 def explain_change(space: StateSpace, current: Sequence[int], solution: Sequence[int]) -> list[str]:
-    """Sentences for every variable whose interval differs, in treatment order (cube by cube)."""
+    """Sentences for every variable whose interval differs, in treatment order (cube by cube).
+
+    Parameters
+    ----------
+    space
+        The treatment state space.
+    current, solution
+        The failing state and its correction.
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> from search.space import StateSpace
+    >>> labels = (("left", "right"),)
+    >>> space = StateSpace(("xOff_1",), ((-0.03, 0.0, 0.03),), labels, ((-0.01, 0.01),))
+    >>> explain_change(space, (1,), (0,))
+    ['The first cube was stacked too far to the right (+x): xOff_1 in right instead of left.']
+    """
     out = []
     for i, (name, a, b) in enumerate(zip(space.names, current, solution, strict=True)):
         if a != b:

@@ -45,7 +45,22 @@ class Goal:
 
 
 def parse_goal(text: str) -> Goal:
-    """``"onTop_3=1"`` -> ``Goal("onTop_3", ("1",))``; ``"a=x|y"`` accepts two levels."""
+    """A goal from text: ``NAME=LEVEL``, or ``NAME=LEVEL|LEVEL`` for several levels.
+
+    Parameters
+    ----------
+    text
+        The goal, e.g. ``"onTop_3=1"``.
+
+    Returns
+    -------
+    Goal
+
+    Examples
+    --------
+    >>> parse_goal("onTop_3=1")
+    Goal(variable='onTop_3', levels=('1',))
+    """
     name, sep, value = text.partition("=")
     name, value = name.strip(), value.strip()
     if not sep or not name or not value:

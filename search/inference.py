@@ -59,11 +59,34 @@ def check_query(network, goal: Goal, over: Sequence[str], evidence: Mapping[str,
 def success_grid(
     network, goal: Goal, over: Sequence[str], evidence: Mapping[str, str] | None = None
 ) -> np.ndarray:
-    """``P(goal | over = state, evidence)`` for every state of ``over``.
+    """``P(goal | over = state, evidence)`` for every state of ``over``, exactly, at once.
 
-    Returns a float64 array of shape ``(levels of over[0], levels of over[1], ...)``. A state
-    whose evidence has probability zero under the model has no answer: its entry is NaN.
     Variables of the network outside ``over`` and the evidence are marginalised.
+
+    Parameters
+    ----------
+    network
+        Any object with ``nodes``, ``parents``, ``cpt`` and ``levels`` (e.g. ``bn.DiscreteBN``).
+    goal
+        The success.
+    over
+        The treatment variables of the grid.
+    evidence
+        Observed outcomes (labels).
+
+    Returns
+    -------
+    numpy.ndarray
+        Float64, shape ``(levels of over[0], levels of over[1], ...)``; a state whose evidence
+        has probability zero under the model has no answer: NaN.
+
+    Examples
+    --------
+    >>> from tests.search.models import E1_SIZES, make_model
+    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> grid = success_grid(model.network, model.goal, model.treatments)
+    >>> grid.shape, round(float(grid[2, 2, 0]), 3)
+    ((5, 5, 3), 0.55)
     """
     evidence = dict(evidence or {})
     over = list(over)
@@ -111,8 +134,38 @@ def sampled_probability(
 ) -> bn.LogicSamplingResult:
     """``P(goal | assignment)`` by logic sampling (``bn.logic_sampling``), as the paper did.
 
-    ``assignment`` maps treatment (and evidence) variables to level labels. Raises the bn
-    error when no sample matches the evidence.
+    Parameters
+    ----------
+    network
+        The fitted network.
+    goal
+        The success (one level).
+    assignment
+        Treatment (and evidence) variables -> level labels.
+    n
+        Forward samples.
+    rng
+        The random generator.
+
+    Returns
+    -------
+    bn.LogicSamplingResult
+
+    Raises
+    ------
+    bn.InferenceError
+        When no sample matches the evidence.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from tests.search.models import E1_SIZES, make_model
+    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> state = model.assignment((2, 2, 0))
+    >>> rng = np.random.default_rng(0)
+    >>> res = sampled_probability(model.network, model.goal, state, n=20000, rng=rng)
+    >>> round(res.p, 2)
+    0.56
     """
     if len(goal.levels) != 1:
         msg = "logic sampling supports a goal with one level"
@@ -132,8 +185,24 @@ def support_grid(
     number of training rows behind those configurations (``network.support(node)``). An
     outcome parent is taken at its evidence level, else at its success level ``"1"`` (a tower
     reaches stage k only through onTop_{k-1} = 1), else at its least supported level.
-    Returns an int64 array of shape (levels of over[0], ...), or None when the network
-    records no support.
+
+    Parameters
+    ----------
+    network, goal, over, evidence
+        As :func:`success_grid`.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        Int64, shape (levels of over[0], ...); None when the network records no support.
+
+    Examples
+    --------
+    >>> from search.model import load_model
+    >>> model = load_model("benchmarks/results/models/e2_paper_1stack.json")
+    >>> grid = support_grid(model.network, model.goal, model.treatments)
+    >>> grid.shape, int(grid.min()), int(grid.max())
+    ((5, 5, 3), 1533, 1646)
     """
     evidence = dict(evidence or {})
     over = list(over)

@@ -40,6 +40,21 @@ def blacklist(treatments: Sequence[str], outcomes: Sequence[str]) -> list[tuple[
     * nothing points into a treatment (the robot's offsets are randomised);
     * ``onTop_j -> onTop_i`` for ``i < j`` (a later outcome cannot cause an earlier one);
     * a later cube's treatment cannot cause an earlier cube's outcome either (time order).
+
+    Parameters
+    ----------
+    treatments, outcomes
+        The variables of a tower, cube by cube.
+
+    Returns
+    -------
+    list of (str, str)
+
+    Examples
+    --------
+    >>> arcs = blacklist(["xOff_1", "xOff_2"], ["onTop_1", "onTop_2"])
+    >>> ("xOff_2", "onTop_1") in arcs, ("onTop_2", "onTop_1") in arcs, ("xOff_1", "onTop_2") in arcs
+    (True, True, False)
     """
     nodes = [*treatments, *outcomes]
     arcs = {(u, t) for t in treatments for u in nodes if u != t}

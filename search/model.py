@@ -395,7 +395,29 @@ class CorrectionModel:
 
 
 def load_model(path) -> CorrectionModel:
-    """Read a model file written by :meth:`CorrectionModel.save`; a damaged file is a ModelError."""
+    """Read a model file written by :meth:`CorrectionModel.save`.
+
+    Parameters
+    ----------
+    path
+        The model file.
+
+    Returns
+    -------
+    CorrectionModel
+
+    Raises
+    ------
+    ModelError
+        For a missing, damaged or foreign file, or one whose content does not match its
+        fingerprint.
+
+    Examples
+    --------
+    >>> model = load_model("benchmarks/results/models/e1.json")
+    >>> model.goal, model.options.epsilon
+    (Goal(variable='onTop_1', levels=('1',)), 0.8)
+    """
     import bn
 
     try:

@@ -45,13 +45,43 @@ def prevent(
 ) -> Correction:
     """Predict and prevent the failure of one parametrization with a :class:`CorrectionModel`.
 
-    ``values`` maps every treatment variable to metres (strings are parsed). The plan is
-    flagged when ``p <= epsilon`` and then corrected to the closest state with ``p > target``
-    on at least ``min_support`` training rows (options left at None are the model's).
-    ``method="logic"`` queries every state the BFS visits by logic sampling with
-    ``n_samples`` forward samples each (the paper's way; needs ``rng``); ``"exact"`` reads the
-    vectorised exact grid. A value outside its variable's range is an :class:`InputError`,
-    or with ``clip`` moved to the nearest end of the range.
+    The plan is flagged when ``p <= epsilon`` (:meth:`search.SearchOptions.flags`) and then
+    corrected to the closest state with ``p > target`` on at least ``min_support`` training
+    rows.
+
+    Parameters
+    ----------
+    model
+        The correction model.
+    values
+        Every treatment variable -> metres (strings are parsed).
+    epsilon, target, min_support, tie_break
+        Search options; those left at None are the model's.
+    fixed
+        Treatment variables that may not change (cubes already placed).
+    evidence
+        Observed outcomes, e.g. ``{"onTop_1": "1"}``.
+    method
+        ``"exact"`` reads the vectorised exact grid; ``"logic"`` queries every state the BFS
+        visits by logic sampling with ``n_samples`` forward samples each (the paper's way;
+        needs ``rng``).
+    n_samples, rng
+        Logic sampling's samples per query and generator.
+    clip
+        Move a value outside its variable's range to the nearest end of the range (else an
+        :class:`InputError`).
+
+    Returns
+    -------
+    Correction
+
+    Examples
+    --------
+    >>> from tests.search.models import E1_SIZES, make_model
+    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> c = prevent(model, {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01}, epsilon=0.6)
+    >>> c.needs_correction, c.changed, round(c.p_solution, 3)
+    (True, ('xOff_1',), 0.916)
     """
     options = model.options.replace(
         epsilon=epsilon, target=target, min_support=min_support, tie_break=tie_break

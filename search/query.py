@@ -208,6 +208,19 @@ def predict(source, values: Mapping[str, object], query: Query | None = None) ->
 def correct(source, values: Mapping[str, object], query: Query | None = None) -> Correction:
     """Predict and prevent one action (Algorithm 2) with a model or a table.
 
+    Parameters
+    ----------
+    source
+        A :class:`search.CorrectionModel` or a :class:`search.LookupTable`.
+    values
+        Every treatment variable -> its value in metres (text is parsed).
+    query
+        Options, fixed variables, evidence, method, clipping (:class:`Query`).
+
+    Returns
+    -------
+    Correction
+
     Examples
     --------
     >>> from tests.search.models import E1_SIZES, make_model
@@ -224,6 +237,21 @@ def explanation(source, values: Mapping[str, object], query: Query | None = None
     """The contrastive explanation of one action (what ``stackfix explain`` prints).
 
     A plan the model predicts to succeed has no contrast to draw: its explanation says so.
+
+    Parameters
+    ----------
+    source
+        A :class:`search.CorrectionModel` or a :class:`search.LookupTable`.
+    values
+        Every treatment variable -> its value in metres (text is parsed).
+    query
+        Options, fixed variables, evidence, method, clipping (:class:`Query`).
+
+    Returns
+    -------
+    dict
+        The action, its intervals and p, the solution's intervals and p, the changed
+        variables and the explanation.
 
     Examples
     --------
@@ -256,6 +284,21 @@ def correct_many(source, frame, query: Query | None = None):
     """Correct many actions at once (:func:`search.batch.correct_frame` on the source's table).
 
     A model builds the table of the query's options first; logic sampling takes one action.
+
+    Parameters
+    ----------
+    source
+        A :class:`search.CorrectionModel` or a :class:`search.LookupTable`.
+    frame
+        The actions: every treatment column (metres) and optionally ``sample``.
+    query
+        Options, fixed variables, evidence, clipping (:class:`Query`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``sample``, the corrected treatments, ``p_current``, ``p_solution``, ``changed`` and
+        ``reached`` (the input of ``python -m mjxstack.rollout --params``).
 
     Examples
     --------

@@ -216,11 +216,43 @@ def tradeoff(
 ) -> list[Point]:
     """The closed loop (whole-plan mode) on ``frame`` for every (epsilon, target, support).
 
-    ``targets`` holds correction targets (``None``: the flag threshold itself, the paper's
-    rule); settings with target < epsilon are skipped. One table is built per (target,
-    support) and serves every epsilon (its corrections do not depend on epsilon); only one
-    table is in memory at a time (tens of millions of states each), and every corrected plan
-    of every setting is simulated together, once.
+    One table is built per (target, support) and serves every epsilon (its corrections do not
+    depend on epsilon); only one table is in memory at a time (tens of millions of states
+    each), and every corrected plan of every setting is simulated together, once.
+
+    Parameters
+    ----------
+    model
+        The correction model.
+    frame
+        Towers with known outcomes (held-out training towers).
+    simulate
+        The simulator of corrected plans.
+    epsilons, targets, min_supports
+        The grid; a target of None is the flag threshold itself (the paper's rule), and
+        settings with target < epsilon are skipped.
+    build_table
+        ``build_table(model, **options)``; default :func:`search.build_table`.
+    progress
+        Called before each table is built and before the simulation.
+
+    Returns
+    -------
+    list of Point
+
+    Examples
+    --------
+    >>> import numpy as np, pandas as pd
+    >>> from tests.search.synth import stack_frame
+    >>> train = stack_frame(3000, 1, np.random.default_rng(0)).assign(sample=range(3000))
+    >>> def physics(plans):  # a cube stands within 2.5 cm of the centre
+    ...     ok = (plans["xOff_1"].abs() < 0.025) & (plans["yOff_1"].abs() < 0.025)
+    ...     return pd.DataFrame({"sample": plans["sample"], "onTop_1": ok.astype(int)})
+    >>> from search.learning import learn
+    >>> model, _ = learn(train, LearnConfig("e1"))
+    >>> points = tradeoff(model, train.head(300), physics, epsilons=[0.5, 0.8])
+    >>> [(p.epsilon, p.target, round(p.prevented, 3)) for p in points]
+    [(0.5, 0.5, 0.987), (0.8, 0.8, 0.987)]
     """
     step = progress or (lambda _text: None)
     plans, base, _ = test_plans(frame)
@@ -290,9 +322,36 @@ def tradeoff(
 def choose(
     points: Sequence[Point], *, epsilon: float | None = None, max_false_alarms: float | None = None
 ) -> Point:
-    """The most failures prevented (then the fewest new failures, the fewest changed plans,
-    the lowest target), among the points at ``epsilon`` (if given) and with at most
-    ``max_false_alarms`` (if given)."""
+    """The rule that picks a setting of the trade-off.
+
+    The most failures prevented, then the fewest new failures, the fewest changed plans, the
+    lowest target.
+
+    Parameters
+    ----------
+    points
+        The trade-off's points (:func:`tradeoff`).
+    epsilon
+        Choose among the points at this flag threshold only.
+    max_false_alarms
+        Choose among the points with at most this false-alarm rate only.
+
+    Returns
+    -------
+    Point
+
+    Raises
+    ------
+    InputError
+        When no point satisfies the constraints.
+
+    Examples
+    --------
+    >>> setting = ((0.8, 0.9), (0.9, 0.95))  # (target, failures prevented)
+    >>> pts = [Point(0.8, t, 0, p, 0.1, 0.0, 0, 0, 10, 5, 100) for t, p in setting]
+    >>> choose(pts, epsilon=0.8).target
+    0.9
+    """
     pool = [
         p
         for p in points
@@ -313,11 +372,36 @@ def compare_learners(
     epsilons: Sequence[float] = (0.8,),
     progress: Callable[[str], None] | None = None,
 ) -> list[dict]:
-    """Learn one model per configuration on ``train`` and score its predictions on ``held``
-    (:func:`prediction_scores`).
+    """Learn one model per configuration on ``train`` and score its predictions on ``held``.
 
-    Returns one record per configuration: the configuration, the held-out log loss and
-    rates, the arcs and the number of states.
+    Parameters
+    ----------
+    train, held
+        The towers to learn from and the towers held out.
+    configs
+        The learning configurations.
+    epsilons
+        Flag thresholds of the scores (:func:`prediction_scores`).
+    progress
+        Called before each configuration is learned.
+
+    Returns
+    -------
+    list of dict
+        One record per configuration: the configuration, the held-out log loss and rates, the
+        arcs, the number of states and the latent causes.
+
+    Examples
+    --------
+    >>> import numpy as np, pandas as pd
+    >>> from tests.search.synth import stack_frame
+    >>> train = stack_frame(3000, 1, np.random.default_rng(0)).assign(sample=range(3000))
+    >>> def physics(plans):  # a cube stands within 2.5 cm of the centre
+    ...     ok = (plans["xOff_1"].abs() < 0.025) & (plans["yOff_1"].abs() < 0.025)
+    ...     return pd.DataFrame({"sample": plans["sample"], "onTop_1": ok.astype(int)})
+    >>> fit, held = holdout(train)
+    >>> [round(r["log_loss"], 3) for r in compare_learners(fit, held, [LearnConfig("e1")])]
+    [0.314]
     """
     from search.learning import learn
 
@@ -566,6 +650,15 @@ def parse_values(text: str, *, targets: bool = False) -> tuple:
 def describe(config: LearnConfig) -> str:
     """A candidate's short name: its discretization, x/y interval count and balance.
 
+    Parameters
+    ----------
+    config
+        A learning configuration.
+
+    Returns
+    -------
+    str
+
     Examples
     --------
     >>> describe(LearnConfig("e1", {"xOff_1": 8, "yOff_1": 8, "dropOff_1": 3}, balance=True))
@@ -650,8 +743,30 @@ def choose_learner(
 ) -> LearnerChoice:
     """Step 1: the candidate with the lowest held-out log loss (ties: the first).
 
-    Every candidate of ``selection`` is learned on the training towers not held out and scored
-    on those held out at ``selection.epsilon``; ``progress`` hears of each candidate.
+    Parameters
+    ----------
+    train
+        The training towers (with ``sample``).
+    selection
+        The candidates, the flag threshold they are scored at and the hold-out.
+    progress
+        Called before each candidate is learned.
+
+    Returns
+    -------
+    LearnerChoice
+
+    Examples
+    --------
+    >>> import numpy as np, pandas as pd
+    >>> from tests.search.synth import stack_frame
+    >>> train = stack_frame(3000, 1, np.random.default_rng(0)).assign(sample=range(3000))
+    >>> def physics(plans):  # a cube stands within 2.5 cm of the centre
+    ...     ok = (plans["xOff_1"].abs() < 0.025) & (plans["yOff_1"].abs() < 0.025)
+    ...     return pd.DataFrame({"sample": plans["sample"], "onTop_1": ok.astype(int)})
+    >>> selection = SelectionConfig.for_experiment("e1", grid=parse_grid("interval:4,8"))
+    >>> choose_learner(train, selection).chosen_name
+    'interval 8, balance'
     """
     fit, held = holdout(train, selection.every)
     scores = compare_learners(
@@ -679,9 +794,38 @@ def choose_thresholds(
 ) -> ThresholdChoice:
     """Step 2: the closed-loop trade-off on held-out training towers and the setting chosen.
 
-    The model is learned with ``config`` on the towers not held out; the trade-off runs on
-    the first ``selection.tradeoff_n`` held-out towers (by sample index), every corrected
-    plan simulated with ``simulate``; the rule is :func:`choose` at ``selection.epsilon``.
+    Parameters
+    ----------
+    train
+        The training towers (with ``sample``).
+    config
+        The learner: a model is learned with it on the towers not held out.
+    simulate
+        The simulator of corrected plans.
+    selection
+        The grid: the trade-off runs on the first ``selection.tradeoff_n`` held-out towers (by
+        sample index) and :func:`choose` picks at ``selection.epsilon``.
+    progress
+        Called before each table is built and before the simulation.
+
+    Returns
+    -------
+    ThresholdChoice
+
+    Examples
+    --------
+    >>> import numpy as np, pandas as pd
+    >>> from tests.search.synth import stack_frame
+    >>> train = stack_frame(3000, 1, np.random.default_rng(0)).assign(sample=range(3000))
+    >>> def physics(plans):  # a cube stands within 2.5 cm of the centre
+    ...     ok = (plans["xOff_1"].abs() < 0.025) & (plans["yOff_1"].abs() < 0.025)
+    ...     return pd.DataFrame({"sample": plans["sample"], "onTop_1": ok.astype(int)})
+    >>> selection = SelectionConfig.for_experiment("e1", grid=parse_grid("interval:8"))
+    >>> counts = {"xOff_1": 8, "yOff_1": 8, "dropOff_1": 3}
+    >>> config = LearnConfig("e1", counts, discretization="interval")
+    >>> choice = choose_thresholds(train, config, physics, selection)
+    >>> choice.options
+    SearchOptions(epsilon=0.8, target=0.8, min_support=0, tie_break=<TieBreak.FIRST: 'first'>)
     """
     from search.learning import learn
 
@@ -708,7 +852,33 @@ def choose_thresholds(
 
 
 def final_model(train: pd.DataFrame, config: LearnConfig, options: SearchOptions):
-    """Step 3: ``config`` learned on every training tower, with ``options`` stored in it."""
+    """Step 3: ``config`` learned on every training tower, with ``options`` stored in it.
+
+    Parameters
+    ----------
+    train
+        Every training tower.
+    config
+        The chosen learner.
+    options
+        The chosen search options (the defaults of the model's tables).
+
+    Returns
+    -------
+    CorrectionModel
+
+    Examples
+    --------
+    >>> import numpy as np, pandas as pd
+    >>> from tests.search.synth import stack_frame
+    >>> train = stack_frame(3000, 1, np.random.default_rng(0)).assign(sample=range(3000))
+    >>> def physics(plans):  # a cube stands within 2.5 cm of the centre
+    ...     ok = (plans["xOff_1"].abs() < 0.025) & (plans["yOff_1"].abs() < 0.025)
+    ...     return pd.DataFrame({"sample": plans["sample"], "onTop_1": ok.astype(int)})
+    >>> model = final_model(train, LearnConfig("e1"), SearchOptions(epsilon=0.8, target=0.9))
+    >>> model.options.target, model.meta["n_rows"]
+    (0.9, 3000)
+    """
     from search.learning import learn
 
     return learn(train, config, options=options)[0]
@@ -755,6 +925,19 @@ def select(
     -------
     Selected
         The choices and the model, learned on every training tower with the chosen options.
+
+    Examples
+    --------
+    >>> import numpy as np, pandas as pd
+    >>> from tests.search.synth import stack_frame
+    >>> train = stack_frame(3000, 1, np.random.default_rng(0)).assign(sample=range(3000))
+    >>> def physics(plans):  # a cube stands within 2.5 cm of the centre
+    ...     ok = (plans["xOff_1"].abs() < 0.025) & (plans["yOff_1"].abs() < 0.025)
+    ...     return pd.DataFrame({"sample": plans["sample"], "onTop_1": ok.astype(int)})
+    >>> grid = dict(grid=parse_grid("interval:8"), targets=(None, 0.9), tradeoff_n=300)
+    >>> chosen = select(train, SelectionConfig.for_experiment("e1", **grid), physics)
+    >>> chosen.learner.chosen_name, chosen.model.options == chosen.thresholds.options
+    ('interval 8, balance', True)
     """
     learner = choose_learner(train, selection, progress=progress)
     thresholds = choose_thresholds(train, learner.config, simulate, selection, progress=progress)

@@ -709,10 +709,35 @@ def build_table(
     evidence: Mapping[str, str] | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> LookupTable:
-    """Build the table of a :class:`CorrectionModel`: exact p and support of every state, then
-    one multi-source BFS for every state's correction.
+    """Build the lookup table of a :class:`CorrectionModel` for every treatment state.
 
-    Options left at ``None`` are the model's (``model.options``: the ones chosen for it).
+    The exact p and support of every state, then one multi-source BFS for every state's
+    correction.
+
+    Parameters
+    ----------
+    model
+        The correction model.
+    epsilon, target, min_support, tie_break
+        Search options; those left at None are the model's (the ones chosen for it).
+    fixed
+        Treatment variables that may not change.
+    evidence
+        Observed outcomes.
+    progress
+        Called with a short description before each step.
+
+    Returns
+    -------
+    LookupTable
+
+    Examples
+    --------
+    >>> from tests.search.models import E1_SIZES, make_model
+    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> table = build_table(model, epsilon=0.5)
+    >>> table.n_states, table.epsilon
+    (75, 0.5)
     """
     from search.bfs import nearest_success_grid
 
