@@ -142,17 +142,9 @@ def selection(args: argparse.Namespace, experiment: str):
     """Our model's choice (``search.SelectionConfig``) as the command line sets it."""
     from search import SelectionConfig
 
-    return SelectionConfig.for_experiment(
-        experiment,
-        grid=args.grid,
-        drop_intervals=args.drop_intervals,
-        max_sx=args.max_sx,
-        epsilon=args.epsilon,
-        epsilons=args.epsilons,
-        targets=args.targets,
-        min_supports=args.min_supports,
-        tradeoff_n=args.tradeoff_n,
-    )
+    names = ("grid", "drop_intervals", "max_sx", "epsilon", "epsilons", "targets")
+    names += ("min_supports", "tradeoff_n")
+    return SelectionConfig.for_experiment(experiment, **{n: getattr(args, n) for n in names})
 
 
 def check_arguments(
@@ -249,14 +241,8 @@ class Run:
 def _job(args: argparse.Namespace, experiment: str, out: Path, **kw):
     from mjxstack.run import Job
 
-    return Job(
-        out=str(out),
-        experiment=experiment,
-        backend=args.backend,
-        batch=args.batch,
-        workers=args.workers,
-        **kw,
-    )
+    simulator = {k: getattr(args, k) for k in ("backend", "batch", "workers")}
+    return Job(out=str(out), experiment=experiment, **simulator, **kw)
 
 
 def start(args: argparse.Namespace, experiment: str) -> Run:

@@ -85,15 +85,13 @@ def interval_breaks(values: np.ndarray, k: int) -> np.ndarray:
 
     Parameters
     ----------
-    values
-        The continuous values.
-    k
-        The number of intervals.
+    values, k
+        As :func:`quantile_breaks`.
 
     Returns
     -------
     numpy.ndarray
-        ``(k + 1,)`` breaks.
+        The ``k + 1`` breaks, equally spaced.
 
     Examples
     --------

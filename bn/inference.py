@@ -174,13 +174,10 @@ def sample(model: DiscreteBN, n: int, rng: np.random.Generator) -> DiscreteData:
     Examples
     --------
     >>> import numpy as np
-    >>> from bn import cextend, fit, pc_stable, read_csv
-    >>> levels = dict.fromkeys("ASTLBEXD", ("no", "yes"))
-    >>> data = read_csv("tests/bn/data/asia.codes.csv.gz", levels=levels)
-    >>> model = fit(cextend(pc_stable(data).cpdag), data)
-    >>> draws = sample(model, 5, np.random.default_rng(1))
-    >>> draws.names == data.names, len(draws.column("A"))
-    (True, 5)
+    >>> from bn.io import read_bif
+    >>> draws = sample(read_bif("tests/bn/data/asia.pgmpy.bif"), 5, np.random.default_rng(1))
+    >>> draws.names, len(draws.column("A"))
+    (('A', 'B', 'D', 'E', 'L', 'S', 'T', 'X'), 5)
     """
     rng = _rng(rng)
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
@@ -220,12 +217,8 @@ def logic_sampling(
 
     Parameters
     ----------
-    model
-        The network.
-    event
-        Variable -> level label of the event.
-    evidence
-        Variable -> level label observed.
+    model, event, evidence
+        As :func:`exact_query`.
     n
         Samples to draw (default :func:`default_samples`, bnlearn's rule).
     rng
@@ -246,14 +239,12 @@ def logic_sampling(
     Examples
     --------
     >>> import numpy as np
-    >>> from bn import cextend, fit, pc_stable, read_csv
-    >>> levels = dict.fromkeys("ASTLBEXD", ("no", "yes"))
-    >>> data = read_csv("tests/bn/data/asia.codes.csv.gz", levels=levels)
-    >>> model = fit(cextend(pc_stable(data).cpdag), data)
+    >>> from bn.io import read_bif
+    >>> model = read_bif("tests/bn/data/asia.pgmpy.bif")  # the true asia network
     >>> rng = np.random.default_rng(0)
     >>> res = logic_sampling(model, {"L": "yes"}, {"S": "yes"}, n=20000, rng=rng)
     >>> round(res.p, 3), res.n_accepted
-    (0.118, 10095)
+    (0.116, 10069)
     """
     if rng is None:
         msg = "logic_sampling needs an explicit rng=np.random.default_rng(seed)"

@@ -58,6 +58,8 @@ def table_answers(table, values: dict[str, Any], clip: bool = False) -> TableAns
     Returns
     -------
     TableAnswers
+        Per row: p, the flag, whether the target is reached, the changed variables, the
+        corrected values, and the p and support of the action that will run.
 
     Examples
     --------

@@ -339,9 +339,8 @@ def evaluate(
     >>> model = make_model(1, E1_SIZES, seed=11)
     >>> test = pd.DataFrame({"xOff_1": [0.0, 0.027], "yOff_1": [0.0, 0.0], "dropOff_1": 0.01})
     >>> test["onTop_1"], test["sample"] = [1, 0], [0, 1]
-    >>> def physics(plans):  # a cube stands within 2.5 cm of the centre
-    ...     ok = (plans["xOff_1"].abs() < 0.025) & (plans["yOff_1"].abs() < 0.025)
-    ...     return pd.DataFrame({"sample": plans["sample"], "onTop_1": ok.astype(int)})
+    >>> from tests.search.synth import stacks_and_physics
+    >>> _, physics = stacks_and_physics(10)
     >>> ev = evaluate(model, test, physics)
     >>> ev.baseline_failures, ev.failures, ev.changed
     (1, 1, 1)
@@ -607,16 +606,8 @@ def evaluate_files(
     frame = mjxstack.read_dataset(test_path)
     with tempfile.TemporaryDirectory(prefix="stackfix-evaluate-") as tmp:
         folder = Path(work) if work is not None else Path(tmp)
-        simulate = DataSetSimulator(
-            test_path,
-            folder,
-            backend=backend,
-            batch=batch,
-            workers=workers,
-            cluster=cluster,
-            console=console,
-            quiet=quiet,
-        )
+        settings = {"backend": backend, "batch": batch, "workers": workers, "cluster": cluster}
+        simulate = DataSetSimulator(test_path, folder, **settings, console=console, quiet=quiet)
         say = (
             (lambda text: console.print(text, highlight=False, markup=False))
             if console is not None and not quiet

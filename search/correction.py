@@ -60,16 +60,6 @@ class Correction:
         return self.options.epsilon
 
     @property
-    def target(self) -> float:
-        """The success bar of a correction (``p > target``)."""
-        return self.options.target
-
-    @property
-    def min_support(self) -> int:
-        """The training rows a correction's cells rest on at least."""
-        return self.options.min_support
-
-    @property
     def needs_correction(self) -> bool:
         """Whether the plan is flagged (``not p_current > epsilon``)."""
         return self.options.flags(self.p_current)
@@ -89,8 +79,9 @@ class Correction:
         """
         if self.reached or not self.needs_correction:
             return None
-        rows = f" on at least {self.min_support} training rows" if self.min_support else ""
-        return f"P > {self.target:g}{rows}"
+        least = self.options.min_support
+        rows = f" on at least {least} training rows" if least else ""
+        return f"P > {self.options.target:g}{rows}"
 
     @cached_property
     def input_intervals(self) -> dict[str, str]:
@@ -113,10 +104,9 @@ class Correction:
         text = explain_change(self.space, self.input_state, solution)
         if self.reached:
             return text
-        rows = f" on at least {self.min_support} training rows" if self.min_support else ""
         head = (
-            f"No reachable state has P({self.goal}) > {self.target:g}{rows}; the best reachable "
-            f"one has p = {_fmt(self.p_solution)}."
+            f"No reachable state has P({self.goal}) > {self.unreached.removeprefix('P > ')}; "
+            f"the best reachable one has p = {_fmt(self.p_solution)}."
         )
         return (
             [head, *text] if self.changed else [head, "No change improves on the current action."]
@@ -126,8 +116,8 @@ class Correction:
         return {
             "goal": self.goal,
             "epsilon": self.epsilon,
-            "target": self.target,
-            "min_support": self.min_support,
+            "target": self.options.target,
+            "min_support": self.options.min_support,
             "support": self.support,
             "input": dict(self.input),
             "input_intervals": dict(self.input_intervals),

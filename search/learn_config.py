@@ -142,31 +142,13 @@ def parse_intervals(text: str | None, experiment: str) -> dict[str, int]:
     return out
 
 
-def _counts(name: str, counts, treatments) -> dict[str, int]:
-    if not isinstance(counts, Mapping) or set(counts) != set(treatments):
-        got = sorted(counts) if isinstance(counts, Mapping) else counts
-        msg = f"{name} must list exactly {list(treatments)}, got {got!r}"
-        raise InputError(msg)
-    out = {}
-    for t in treatments:
-        k = counts[t]
-        if isinstance(k, bool) or not isinstance(k, int) or k < 2:
-            msg = f"{name}[{t!r}]={k!r}: expected a whole number of intervals >= 2"
-            raise InputError(msg)
-        out[t] = k
-    return out
-
-
-def _flag(name: str, value) -> bool:
-    if not isinstance(value, bool):
-        msg = f"{name}={value!r}: expected True or False"
-        raise InputError(msg)
-    return value
-
-
 @dataclass(frozen=True)
 class LearnConfig:
     """Every choice :func:`search.learn` makes, checked when it is made.
+
+    Each field is checked on its own (:meth:`check`) and against the others when the
+    configuration is made; the defaults (None: the paper's) are resolved then, so that the
+    record a model keeps (:meth:`to_json`) says exactly what was learned.
 
     Parameters
     ----------
@@ -254,26 +236,23 @@ class LearnConfig:
             )
             raise InputError(msg)
 
-    @staticmethod
-    def check(name: str, value: Any) -> Any:
+    @classmethod
+    def check(cls, name: str, value: Any) -> Any:
         """One field's value on its own (the checks that need no other field).
+
+        The command line checks an option with it before any work is done; a configuration
+        checks every field with it when it is made.
 
         Parameters
         ----------
-        name
-            A field of :class:`LearnConfig`.
-        value
-            Its proposed value.
+        name, value
+            A field of :class:`LearnConfig` and the value proposed for it.
 
         Returns
         -------
         object
-            The value, normalised (``alpha`` and ``iss`` as floats).
-
-        Raises
-        ------
-        InputError
-            Naming the field, the value and what was expected.
+            The value, normalised (``alpha`` and ``iss`` as floats); a refused value is an
+            :class:`InputError` naming the field, the value and what was expected.
 
         Examples
         --------
@@ -312,8 +291,9 @@ class LearnConfig:
                 msg = f"max_sx={value!r}: expected a whole number >= 0 or None (no limit)"
                 raise InputError(msg)
             return value
-        if name in ("stage_aware", "balance"):
-            return _flag(name, value)
+        if name in ("stage_aware", "balance") and not isinstance(value, bool):
+            msg = f"{name}={value!r}: expected True or False"
+            raise InputError(msg)
         return value
 
     def replace(self, **changes) -> LearnConfig:
@@ -383,3 +363,18 @@ class LearnConfig:
 
 def _number(value) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _counts(name: str, counts, treatments) -> dict[str, int]:
+    if not isinstance(counts, Mapping) or set(counts) != set(treatments):
+        got = sorted(counts) if isinstance(counts, Mapping) else counts
+        msg = f"{name} must list exactly {list(treatments)}, got {got!r}"
+        raise InputError(msg)
+    out = {}
+    for t in treatments:
+        k = counts[t]
+        if isinstance(k, bool) or not isinstance(k, int) or k < 2:
+            msg = f"{name}[{t!r}]={k!r}: expected a whole number of intervals >= 2"
+            raise InputError(msg)
+        out[t] = k
+    return out

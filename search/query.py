@@ -170,12 +170,10 @@ def predict(source, values: Mapping[str, object], query: Query | None = None) ->
 
     Parameters
     ----------
-    source
-        A :class:`search.CorrectionModel` or a :class:`search.LookupTable`.
-    values
-        Every treatment variable -> its value in metres (text is parsed).
+    source, values
+        As :func:`correct`.
     query
-        Evidence, method, clipping (:class:`Query`).
+        The query's evidence, method and clipping count (a prediction changes nothing).
 
     Returns
     -------
@@ -183,11 +181,11 @@ def predict(source, values: Mapping[str, object], query: Query | None = None) ->
 
     Examples
     --------
-    >>> from tests.search.models import E1_SIZES, make_model
-    >>> model = make_model(1, E1_SIZES, seed=11)
-    >>> pred = predict(model, {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01})
+    >>> from search.sources import load_source
+    >>> table_or_model = load_source("benchmarks/results/models/e1_paper.json")
+    >>> pred = predict(table_or_model, {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01})
     >>> pred.input_intervals["xOff_1"], round(pred.p, 3)
-    ('(-0.006,0.006]', 0.55)
+    ('(-0.00588,0.00606]', 1.0)
     """
     query = query or Query()
     space = _bound(source, query).space
@@ -220,14 +218,15 @@ def correct(source, values: Mapping[str, object], query: Query | None = None) ->
     Returns
     -------
     Correction
+        The action, its p, the solution's intervals and p, and the corrected action.
 
     Examples
     --------
-    >>> from tests.search.models import E1_SIZES, make_model
-    >>> model = make_model(1, E1_SIZES, seed=11)
-    >>> c = correct(model, {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01})
-    >>> c.needs_correction, c.changed
-    (True, ('xOff_1',))
+    >>> from search.model import load_model
+    >>> paper = load_model("benchmarks/results/models/e1_paper.json")
+    >>> c = correct(paper, {"xOff_1": 0.025, "yOff_1": 0.0, "dropOff_1": 0.01})
+    >>> c.needs_correction, c.changed, round(c.p_current, 3), round(c.p_solution, 3)
+    (True, ('xOff_1',), 0.564, 1.0)
     """
     query = query or Query()
     return _bound(source, query).correct(values, query)
@@ -240,12 +239,8 @@ def explanation(source, values: Mapping[str, object], query: Query | None = None
 
     Parameters
     ----------
-    source
-        A :class:`search.CorrectionModel` or a :class:`search.LookupTable`.
-    values
-        Every treatment variable -> its value in metres (text is parsed).
-    query
-        Options, fixed variables, evidence, method, clipping (:class:`Query`).
+    source, values, query
+        As :func:`correct`.
 
     Returns
     -------
@@ -287,12 +282,10 @@ def correct_many(source, frame, query: Query | None = None):
 
     Parameters
     ----------
-    source
-        A :class:`search.CorrectionModel` or a :class:`search.LookupTable`.
+    source, query
+        As :func:`correct`.
     frame
         The actions: every treatment column (metres) and optionally ``sample``.
-    query
-        Options, fixed variables, evidence, clipping (:class:`Query`).
 
     Returns
     -------
@@ -303,11 +296,11 @@ def correct_many(source, frame, query: Query | None = None):
     Examples
     --------
     >>> import pandas as pd
-    >>> from tests.search.models import E1_SIZES, make_model
-    >>> model = make_model(1, E1_SIZES, seed=11)
-    >>> frame = pd.DataFrame({"xOff_1": [0.0, 0.02], "yOff_1": [0.0, 0.0], "dropOff_1": 0.01})
-    >>> correct_many(model, frame)["changed"].tolist()
-    ['xOff_1', '']
+    >>> from search.sources import open_source
+    >>> frame = pd.DataFrame({"xOff_1": [0.0, 0.025], "yOff_1": [0.0, 0.0], "dropOff_1": 0.01})
+    >>> paper = open_source("benchmarks/results/models/e1_paper.json")
+    >>> correct_many(paper, frame)["changed"].tolist()
+    ['', 'xOff_1']
     """
     from search.batch import correct_frame
 

@@ -242,12 +242,8 @@ def tradeoff(
 
     Examples
     --------
-    >>> import numpy as np, pandas as pd
-    >>> from tests.search.synth import stack_frame
-    >>> train = stack_frame(3000, 1, np.random.default_rng(0)).assign(sample=range(3000))
-    >>> def physics(plans):  # a cube stands within 2.5 cm of the centre
-    ...     ok = (plans["xOff_1"].abs() < 0.025) & (plans["yOff_1"].abs() < 0.025)
-    ...     return pd.DataFrame({"sample": plans["sample"], "onTop_1": ok.astype(int)})
+    >>> from tests.search.synth import stacks_and_physics
+    >>> train, physics = stacks_and_physics(3000)
     >>> from search.learning import learn
     >>> model, _ = learn(train, LearnConfig("e1"))
     >>> points = tradeoff(model, train.head(300), physics, epsilons=[0.5, 0.8])
@@ -393,12 +389,8 @@ def compare_learners(
 
     Examples
     --------
-    >>> import numpy as np, pandas as pd
-    >>> from tests.search.synth import stack_frame
-    >>> train = stack_frame(3000, 1, np.random.default_rng(0)).assign(sample=range(3000))
-    >>> def physics(plans):  # a cube stands within 2.5 cm of the centre
-    ...     ok = (plans["xOff_1"].abs() < 0.025) & (plans["yOff_1"].abs() < 0.025)
-    ...     return pd.DataFrame({"sample": plans["sample"], "onTop_1": ok.astype(int)})
+    >>> from tests.search.synth import stacks_and_physics
+    >>> train, physics = stacks_and_physics(3000)
     >>> fit, held = holdout(train)
     >>> [round(r["log_loss"], 3) for r in compare_learners(fit, held, [LearnConfig("e1")])]
     [0.314]
@@ -736,34 +728,27 @@ class ThresholdChoice:
 
 
 def choose_learner(
-    train: pd.DataFrame,
-    selection: SelectionConfig,
-    *,
-    progress: Callable[[str], None] | None = None,
+    train: pd.DataFrame, selection: SelectionConfig, progress: Callable[[str], None] | None = None
 ) -> LearnerChoice:
     """Step 1: the candidate with the lowest held-out log loss (ties: the first).
 
     Parameters
     ----------
-    train
-        The training towers (with ``sample``).
-    selection
-        The candidates, the flag threshold they are scored at and the hold-out.
+    train, selection
+        The training towers (with ``sample``); the candidates, the flag threshold they are
+        scored at and the hold-out.
     progress
         Called before each candidate is learned.
 
     Returns
     -------
     LearnerChoice
+        Every candidate's held-out scores and name, the one chosen and its configuration.
 
     Examples
     --------
-    >>> import numpy as np, pandas as pd
-    >>> from tests.search.synth import stack_frame
-    >>> train = stack_frame(3000, 1, np.random.default_rng(0)).assign(sample=range(3000))
-    >>> def physics(plans):  # a cube stands within 2.5 cm of the centre
-    ...     ok = (plans["xOff_1"].abs() < 0.025) & (plans["yOff_1"].abs() < 0.025)
-    ...     return pd.DataFrame({"sample": plans["sample"], "onTop_1": ok.astype(int)})
+    >>> from tests.search.synth import stacks_and_physics
+    >>> train, physics = stacks_and_physics(3000)
     >>> selection = SelectionConfig.for_experiment("e1", grid=parse_grid("interval:4,8"))
     >>> choose_learner(train, selection).chosen_name
     'interval 8, balance'
@@ -797,9 +782,10 @@ def choose_thresholds(
     Parameters
     ----------
     train
-        The training towers (with ``sample``).
+        Every training tower; the model learns from those not held out, the trade-off runs
+        on those held out.
     config
-        The learner: a model is learned with it on the towers not held out.
+        The learner.
     simulate
         The simulator of corrected plans.
     selection
@@ -811,15 +797,13 @@ def choose_thresholds(
     Returns
     -------
     ThresholdChoice
+        Every point of the trade-off (:class:`Point`), the one chosen, and its search
+        options (:attr:`ThresholdChoice.options`), which the final model stores.
 
     Examples
     --------
-    >>> import numpy as np, pandas as pd
-    >>> from tests.search.synth import stack_frame
-    >>> train = stack_frame(3000, 1, np.random.default_rng(0)).assign(sample=range(3000))
-    >>> def physics(plans):  # a cube stands within 2.5 cm of the centre
-    ...     ok = (plans["xOff_1"].abs() < 0.025) & (plans["yOff_1"].abs() < 0.025)
-    ...     return pd.DataFrame({"sample": plans["sample"], "onTop_1": ok.astype(int)})
+    >>> from tests.search.synth import stacks_and_physics
+    >>> train, physics = stacks_and_physics(3000)
     >>> selection = SelectionConfig.for_experiment("e1", grid=parse_grid("interval:8"))
     >>> counts = {"xOff_1": 8, "yOff_1": 8, "dropOff_1": 3}
     >>> config = LearnConfig("e1", counts, discretization="interval")
@@ -869,12 +853,8 @@ def final_model(train: pd.DataFrame, config: LearnConfig, options: SearchOptions
 
     Examples
     --------
-    >>> import numpy as np, pandas as pd
-    >>> from tests.search.synth import stack_frame
-    >>> train = stack_frame(3000, 1, np.random.default_rng(0)).assign(sample=range(3000))
-    >>> def physics(plans):  # a cube stands within 2.5 cm of the centre
-    ...     ok = (plans["xOff_1"].abs() < 0.025) & (plans["yOff_1"].abs() < 0.025)
-    ...     return pd.DataFrame({"sample": plans["sample"], "onTop_1": ok.astype(int)})
+    >>> from tests.search.synth import stacks_and_physics
+    >>> train, physics = stacks_and_physics(3000)
     >>> model = final_model(train, LearnConfig("e1"), SearchOptions(epsilon=0.8, target=0.9))
     >>> model.options.target, model.meta["n_rows"]
     (0.9, 3000)
@@ -904,20 +884,21 @@ def select(
     train: pd.DataFrame,
     selection: SelectionConfig,
     simulate: Simulator,
-    *,
     progress: Callable[[str], None] | None = None,
 ) -> Selected:
     """The recipe: steps 1-3 in order (see the module's description).
 
+    :func:`choose_learner`, then :func:`choose_thresholds` with the learner chosen, then
+    :func:`final_model` with both; ``stackfix choose`` is this on the command line.
+
     Parameters
     ----------
-    train
-        The training towers (a data set read with ``mjxstack.read_dataset``).
     selection
         The candidates and the trade-off's grid (:class:`SelectionConfig`).
-    simulate
-        The simulator of the trade-off's corrected plans (:data:`search.closed_loop.Simulator`),
-        under the training data's physics.
+    train, simulate
+        The training towers (a data set read with ``mjxstack.read_dataset``) and the
+        simulator of the trade-off's corrected plans (:data:`search.closed_loop.Simulator`)
+        under their physics.
     progress
         Called with a short description before each step.
 
@@ -928,12 +909,8 @@ def select(
 
     Examples
     --------
-    >>> import numpy as np, pandas as pd
-    >>> from tests.search.synth import stack_frame
-    >>> train = stack_frame(3000, 1, np.random.default_rng(0)).assign(sample=range(3000))
-    >>> def physics(plans):  # a cube stands within 2.5 cm of the centre
-    ...     ok = (plans["xOff_1"].abs() < 0.025) & (plans["yOff_1"].abs() < 0.025)
-    ...     return pd.DataFrame({"sample": plans["sample"], "onTop_1": ok.astype(int)})
+    >>> from tests.search.synth import stacks_and_physics
+    >>> train, physics = stacks_and_physics(3000)
     >>> grid = dict(grid=parse_grid("interval:8"), targets=(None, 0.9), tradeoff_n=300)
     >>> chosen = select(train, SelectionConfig.for_experiment("e1", **grid), physics)
     >>> chosen.learner.chosen_name, chosen.model.options == chosen.thresholds.options

@@ -101,17 +101,9 @@ class DataSetSimulator:
         enabled = not self.quiet
         try:
             with mjxstack.rollout_progress(self.label, self.console, enabled=enabled) as bar:
-                frame = mjxstack.resimulate(
-                    plans,
-                    physics=self.physics,
-                    backend=self.backend,
-                    batch=self.batch,
-                    workers=self.workers,
-                    store=self.store,
-                    cluster=self.cluster,
-                    progress=bar[0],
-                    log=bar[1],
-                )
+                settings = {k: getattr(self, k) for k in ("physics", "backend", "batch")}
+                settings |= {k: getattr(self, k) for k in ("workers", "store", "cluster")}
+                frame = mjxstack.resimulate(plans, **settings, progress=bar[0], log=bar[1])
         except mjxstack.DatasetError as exc:
             # the lock's advice names the rollout command's option; the store is ours
             text, advice = str(exc), "; wait for it to finish, or use another --out"

@@ -730,12 +730,12 @@ def build_table(
     Returns
     -------
     LookupTable
+        Every state's p, its correction, the correction's p and distance, and its support.
 
     Examples
     --------
-    >>> from tests.search.models import E1_SIZES, make_model
-    >>> model = make_model(1, E1_SIZES, seed=11)
-    >>> table = build_table(model, epsilon=0.5)
+    >>> from search.model import load_model
+    >>> table = build_table(load_model("benchmarks/results/models/e1_paper.json"), epsilon=0.5)
     >>> table.n_states, table.epsilon
     (75, 0.5)
     """

@@ -46,6 +46,8 @@ __all__ = [
     "OneLineErrorsCommand",
     "OneLineErrorsGroup",
     "error_line",
+    "one_command",
+    "typer_app",
     "usage_line",
 ]
 
@@ -190,6 +192,18 @@ class OneLineErrorsCommand(_OneLine, TyperCommand):
 
 class OneLineErrorsGroup(_OneLine, TyperGroup):
     """A typer app of several commands whose refused command lines are one ``error:`` line."""
+
+
+def typer_app(**settings) -> typer.Typer:
+    """A typer app with the contract's settings: no shell completion, no rich tracebacks."""
+    return typer.Typer(add_completion=False, pretty_exceptions_enable=False, **settings)
+
+
+def one_command(fn, **settings) -> typer.Typer:
+    """A typer app of the one command ``fn``, under the contract."""
+    app = typer_app(**settings)
+    app.command(cls=OneLineErrorsCommand)(fn)
+    return app
 
 
 class LazyCommands(OneLineErrorsGroup):

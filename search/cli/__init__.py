@@ -11,9 +11,7 @@ line with exit code 2 for every refusal, domain and file-system errors included)
 
 from __future__ import annotations
 
-import typer
-
-from stackfix.cli import LazyCommands
+from stackfix.cli import LazyCommands, typer_app
 
 __all__ = ["app", "main"]
 
@@ -31,14 +29,7 @@ class _Commands(LazyCommands):
     }
 
 
-app = typer.Typer(
-    cls=_Commands,
-    name="stackfix",
-    help="Predict, explain and correct cube-stacking actions with a causal Bayesian network.",
-    add_completion=False,
-    no_args_is_help=True,
-    pretty_exceptions_enable=False,
-)
+app = typer_app(cls=_Commands, name="stackfix", no_args_is_help=True)
 
 
 @app.callback()

@@ -3,11 +3,14 @@
 Each option's type, choices and default come from the library (``search``, ``mjxstack``), and
 its value is checked by the library's own rule (:meth:`search.SearchOptions.check`,
 :meth:`search.LearnConfig.check`), so a command line and a Python call refuse the same values
-with the same words. Choices are enums made from the library's tuples (:func:`choice`).
+with the same words. Choices are enums made from the library's tuples (:func:`choice`); the
+query options reach a command as one :class:`search.Query` (:func:`with_query`).
 """
 
 from __future__ import annotations
 
+import functools
+import inspect
 import os
 from collections.abc import Callable, Iterable
 from enum import StrEnum
@@ -21,10 +24,24 @@ from search.options import SearchOptions, TieBreak
 from search.prevention import METHODS
 from search.query import Query
 from stackfix.assignments import parse_assignments, parse_names
-from stackfix.cli import OneLineErrorsCommand
+from stackfix.cli import one_command
 from stackfix.errors import StackfixError
 
-__all__ = ["checked", "choice", "command", "query", "values_of", "writable"]
+__all__ = [
+    "bundle",
+    "checked",
+    "choice",
+    "command",
+    "output",
+    "query",
+    "values_of",
+    "with_options",
+    "with_query",
+    "writable",
+]
+
+#: A typer app of one command under the contract (:func:`stackfix.cli.one_command`).
+command = one_command
 
 
 def choice(name: str, values: Iterable[str]) -> type[StrEnum]:
@@ -73,11 +90,16 @@ def _writable(path: Path) -> Path:
 writable = checked(_writable)
 
 
-def command(fn) -> typer.Typer:
-    """A typer app of the one command ``fn``, with the project's command-line contract."""
-    app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
-    app.command(cls=OneLineErrorsCommand)(fn)
-    return app
+def output(text: str, *names: str, required: bool = False):
+    """An output file option (``--out``/``-o`` unless ``names``), checked to be writable."""
+    kind = Path if required else Path | None
+    flags = names or ("--out", "-o")
+    return Annotated[kind, typer.Option(*flags, callback=writable, help=text)]
+
+
+def data_set(metavar: str, text: str):
+    """A data set argument: a ``mjxstack.rollout`` directory, or a CSV or Parquet file."""
+    return Annotated[Path, typer.Argument(metavar=metavar, help=text)]
 
 
 def values_of(assignments: list[str] | None) -> dict[str, str]:
@@ -94,55 +116,87 @@ def query(
     fixed: list[str] | None = None,
     evidence: list[str] | None = None,
     method: str = Query.method,
-    samples: int = Query.samples,
-    seed: int = Query.seed,
     **options,
 ) -> Query:
     """The :class:`search.Query` of a command's query options (``options``: the search
-    options and ``clip``)."""
+    options, the sampling options and ``clip``)."""
     return Query(
         fixed=tuple(parse_names(fixed, what="fixed variable", error=InputError)),
         evidence=parse_assignments(
             evidence, what="evidence", example="onTop_1=1", error=InputError
         ),
         method=Method(method).value,
-        samples=samples,
-        seed=seed,
         **options,
     )
+
+
+def bundle(options: dict[str, tuple[Any, Any]], into: str, make: Callable[..., Any]):
+    """A decorator factory: ``pick(*names)`` gives a command the options ``names`` of
+    ``options`` (name -> (option, default)) and passes it ``make(**their values)`` as its
+    keyword ``into``, so that a set of options shared by several commands is declared once."""
+
+    def pick(*names: str):
+        def decorate(fn):
+            sig = inspect.signature(fn, eval_str=True)
+            own = [p for p in sig.parameters.values() if p.name != into]
+            kind = inspect.Parameter.POSITIONAL_OR_KEYWORD
+            added = [
+                inspect.Parameter(n, kind, default=options[n][1], annotation=options[n][0])
+                for n in names
+            ]
+            required = [p for p in own if p.default is inspect.Parameter.empty]
+            rest = [p for p in own if p.default is not inspect.Parameter.empty]
+
+            @functools.wraps(fn)
+            def run(*a, **kw):
+                return fn(*a, **{into: make(**{n: kw.pop(n) for n in names})}, **kw)
+
+            run.__signature__ = sig.replace(parameters=[*required, *added, *rest])
+            return run
+
+        return decorate
+
+    return pick
 
 
 Method = choice("Method", METHODS)
 #: Logic sampling holds its samples in memory: a bound keeps a query to seconds and GBs.
 MAX_SAMPLES = 10_000_000
 
+
+def _search_option(name: str, kind: type, text: str, *flags: str):
+    """A search option (``--epsilon``, ...) checked by :meth:`search.SearchOptions.check`."""
+    check = checked(functools.partial(SearchOptions.check, name))
+    return Annotated[kind | None, typer.Option(*flags, callback=check, help=text)]
+
+
 # ---------------------------------------------------------------- the shared options
-EPSILON = Annotated[
-    float | None,
+EPSILON = _search_option(
+    "epsilon",
+    float,
+    "Flag threshold in (0, 1): a plan with P(goal) <= epsilon is corrected; default: the "
+    "model's (0.8, the paper's), or the table's.",
+    "--epsilon",
+    "-e",
+)
+TARGET = _search_option(
+    "target",
+    float,
+    "Correct a flagged plan to the closest state with P(goal) > target (>= epsilon); default: "
+    "the model's, or epsilon.",
+    "--target",
+)
+MIN_SUPPORT = _search_option(
+    "min_support",
+    int,
+    "Correct only to states whose CPT cells rest on at least this many training rows; "
+    "default: the model's, or 0.",
+    "--min-support",
+)
+TIE = Annotated[
+    TieBreak | None,
     typer.Option(
-        "--epsilon",
-        "-e",
-        callback=checked(lambda v: SearchOptions.check("epsilon", v)),
-        help="Flag threshold in (0, 1): a plan with P(goal) <= epsilon is corrected; "
-        "default: the model's (0.8, the paper's), or the table's.",
-    ),
-]
-TARGET = Annotated[
-    float | None,
-    typer.Option(
-        "--target",
-        callback=checked(lambda v: SearchOptions.check("target", v)),
-        help="Correct a flagged plan to the closest state with P(goal) > target (>= epsilon); "
-        "default: the model's, or epsilon.",
-    ),
-]
-MIN_SUPPORT = Annotated[
-    int | None,
-    typer.Option(
-        "--min-support",
-        callback=checked(lambda v: SearchOptions.check("min_support", v)),
-        help="Correct only to states whose CPT cells rest on at least this many training "
-        "rows; default: the model's, or 0.",
+        "--tie-break", help="Among equally close solutions: 'first' (paper) or 'best' (highest p)."
     ),
 ]
 FIXED = Annotated[
@@ -153,12 +207,6 @@ FIXED = Annotated[
 ]
 EVIDENCE = Annotated[
     list[str] | None, typer.Option("--evidence", help="Observed outcomes, e.g. onTop_1=1.")
-]
-TIE = Annotated[
-    TieBreak | None,
-    typer.Option(
-        "--tie-break", help="Among equally close solutions: 'first' (paper) or 'best' (highest p)."
-    ),
 ]
 METHOD = Annotated[
     Method,
@@ -185,15 +233,31 @@ CLIP = Annotated[
         help="Move values outside their variable's range to its nearest end (default: refuse).",
     ),
 ]
-RENDER = Annotated[
-    Path | None,
-    typer.Option(
-        "--render",
-        callback=writable,
-        help="Simulate (native MuJoCo) and render the action and its correction side by side: "
-        "a GIF, with a PNG of their final states beside it.",
-    ),
-]
+#: The query options a command may take: name -> (option, default).
+QUERY_OPTIONS: dict[str, tuple[Any, Any]] = {
+    "epsilon": (EPSILON, None),
+    "target": (TARGET, None),
+    "min_support": (MIN_SUPPORT, None),
+    "fixed": (FIXED, None),
+    "evidence": (EVIDENCE, None),
+    "tie_break": (TIE, None),
+    "method": (METHOD, Method(Query.method)),
+    "samples": (SAMPLES, Query.samples),
+    "seed": (SEED, Query.seed),
+    "clip": (CLIP, False),
+}
+#: ``@with_query(*names)``: a command takes those query options as one :class:`search.Query`,
+#: its keyword ``q``.
+with_query = bundle(QUERY_OPTIONS, "q", query)
+#: ``@with_options(*names)``: a command takes those search options as one
+#: :class:`search.SearchOptions` (the defaults and any given), its keyword ``options``.
+with_options = bundle(QUERY_OPTIONS, "options", lambda **kw: SearchOptions().replace(**kw))
+
+RENDER = output(
+    "Simulate (native MuJoCo) and render the action and its correction side by side: a GIF, "
+    "with a PNG of their final states beside it.",
+    "--render",
+)
 JSON = Annotated[bool, typer.Option("--json", help="Print one JSON object instead of a table.")]
 VALUES = Annotated[
     list[str] | None,

@@ -15,9 +15,8 @@ from typing import Annotated
 import typer
 
 from mjxstack.experiments import EXPERIMENTS
-from mjxstack.run import CLUSTERS, Job
-from mjxstack.simulate import BACKENDS
 from search.cli import _options as o
+from search.cli import _simulation as sim
 from search.cli._output import steps
 from search.learn_config import DISCRETIZATIONS, LearnConfig
 from search.options import SearchOptions
@@ -26,18 +25,9 @@ __all__ = ["choose_app", "learn_app"]
 
 Experiment = o.choice("Experiment", EXPERIMENTS)
 Discretization = o.choice("Discretization", DISCRETIZATIONS)
-Backend = o.choice("Backend", BACKENDS)
-Cluster = o.choice("Cluster", CLUSTERS)
 
-DATA = Annotated[
-    Path,
-    typer.Argument(
-        metavar="DATA", help="Data set: mjxstack.rollout directory, .csv(.gz) or .parquet."
-    ),
-]
-OUT = Annotated[
-    Path, typer.Option("--out", "-o", callback=o.writable, help="Model file to write (JSON).")
-]
+DATA = o.data_set("DATA", "Data set: mjxstack.rollout directory, .csv(.gz) or .parquet.")
+OUT = o.output("Model file to write (JSON).", required=True)
 EXPERIMENT = Annotated[
     Experiment, typer.Option("--experiment", help="e1 (single stack) or e2 (three-cube tower).")
 ]
@@ -47,6 +37,7 @@ def _learn_check(name: str):
     return o.checked(lambda v: LearnConfig.check(name, v))
 
 
+@o.with_options("epsilon", "target", "min_support", "tie_break")
 def learn(
     data: DATA,
     out: OUT,
@@ -109,11 +100,9 @@ def learn(
             "--balance", help="onTop_k = onTop_(k-1) AND latent x/y/drop causes, fitted by EM."
         ),
     ] = False,
-    epsilon: o.EPSILON = None,
-    target: o.TARGET = None,
-    min_support: o.MIN_SUPPORT = None,
-    tie_break: o.TIE = None,
     as_json: o.JSON = False,
+    *,
+    options: SearchOptions,
 ) -> None:
     """Learn a correction model: discretize, PC-stable, extend to a DAG, fit the CPTs.
 
@@ -142,9 +131,6 @@ def learn(
         goal=parse_goal(goal) if goal else None,
         stage_aware=stage_aware,
         balance=balance,
-    )
-    options = SearchOptions().replace(
-        epsilon=epsilon, target=target, min_support=min_support, tie_break=tie_break
     )
     with steps(5, as_json) as step:
         step("reading data set")
@@ -195,26 +181,25 @@ def _targets(text: str):
     return parse_values(text, targets=True)
 
 
+def _grid_option(flag: str, parse, text: str):
+    return Annotated[str | None, typer.Option(flag, callback=o.checked(parse), help=text)]
+
+
+@sim.with_simulation(*sim.SIMULATION_OPTIONS)
 def choose(
-    data: Annotated[
-        Path,
-        typer.Argument(
-            metavar="TRAIN_DATA",
-            help="Training towers: mjxstack.rollout directory (its physics simulates the "
-            "trade-off's corrections), .csv or .parquet (default physics).",
-        ),
-    ],
+    data: o.data_set(
+        "TRAIN_DATA",
+        "Training towers: mjxstack.rollout directory (its physics simulates the trade-off's "
+        "corrections), .csv or .parquet (default physics).",
+    ),
     out: OUT,
     experiment: EXPERIMENT = Experiment(LearnConfig.experiment),
-    grid: Annotated[
-        str | None,
-        typer.Option(
-            "--grid",
-            callback=o.checked(_grid),
-            help="Candidate learners, e.g. 'interval:8,10;supervised:10'; default: the "
-            "experiment's (benchmarks/README.md).",
-        ),
-    ] = None,
+    grid: _grid_option(
+        "--grid",
+        _grid,
+        "Candidate learners, e.g. 'interval:8,10;supervised:10'; default: the "
+        "experiment's (benchmarks/README.md).",
+    ) = None,
     drop_intervals: Annotated[
         int | None, typer.Option("--drop-intervals", help="Intervals of every dropOff (3).")
     ] = None,
@@ -227,61 +212,23 @@ def choose(
         ),
     ] = None,
     epsilon: o.EPSILON = None,
-    epsilons: Annotated[
-        str | None,
-        typer.Option(
-            "--epsilons", callback=o.checked(_values), help="Flag thresholds of the trade-off."
-        ),
-    ] = None,
-    targets: Annotated[
-        str | None,
-        typer.Option(
-            "--targets",
-            callback=o.checked(_targets),
-            help="Correction targets of the trade-off ('eps': the flag threshold itself).",
-        ),
-    ] = None,
-    min_supports: Annotated[
-        str | None,
-        typer.Option(
-            "--min-supports",
-            callback=o.checked(_values),
-            help="Least supports of the trade-off.",
-        ),
-    ] = None,
+    epsilons: _grid_option("--epsilons", _values, "Flag thresholds of the trade-off.") = None,
+    targets: _grid_option(
+        "--targets", _targets, "Correction targets ('eps': the flag threshold itself)."
+    ) = None,
+    min_supports: _grid_option(
+        "--min-supports", _values, "Least supports of the trade-off."
+    ) = None,
     tradeoff_n: Annotated[
         int | None,
         typer.Option("--tradeoff-n", min=1, help="Held-out towers simulated for the trade-off."),
     ] = None,
-    backend: Annotated[
-        Backend | None,
-        typer.Option("--backend", help="Simulator of the corrections; default: the data's."),
-    ] = None,
-    workers: Annotated[
-        int, typer.Option("--workers", min=0, help="Simulation processes (0: one per core).")
-    ] = Job.workers,
-    batch: Annotated[
-        int, typer.Option("--batch", min=1, help="Lanes simulated together.")
-    ] = Job.batch,
-    cluster: Annotated[
-        Cluster, typer.Option("--cluster", help="Where corrections are simulated.")
-    ] = Cluster(Job.cluster),
-    work: Annotated[
-        Path | None,
-        typer.Option(
-            "--work",
-            help="Keep the re-simulations here (resumable); default: a temporary folder.",
-        ),
-    ] = None,
-    record: Annotated[
-        Path | None,
-        typer.Option(
-            "--record",
-            callback=o.writable,
-            help="Write the choices (every candidate's scores, the trade-off) as JSON.",
-        ),
-    ] = None,
     as_json: o.JSON = False,
+    record: o.output(
+        "Write the choices (every candidate's scores, the trade-off) as JSON.", "--record"
+    ) = None,
+    *,
+    simulation: dict,
 ) -> None:
     """Choose a model on held-out training towers: the learner, its thresholds, the model.
 
@@ -314,14 +261,12 @@ def choose(
     console = None if as_json else stderr_console()
     say = (lambda s: console.print(s, highlight=False, markup=False)) if console else None
     train = mjxstack.read_dataset(data)
+    work = simulation.pop("work")
     with tempfile.TemporaryDirectory(prefix="stackfix-choose-") as tmp:
         simulate = search.DataSetSimulator(
             data,
             Path(work) if work is not None else Path(tmp),
-            backend=Backend(backend).value if backend else None,
-            batch=batch,
-            workers=workers,
-            cluster=Cluster(cluster).value,
+            **simulation,
             label="held-out training towers",
             console=console,
             quiet=as_json,

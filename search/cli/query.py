@@ -23,23 +23,19 @@ from search.query import Query
 __all__ = ["correct_app", "explain_app", "predict_app"]
 
 
+@o.with_query("evidence", "method", "samples", "seed", "clip")
 def predict(
     source: o.SOURCE,
     values: o.VALUES = None,
-    evidence: o.EVIDENCE = None,
-    method: o.METHOD = o.Method(Query.method),
-    samples: o.SAMPLES = Query.samples,
-    seed: o.SEED = Query.seed,
     table: o.TABLE = None,
-    clip: o.CLIP = False,
     as_json: o.JSON = False,
+    *,
+    q: Query,
 ) -> None:
     """Success probability of one action and the intervals it falls in."""
     import search
 
-    src = search.open_source(source, table)
-    q = o.query(evidence=evidence, method=method, samples=samples, seed=seed, clip=clip)
-    pred = search.predict(src, o.values_of(values), q)
+    pred = search.predict(search.open_source(source, table), o.values_of(values), q)
     out = pred.to_json()
     if as_json:
         typer.echo(json.dumps(out))
@@ -98,53 +94,26 @@ def _one_row(c):
     return pd.DataFrame([row])
 
 
+@o.with_query(*o.QUERY_OPTIONS)
 def correct(
     source: o.SOURCE,
     values: o.VALUES = None,
-    epsilon: o.EPSILON = None,
-    target: o.TARGET = None,
-    min_support: o.MIN_SUPPORT = None,
-    fixed: o.FIXED = None,
-    evidence: o.EVIDENCE = None,
-    tie_break: o.TIE = None,
-    method: o.METHOD = o.Method(Query.method),
-    samples: o.SAMPLES = Query.samples,
-    seed: o.SEED = Query.seed,
     table: o.TABLE = None,
     input_csv: Annotated[
         Path | None,
         typer.Option("--input", help="CSV of many actions (xOff_i, yOff_i, dropOff_i[, sample])."),
     ] = None,
-    out: Annotated[
-        Path | None,
-        typer.Option(
-            "--out",
-            "-o",
-            callback=o.writable,
-            help="Write corrected actions as a CSV for `mjxstack.rollout --params`.",
-        ),
-    ] = None,
-    clip: o.CLIP = False,
+    out: o.output("Write corrected actions as a CSV for `mjxstack.rollout --params`.") = None,
     render: o.RENDER = None,
     as_json: o.JSON = False,
+    *,
+    q: Query,
 ) -> None:
     """Predict and prevent (Algorithm 2): the closest correction that makes the action succeed."""
     import search
     from search.batch import write_csv
 
     src = search.open_source(source, table)
-    q = o.query(
-        epsilon=epsilon,
-        target=target,
-        min_support=min_support,
-        tie_break=tie_break,
-        fixed=fixed,
-        evidence=evidence,
-        method=method,
-        samples=samples,
-        seed=seed,
-        clip=clip,
-    )
     if input_csv is not None:
         if values:
             msg = "give either NAME=VALUE pairs or --input FILE.csv, not both"
@@ -165,33 +134,20 @@ def correct(
         print_correction(c, f"Correction for {c.goal}")
 
 
+@o.with_query("epsilon", "target", "min_support", "fixed", "evidence", "tie_break", "clip")
 def explain(
     source: o.SOURCE,
     values: o.VALUES = None,
-    epsilon: o.EPSILON = None,
-    target: o.TARGET = None,
-    min_support: o.MIN_SUPPORT = None,
-    fixed: o.FIXED = None,
-    evidence: o.EVIDENCE = None,
-    tie_break: o.TIE = None,
     table: o.TABLE = None,
-    clip: o.CLIP = False,
     render: o.RENDER = None,
     as_json: o.JSON = False,
+    *,
+    q: Query,
 ) -> None:
     """Contrastive explanation of a failed action: what differs from the closest success."""
     import search
 
     src = search.open_source(source, table)
-    q = o.query(
-        epsilon=epsilon,
-        target=target,
-        min_support=min_support,
-        tie_break=tie_break,
-        fixed=fixed,
-        evidence=evidence,
-        clip=clip,
-    )
     action = o.values_of(values)
     obj = search.explanation(src, action, q)
     if render is not None:

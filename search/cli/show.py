@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import Annotated
 
 import typer
@@ -15,14 +14,9 @@ __all__ = ["app"]
 
 def show(
     model_path: o.MODEL,
-    plot: Annotated[
-        Path | None,
-        typer.Option(
-            "--plot",
-            callback=o.writable,
-            help="Write a PNG of the DAG and the success probability (paper Fig. 4).",
-        ),
-    ] = None,
+    plot: o.output(
+        "Write a PNG of the DAG and the success probability (paper Fig. 4).", "--plot"
+    ) = None,
     counts: Annotated[
         bool,
         typer.Option("--counts", help="With --plot: the training rows behind each cell."),

@@ -10,36 +10,28 @@ import typer
 
 from search.cli import _options as o
 from search.cli._output import steps
+from search.query import Query
 from search.table import EXPORT_FORMATS, FORMATS
-from stackfix.cli import OneLineErrorsCommand, OneLineErrorsGroup
+from stackfix.cli import OneLineErrorsCommand, OneLineErrorsGroup, typer_app
 
 __all__ = ["app"]
 
 TableFormat = o.choice("TableFormat", FORMATS)
 ExportFormat = o.choice("ExportFormat", EXPORT_FORMATS)
 
-app = typer.Typer(
+app = typer_app(
     cls=OneLineErrorsGroup,
     name="table",
     help="Build and export lookup tables.",
     no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
 )
 
 
 @app.command("build", cls=OneLineErrorsCommand)
+@o.with_query("epsilon", "target", "min_support", "fixed", "evidence", "tie_break")
 def table_build(
     model_path: o.MODEL,
-    out: Annotated[
-        Path, typer.Option("--out", "-o", callback=o.writable, help="Table file to write.")
-    ],
-    epsilon: o.EPSILON = None,
-    target: o.TARGET = None,
-    min_support: o.MIN_SUPPORT = None,
-    fixed: o.FIXED = None,
-    evidence: o.EVIDENCE = None,
-    tie_break: o.TIE = None,
+    out: o.output("Table file to write.", required=True),
     fmt: Annotated[
         TableFormat | None,
         typer.Option(
@@ -48,6 +40,8 @@ def table_build(
         ),
     ] = None,
     as_json: o.JSON = False,
+    *,
+    q: Query,
 ) -> None:
     """Build the lookup table: p, correction, its p and distance for every treatment state.
 
@@ -57,14 +51,6 @@ def table_build(
 
     from search.sources import require_model
 
-    q = o.query(
-        epsilon=epsilon,
-        target=target,
-        min_support=min_support,
-        tie_break=tie_break,
-        fixed=fixed,
-        evidence=evidence,
-    )
     with steps(4, as_json) as step:
         step("loading model")
         model = require_model(model_path)
@@ -98,15 +84,7 @@ def table_export(
     fmt: Annotated[
         ExportFormat, typer.Option("--format", "-f", help="csv or json (one object per state).")
     ] = ExportFormat(EXPORT_FORMATS[0]),
-    out: Annotated[
-        Path | None,
-        typer.Option(
-            "--out",
-            "-o",
-            callback=o.writable,
-            help="Output file; default: TABLE with .csv / .rows.json.",
-        ),
-    ] = None,
+    out: o.output("Output file; default: TABLE with .csv / .rows.json.") = None,
 ) -> None:
     """Export a table as CSV or row-wise JSON."""
     from search.table import LookupTable

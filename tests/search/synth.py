@@ -39,3 +39,15 @@ def stack_frame(
         for i in range(1, n_cubes + 1):
             frame.loc[rows, f"onTop_{i}"] = pd.NA
     return frame
+
+
+def stacks_and_physics(n: int = 3000, seed: int = 0):
+    """Single stacks with a ``sample`` column, and a simulator of corrected plans (a cube stands
+    when its centre is within 2.5 cm of the centre below): the examples of the search docs."""
+    train = stack_frame(n, 1, np.random.default_rng(seed)).assign(sample=range(n))
+
+    def physics(plans: pd.DataFrame) -> pd.DataFrame:
+        ok = (plans["xOff_1"].abs() < 0.025) & (plans["yOff_1"].abs() < 0.025)
+        return pd.DataFrame({"sample": plans["sample"], "onTop_1": ok.astype(int)})
+
+    return train, physics

@@ -18,6 +18,7 @@ from typer.testing import CliRunner
 import search
 from search.cli import app
 from tests.search.synth import stack_frame
+from tests.stackfix.test_cli import one_line
 
 runner = CliRunner()
 ACTION = ["xOff_1=0.025", "yOff_1=0", "dropOff_1=0.01"]
@@ -25,16 +26,6 @@ ACTION = ["xOff_1=0.025", "yOff_1=0", "dropOff_1=0.01"]
 
 def run(*args):
     return runner.invoke(app, [str(a) for a in args])
-
-
-def one_line(r, *words):
-    assert r.exit_code == 2, r.output
-    lines = [ln for ln in r.output.strip().splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error: "), r.output
-    assert "Traceback" not in r.output
-    for w in words:
-        assert w in lines[0], lines[0]
-    return lines[0]
 
 
 @pytest.fixture(scope="module")

@@ -22,7 +22,9 @@ import pandas as pd
 from typer.testing import CliRunner
 
 import search
+from benchmarks.e2_three_stack import EXAMPLES
 from search.cli import app
+from tests.benchmarks.golden import differences
 from tests.search.synth import stack_frame
 from tests.search.test_search_closed_loop import Physics, towers
 
@@ -37,17 +39,7 @@ E1_ACTIONS = (
     {"xOff_1": 0.0, "yOff_1": -0.028, "dropOff_1": 0.09},
     {"xOff_1": 0.001, "yOff_1": 0.002, "dropOff_1": 0.02},
 )
-E2_ACTION = {
-    "xOff_1": 0.02,
-    "yOff_1": 0.0,
-    "dropOff_1": 0.01,
-    "xOff_2": 0.01,
-    "yOff_2": 0.0,
-    "dropOff_2": 0.01,
-    "xOff_3": 0.0,
-    "yOff_3": 0.0,
-    "dropOff_3": 0.01,
-}
+E2_ACTION = EXAMPLES["example_1"]  # the paper's Table 6, first example
 
 
 def _sha(values) -> str:
@@ -219,21 +211,10 @@ def compute(tmp: Path) -> dict:
     }
 
 
-def _compare(got, want, where="") -> list[str]:
-    if isinstance(want, dict) and isinstance(got, dict):
-        diffs = [f"{where}/{k}: missing" for k in want if k not in got]
-        diffs += [f"{where}/{k}: unexpected" for k in got if k not in want]
-        for k in want:
-            if k in got:
-                diffs += _compare(got[k], want[k], f"{where}/{k}")
-        return diffs
-    return [] if got == want else [f"{where}: {got!r} != {want!r}"]
-
-
 def test_results_equal_the_recorded_ones(tmp_path):
     want = json.loads(GOLDEN.read_text())
     got = json.loads(json.dumps(compute(tmp_path)))
-    diffs = _compare(got, want)
+    diffs = differences(got, want)
     assert not diffs, "\n".join(diffs[:20])
 
 
