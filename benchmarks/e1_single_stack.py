@@ -50,6 +50,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         seeds=(1, 2),
         out_dir="data/e1",
     )
+    recipe.refuse_repeats(ap, argv)
     args = ap.parse_args(argv)
     recipe.check_arguments(ap, args, "e1")
     return args

@@ -93,6 +93,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         default=40_000,
         help="first training towers whose first stack trains 1-Stack-Model_g",
     )
+    recipe.refuse_repeats(ap, argv)
     args = ap.parse_args(argv)
     recipe.check_arguments(ap, args, "e2", ("train_n", "test_n", "one_stack_n"))
     if args.one_stack_n > args.train_n:

@@ -47,6 +47,7 @@ __all__ = [
     "model_record",
     "ours",
     "paper_model",
+    "refuse_repeats",
     "selection",
     "start",
     "table",
@@ -145,6 +146,20 @@ def selection(args: argparse.Namespace, experiment: str):
     names = ("grid", "drop_intervals", "max_sx", "epsilon", "epsilons", "targets")
     names += ("min_supports", "tradeoff_n")
     return SelectionConfig.for_experiment(experiment, **{n: getattr(args, n) for n in names})
+
+
+def refuse_repeats(ap: argparse.ArgumentParser, argv: list[str] | None) -> None:
+    """The rule of every command of the project: an option given twice is refused, never
+    silently replaced by the last value (argparse would keep the last)."""
+    seen: set[str] = set()
+    for tok in sys.argv[1:] if argv is None else argv:
+        if tok == "--":
+            break
+        name = tok.split("=", 1)[0]
+        if name.startswith("--"):
+            if name in seen:
+                ap.error(f"{name} given more than once; give it once")
+            seen.add(name)
 
 
 def check_arguments(

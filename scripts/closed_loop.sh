@@ -7,7 +7,7 @@
 #   scripts/closed_loop.sh e1 4000 1000 data/loop-e1 native   # native MuJoCo, quick
 #
 # EXPERIMENT is e1 (single stack) or e2 (three-cube tower). The model uses our learning
-# options (equal-width intervals, stage-aware tests, latent balance causes); replace the
+# options (equal-width intervals, stage-aware tests for towers, latent balance causes); replace the
 # learn line by `stackfix learn ... --experiment e2` alone for the paper's model. Every step
 # resumes or is redone quickly on a rerun.
 set -euo pipefail
@@ -21,8 +21,10 @@ python -m mjxstack.rollout --experiment "$experiment" --n "$train_n" --seed 11 -
     --backend "$backend"
 python -m mjxstack.rollout --experiment "$experiment" --n "$test_n" --seed 12 --out "$out/test" \
     --backend "$backend"
+stage_aware=()  # stage-aware tests need towers of two cubes or more
+if [ "$experiment" != e1 ]; then stage_aware=(--stage-aware); fi
 stackfix learn "$out/train" --experiment "$experiment" --out "$out/model.json" \
-    --intervals "xOff=10,yOff=10" --discretize interval --stage-aware --balance \
+    --intervals "xOff=10,yOff=10" --discretize interval "${stage_aware[@]}" --balance \
     --structure-intervals paper --max-sx 2 --target 0.95
 stackfix table build "$out/model.json" --out "$out/table"
 stackfix evaluate "$out/table" "$out/test" --work "$out/resim" --out "$out/evaluation.json" \

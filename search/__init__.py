@@ -50,6 +50,7 @@ __all__ = [
     "LearnerChoice",
     "LookupTable",
     "ModelError",
+    "RangeError",
     "Point",
     "Prediction",
     "Query",
@@ -57,6 +58,7 @@ __all__ = [
     "SearchOptions",
     "Selected",
     "SelectionConfig",
+    "StoreBusyError",
     "Source",
     "StateSpace",
     "TableAnswers",
@@ -103,6 +105,8 @@ _WHERE = {
     "SearchError": "search.errors",
     "InputError": "search.errors",
     "ModelError": "search.errors",
+    "RangeError": "search.errors",
+    "StoreBusyError": "search.errors",
     "TableError": "search.errors",
     "FingerprintError": "search.errors",
     "DEFAULT_EPSILON": "search.options",
@@ -147,8 +151,8 @@ _WHERE = {
     "Evaluation": "search.closed_loop",
     "Confusion": "search.closed_loop",
     "DataSetSimulator": "search.simulator",
-    "disagreement": "search.disagreement",
-    "Disagreement": "search.disagreement",
+    "disagreement": "search.compare",
+    "Disagreement": "search.compare",
     "holdout": "search.selection",
     "prediction_scores": "search.selection",
     "compare_learners": "search.selection",
@@ -184,9 +188,17 @@ if TYPE_CHECKING:
     from search.batch import TableAnswers, table_answers
     from search.bfs import BFSResult, closest_success, nearest_success_grid
     from search.closed_loop import Confusion, Evaluation, evaluate, evaluate_files
+    from search.compare import Disagreement, disagreement
     from search.correction import Correction
-    from search.disagreement import Disagreement, disagreement
-    from search.errors import FingerprintError, InputError, ModelError, SearchError, TableError
+    from search.errors import (
+        FingerprintError,
+        InputError,
+        ModelError,
+        RangeError,
+        SearchError,
+        StoreBusyError,
+        TableError,
+    )
     from search.explain import explain_change
     from search.goal import Goal, parse_goal
     from search.inference import sampled_probability, success_grid, support_grid

@@ -128,6 +128,23 @@ def test_same_seeds_refused():
         e1.parse_args(["--train-seed", "3", "--test-seed", "3"])
 
 
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--train-n", "600", "--train-n", "700"],
+        ["--epsilon=0.8", "--epsilon", "0.7"],
+        ["--epsilons", "0.5,0.5"],
+        ["--grid", "interval:x"],
+        ["--alpha", "2"],
+    ],
+)
+def test_a_repeated_or_impossible_option_is_refused(argv, capsys):
+    with pytest.raises(SystemExit) as stop:
+        e1.parse_args(argv)
+    assert stop.value.code == 2
+    assert "error:" in capsys.readouterr().err.strip().splitlines()[-1]
+
+
 def test_cached_rebuilds_on_changed_inputs(tmp_path):
     out = tmp_path / "x.txt"
     calls = []

@@ -43,8 +43,9 @@ def test_a_second_writer_is_refused_while_the_first_runs(tmp_path):
     _make(out)
     before = read_dataset(out)
     with DatasetLock(out):  # a run in progress holds the data set
-        for extra in ([], ["--seed", 6], ["--seed", 6, "--force"]):
-            r = invoke(*ARGS, *extra, "--out", out)
+        for seed, force in ((5, []), (6, []), (6, ["--force"])):
+            args = [seed if i and ARGS[i - 1] == "--seed" else a for i, a in enumerate(ARGS)]
+            r = invoke(*args, *force, "--out", out)
             assert_one_line_error(r, "being written by another run", f"process {os.getpid()}")
     pd.testing.assert_frame_equal(read_dataset(out), before)
     # once released, the same command runs again (nothing to simulate)
