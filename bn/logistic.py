@@ -87,7 +87,26 @@ class LogisticAnd:
 
 
 def and_probability(causes: Sequence[LogisticCause], values: Mapping[str, np.ndarray]):
-    """``prod_f P(f = 1 | parents)`` for arrays of parent values (the gates assumed 1)."""
+    """``prod_f P(f = 1 | parents)`` for arrays of parent values (the gates assumed 1).
+
+    Parameters
+    ----------
+    causes
+        The fitted causes (:attr:`LogisticAnd.causes`).
+    values
+        Parent name -> values (arrays of one shape, or numbers).
+
+    Returns
+    -------
+    np.ndarray
+        P(child = 1 | parents), the shape of the values.
+
+    Examples
+    --------
+    >>> c = LogisticCause("f", ("|a|",), (8.0, -10.0))  # tips at |a| = 0.8
+    >>> np.round(and_probability([c], {"|a|": np.array([0.0, 0.8, 1.6])}), 3)
+    array([1. , 0.5, 0. ])
+    """
     from scipy.special import log_expit
 
     total = 0.0

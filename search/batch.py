@@ -42,26 +42,45 @@ class TableAnswers:
 def table_answers(table, values: dict[str, Any], clip: bool = False) -> TableAnswers:
     """Vectorised lookup: the same answers as ``table.lookup`` row by row, in one pass.
 
-    ``values`` maps every treatment variable of the table to an array (metres). Intervals
-    follow bnlearn's rule as :meth:`search.StateSpace.interval` (first closed, then
-    right-closed, values beyond the training range in the end intervals). A value outside
-    its variable's range is an :class:`search.InputError` naming the row, or with ``clip``
-    moved to the nearest end of the range, as ``lookup`` does.
+    Intervals follow bnlearn's rule as :meth:`search.StateSpace.states_of`; a value outside its
+    variable's range is a :class:`search.RangeError` naming the row, or with ``clip`` moved to
+    the nearest end of the range, as ``lookup`` does.
+
+    Parameters
+    ----------
+    table
+        The lookup table.
+    values
+        Every treatment variable of the table -> an array (metres).
+    clip
+        Move values outside their range to its nearest end.
+
+    Returns
+    -------
+    TableAnswers
+        Per row: p, the flag, whether the target is reached, the changed variables, the
+        corrected values, and the p and support of the action that will run.
+
+    Examples
+    --------
+    >>> from search.table import build_table
+    >>> from tests.search.models import E1_SIZES, make_model
+    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> values = {"xOff_1": [0.0, 0.02], "yOff_1": [0.0, 0.0], "dropOff_1": [0.01, 0.01]}
+    >>> ans = table_answers(build_table(model), values)
+    >>> ans.needs.tolist(), ans.changed.sum(axis=1).tolist()
+    ([True, False], [1, 0])
     """
     import numpy as np
 
     space = table.space
     vals = in_ranges(space, {n: values[n] for n in space.names}, clip)
-    n = len(next(iter(vals.values())))
-    state = np.empty((n, len(space.names)), dtype=np.int64)
-    for i, name in enumerate(space.names):
-        inner = np.asarray(space.edges[i][1:-1], dtype=np.float64)
-        state[:, i] = np.searchsorted(inner, vals[name], side="left")
-    flat = np.ravel_multi_index(tuple(state.T), space.shape)
+    state = space.states_of(vals)
+    flat = space.flat_of(state)
     p = np.asarray(table.p)[flat]
     solution = np.asarray(table.solution)[flat]
     reached = np.asarray(table.reached)[flat].astype(bool)
-    ok = p > table.epsilon
+    ok = ~table.options.flags(p)
     solution = np.where(ok, flat, solution)
     sol_state = np.stack(np.unravel_index(solution, space.shape), axis=1)
     reached = reached | ok
@@ -88,7 +107,7 @@ def in_ranges(space, values: dict[str, Any], clip: bool = False) -> dict:
     nearest end of the range."""
     import numpy as np
 
-    from search.errors import InputError
+    from search.errors import RangeError
 
     out = {}
     for name, raw in values.items():
@@ -98,12 +117,9 @@ def in_ranges(space, values: dict[str, Any], clip: bool = False) -> dict:
         if outside.any():
             if not clip:
                 row = int(np.flatnonzero(outside)[0])
-                msg = (
-                    f"row {row + 1}: {name}={float(v[row])!r} is outside its range "
-                    f"[{lo:g}, {hi:g}] m; clip it to the range explicitly (--clip) if that is "
-                    "meant"
-                )
-                raise InputError(msg)
+                bad = f"{name}={float(v[row])!r}"
+                msg = f"row {row + 1}: {bad} is outside its range [{lo:g}, {hi:g}] m"
+                raise RangeError(msg)
             v = np.clip(v, lo, hi)
         out[name] = v
     return out

@@ -292,16 +292,7 @@ class _Tables:
         evidence = dict(evidence or {})
         key = (tuple(fixed), tuple(sorted(evidence.items())))
         if key not in self._cache:
-            if isinstance(self.source, LookupTable):
-                if fixed or evidence:
-                    msg = (
-                        "online evaluation needs the model file: a lookup table answers only "
-                        "the options it was built with (no fixed cubes, no evidence)"
-                    )
-                    raise InputError(msg)
-                self._cache[key] = self.source
-            else:
-                self._cache[key] = self.build(self.source, fixed=list(fixed), evidence=evidence)
+            self._cache[key] = self.source.table(fixed=fixed, evidence=evidence, build=self.build)
         return self._cache[key]
 
 
@@ -322,20 +313,42 @@ def evaluate(
 ) -> Evaluation:
     """Score a model or lookup table on a test data set in the closed loop.
 
-    Args:
-        source: a :class:`search.LookupTable` or a :class:`search.CorrectionModel`.
-        test: the uncorrected test towers: ``xOff_i, yOff_i, dropOff_i, onTop_i`` (i = 1..N)
-            and ``sample`` (a data set read with ``mjxstack.read_dataset``).
-        simulate: the simulator for corrected plans (see :data:`Simulator`).
-        mode: ``"plan"`` (default for a model of the towers' height), ``"online"`` or
-            ``"per-cube"`` (default, and the only mode, for a one-cube model on taller towers).
-        build_table: ``build_table(model, fixed=..., evidence=...)`` for the tables a model
-            source needs; default :func:`search.build_table` with the model's stored options.
-        progress: called with a short description before each step.
+    Parameters
+    ----------
+    source
+        A :class:`search.LookupTable` or a :class:`search.CorrectionModel`.
+    test
+        The uncorrected test towers: ``xOff_i, yOff_i, dropOff_i, onTop_i`` (i = 1..N) and
+        ``sample`` (a data set read with ``mjxstack.read_dataset``).
+    simulate
+        The simulator for corrected plans (see :data:`Simulator`).
+    mode
+        ``"plan"`` (default for a model of the towers' height), ``"online"`` or ``"per-cube"``
+        (default, and the only mode, for a one-cube model on taller towers).
+    build_table
+        ``build_table(model, fixed=..., evidence=...)`` for the tables a model source needs;
+        default :func:`search.build_table` with the model's stored options.
+    progress
+        Called with a short description before each step.
 
-    Returns:
-        The :class:`Evaluation`; its ``towers`` frame holds, per test tower, the flag, whether
-        the plan changed, the corrected plan and the outcomes before and after.
+    Returns
+    -------
+    Evaluation
+        Its ``towers`` frame holds, per test tower, the flag, whether the plan changed, the
+        corrected plan and the outcomes before and after.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from tests.search.models import E1_SIZES, make_model
+    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> test = pd.DataFrame({"xOff_1": [0.0, 0.027], "yOff_1": [0.0, 0.0], "dropOff_1": 0.01})
+    >>> test["onTop_1"], test["sample"] = [1, 0], [0, 1]
+    >>> from tests.search.synth import stacks_and_physics
+    >>> _, physics = stacks_and_physics(10)
+    >>> ev = evaluate(model, test, physics)
+    >>> ev.baseline_failures, ev.failures, ev.changed
+    (1, 1, 1)
     """
     step = progress or (lambda _text: None)
     plans, base, n_cubes = test_plans(test)
@@ -564,7 +577,7 @@ def evaluate_files(
     online: bool = False,
     backend: str | None = None,
     workers: int = 0,
-    batch: int = 256,
+    batch: int | None = None,
     work=None,
     console=None,
     quiet: bool = False,
@@ -572,69 +585,76 @@ def evaluate_files(
 ) -> tuple[Evaluation, dict[str, Any]]:
     """:func:`evaluate` on files: a model or table file and a test data set on disk.
 
-    The corrections are simulated with ``mjxstack.resimulate`` under the physics of the test
-    data set's manifest (so that corrected and uncorrected towers obey the same physics) and,
-    unless ``backend`` says otherwise, its backend. Each re-simulated set of plans is kept in
-    ``work`` (resumable, named by the plans' content) or in a temporary folder, which is
-    removed when the evaluation ends, is interrupted or is stopped by SIGTERM.
+    The corrections are simulated by :class:`search.DataSetSimulator`: ``mjxstack.resimulate``
+    under the physics of the test data set's manifest (so that corrected and uncorrected towers
+    obey the same physics) and, unless ``backend`` says otherwise, its backend. Each
+    re-simulated set of plans is kept in ``work`` (resumable, named by the plans' content) or
+    in a temporary folder, which is removed when the evaluation ends, is interrupted or is
+    stopped by SIGTERM.
 
-    Progress goes to ``console`` (rich; stderr by default) unless ``quiet``. Returns the
-    evaluation and a JSON record of it with its provenance (source fingerprint, test data
-    identity, simulator settings, package versions).
+    Parameters
+    ----------
+    source_path
+        A model or a table file.
+    test_path
+        The test towers: a ``mjxstack.rollout`` directory, or a CSV or Parquet file.
+    online
+        Correct cube by cube (needs a model).
+    backend, workers, batch, cluster
+        The simulator of the corrections (``mjxstack.rollout``'s options).
+    work
+        The folder that keeps the re-simulations.
+    console, quiet
+        Progress goes to ``console`` (rich; stderr by default) unless ``quiet``.
+
+    Returns
+    -------
+    (Evaluation, dict)
+        The evaluation, and a JSON record of it with its provenance (source fingerprint, test
+        data identity, simulator settings, package versions).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from tests.search.synth import stack_frame
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     stack_frame(20, 1, np.random.default_rng(2)).to_csv(tmp + "/test.csv", index=False)
+    ...     ev, record = evaluate_files(
+    ...         "benchmarks/results/models/e1_paper.json", tmp + "/test.csv",
+    ...         backend="native", work=tmp, quiet=True)
+    >>> ev.n, record["source"]["kind"], record["simulator"]["backend"]
+    (20, 'model', 'native')
     """
     import tempfile
     from pathlib import Path
 
     import mjxstack
+    from search.simulator import DataSetSimulator
     from search.sources import load_source
 
     src = load_source(source_path)
     test_path = Path(test_path)
     frame = mjxstack.read_dataset(test_path)
-    manifest = mjxstack.read_manifest(test_path) if test_path.is_dir() else None
-    identity = (manifest or {}).get("identity", {})
-    try:
-        physics = (
-            mjxstack.PhysicsConfig.from_dict(identity["physics"])
-            if "physics" in identity
-            else mjxstack.default_physics()
-        )
-    except mjxstack.ConfigError as exc:
-        msg = f"the manifest of test data set {str(test_path)!r}: {exc}"
-        raise mjxstack.ConfigError(msg) from None
-    backend = backend or identity.get("backend", "mjx")
     with _terminate_as_exit(), tempfile.TemporaryDirectory(prefix="stackfix-evaluate-") as tmp:
         folder = Path(work) if work is not None else Path(tmp)
-
-        def simulate(plans: pd.DataFrame) -> pd.DataFrame:
-            with mjxstack.rollout_progress("corrections", console, enabled=not quiet) as bar:
-                return mjxstack.resimulate(
-                    plans,
-                    physics=physics,
-                    backend=backend,
-                    batch=batch,
-                    workers=workers,
-                    store=folder,
-                    cluster=cluster,
-                    progress=bar[0],
-                    log=bar[1],
-                )
-
+        settings = {"backend": backend, "batch": batch, "workers": workers, "cluster": cluster}
+        simulate = DataSetSimulator(test_path, folder, **settings, console=console, quiet=quiet)
         say = (
             (lambda text: console.print(text, highlight=False, markup=False))
             if console is not None and not quiet
             else None
         )
         ev = evaluate(src, frame, simulate, mode="online" if online else None, progress=say)
-    kind = "table" if isinstance(src, LookupTable) else "model"
+    identity = simulate.identity
     record = {
-        "source": {"path": str(source_path), "kind": kind, "fingerprint": src.fingerprint},
+        "source": {"path": str(source_path), "kind": src.kind, "fingerprint": src.fingerprint},
         "test_data": {
             "path": str(test_path),
             "rows": len(frame),
             "identity_sha256": mjxstack.identity_sha256(identity) if identity else None,
         },
-        "simulator": {"backend": backend, "physics": physics.to_dict(), "cluster": cluster},
+        "simulator": simulate.record(),
         "evaluation": ev.to_json(),
         "versions": mjxstack.package_versions(),
     }

@@ -65,11 +65,13 @@ from search.space import StateSpace
 from stackfix.files import DuplicateKeyError, atomic_write, atomic_write_text, unique_keys
 from stackfix.variables import cube_of
 
-__all__ = ["FORMAT", "FORMATS", "SCHEMA_VERSION", "LookupTable", "build_table"]
+__all__ = ["EXPORT_FORMATS", "FORMAT", "FORMATS", "SCHEMA_VERSION", "LookupTable", "build_table"]
 
 FORMAT = "stackfix.table"
 SCHEMA_VERSION = 3
 FORMATS = ("json", "binary")
+#: The formats a table exports its rows to (:meth:`LookupTable.export`).
+EXPORT_FORMATS = ("csv", "json")
 MAGIC = b"STACKFIX-TABLE\n\x00"
 #: Tables with more states than this are written in the binary format unless told otherwise.
 BINARY_ABOVE = 250_000
@@ -240,7 +242,7 @@ class LookupTable:
         p_j = self._p(j)
         distance = int(self._read("distance", i))
         reached = int(self._read("reached", i))
-        sup = int(self._read("support", i if p_i > self.epsilon else j))  # the action run
+        sup = int(self._read("support", j if self.options.flags(p_i) else i))  # what will run
         if distance < 0 or reached > 1 or sup < -1:
             self._damaged(i, f"distance {distance}, reached {reached}, support {sup}")
         return make_correction(
@@ -251,13 +253,11 @@ class LookupTable:
             p_j,
             distance,
             bool(reached),
-            epsilon=self.epsilon,
+            options=self.options,
             goal=str(self.goal),
             fixed=self.fixed,
             evidence=self.evidence,
             method="table",
-            target=self.target,
-            min_support=self.min_support,
             support=None if sup < 0 else sup,
             state=state,
         )
@@ -302,6 +302,72 @@ class LookupTable:
             raise TableError(msg)
         self._checked[b] = True
 
+    def _read_many(self, name: str, index: np.ndarray) -> np.ndarray:
+        """Entries ``index`` of array ``name``, checked as :meth:`_read` checks one."""
+        checked = self._checked
+        if checked is not None:
+            for b in np.unique(np.asarray(index).ravel() // self._block_states):
+                if not checked[b]:
+                    self._check_block(int(b))
+        out = self._view[name][index]
+        if name == "p":
+            bad = (out < 0) | (out > 1)
+            if np.any(bad):
+                i = int(np.asarray(index)[bad].ravel()[0])
+                self._damaged(i, f"p {float(self._view['p'][i])!r}")
+        return out
+
+    # ------------------------------------------------------- the query interface
+    #: What :class:`search.query.Source` calls this kind of source.
+    kind = "table"
+
+    def p_of(self, states, evidence: Mapping[str, str] | None = None) -> np.ndarray:
+        """P(goal) of many states at once, as the table holds it.
+
+        ``evidence``, if given, must be the table's own.
+        """
+        self.check_options(evidence=evidence or None)
+        flat = np.asarray(self.space.flat_of(states))
+        return self._read_many("p", flat)
+
+    def table(self, *, fixed=None, evidence=None, build=None, **options) -> LookupTable:
+        """This table, when the fixed variables, evidence and options asked are its own.
+
+        Anything else needs the model (:class:`FingerprintError` says what differs);
+        ``build`` is not used (a table is never rebuilt from itself).
+        """
+        self.check_options(fixed=fixed or None, evidence=evidence or None, **options)
+        return self
+
+    def answers(self, values, clip: bool = False, *, fixed=None, evidence=None):
+        """:meth:`lookup` for many actions at once (:func:`search.table_answers`)."""
+        from search.batch import table_answers
+
+        return table_answers(self.table(fixed=fixed, evidence=evidence), values, clip)
+
+    def check(self, query) -> None:
+        """Refuse a query this table cannot answer: other options, or logic sampling."""
+        if query.method != "exact":
+            msg = "a lookup table holds exact answers; --method logic needs the model file"
+            raise InputError(msg)
+        self.check_options(
+            fixed=query.fixed or None, evidence=query.evidence or None, **query.overrides()
+        )
+
+    def predict(self, state: tuple[int, ...], query) -> dict:
+        """P(goal) of one state, as the table holds it."""
+        return {"p": self._p(self.space.flat(state)), "evidence": self.evidence}
+
+    def correct(self, values, query) -> Correction:
+        """:meth:`lookup`, once the query is known to ask for this table's options."""
+        self.check(query)
+        return self.lookup(values, query.clip)
+
+    def with_table(self, table) -> LookupTable:
+        """Refused: a table answers for itself; another table goes with its model file."""
+        msg = "a lookup table answers for itself; give another table with its model file"
+        raise InputError(msg)
+
     def check_model(self, model) -> None:
         """Refuse a model other than the one this table was built for."""
         if model.fingerprint != self.fingerprint:
@@ -341,7 +407,7 @@ class LookupTable:
             msg = (
                 "table was built with other options: "
                 + "; ".join(diffs)
-                + "; rebuild it or query the model"
+                + "; rebuild it, or answer from the model file"
             )
             raise FingerprintError(msg)
 
@@ -773,10 +839,35 @@ def build_table(
     evidence: Mapping[str, str] | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> LookupTable:
-    """Build the table of a :class:`CorrectionModel`: exact p and support of every state, then
-    one multi-source BFS for every state's correction.
+    """Build the lookup table of a :class:`CorrectionModel` for every treatment state.
 
-    Options left at ``None`` are the model's (``model.options``: the ones chosen for it).
+    The exact p and support of every state, then one multi-source BFS for every state's
+    correction.
+
+    Parameters
+    ----------
+    model
+        The correction model.
+    epsilon, target, min_support, tie_break
+        Search options; those left at None are the model's (the ones chosen for it).
+    fixed
+        Treatment variables that may not change.
+    evidence
+        Observed outcomes.
+    progress
+        Called with a short description before each step.
+
+    Returns
+    -------
+    LookupTable
+        Every state's p, its correction, the correction's p and distance, and its support.
+
+    Examples
+    --------
+    >>> from search.model import load_model
+    >>> table = build_table(load_model("benchmarks/results/models/e1_paper.json"), epsilon=0.5)
+    >>> table.n_states, table.epsilon
+    (75, 0.5)
     """
     from search.bfs import nearest_success_grid
 

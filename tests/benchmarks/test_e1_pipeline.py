@@ -15,6 +15,7 @@ from typer.testing import CliRunner
 from benchmarks import e1_single_stack as e1
 from benchmarks.experiment_common import cached
 from search.cli import app
+from tests.benchmarks.golden import check
 from tests.benchmarks.mtimes import data_mtimes
 
 ARGS = [
@@ -43,6 +44,12 @@ def first_run(tmp_path_factory):
     argv = [*ARGS, "--out-dir", str(root / "data"), "--results", str(root / "results")]
     r = e1.main(argv)
     return root, argv, r
+
+
+def test_the_run_reproduces_the_recorded_figures_choices_and_report(first_run):
+    root, _, r = first_run
+    diffs = check(r, root, "e1.json")
+    assert not diffs, "\n".join(diffs[:20])
 
 
 def test_results_files_and_fields(first_run):
@@ -119,6 +126,23 @@ def test_rerun_reuses_everything(first_run):
 def test_same_seeds_refused():
     with pytest.raises(SystemExit):
         e1.parse_args(["--train-seed", "3", "--test-seed", "3"])
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--train-n", "600", "--train-n", "700"],
+        ["--epsilon=0.8", "--epsilon", "0.7"],
+        ["--epsilons", "0.5,0.5"],
+        ["--grid", "interval:x"],
+        ["--alpha", "2"],
+    ],
+)
+def test_a_repeated_or_impossible_option_is_refused(argv, capsys):
+    with pytest.raises(SystemExit) as stop:
+        e1.parse_args(argv)
+    assert stop.value.code == 2
+    assert "error:" in capsys.readouterr().err.strip().splitlines()[-1]
 
 
 def test_cached_rebuilds_on_changed_inputs(tmp_path):

@@ -81,8 +81,8 @@ def towers(n: int, n_cubes: int, seed: int, spread: float = 0.02) -> pd.DataFram
 def tower_models():
     """A three-cube model learned from rigid-block towers, and a one-cube model."""
     train3 = towers(30_000, 3, seed=1)
-    model3, _ = search.learn(train3, "e2")
-    model1, _ = search.learn(towers(20_000, 1, seed=2), "e1")
+    model3, _ = search.learn(train3, search.LearnConfig("e2"))
+    model1, _ = search.learn(towers(20_000, 1, seed=2), search.LearnConfig("e1"))
     return model3, model1
 
 
@@ -206,7 +206,7 @@ def test_bad_inputs_are_one_line_errors(tower_models):
     model3, model1 = tower_models
     table3 = search.build_table(model3)
     test = towers(100, 3, seed=11)
-    with pytest.raises(InputError, match="online evaluation needs the model file"):
+    with pytest.raises(search.SearchError, match="answer from the model file"):
         evaluate(table3, test, Physics(), mode="online")
     with pytest.raises(InputError, match="covers 3 cube"):
         evaluate(table3, towers(100, 2, seed=12), Physics())
@@ -236,7 +236,7 @@ def test_an_outcome_other_than_0_or_1_is_refused_by_evaluate_and_learn_alike(tow
     with pytest.raises(InputError, match=re.escape(needle)):
         evaluate(search.build_table(model3), test, Physics())
     with pytest.raises(search.ModelError, match=re.escape(needle)):
-        search.learn(test, "e2")
+        search.learn(test, search.LearnConfig("e2"))
 
 
 def test_a_stopped_evaluate_leaves_no_temporary_folders(tmp_path):

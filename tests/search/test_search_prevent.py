@@ -136,8 +136,8 @@ def test_logic_method_reports_samples(e1_model):
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"epsilon": 0}, "epsilon must be in"),
-        ({"epsilon": 1.2}, "epsilon must be in"),
+        ({"epsilon": 0}, "epsilon=0 is not in the open interval"),
+        ({"epsilon": 1.2}, "epsilon=1.2 is not in the open interval"),
         ({"fixed": ["zOff_1"]}, "unknown variable"),
         ({"evidence": {"xOff_1": "1"}}, "treatment"),
         ({"tie_break": "random"}, "unknown tie-break"),
@@ -167,7 +167,7 @@ def test_bad_values(e1_model, values, match):
 def _paper_tower():
     """A tower whose third cube falls when the offsets to the right add up (paper Table 6).
 
-    Intervals as DESIGN.md / the paper's Table 5; cube 1 alone falls only from x5.
+    Intervals as the paper's Table 5; cube 1 alone falls only from x5.
     """
     import bn
     from search.goal import Goal
