@@ -604,14 +604,24 @@ class BalanceModel:
         )
 
     def weakest_cause(self, given: Mapping[str, float], last: int = 0) -> dict[str, Any]:
-        """The balance cause of the plan most likely to fail, with its level's geometry."""
+        """Why the plan would fail: the stage where the tower most likely falls first and, in
+        it, the balance cause least likely to hold, with its level's geometry."""
         scope = self._scope(last)
         vals = {k: np.array([v]) for k, v in given.items()}
         probs = self.cause_probabilities(vals, scope)
         if not probs:
             return {}
-        name = min(probs, key=lambda c: float(probs[c][0]))
-        axis, stage, level = name[0], int(name.split("_")[1]), int(name.split("_")[2])
+        stood = 1.0
+        first: dict[int, float] = {}
+        for k, s in zip(scope, self.stage_probabilities(vals, scope)[0], strict=True):
+            first[k] = stood * (1.0 - float(s))
+            stood *= float(s)
+        stage = max(first, key=lambda k: first[k])
+        mine = [c.name for c in self.stages[stage - 1] if c.name in probs and c.parents]
+        if not mine:
+            return {}
+        name = min(mine, key=lambda c: float(probs[c][0]))
+        axis, level = name[0], int(name.split("_")[2])
         feats = features(vals, self.n_cubes, range(stage, stage + 1))
         over = Derived("over", axis, stage, level)
         signed = float(feats[f"signed {over.name}"][0])
@@ -619,6 +629,7 @@ class BalanceModel:
             "cause": name,
             "p": float(probs[name][0]),
             "stage": stage,
+            "p_first_failure": first[stage],
             "level": level,
             "axis": axis,
             "overhang_m": signed,

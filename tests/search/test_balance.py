@@ -1,0 +1,208 @@
+"""The balance model: derived geometry, logistic AND causes, queries and least-move corrections.
+
+Synthetic towers follow the model's own physics (a level tips when its centre of mass passes a
+threshold that shrinks with the drop height, with a logistic edge), so what is learned can be
+checked against what generated the data.
+"""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bn.logistic import LogisticCause, and_probability, fit_logistic_and
+from search.balance import BalanceModel, features, learn_balance, load_balance
+from search.derived import Derived, compute, derived_variables
+from search.errors import InputError, ModelError
+
+THRESHOLD = 0.024  # m: where a level tips at the lowest drop
+SLOPE = 0.03  # m of threshold lost per m of drop height
+EDGE = 0.0005  # m: width of the logistic edge
+
+
+def towers(n, n_cubes, seed):
+    """Offsets as the paper's E2 (truncated normal), outcomes from the balance physics."""
+    rng = np.random.default_rng(seed)
+    cols = {}
+    for i in range(1, n_cubes + 1):
+        cols[f"xOff_{i}"] = np.clip(rng.normal(0, 0.02, n), -0.03, 0.03)
+        cols[f"yOff_{i}"] = np.clip(rng.normal(0, 0.02, n), -0.03, 0.03)
+        cols[f"dropOff_{i}"] = rng.uniform(0.005, 0.1, n)
+    standing = np.ones(n, bool)
+    for k in range(1, n_cubes + 1):
+        der = compute(cols, derived_variables(n_cubes, range(k, k + 1)))
+        limit = THRESHOLD - SLOPE * (cols[f"dropOff_{k}"] - 0.005)
+        p = np.ones(n)
+        for d in derived_variables(n_cubes, range(k, k + 1)):
+            if d.kind == "over":
+                p *= 1 / (1 + np.exp((np.abs(der[d.name]) - limit) / EDGE))
+        standing &= rng.random(n) < p
+        cols[f"onTop_{k}"] = standing.astype(np.int8)
+    frame = pd.DataFrame(cols)
+    frame["sample"] = np.arange(n)
+    return frame
+
+
+@pytest.fixture(scope="module")
+def tower_model():
+    model, report = learn_balance(towers(30000, 3, 1), "e2", max_sx=1)
+    return model, report
+
+
+def test_overhang_is_the_centre_of_mass_of_the_cubes_above_over_the_face_below():
+    rng = np.random.default_rng(0)
+    off = {f"{a}Off_{i}": rng.uniform(-0.03, 0.03, 50) for a in "xy" for i in (1, 2, 3)}
+    got = compute(off, derived_variables(3))
+    for axis in "xy":
+        pos = np.cumsum([off[f"{axis}Off_{i}"] for i in (1, 2, 3)], axis=0)  # over CubeDown
+        pos = np.vstack([np.zeros(50), pos])  # cube 0 .. 3
+        for k in (1, 2, 3):
+            for lev in range(1, k + 1):
+                com = pos[lev : k + 1].mean(axis=0) - pos[lev - 1]
+                np.testing.assert_allclose(got[f"{axis}Over_{k}_{lev}"], com, atol=1e-15)
+                if lev < k:
+                    land = np.sign(com) * (pos[k] - pos[lev - 1])
+                    np.testing.assert_allclose(got[f"{axis}Land_{k}_{lev}"], land, atol=1e-15)
+
+
+def test_a_landing_is_not_defined_for_the_top_level():
+    with pytest.raises(ValueError, match="no such variable"):
+        Derived("land", "x", 2, 2)
+
+
+def test_logistic_and_recovers_the_thresholds_of_three_causes_behind_a_gate():
+    rng = np.random.default_rng(3)
+    n = 40000
+    a, b, c = (rng.uniform(0, 1, n) for _ in range(3))
+    gate = rng.random(n) < 0.7
+    truth = (1 / (1 + np.exp((a - 0.6) / 0.02))) * (1 / (1 + np.exp((b - 0.3) / 0.02)))
+    truth = truth * (1 / (1 + np.exp((c - 0.8) / 0.05)))
+    child = gate & (rng.random(n) < truth)
+    rows = gate
+    fit = fit_logistic_and(
+        {"fa": {"a": a[rows]}, "fb": {"b": b[rows]}, "fc": {"c": c[rows]}}, child[rows]
+    )
+    thresholds = [-cause.weights[0] / cause.weights[1] for cause in fit.causes]
+    np.testing.assert_allclose(thresholds, [0.6, 0.3, 0.8], atol=0.02)
+    p = and_probability(fit.causes, {"a": a, "b": b, "c": c})
+    assert np.abs(p - truth).mean() < 0.01
+    assert fit.n == rows.sum() and fit.failures == int((rows & ~child).sum())
+
+
+def test_the_learned_tower_model_finds_every_level_and_its_threshold(tower_model):
+    model, report = tower_model
+    for k in (1, 2, 3):
+        parents = report.parents[f"onTop_{k}"]
+        for lev in range(1, k + 1):
+            assert f"|xOver_{k}_{lev}|" in parents and f"|yOver_{k}_{lev}|" in parents
+        assert f"dropOff_{k}" in parents
+    for k, causes in enumerate(model.stages, start=1):
+        for c in causes:
+            w = dict(zip(c.parents, c.weights[1:], strict=True))
+            over = next(p for p in c.parents if p.startswith("|"))
+            tip = -(c.weights[0] + w[f"dropOff_{k}"] * 0.005) / w[over]
+            assert tip == pytest.approx(THRESHOLD, abs=0.0015), (c.name, tip)
+
+
+def test_p_follows_the_edge_of_balance_and_uses_evidence(tower_model):
+    model, _ = tower_model
+    centred = dict.fromkeys(model.treatments, 0.0) | {f"dropOff_{i}": 0.005 for i in (1, 2, 3)}
+    assert model.p(centred) > 0.99
+    # cube 1 at 20 mm and cube 2 at 15 mm: cubes 1-2 overhang CubeDown by 27.5 mm after stage 2
+    leaning = centred | {"xOff_1": 0.02, "xOff_2": 0.015}
+    assert model.p(leaning) < 0.05
+    # once cube 2 stood, only stage 3 is left (cubes 1-3 overhang by (3*20 + 2*15) / 3 mm)
+    assert model.p(leaning, evidence={"onTop_2": "1"}) < model.p(centred)
+    stages = model.stage_probabilities(model.check_values(leaning), range(1, 4))
+    assert model.p(leaning, evidence={"onTop_2": "1"}) == pytest.approx(stages[2])
+    assert model.p(leaning) == pytest.approx(np.prod(stages))
+    with pytest.raises(InputError, match="fell stays fallen"):
+        model.p(leaning, evidence={"onTop_1": "0"})
+    with pytest.raises(InputError, match="outside its range"):
+        model.p(centred | {"xOff_3": 0.2})
+    assert model.p(centred | {"xOff_3": 0.2}, clip=True) < model.p(centred)
+
+
+def test_compiled_p_equals_the_product_of_the_causes(tower_model):
+    model, _ = tower_model
+    frame = towers(500, 3, 9)
+    vals = model.check_values({t: frame[t].to_numpy() for t in model.treatments})
+    feats = features(vals, 3, range(1, 4))
+    expected = np.prod([and_probability(causes, feats) for causes in model.stages], axis=0)
+    np.testing.assert_allclose(model.p_values(vals), expected, rtol=1e-9, atol=1e-15)
+
+
+def test_corrections_reach_the_target_with_fixed_cubes_held_and_in_range(tower_model):
+    model, _ = tower_model
+    frame = towers(400, 3, 11)
+    vals = {t: frame[t].to_numpy() for t in model.treatments}
+    ans = model.answers(vals, epsilon=0.8, target=0.95)
+    assert ans.needs.sum() > 100
+    assert ans.reached[ans.needs].mean() > 0.99
+    assert (ans.p_solution[ans.needs & ans.reached] > 0.95).all()
+    # the answers' p_solution is the model's p of the corrected plan
+    np.testing.assert_allclose(model.p_values(ans.corrected), ans.p_solution, rtol=1e-9)
+    # plans above epsilon are untouched
+    assert not ans.changed[~ans.needs].any()
+    for t, (lo, hi) in model.ranges.items():
+        assert (ans.corrected[t] >= lo - 1e-12).all() and (ans.corrected[t] <= hi + 1e-12).all()
+    # drops are only ever lowered
+    for i in (1, 2, 3):
+        assert (ans.corrected[f"dropOff_{i}"] <= vals[f"dropOff_{i}"] + 1e-15).all()
+    held = ("xOff_1", "yOff_1", "dropOff_1")
+    fixed = model.answers(vals, fixed=held, evidence={"onTop_1": "1"}, target=0.95)
+    for t in held:
+        np.testing.assert_array_equal(fixed.corrected[t], vals[t])
+
+
+def test_a_correction_moves_no_more_than_centring_the_tower(tower_model):
+    model, _ = tower_model
+    frame = towers(300, 3, 12)
+    vals = {t: frame[t].to_numpy() for t in model.treatments}
+    ans = model.answers(vals, target=0.9)
+    centred = {t: (np.zeros_like(v) if t.startswith(("x", "y")) else v) for t, v in vals.items()}
+    centred_ok = model.p_values(model.check_values(centred)) > 0.9
+    move = np.sqrt(sum((ans.corrected[t] - vals[t]) ** 2 for t in model.treatments))
+    centring = np.sqrt(sum((centred[t] - vals[t]) ** 2 for t in model.treatments))
+    rows = ans.needs & centred_ok
+    assert rows.sum() > 50
+    assert (move[rows] <= centring[rows] + 1e-4).all()
+
+
+def test_one_correction_explains_the_level_that_tips_and_the_moves(tower_model):
+    model, _ = tower_model
+    plan = {
+        "xOff_1": 0.02, "yOff_1": 0.0, "dropOff_1": 0.01,
+        "xOff_2": 0.015, "yOff_2": 0.0, "dropOff_2": 0.01,
+        "xOff_3": 0.0, "yOff_3": 0.0, "dropOff_3": 0.01,
+    }  # fmt: skip
+    c = model.correct(plan, target=0.95)
+    assert c.needs_correction and c.reached and c.p_solution > 0.95
+    assert c.weakest["stage"] == 2 and c.weakest["level"] == 1 and c.weakest["axis"] == "x"
+    text = " ".join(c.explanation)
+    assert "the centre of mass of cubes 1-2 overhangs CubeDown by 27.5 mm in +x" in text
+    assert "in -x" in text  # the correction moves a cube back
+    fine = model.correct(plan | {"xOff_1": 0.0, "xOff_2": 0.0})
+    assert not fine.needs_correction and fine.corrected == fine.input
+
+
+def test_a_model_file_round_trips_and_a_modified_one_is_refused(tower_model, tmp_path):
+    model, _ = tower_model
+    path = tmp_path / "balance.json"
+    model.save(path)
+    again = load_balance(path)
+    assert again.fingerprint == model.fingerprint
+    plan = dict.fromkeys(model.treatments, 0.01)
+    assert again.p(plan) == model.p(plan)
+    obj = json.loads(path.read_text())
+    obj["stages"][1][0]["weights"][0] += 1.0
+    path.write_text(json.dumps(obj))
+    with pytest.raises(ModelError, match="fingerprint"):
+        load_balance(path)
+
+
+def test_a_cause_with_a_parent_of_another_stage_is_refused():
+    c = LogisticCause("xBal_1_1", ("|xOver_2_1|",), (1.0, -1.0))
+    with pytest.raises(ModelError, match="parent"):
+        BalanceModel(2, [(c,), ()])
