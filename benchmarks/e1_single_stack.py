@@ -7,10 +7,13 @@ The recipe (on the skeleton of ``benchmarks/recipe.py``):
 2. simulate the test drops (seed B): the *no model* baseline;
 3. ``search.evaluate``: predict every test drop, correct those predicted to fail, re-simulate
    the corrections (MJX), score;
-4. beyond the paper, ``1-Stack-Model_u (ours)``: discretization, interval count, correction
-   target and least support chosen on held-out *training* drops by the steps of
-   ``search.select``, then learned on all of them, committed to ``RESULTS/models/e1.json`` and
-   evaluated the same way; the worked example is the first corrected drop that stands;
+4. beyond the paper, ``1-Stack-Model_u (ours)``, the balance model (``search.BalanceModel``:
+   derived overhang nodes, a logistic balance cause per axis): its flag threshold and
+   correction target chosen on held-out *training* drops by ``search.select_balance``'s
+   steps, then learned on all of them, committed to ``RESULTS/models/e1.json`` and evaluated
+   the same way; the worked example is the first corrected drop that stands; how sharply it
+   predicts, beside the paper's model and a gradient-boosted reference
+   (``benchmarks/reference.py``) trained on the same drops;
 5. write ``RESULTS/e1.json``, ``RESULTS/e1.md`` (``benchmarks/report_e1.py``: our figures
    beside the paper's) and the figure ``RESULTS/e1_model.png``.
 
@@ -33,7 +36,7 @@ if __package__ in (None, ""):  # run as a script: make the repository root impor
 
 from benchmarks import recipe, report_e1  # noqa: E402
 from benchmarks.experiment_common import dataset_identity, render_example  # noqa: E402
-from benchmarks.report_e1 import MODEL_NAME, OURS_NAME, PAPER  # noqa: E402, F401
+from benchmarks.report_e1 import MODEL_NAME, OURS_NAME, PAPER, REFERENCE  # noqa: E402, F401
 from benchmarks.report_ours import tradeoff_figure  # noqa: E402
 
 PAPER_MODEL = recipe.PaperModel(MODEL_NAME, "e1", "model.json", "e1_paper.json")
@@ -56,16 +59,18 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
-def _example(args, table, test, towers, results: Path) -> dict[str, Any] | None:
+def _example(args, source, test, towers, results: Path) -> dict[str, Any] | None:
     """The worked example: the lowest-index test drop that fails uncorrected and stands with
     our correction (a rule fixed before looking), rendered side by side."""
+    import search
+
     pick = towers[towers["changed"] & ~towers["baseline_ok"] & towers["ok"]]
     if not len(pick):
         return None
     sample = int(pick["sample"].min())
     row = test[test["sample"] == sample].iloc[0]
-    values = {t: float(row[t]) for t in table.space.names}
-    c = table.lookup(values)
+    values = {t: float(row[t]) for t in source.space.names}
+    c = search.correct(source, values)
     ex = {
         "sample": sample,
         "values": values,
@@ -86,12 +91,9 @@ def _example(args, table, test, towers, results: Path) -> dict[str, Any] | None:
     return ex
 
 
-def _ours(run: recipe.Run):
-    """Our model: every choice on held-out training drops (``search.select``'s steps)."""
-    from mjxstack import read_dataset
-
+def _ours(run: recipe.Run, train):
+    """Our model: its thresholds chosen on held-out training drops."""
     args = run.args
-    train = read_dataset(run.train_dir)
     got = recipe.ours(
         run,
         train,
@@ -99,7 +101,6 @@ def _ours(run: recipe.Run):
         run.results / "models" / "e1.json",
         label="held-out training drops",
     )
-    table, table_reused, _ = recipe.table(args, got.model, "table-ours.json", own_options=True)
     figure = (
         None
         if args.no_figure
@@ -110,14 +111,14 @@ def _ours(run: recipe.Run):
         )
     )
     rec = {
-        "learner": got.learner,
+        "held_out": got.held_out,
         "thresholds": got.thresholds,
-        "model": recipe.model_record(got.model, OURS_NAME),
+        "model": recipe.balance_record(got.model, OURS_NAME),
         "model_path": "benchmarks/results/models/e1.json",
         "tradeoff_figure": figure,
-        "reused": {"model": got.reused, "table": table_reused},
+        "reused": {"model": got.reused},
     }
-    return rec, table
+    return rec, got.model
 
 
 def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, Any]:
@@ -128,15 +129,27 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
     model, model_reused, _, published = recipe.paper_model(r, PAPER_MODEL)
     table, table_reused, table_path = recipe.table(args, model, "table.json")
     test = read_dataset(r.test_dir)
+    train = read_dataset(r.train_dir)
     sim = r.simulator
     evaluations = {MODEL_NAME: search.evaluate(table, test, sim(f"{MODEL_NAME}: corrections"))}
+    sharpness = {MODEL_NAME: recipe.sharpness_of(recipe.source_p(table, test), test, "onTop_1")}
     ours = example = None
     if not args.no_ours:
-        ours, o_table = _ours(r)
-        evaluations[OURS_NAME] = search.evaluate(o_table, test, sim(f"{OURS_NAME}: corrections"))
-        example = _example(args, o_table, test, evaluations[OURS_NAME].towers, r.results)
+        ours, o_model = _ours(r, train)
+        evaluations[OURS_NAME] = search.evaluate(o_model, test, sim(f"{OURS_NAME}: corrections"))
+        example = _example(args, o_model, test, evaluations[OURS_NAME].towers, r.results)
+        sharpness[OURS_NAME] = recipe.sharpness_of(recipe.source_p(o_model, test), test, "onTop_1")
+    identity = dataset_identity(r.train_dir)
+    ref = recipe.reference_p(r, train, test, identity, 1, "onTop_1", "e1")
+    if ref is not None:
+        sharpness[REFERENCE] = recipe.sharpness_of(ref, test, "onTop_1")
     evaluations = {k: v.to_json() for k, v in evaluations.items()}
     figures, figure_reused = recipe.figures(args, {MODEL_NAME: (model, r.results / "e1_model.png")})
+    if ours is not None and not args.no_figure:
+        from search.plots import plot_balance
+
+        plot_balance(o_model, r.results / "e1_balance_model.png")
+        ours["figure"] = "e1_balance_model.png"
     record: dict[str, Any] = {
         **r.head("e1_single_stack.py", argv),
         "sizes": {"train_n": args.train_n, "test_n": args.test_n},
@@ -145,6 +158,7 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         "targets": {name: report_e1.targets(ev) for name, ev in evaluations.items()},
         "ours": ours,
         "example": example,
+        "sharpness": sharpness,
         "goal": report_e1.aim(evaluations.get(OURS_NAME)),
         "model": recipe.model_record(model, MODEL_NAME),
         "table": {"path": str(table_path), "epsilon": table.epsilon, "n_states": table.n_states},

@@ -11,10 +11,15 @@ The recipe (on the skeleton of ``benchmarks/recipe.py``):
    on each cube on its own (per cube, no history), ``3-Stack-Model_g`` on the whole plan, and
    ``3-Stack-Model_g`` online (cube by cube, given the cubes placed and their outcomes; not in
    the paper);
-4. beyond the paper, ours (``search.select``'s steps on held-out training towers) and the
-   history effect (``search.disagreement`` of our 3-stack and 1-stack models), with worked
-   examples; the paper's two worked examples through the query interface
-   (``stackfix correct`` gives the same), originals and corrections simulated;
+4. beyond the paper, ours: the balance model (``search.BalanceModel``: derived overhang and
+   landing nodes, logistic balance causes per level), its flag threshold and target chosen on
+   held-out training towers by ``search.select_balance``'s steps, on the whole plan and
+   online; how sharply it predicts beside the paper's model and a gradient-boosted reference
+   trained on the same towers (``benchmarks/reference.py``); how it does with fewer training
+   towers (``--curve``; the closed loop from ``--small-n`` towers); the history effect
+   (``search.disagreement`` of our 3-stack model and our 1-stack model per cube), with worked
+   examples; the paper's two worked examples through the query interface (``stackfix
+   correct`` gives the same), originals and corrections simulated;
 5. write ``RESULTS/e2.json``, ``RESULTS/e2.md`` (``benchmarks/report_e2.py``: our figures
    beside the paper's) and the DAG figures.
 
@@ -76,6 +81,14 @@ EXAMPLES = {
 }
 
 
+def _sizes(text: str) -> tuple[int, ...]:
+    out = tuple(int(v) for v in text.split(",") if v.strip())
+    if not out or any(v < 100 for v in out) or len(set(out)) != len(out):
+        msg = f"--curve {text!r}: expected distinct sizes >= 100, e.g. 10000,80000"
+        raise argparse.ArgumentTypeError(msg)
+    return out
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     recipe.add_arguments(
@@ -93,11 +106,26 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         default=40_000,
         help="first training towers whose first stack trains 1-Stack-Model_g",
     )
+    ap.add_argument(
+        "--curve",
+        type=_sizes,
+        default=(10_000, 30_000, 80_000, 200_000, 800_000),
+        help="our model (and the reference) learned from these first training towers, "
+        "scored on the test towers (sizes above --train-n are left out)",
+    )
+    ap.add_argument(
+        "--small-n",
+        type=int,
+        default=80_000,
+        help="the closed loop of our model chosen and learned on the first towers only (0: none)",
+    )
     recipe.refuse_repeats(ap, argv)
     args = ap.parse_args(argv)
     recipe.check_arguments(ap, args, "e2", ("train_n", "test_n", "one_stack_n"))
     if args.one_stack_n > args.train_n:
         ap.error("--one-stack-n cannot exceed --train-n (it is a subset of the training towers)")
+    if args.small_n < 0 or args.small_n > args.train_n:
+        ap.error("--small-n must be in [0, --train-n] (0: no closed loop from fewer towers)")
     return args
 
 
@@ -162,25 +190,21 @@ def _examples(tables: dict[str, Any], paths: dict[str, Path], simulate) -> dict[
     return out
 
 
-def _ours(run: recipe.Run):
-    """Our 3-stack and 1-stack models: every choice on held-out training towers
-    (``search.select``'s steps); the 1-stack model uses the 3-stack's configuration and
-    thresholds on the first stack of every training tower."""
+def _ours(run: recipe.Run, train):
+    """Our 3-stack and 1-stack models: the thresholds chosen on held-out training towers
+    (``search.select_balance``'s steps); the 1-stack model, learned on the first stack of every
+    training tower, keeps the 3-stack's thresholds."""
     args = run.args
-    train = recipe.train_frame(run.train_dir, args.train_n)
     identity = f"{dataset_identity(run.train_dir)}:{args.train_n}"
     models = run.results / "models"
     got = recipe.ours(
         run, train, identity, models / "e2_3stack.json", label="held-out training towers"
     )
     first = train[[*cube_vars(1), "onTop_1", "sample"]]
+    config1 = recipe.balance_config(args, "e1")
     model1, reused1 = recipe.final_model(
-        models / "e2_1stack.json", first, got.config.first_cube(), got.options, identity
+        models / "e2_1stack.json", first, config1, got.options, identity
     )
-    table3, t3_reused, t3_path = recipe.table(
-        args, got.model, "table_ours_3stack", own_options=True
-    )
-    table1, t1_reused, t1_path = recipe.table(args, model1, "table_ours_1stack", own_options=True)
     figure = (
         None
         if args.no_figure
@@ -191,30 +215,83 @@ def _ours(run: recipe.Run):
         )
     )
     rec = {
-        "learner": got.learner,
+        "held_out": got.held_out,
         "thresholds": got.thresholds,
+        "model": recipe.balance_record(got.model, OURS3),
         "models": {
-            OURS3: recipe.model_record(got.model, OURS3),
-            OURS1: recipe.model_record(model1, OURS1),
+            OURS3: recipe.balance_record(got.model, OURS3),
+            OURS1: recipe.balance_record(model1, OURS1),
         },
         "model_path": "benchmarks/results/models/e2_3stack.json",
         "model1_path": "benchmarks/results/models/e2_1stack.json",
-        "tables": {
-            "3stack": {"path": str(t3_path), **recipe.table_stats(table3)},
-            "1stack": {"path": str(t1_path), **recipe.table_stats(table1)},
-        },
         "tradeoff_figure": figure,
-        "reused": {
-            "model3": got.reused,
-            "model1": reused1,
-            "table3": t3_reused,
-            "table1": t1_reused,
-        },
+        "reused": {"model3": got.reused, "model1": reused1},
     }
-    return rec, {"model3": got.model, "table3": table3, "table1": table1}
+    return rec, {"model3": got.model, "model1": model1}
 
 
-def _history_examples(ev3, ev1, test, table3, table1) -> list[dict[str, Any]]:
+def _small(run: recipe.Run, train, test, sim):
+    """Our model chosen and learned on the first ``--small-n`` training towers only, in the
+    closed loop on the test towers (the same steps, their own hold-out)."""
+    import search
+
+    args = run.args
+    n = args.small_n
+    small = train.sort_values("sample", kind="stable").head(n).reset_index(drop=True)
+    identity = f"{dataset_identity(run.train_dir)}:{n}"
+    sub = argparse.Namespace(**{**vars(args), "out_dir": args.out_dir / f"small-{n}"})
+    sub.out_dir.mkdir(parents=True, exist_ok=True)
+    got = recipe.ours(
+        recipe.Run(sub, "e2", run.console, run.train_dir, run.test_dir, run.datasets,
+                   run.resimulations),
+        small,
+        identity,
+        sub.out_dir / "model.json",
+        label=f"held-out training towers (first {n:,})",
+    )  # fmt: skip
+    ev = search.evaluate(got.model, test, sim(f"{OURS3}, {n:,} towers: corrections"))
+    return {
+        "rows": n,
+        "thresholds": got.thresholds["chosen"],
+        "evaluation": ev.to_json(),
+        "sharpness": recipe.sharpness_of(recipe.source_p(got.model, test), test, "onTop_3"),
+    }
+
+
+def _curve(run: recipe.Run, train, test, sizes):
+    """Our model and the reference learned from the first towers of each size, their
+    predictions scored on the test towers (no threshold chosen: sharpness only)."""
+    import search
+    from benchmarks.experiment_common import cached
+
+    args = run.args
+    config = recipe.balance_config(args, "e2")
+    ordered = train.sort_values("sample", kind="stable").reset_index(drop=True)
+    out = []
+    for n in sizes:
+        if n > len(ordered):
+            continue
+        first = ordered.head(n)
+        identity = f"{dataset_identity(run.train_dir)}:{n}"
+        model, _ = cached(
+            args.out_dir / f"curve-{n}.json",
+            {"step": "curve model", "train": identity, "config": config.to_json()},
+            lambda first=first: search.learn_balance(first, config)[0],
+            lambda m, p: m.save(p),
+            search.load_balance,
+        )
+        row = {
+            "rows": n,
+            "ours": recipe.sharpness_of(recipe.source_p(model, test), test, "onTop_3"),
+        }
+        ref = recipe.reference_p(run, first, test, identity, N_CUBES, "onTop_3", f"e2-{n}")
+        if ref is not None:
+            row["reference"] = recipe.sharpness_of(ref, test, "onTop_3")
+        out.append(row)
+    return out
+
+
+def _history_examples(ev3, ev1, test, source3, source1) -> list[dict[str, Any]]:
     """The rule, fixed before looking: among test towers that the 1-stack model lets through
     (every cube fine alone), that the 3-stack model flags, that fall without correction and
     stand with the 3-stack correction, the ``N_EXAMPLES`` with the lowest sample index."""
@@ -230,16 +307,16 @@ def _history_examples(ev3, ev1, test, table3, table1) -> list[dict[str, Any]]:
     for s in pick:
         values = {t: float(original.loc[s, t]) for t in TREATMENTS}
         pairs = [f"{t}={values[t]!r}" for t in TREATMENTS]
-        explained = search.explanation(table3, values)
+        explained = search.explanation(source3, values)
         per_cube = []
         for k in range(1, N_CUBES + 1):
-            c1 = table1.lookup({f"{kind}_1": values[f"{kind}_{k}"] for kind in KINDS})
-            per_cube.append({"cube": k, "p": c1.p_current})
+            cube = {f"{kind}_1": values[f"{kind}_{k}"] for kind in KINDS}
+            per_cube.append({"cube": k, "p": search.predict(source1, cube).p})
         out.append(
             {
                 "sample": int(s),
                 "values": values,
-                "command": "stackfix explain TABLE " + " ".join(pairs),
+                "command": "stackfix explain MODEL " + " ".join(pairs),
                 "explanation": explained["explanation"],
                 "p_current": explained["p_current"],
                 "p_solution": explained["p_solution"],
@@ -275,19 +352,27 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
             build_table=lambda m, **kw: search.build_table(m, epsilon=args.epsilon, **kw),
         ),
     }
-    ours = history = history_examples = None
+    ours = history = history_examples = curve = small = None
+    train = recipe.train_frame(r.train_dir, args.train_n)
+    sharpness = {
+        MODEL3: recipe.sharpness_of(recipe.source_p(table3, test), test, "onTop_3"),
+    }
     if not args.no_ours:
-        ours, got = _ours(r)
-        evaluations[OURS1] = search.evaluate(got["table1"], test, sim(f"{OURS1}: corrections"))
-        evaluations[OURS3] = search.evaluate(got["table3"], test, sim(f"{OURS3}: corrections"))
+        ours, got = _ours(r, train)
+        m3, m1 = got["model3"], got["model1"]
+        evaluations[OURS1] = search.evaluate(m1, test, sim(f"{OURS1}: corrections"))
+        evaluations[OURS3] = search.evaluate(m3, test, sim(f"{OURS3}: corrections"))
         evaluations[OURS_ONLINE] = search.evaluate(
-            got["model3"], test, sim(f"{OURS_ONLINE}: corrections"), mode="online"
+            m3, test, sim(f"{OURS_ONLINE}: corrections"), mode="online"
         )
+        sharpness[OURS3] = recipe.sharpness_of(recipe.source_p(m3, test), test, "onTop_3")
         history = report_e2.history(search.disagreement(evaluations[OURS3], evaluations[OURS1]))
-        history_examples = _history_examples(
-            evaluations[OURS3], evaluations[OURS1], test, got["table3"], got["table1"]
-        )
+        history_examples = _history_examples(evaluations[OURS3], evaluations[OURS1], test, m3, m1)
         if not args.no_figure:
+            from search.plots import plot_balance
+
+            plot_balance(m3, r.results / "e2_balance_model.png")
+            ours["figure"] = "e2_balance_model.png"
             for ex in history_examples:
                 ex["picture"] = render_example(
                     r.results,
@@ -300,6 +385,13 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
                     ),
                     caption=ex["explanation"],
                 )
+        curve = _curve(r, train, test, args.curve)
+        if args.small_n:
+            small = _small(r, train, test, sim)
+    identity = f"{dataset_identity(r.train_dir)}:{args.train_n}"
+    ref = recipe.reference_p(r, train, test, identity, N_CUBES, "onTop_3", "e2")
+    if ref is not None:
+        sharpness[report_e2.REFERENCE] = recipe.sharpness_of(ref, test, "onTop_3")
     evaluations = {k: v.to_json() for k, v in evaluations.items()}
     paths = {"table3": table3_path, "table1": table1_path}
     examples = _examples({"table3": table3, "table1": table1}, paths, sim("examples"))
@@ -327,6 +419,9 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         "published_models": {MODEL3: pub3, MODEL1: pub1},
         "examples": examples,
         "ours": ours,
+        "sharpness": sharpness,
+        "curve": curve,
+        "small": small,
         "history": history,
         "history_examples": history_examples,
         "goal": report_e2.aim(evaluations),

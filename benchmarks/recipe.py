@@ -42,13 +42,19 @@ __all__ = [
     "PaperModel",
     "Run",
     "add_arguments",
+    "balance_config",
+    "balance_record",
+    "CAUGHT",
     "check_arguments",
     "figures",
     "model_record",
     "ours",
     "paper_model",
+    "reference_p",
     "refuse_repeats",
     "selection",
+    "sharpness_of",
+    "source_p",
     "start",
     "table",
     "table_stats",
@@ -89,10 +95,10 @@ def add_arguments(
     """
     import mjxstack
     from mjxstack.run import Job
-    from search import DEFAULT_EPSILON, LearnConfig, SearchOptions, SelectionConfig
-    from search.selection import parse_grid, parse_values
+    from search import DEFAULT_EPSILON, BalanceConfig, BalanceSelection, LearnConfig, SearchOptions
+    from search.selection import parse_values
 
-    grid = SelectionConfig.for_experiment(experiment)
+    grid = BalanceSelection.for_experiment(experiment)
 
     def epsilon(text):
         return SearchOptions.check("epsilon", text)
@@ -106,15 +112,18 @@ def add_arguments(
     def values(text):
         return parse_values(text)
 
-    def targets(text):
-        return parse_values(text, targets=True)
+    def share(text):
+        return BalanceSelection(prevented=float(text)).prevented
 
     ap.add_argument("--train-n", type=int, default=train_n, help=f"training {unit}")
     ap.add_argument("--test-n", type=int, default=test_n, help=f"test {unit}")
     ap.add_argument("--train-seed", type=int, default=seeds[0])
     ap.add_argument("--test-seed", type=int, default=seeds[1])
     ap.add_argument(
-        "--epsilon", type=_typed(epsilon), default=DEFAULT_EPSILON, help="flag threshold"
+        "--epsilon",
+        type=_typed(epsilon),
+        default=DEFAULT_EPSILON,
+        help="the paper's models' flag threshold",
     )
     ap.add_argument(
         "--alpha", type=_typed(alpha), default=LearnConfig.alpha, help="PC-stable level"
@@ -126,12 +135,10 @@ def add_arguments(
     ap.add_argument("--workers", type=int, default=Job.workers, help="0: one per core (MJX)")
     ap.add_argument("--no-figure", action="store_true", help="skip the PNGs (matplotlib)")
     ours = (
-        ("--grid", parse_grid, grid.grid, "candidate discretizations and x/y interval counts"),
-        ("--drop-intervals", int, grid.drop_intervals, "intervals of every dropOff"),
-        ("--max-sx", max_sx, grid.max_sx, "PC-stable's largest conditioning set ('none')"),
-        ("--epsilons", values, grid.epsilons, "flag thresholds of the trade-off"),
-        ("--targets", targets, grid.targets, "correction targets ('eps': the flag threshold)"),
-        ("--min-supports", values, grid.min_supports, "least supports of the trade-off"),
+        ("--max-sx", max_sx, BalanceConfig.max_sx, "PC-stable's largest conditioning set ('none')"),
+        ("--epsilons", values, grid.epsilons, "flag thresholds of the held-out trade-off"),
+        ("--targets", values, grid.targets, "correction targets of the held-out trade-off"),
+        ("--prevented", share, grid.prevented, "share of held-out failures to prevent"),
         ("--tradeoff-n", int, grid.tradeoff_n, f"held-out training {unit} simulated"),
     )
     for flag, parse, default, text in ours:
@@ -139,13 +146,19 @@ def add_arguments(
     ap.add_argument("--no-ours", action="store_true", help="only the paper's model(s)")
 
 
-def selection(args: argparse.Namespace, experiment: str):
-    """Our model's choice (``search.SelectionConfig``) as the command line sets it."""
-    from search import SelectionConfig
+def balance_config(args: argparse.Namespace, experiment: str):
+    """Our model's learning configuration (``search.BalanceConfig``) as the command line sets it."""
+    from search import BalanceConfig
 
-    names = ("grid", "drop_intervals", "max_sx", "epsilon", "epsilons", "targets")
-    names += ("min_supports", "tradeoff_n")
-    return SelectionConfig.for_experiment(experiment, **{n: getattr(args, n) for n in names})
+    return BalanceConfig(experiment, alpha=args.alpha, max_sx=args.max_sx)
+
+
+def selection(args: argparse.Namespace, experiment: str):
+    """Our model's held-out choice (``search.BalanceSelection``) as the command line sets it."""
+    from search import BalanceSelection
+
+    names = ("epsilons", "targets", "prevented", "tradeoff_n")
+    return BalanceSelection.for_experiment(experiment, **{n: getattr(args, n) for n in names})
 
 
 def refuse_repeats(ap: argparse.ArgumentParser, argv: list[str] | None) -> None:
@@ -178,6 +191,7 @@ def check_arguments(
             ap.error(f"--{name.replace('_', '-')} must be >= 2")
     try:
         selection(args, experiment)
+        balance_config(args, experiment)
     except SearchError as exc:
         ap.error(str(exc))
 
@@ -432,7 +446,7 @@ def _cached_json(path: Path, inputs: dict, build) -> dict[str, Any]:
 class Ours:
     """Our model's choices (their records) and the model learned with them."""
 
-    learner: dict[str, Any]
+    held_out: dict[str, Any]
     thresholds: dict[str, Any]
     config: Any
     options: Any
@@ -441,51 +455,41 @@ class Ours:
 
 
 def ours(run: Run, train, identity: str, model_path: Path, *, label: str) -> Ours:
-    """The steps of ``search.select`` in order, each cached: the learner (held-out log loss),
-    the thresholds (the closed-loop trade-off on held-out training towers, simulated with
-    the test data's physics) and the final model learned on every training tower with them,
-    published at ``model_path``."""
+    """``search.select_balance``'s steps, each cached: the balance model learned on the
+    training towers not held out, the closed-loop trade-off on the held-out ones (simulated
+    with the test data's physics) and the setting chosen by ``search.least_alarms``, then the
+    model learned on every training tower with it, published at ``model_path``."""
     import search
 
     sel = selection(run.args, run.experiment)
+    config = balance_config(run.args, run.experiment)
     say = lambda s: run.console.print(s, highlight=False)  # noqa: E731
-    configs = sel.candidates()
-    learner = _cached_json(
-        run.args.out_dir / "ours-learner.json",
-        {
-            "step": "choose learner",
-            "train": identity,
-            "configs": [c.to_json() for c in configs],
-            "epsilon": sel.epsilon,
-            "experiment": run.experiment,
-        },
-        lambda: search.choose_learner(train, sel, progress=say).to_json(),
-    )
-    config = search.LearnConfig.from_json(learner["config"])
-    thresholds = _cached_json(
-        run.args.out_dir / "ours-thresholds.json",
+
+    def choose():
+        held, thr = search.choose_balance_thresholds(
+            train, config, sel, run.simulator(label), progress=say
+        )
+        return {"held_out": held, "thresholds": thr.to_json()}
+
+    rec = _cached_json(
+        run.args.out_dir / "ours-choice.json",
         {
             "step": "choose thresholds",
             "train": identity,
             "config": config.to_json(),
-            "epsilons": list(sel.epsilons),
-            "targets": list(sel.targets),
-            "min_supports": list(sel.min_supports),
-            "tradeoff_n": sel.tradeoff_n,
-            "epsilon": sel.epsilon,
+            "selection": sel.to_json(),
             "experiment": run.experiment,
         },
-        lambda: search.choose_thresholds(
-            train, config, run.simulator(label), sel, progress=say
-        ).to_json(),
+        choose,
     )
-    options = search.ThresholdChoice.from_json(thresholds).options
+    chosen = search.ThresholdChoice.from_json(rec["thresholds"]).chosen
+    options = search.SearchOptions(epsilon=chosen.epsilon, target=chosen.target)
     model, reused = final_model(model_path, train, config, options, identity)
-    return Ours(learner, thresholds, config, options, model, reused)
+    return Ours(rec["held_out"], rec["thresholds"], config, options, model, reused)
 
 
 def final_model(path: Path, train, config, options, identity: str):
-    """``config`` learned on every training tower with ``options`` (``search.final_model``),
+    """The balance model of ``config`` learned on every training tower with ``options``,
     kept at ``path``; returns ``(model, reused)``."""
     import search
 
@@ -498,7 +502,73 @@ def final_model(path: Path, train, config, options, identity: str):
     return cached(
         path,
         inputs,
-        lambda: search.final_model(train, config, options),
+        lambda: search.learn_balance(train, config, options=options)[0],
         lambda m, p: m.save(p),
-        search.load_model,
+        search.load_balance,
     )
+
+
+def balance_record(model, name: str) -> dict[str, Any]:
+    """A balance model as the results record it: the parents PC-stable found, each stage's
+    causes and their weights, the goal, the options and its meta."""
+    return {
+        "name": name,
+        "fingerprint": model.fingerprint,
+        "goal": str(model.goal),
+        "parents": model.structure.get("parents", {}),
+        "causes": [[c.to_json() for c in causes] for causes in model.stages],
+        "options": model.options.to_json(),
+        "meta": dict(model.meta),
+    }
+
+
+# ----------------------------------------------------------------------------- sharpness
+#: The shares of failures caught at which predictors are compared.
+CAUGHT = (0.99, 0.995)
+
+
+def source_p(source, frame):
+    """P(goal) of every tower of ``frame`` under a model, a table or a balance model."""
+    import numpy as np
+
+    space = source.space
+    values = {n: frame[n].to_numpy(dtype=np.float64) for n in space.names}
+    return np.asarray(source.p_of(space.states_of(values)), dtype=np.float64)
+
+
+def reference_p(run: Run, train, test, identity: str, n_cubes: int, goal: str, tag: str):
+    """The black-box reference's P(goal) on the test towers (``benchmarks.reference``),
+    trained on ``train``; None without scikit-learn. Cached by the training towers."""
+    import numpy as np
+
+    from benchmarks import reference
+
+    if not reference.available():
+        return None
+    import sklearn
+
+    path = run.args.out_dir / f"reference-{tag}.npy"
+    inputs = {
+        "step": "reference",
+        "train": identity,
+        "test": dataset_identity(run.test_dir),
+        "rows": len(train),
+        "sklearn": sklearn.__version__,
+        "goal": goal,
+    }
+
+    def build():
+        run.console.print(f"reference ({reference.NAME}) on {len(train):,} training rows...")
+        clf = reference.fit(train, n_cubes, goal)
+        return reference.predict(clf, test, n_cubes)
+
+    p, _ = cached(path, inputs, build, lambda a, q: np.save(q, a), np.load)
+    return p
+
+
+def sharpness_of(p, test, goal: str) -> dict[str, Any]:
+    """``search.sharpness`` of ``p`` on the test towers (a missing outcome is a failure)."""
+    import search
+
+    stood = (test[goal] == 1).fillna(False).to_numpy(dtype=bool)
+    return search.sharpness(p, stood, CAUGHT)

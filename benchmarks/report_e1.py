@@ -16,9 +16,11 @@ from benchmarks.experiment_common import (
     simulation_seconds,
 )
 from benchmarks.report_ours import markdown as ours_markdown
+from benchmarks.report_ours import sharpness_table
 
 MODEL_NAME = "1-Stack-Model_u"
 OURS_NAME = "1-Stack-Model_u (ours)"
+REFERENCE = "reference: gradient boosting (offsets + overhang)"
 
 # The paper's figures (Tables 1-3), as fractions of the 40,000 test samples.
 PAPER = {
@@ -49,8 +51,8 @@ PAPER = {
     },
 }
 TARGET_PREVENTED = 0.99
-#: What our model aims at in E1: prevented >= 99.9%, false alarms <= 2%.
-AIM = {"prevented": 0.999, "false_alarm_rate": 0.02}
+#: What our model aims at in E1: prevented >= 99.9%, false alarms <= 1%.
+AIM = {"prevented": 0.999, "false_alarm_rate": 0.01}
 
 
 def targets(ev: dict[str, Any]) -> dict[str, Any]:
@@ -175,8 +177,31 @@ def render_markdown(r: dict[str, Any]) -> str:
             f"flagged and {vev['changed']:,} corrected, {vev['missed_failures']:,} failures "
             f"let through, {vev['new_failures']:,} new failures caused by a correction.",
             "",
+            "",
+            "**How sharply it predicts**, beside the paper's model and a black box trained on the "
+            "same training drops (`benchmarks/reference.py`: scikit-learn's "
+            "HistGradientBoostingClassifier, default settings, on the offsets and the "
+            "overhangs), on the test drops, with no threshold chosen:",
+            "",
+            *sharpness_table(r["sharpness"], "drops"),
+            *(
+                []
+                if REFERENCE in r["sharpness"]
+                else ["", "(the reference needs scikit-learn: `pip install -e '.[bench]'`)"]
+            ),
+            "",
             *ours_markdown(r["ours"], "drops"),
         ]
+        if r["ours"].get("figure"):
+            lines += [
+                "",
+                f"![our model]({r['ours']['figure']})",
+                "",
+                "Figure: our model. Top: its network (treatments, the derived overhang nodes, "
+                "the latent balance causes, the goal; arcs from PC-stable and the definitions "
+                "of the derived nodes). Below: P(onTop_1 = 1) over xOff_1 and yOff_1 at two "
+                "drop heights, computed from the action itself.",
+            ]
         ex = r.get("example")
         if ex:
             lines += [
@@ -242,8 +267,8 @@ def notes(r: dict[str, Any]) -> list[str]:
         "interval (0.018, 0.03]. That interval's success probability is about 0.6 < epsilon, so "
         "every drop in it is corrected, including the ~half that would have succeeded. With "
         "5 x 5 x 3 intervals and epsilon = 0.8 (both fixed by the paper), this cannot be avoided; "
-        "the validated model (interval count chosen on held-out training drops, never on the "
-        "test seed) puts a break near the boundary and removes most false alarms.",
+        "our model computes the overhang from the action itself and follows the boundary with a "
+        "logistic edge instead.",
         "Only the drops whose action was corrected are re-simulated; the others keep their "
         "parameters and therefore their simulated outcome (a sample's outcome depends only on its "
         "parameters), so the with-model condition covers the same test samples as the baseline.",

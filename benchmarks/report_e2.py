@@ -16,6 +16,7 @@ from benchmarks.experiment_common import (
     simulation_seconds,
 )
 from benchmarks.report_ours import markdown as ours_markdown
+from benchmarks.report_ours import sharpness_table
 from stackfix.variables import treatment_names
 
 MODEL3 = "3-Stack-Model_g"
@@ -26,12 +27,19 @@ OURS3 = "3-Stack-Model_g (ours)"
 OURS1 = "1-Stack-Model_g (ours)"
 OURS_ONLINE = "3-Stack-Model_g (ours) online"
 OURS = (OURS1, OURS3, OURS_ONLINE)
-#: What our 3-stack model aims at (whole plan and online).
+REFERENCE = "reference: gradient boosting (offsets + overhang)"
+#: What our 3-stack model aims at: on the whole plan; online within a point of it.
 AIM = {
-    "prevented": 0.99,
-    "false_alarm_rate": 0.25,
-    "false_alarm_stretch": 0.10,
-    "new_failures": 20,
+    "prevented": 0.995,
+    "false_alarm_rate": 0.10,
+    "false_alarm_stretch": 0.05,
+    "new_failures": 10,
+    "online_gap": 0.01,
+    "online_new_failures": 20,
+    "sharper_than_reference": 1.25,
+    "small_n": 80_000,
+    "small_prevented": 0.99,
+    "small_false_alarm_rate": 0.20,
 }
 #: The paper's 3-Stack-Model_g learned from the first 100,000 training towers of seed 3, on the
 #: same 40,000 test towers (benchmarks/README.md, "The closed loop in the package").
@@ -107,20 +115,31 @@ FIGURE_CAPTIONS = {
 def aim(evaluations: dict[str, Any]) -> dict[str, Any] | None:
     if OURS3 not in evaluations:
         return None
-    out = {}
-    for name in (OURS3, OURS_ONLINE):
-        ev = evaluations[name]
-        out[name] = {
-            "prevented": ev["prevented"],
-            "false_alarm_rate": ev["false_alarm_rate"],
-            "new_failures": ev["new_failures"],
+    plan, online = evaluations[OURS3], evaluations[OURS_ONLINE]
+    out = {
+        OURS3: {
+            "prevented": plan["prevented"],
+            "false_alarm_rate": plan["false_alarm_rate"],
+            "new_failures": plan["new_failures"],
             "met": {
-                "prevented": ev["prevented"] >= AIM["prevented"],
-                "false_alarms": ev["false_alarm_rate"] <= AIM["false_alarm_rate"],
-                "false_alarms_stretch": ev["false_alarm_rate"] <= AIM["false_alarm_stretch"],
-                "new_failures": ev["new_failures"] <= AIM["new_failures"],
+                "prevented": plan["prevented"] >= AIM["prevented"],
+                "false_alarms": plan["false_alarm_rate"] <= AIM["false_alarm_rate"],
+                "false_alarms_stretch": plan["false_alarm_rate"] <= AIM["false_alarm_stretch"],
+                "new_failures": plan["new_failures"] <= AIM["new_failures"],
             },
-        }
+        },
+        OURS_ONLINE: {
+            "prevented": online["prevented"],
+            "false_alarm_rate": online["false_alarm_rate"],
+            "new_failures": online["new_failures"],
+            "met": {
+                "prevented": online["prevented"] >= plan["prevented"] - AIM["online_gap"],
+                "false_alarms": online["false_alarm_rate"] <= AIM["false_alarm_rate"],
+                "false_alarms_stretch": online["false_alarm_rate"] <= AIM["false_alarm_stretch"],
+                "new_failures": online["new_failures"] <= AIM["online_new_failures"],
+            },
+        },
+    }
     return out
 
 
@@ -150,54 +169,20 @@ def notes(r: dict[str, Any]) -> list[str]:
     ]
     if OURS3 in ev:
         o3, oo, o1 = ev[OURS3], ev[OURS_ONLINE], ev[OURS1]
-        missed = o3["missed_failures"]
-        failed = o3["failures_after_correction"]
-        scores = r["ours"]["learner"]["scores"]
-        least = min(scores, key=lambda x: x["by_epsilon"][0]["missed_failure_rate"])
-        ch = r["ours"]["thresholds"]["chosen"]
-        higher = [
-            q
-            for q in r["ours"]["thresholds"]["points"]
-            if q["epsilon"] > ch["epsilon"]
-            and q["target"] == ch["target"]
-            and q["min_support"] == ch["min_support"]
-        ]
-        alt = min(higher, key=lambda q: q["epsilon"]) if higher else None
-        alt_text = (
-            (
-                f", and a flag threshold of {alt['epsilon']:g} misses "
-                f"{pct(alt['missed_failure_rate'], 1)} with {pct(alt['false_alarm_rate'], 0)} "
-                "false alarms (the trade-off figure)"
-            )
-            if alt
-            else ""
-        )
         notes += [
-            f"Our whole-plan model leaves {o3['failures']:,} failures: {missed:,} towers it let "
-            f"through ({pct(o3['missed_failure_rate'], 2)} of the failures, the cap on what it can "
-            f"prevent at epsilon {r['epsilon']}) and {failed:,} corrected towers that fell anyway "
-            f"({o3['new_failures']} of them stood uncorrected). The missed failures are towers in "
-            "cells whose success probability is above epsilon but not 1: a cell of ten intervals "
-            "per offset is 6 mm wide and the tower's edge of balance (the centre of mass of the "
-            "cubes above each level over the face below: x1 + 2 x2/3 + x3/3 and x2 + x3/2 for the "
-            "x axis) runs diagonally through the cells. On held-out training towers the learner "
-            f"that missed fewest ({least['name']}) missed "
-            f"{pct(least['by_epsilon'][0]['missed_failure_rate'], 1)} but flagged "
-            f"{pct(least['by_epsilon'][0]['false_alarm_rate'], 0)} of the towers that stood"
-            f"{alt_text}: 99% prevented and 25% false alarms are not both reached with "
-            f"{r['sizes']['train_n']:,} towers. What would close it: more "
-            "towers for finer cells (the cells' counts fall with the cube of the interval count "
-            "per axis), or outcome variables that follow the physics' diagonal (e.g. the measured "
-            "overhang of each level), which would leave the method a causal network and a table.",
-            f"Online, our model prevents less ({pct(oo['prevented'])}) than on the whole plan: "
-            "before each cube it may move only that cube (the cubes placed are fixed), while the "
-            "whole-plan correction moves the cubes together; a first cube moved alone towards a "
-            "joint correction can leave the later cubes no correct position. For this model the "
-            "whole-plan correction is the one to use.",
-            f"{OURS1}, each cube alone, lets {pct(o1['missed_failure_rate'])} of the failures "
-            "through: it predicts each cube on the one below well (2% false alarms) but not the "
-            "tower, whose balance depends on the cubes below. The paper's coarse 1-stack model "
-            "hid this by flagging most towers (83% false alarms).",
+            f"Our whole-plan model leaves {o3['failures']:,} failures: {o3['missed_failures']:,} "
+            f"towers it let through ({pct(o3['missed_failure_rate'], 2)} of the failures) and "
+            f"{o3['failures_after_correction']:,} corrected towers that fell anyway "
+            f"({o3['new_failures']} of them stood uncorrected). Its success probability is a "
+            "product of sigmoids of each level's centre-of-mass overhang, computed from the "
+            "action itself: no interval of an offset blurs the edge of balance, which runs "
+            "diagonally through the offsets (x1 + 2 x2/3 + x3/3 and x2 + x3/2 along x).",
+            f"Online, before each cube only that cube may move (the cubes placed are fixed, "
+            f"their outcomes are evidence): {pct(oo['prevented'], 2)} prevented against "
+            f"{pct(o3['prevented'], 2)} for the whole plan, {oo['new_failures']} new failures.",
+            f"{OURS1}, each cube alone as if it were the first, lets "
+            f"{pct(o1['missed_failure_rate'])} of the failures through: it sees each cube on the "
+            "one below, not the tower, whose balance depends on the cubes below.",
         ]
     if r["sizes"]["train_n"] != 800_000:
         notes.append(
@@ -393,27 +378,24 @@ def ours_section(r: dict[str, Any]) -> list[str]:
         "## Beyond the paper: our tower model",
         "",
         f"What our tower model aims at, on the same {plan['n']:,} test towers (seed "
-        f"{r['seeds']['test']}), every correction re-simulated with `{r['backend']}`. "
-        "\"paper's model, 100k\" is the paper's model learned from the first 100,000 training "
-        f"towers; the paper's model here is learned from {r['sizes']['train_n']:,}.",
+        f"{r['seeds']['test']}), every correction re-simulated with `{r['backend']}`. Online "
+        f"aims at the whole plan's prevention within {pct(AIM['online_gap'], 0)} and at most "
+        f"{AIM['online_new_failures']} new failures.",
         "",
-        "| | paper | paper's model, 100k | paper's model | goal | ours, whole plan | ours, "
-        "online |",
-        "|---|---|---|---|---|---|---|",
-        f"| failures prevented | 75% | {pct(PAPER_MODEL_100K['prevented'])} | "
-        f"{pct(paper3['prevented'])} "
-        f"| >= {pct(AIM['prevented'], 0)} | {cell(OURS3, 'prevented', pct)} | "
+        "| | paper | paper's model | goal | ours, whole plan | ours, online |",
+        "|---|---|---|---|---|---|",
+        f"| failures prevented | 75% | {pct(paper3['prevented'])} "
+        f"| >= {pct(AIM['prevented'], 1)} | {cell(OURS3, 'prevented', pct)} | "
         f"{cell(OURS_ONLINE, 'prevented', pct)} |",
-        f"| false alarms | 90.6% | {pct(PAPER_MODEL_100K['false_alarm_rate'])} | "
-        f"{pct(paper3['false_alarm_rate'])} | <= {pct(AIM['false_alarm_rate'], 0)} (stretch "
-        f"{pct(AIM['false_alarm_stretch'], 0)}) | {cell(OURS3, 'false_alarm_rate', pct)} | "
-        f"{cell(OURS_ONLINE, 'false_alarm_rate', pct)} |",
-        f"| new failures caused by a correction | ? | {PAPER_MODEL_100K['new_failures']} | "
-        f"{paper3['new_failures']} | <= {AIM['new_failures']} | "
-        f"{cell(OURS3, 'new_failures', str)} | {cell(OURS_ONLINE, 'new_failures', str)} |",
-        f"| history effect | Example 2 | artefact | - | shown on many towers, confirmed by "
-        f"simulation | {h['towers']:,} towers decided differently from the 1-stack model; "
-        f"3-stack right on {h['3-stack right']:,}, 1-stack on {h['1-stack right']:,} | - |",
+        f"| false alarms | 90.6% | {pct(paper3['false_alarm_rate'])} | <= "
+        f"{pct(AIM['false_alarm_rate'], 0)} (moonshot {pct(AIM['false_alarm_stretch'], 0)}) | "
+        f"{cell(OURS3, 'false_alarm_rate', pct)} | {cell(OURS_ONLINE, 'false_alarm_rate', pct)} |",
+        f"| new failures caused by a correction | ? | {paper3['new_failures']} | <= "
+        f"{AIM['new_failures']} | {cell(OURS3, 'new_failures', str)} | "
+        f"{cell(OURS_ONLINE, 'new_failures', str)} |",
+        f"| history effect | Example 2 | - | shown on many towers, confirmed by simulation | "
+        f"{h['towers']:,} towers decided differently from the 1-stack model; 3-stack right on "
+        f"{h['3-stack right']:,}, 1-stack on {h['1-stack right']:,} | - |",
         "",
         "| model | failure % | prevented | false alarms | missed failures | new failures | "
         "flagged | re-simulated |",
@@ -426,14 +408,88 @@ def ours_section(r: dict[str, Any]) -> list[str]:
             f"{pct(e['false_alarm_rate'])} | {pct(e['missed_failure_rate'], 2)} | "
             f"{e['new_failures']:,} | {e['flagged']:,} | {e['changed']:,} |"
         )
-    lines += ["", *ours_markdown(r["ours"], "towers"), ""]
-    m3 = r["ours"]["models"][OURS3]
+    sharp = r.get("sharpness") or {}
     lines += [
-        "Its DAG: arcs " + ", ".join(f"{a} -> {b}" for a, b in m3["arcs"]) + "; latent "
-        "causes " + ", ".join(m3["meta"].get("latent", [])) + " (each onTop_k is the AND "
-        "of onTop_(k-1) and its stage's causes).",
         "",
+        "### How sharply it predicts: beside a black box trained on the same towers",
+        "",
+        "On the test towers, with no threshold chosen: the false alarms needed to catch 99% "
+        "and 99.5% of the failures (the towers flagged in order of increasing P(onTop_3)), and "
+        "the ROC-AUC. The reference is scikit-learn's HistGradientBoostingClassifier with its "
+        "default settings on the nine offsets and every level's centre-of-mass overhang, "
+        "trained on the same training towers (`benchmarks/reference.py`).",
+        "",
+        *sharpness_table(sharp, "towers"),
     ]
+    if REFERENCE in sharp and OURS3 in sharp:
+        ratio = sharp[OURS3]["false_alarms_at_99%"] / max(
+            sharp[REFERENCE]["false_alarms_at_99%"], 1e-12
+        )
+        met = ratio <= AIM["sharper_than_reference"]
+        lines += [
+            "",
+            f"At 99% of the failures caught ours needs {ratio:.2f}x the reference's false "
+            f"alarms (goal <= {AIM['sharper_than_reference']:g}x: "
+            f"{'met' if met else '**not met**'}).",
+        ]
+    elif OURS3 in sharp:
+        lines += ["", "(the reference needs scikit-learn: `pip install -e '.[bench]'`)"]
+    if r.get("curve"):
+        lines += [
+            "",
+            "### Fewer training towers",
+            "",
+            "Our model (the same configuration) and the reference learned from the first "
+            "towers of the training seed, scored on the test towers as above:",
+            "",
+            "| training towers | ours: false alarms at 99% | at 99.5% | AUC | reference: at 99% "
+            "| at 99.5% | AUC |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for row in r["curve"]:
+            o, f = row["ours"], row.get("reference")
+            ref = (
+                f"{pct(f['false_alarms_at_99%'])} | {pct(f['false_alarms_at_99.5%'])} | "
+                f"{f['auc']:.4f}"
+                if f
+                else "- | - | -"
+            )
+            lines.append(
+                f"| {row['rows']:,} | {pct(o['false_alarms_at_99%'])} | "
+                f"{pct(o['false_alarms_at_99.5%'])} | {o['auc']:.4f} | {ref} |"
+            )
+    small = r.get("small")
+    if small:
+        e, c = small["evaluation"], small["thresholds"]
+        met = (
+            e["prevented"] >= AIM["small_prevented"]
+            and e["false_alarm_rate"] <= AIM["small_false_alarm_rate"]
+        )
+        lines += [
+            "",
+            f"From the first {small['rows']:,} training towers alone (its thresholds chosen on "
+            f"its own held-out fifth: epsilon {c['epsilon']:g}, target {c['target']:g}), in the "
+            f"closed loop on the test towers: {pct(e['prevented'], 2)} of the failures "
+            f"prevented, {pct(e['false_alarm_rate'])} false alarms, {e['new_failures']} new "
+            f"failures (goal >= {pct(AIM['small_prevented'], 0)} at <= "
+            f"{pct(AIM['small_false_alarm_rate'], 0)}: {'met' if met else '**not met**'}).",
+        ]
+    lines += ["", "### How it was chosen, and what it learned", ""]
+    lines += [*ours_markdown(r["ours"], "towers"), ""]
+    if r["ours"].get("figure"):
+        lines += [
+            f"![our tower model]({r['ours']['figure']})",
+            "",
+            "Figure: our tower model. Top: its network: the treatments, the derived nodes "
+            "PC-stable kept as parents (the overhang of the centre of mass of cubes l..k over "
+            "cube l-1, |xOver_k_l|, and where cube k lands, xLand_k_l), the latent balance "
+            "causes (level l balances along x or y after cube k) and the outcomes (onTop_k = "
+            "onTop_(k-1) AND its stage's causes). Below: P(onTop_3 = 1) computed from the "
+            "action, over two offsets with the others 0 and every drop 10 mm: the diagonal "
+            "edges are the centre of mass of the cubes above a level reaching the edge of the "
+            "face below.",
+            "",
+        ]
     lines += [
         "### The history effect, on the test towers",
         "",

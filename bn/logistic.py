@@ -109,7 +109,8 @@ def and_probability(causes: Sequence[LogisticCause], values: Mapping[str, np.nda
     """
     from scipy.special import log_expit
 
-    total = 0.0
+    shape = np.broadcast(*(np.asarray(v) for v in values.values())).shape if values else ()
+    total = np.zeros(shape)
     for c in causes:
         total = total + log_expit(c.logit(values))
     return np.exp(total)

@@ -50,6 +50,9 @@ from stackfix.variables import SUPPORT, cube_of, kind_of, outcome_names, treatme
 
 __all__ = [
     "FORMAT",
+    "ActionSpace",
+    "BalanceConfig",
+    "BalancePolicy",
     "BalanceAnswer",
     "BalanceAnswers",
     "BalanceModel",
@@ -122,7 +125,11 @@ class BalanceAnswers:
 
 @dataclass(frozen=True)
 class BalanceAnswer:
-    """One action, its prediction and (if flagged) its correction, with the explanation."""
+    """One action, its prediction and (if flagged) its correction.
+
+    The explanation and the weakest cause are worded when first read: a robot that needs only
+    ``corrected`` does not pay for the sentences.
+    """
 
     goal: str
     epsilon: float
@@ -133,14 +140,64 @@ class BalanceAnswer:
     reached: bool
     corrected: dict[str, float]
     changed: tuple[str, ...]
-    explanation: list[str]
-    weakest: dict[str, Any]
     fixed: tuple[str, ...] = ()
     evidence: dict[str, str] = field(default_factory=dict)
+    model: Any = field(default=None, repr=False, compare=False)
+
+    @cached_property
+    def weakest(self) -> dict[str, Any]:
+        """The balance cause most likely to fail (see :meth:`BalanceModel.weakest_cause`)."""
+        return self.model.weakest_cause(self.input, self.model.check_evidence(self.evidence))
+
+    @cached_property
+    def explanation(self) -> list[str]:
+        """Why the plan fails (its weakest level) and what the correction moves, in words."""
+        lines = self.model._explain(
+            self.input,
+            self.corrected,
+            self.changed,
+            self.weakest if self.needs_correction else {},
+            self.p_current,
+            self.p_solution,
+            self.needs_correction,
+            self.epsilon,
+        )
+        if self.needs_correction and not self.reached:
+            lines.append(
+                f"No move within the ranges reaches P({self.model.goal.variable}) > "
+                f"{self.target:g}; this is the likeliest plan found."
+            )
+        return lines
 
     @property
     def needs_correction(self) -> bool:
         return not self.p_current > self.epsilon
+
+    @property
+    def moved_m(self) -> float:
+        """How far the correction moves the action (Euclidean, metres)."""
+        return math.sqrt(sum((self.corrected[n] - self.input[n]) ** 2 for n in self.input))
+
+    def table_rows(self) -> tuple[list[str], list[list[str]]]:
+        """Headers and rows of what ``stackfix correct`` prints."""
+        rows = [
+            [
+                f"{n}{'*' if n in self.changed else ''}",
+                f"{self.input[n]:g}",
+                f"{1000 * (self.corrected[n] - self.input[n]):+.2f}",
+                f"{self.corrected[n]:.6g}",
+            ]
+            for n in self.input
+        ]
+        return ["variable", "input", "move (mm)", "corrected"], rows
+
+    def summary(self) -> str:
+        short = "" if self.reached or not self.needs_correction else ", target not reached"
+        return (
+            f"current p = {self.p_current:.3f}; expected p = {self.p_solution:.3f} "
+            f"(epsilon {self.epsilon:g}, target {self.target:g}, moved "
+            f"{1000 * self.moved_m:.1f} mm{short})"
+        )
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -154,11 +211,120 @@ class BalanceAnswer:
             "reached": self.reached,
             "corrected": self.corrected,
             "changed": list(self.changed),
+            "moved_m": self.moved_m,
             "weakest": self.weakest,
-            "explanation": self.explanation,
+            "explanation": " ".join(self.explanation),
             "fixed": list(self.fixed),
             "evidence": self.evidence,
         }
+
+
+class ActionSpace:
+    """The actions a balance model answers about: every treatment, a continuous value in its
+    range. What a table model calls a *state* (interval indices) is here the action itself.
+
+    Examples
+    --------
+    >>> space = ActionSpace(("xOff_1", "yOff_1", "dropOff_1"), {"xOff_1": (-0.03, 0.03),
+    ...     "yOff_1": (-0.03, 0.03), "dropOff_1": (0.005, 0.1)})
+    >>> space.state_of(space.parse_values({"xOff_1": "0.01", "yOff_1": 0, "dropOff_1": 0.02}))
+    (0.01, 0.0, 0.02)
+    """
+
+    def __init__(self, names: Sequence[str], ranges: Mapping[str, tuple[float, float]]) -> None:
+        self.names = tuple(names)
+        self.ranges = tuple(tuple(ranges[n]) for n in self.names)
+        self._pos = {n: i for i, n in enumerate(self.names)}
+
+    def position(self, name: str) -> int:
+        try:
+            return self._pos[name]
+        except KeyError:
+            msg = f"unknown variable {name!r}; treatment variables: {list(self.names)}"
+            raise InputError(msg) from None
+
+    def axes(self, names) -> tuple[int, ...]:
+        return tuple(sorted({self.position(n) for n in names}))
+
+    def parse_values(self, values: Mapping[str, object], clip: bool = False) -> dict[str, float]:
+        """One action: every treatment, nothing else, finite numbers in range (or clipped)."""
+        unknown = [n for n in values if n not in self._pos]
+        if unknown:
+            msg = f"unknown variable(s) {unknown}; treatment variables: {list(self.names)}"
+            raise InputError(msg)
+        missing = [n for n in self.names if n not in values]
+        if missing:
+            msg = f"missing value(s) for {missing}; give all of {list(self.names)}"
+            raise InputError(msg)
+        out = {}
+        for name, (lo, hi) in zip(self.names, self.ranges, strict=True):
+            raw = values[name]
+            try:
+                x = float(raw)
+            except (TypeError, ValueError):
+                msg = f"{name}={raw!r} is not a number"
+                raise InputError(msg) from None
+            if not math.isfinite(x):
+                msg = f"{name}={raw!r} is not a finite number"
+                raise InputError(msg)
+            if not lo <= x <= hi:
+                if not clip:
+                    msg = (
+                        f"{name}={raw!r} is outside its range [{lo:g}, {hi:g}] m; clip it to "
+                        "the range explicitly (--clip) if that is meant"
+                    )
+                    raise InputError(msg)
+                x = min(max(x, lo), hi)
+            out[name] = x
+        return out
+
+    def state_of(self, values: Mapping[str, float]) -> tuple[float, ...]:
+        return tuple(float(values[n]) for n in self.names)
+
+    def states_of(self, values: Mapping[str, Any]) -> dict[str, np.ndarray]:
+        return {n: np.asarray(values[n], dtype=np.float64) for n in self.names}
+
+    def interval_labels(self, state) -> dict[str, str]:
+        return {n: f"{1000 * v:.2f} mm" for n, v in zip(self.names, state, strict=True)}
+
+
+@dataclass(frozen=True)
+class BalancePolicy:
+    """A balance model bound to fixed variables, evidence and options: what a lookup table is
+    to a table model (:meth:`BalanceModel.table`), answering many actions at once."""
+
+    model: BalanceModel
+    options: SearchOptions
+    fixed: tuple[str, ...] = ()
+    evidence: dict[str, str] = field(default_factory=dict)
+
+    kind = "balance"
+
+    @property
+    def space(self) -> ActionSpace:
+        return self.model.space
+
+    @property
+    def epsilon(self) -> float:
+        return self.options.epsilon
+
+    def with_options(self, *, epsilon: float | None = None) -> BalancePolicy:
+        return BalancePolicy(
+            self.model, self.options.replace(epsilon=epsilon), self.fixed, self.evidence
+        )
+
+    def answers(self, values, clip: bool = False, *, fixed=None, evidence=None) -> BalanceAnswers:
+        if (fixed and tuple(fixed) != self.fixed) or (evidence and dict(evidence) != self.evidence):
+            msg = "this policy answers for its own fixed variables and evidence only"
+            raise InputError(msg)
+        return self.model.answers(
+            values,
+            clip,
+            fixed=self.fixed,
+            evidence=self.evidence,
+            epsilon=self.options.epsilon,
+            target=self.options.target,
+        )
 
 
 class BalanceModel:
@@ -277,6 +443,62 @@ class BalanceModel:
         from stackfix.files import atomic_write_text
 
         atomic_write_text(path, json.dumps(self.to_json(), indent=1) + "\n")
+
+    # ------------------------------------------------------- the query interface
+    @cached_property
+    def space(self) -> ActionSpace:
+        """The actions this model answers about (:class:`ActionSpace`)."""
+        return ActionSpace(self.treatments, self.ranges)
+
+    def p_of(self, states, evidence: Mapping[str, str] | None = None) -> np.ndarray:
+        """P(goal) of many actions: ``states`` as :meth:`ActionSpace.states_of` gives them (a
+        mapping of arrays), or one action's tuple."""
+        if not isinstance(states, Mapping):
+            states = dict(zip(self.treatments, np.asarray(states, dtype=np.float64).T, strict=True))
+        return self.p_values(self.check_values(states), self.check_evidence(evidence))
+
+    def table(self, *, fixed=None, evidence=None, build=None, **options) -> BalancePolicy:
+        """The policy that answers for these fixed variables, evidence and options (a balance
+        model needs no table: ``build`` is not used)."""
+        opts = self.options.replace(**options)
+        if opts.min_support or opts.tie_break.value != "first":
+            msg = (
+                "a balance model corrects by the least move: --min-support and --tie-break "
+                "belong to the table models"
+            )
+            raise InputError(msg)
+        self.check_evidence(evidence)
+        return BalancePolicy(self, opts, self.check_fixed(fixed), dict(evidence or {}))
+
+    def check(self, query) -> None:
+        """Refuse what a balance model does not do: logic sampling, least supports,
+        tie-breaks; and malformed fixed variables or evidence."""
+        if query.method != "exact":
+            msg = "a balance model computes exact answers; --method logic is for table models"
+            raise InputError(msg)
+        self.table(fixed=query.fixed, evidence=query.evidence, **query.overrides())
+
+    def predict(self, state, query) -> dict:
+        """P(goal) of one action (``state`` is the action, :meth:`ActionSpace.state_of`)."""
+        values = dict(zip(self.treatments, state, strict=True))
+        return {"p": self.p(values, query.evidence), "evidence": dict(query.evidence or {})}
+
+    def correct(self, values, query) -> BalanceAnswer:
+        """Predict and prevent one action with the query's options."""
+        self.check(query)
+        opts = query.options(self.options)
+        return self.correct_one(
+            values,
+            fixed=query.fixed,
+            evidence=query.evidence,
+            epsilon=opts.epsilon,
+            target=opts.target,
+            clip=query.clip,
+        )
+
+    def with_table(self, table):
+        msg = "a balance model answers directly; it has no lookup table to answer from"
+        raise InputError(msg)
 
     # ------------------------------------------------------------------ values
     def check_values(self, values: Mapping[str, Any], clip: bool = False) -> dict[str, np.ndarray]:
@@ -462,8 +684,14 @@ class BalanceModel:
         >>> round(model.p({"xOff_1": -0.026, "yOff_1": 0.0, "dropOff_1": 0.01}), 3)
         0.007
         """
-        vals = self.check_values(values, clip)
-        return float(self.p_values(vals, self.check_evidence(evidence)))
+        from search.balance_kernels import p_one
+
+        given = self.space.parse_values(values, clip)
+        last = self.check_evidence(evidence) if evidence else 0
+        pr = self._program
+        v = np.fromiter((given[t] for t in self.treatments), np.float64, len(self.treatments))
+        args = (pr["fmap"], pr["ftype"], pr["fref"], pr["cstage"], pr["cfeat"], pr["cw"])
+        return float(p_one(v, *args, last + 1, self.goal_stage))
 
     # ------------------------------------------------------------------ corrections
     def answers(
@@ -486,7 +714,7 @@ class BalanceModel:
         last = self.check_evidence(evidence)
         fixed = self.check_fixed(fixed)
         p = self.p_values(vals, last)
-        needs = ~(p > opts.epsilon)
+        needs = opts.flags(p)
         corrected = {k: v.copy() for k, v in vals.items()}
         p_solution = p.copy()
         reached = ~needs
@@ -505,15 +733,14 @@ class BalanceModel:
             p, needs, reached, changed, corrected, self.treatments, p_solution, np.full(n, -1)
         )
 
-    def _correct(self, vals, fixed, last, target):
-        """The cheapest plan with p > target per row (or the likeliest one found), computed by
-        :func:`search.balance_kernels.correct_rows`."""
-        from search.balance_kernels import DROP_LEVELS, correct_rows
+    def _plan_arrays(self, held: Sequence[str], last: int) -> dict[str, np.ndarray]:
+        """What the correction kernels need for these fixed variables and evidence (cached)."""
+        from search.balance_kernels import DROP_LEVELS
 
-        pr = self._program
-        v = self._matrix(vals)
-        held = set(fixed)
-        free = np.broadcast_to([t not in held for t in self.treatments], v.shape).copy()
+        key = (tuple(held), last)
+        cache = self.__dict__.setdefault("_plans", {})
+        if key in cache:
+            return cache[key]
         scope = self._scope(last)
         index = {t: j for j, t in enumerate(self.treatments)}
         goal = self.goal_stage
@@ -527,36 +754,38 @@ class BalanceModel:
             ]
             rows.append(over)
             counts.append(len(over))
-        width = max(counts + [1])
+        width = max([*counts, 1])
         axis_rows = np.zeros((len(AXES), width, goal))
         for a, r in enumerate(rows):
             if r:
                 axis_rows[a, : len(r)] = r
-        drop_idx = np.array([index[f"dropOff_{k}"] for k in scope], np.int64)
+        cache[key] = {
+            "free": np.array([t not in set(held) for t in self.treatments]),
+            "axis_idx": np.array(idx, np.int64),
+            "axis_rows": axis_rows,
+            "axis_n": np.array(counts, np.int64),
+            "drop_idx": np.array([index[f"dropOff_{k}"] for k in scope], np.int64),
+            "levels": np.array(DROP_LEVELS),
+        }
+        return cache[key]
+
+    def _correct(self, vals, fixed, last, target):
+        """The cheapest plan with p > target per row (or the likeliest one found), computed by
+        :func:`search.balance_kernels.correct_rows`."""
+        from search.balance_kernels import correct_rows
+
+        pr = self._program
+        v = self._matrix(vals)
+        plan = self._plan_arrays(tuple(fixed), last)
+        free = np.broadcast_to(plan["free"], v.shape).copy()
         corrected, p, ok = correct_rows(
-            v,
-            free,
-            pr["lo"],
-            pr["hi"],
-            pr["fmap"],
-            pr["ftype"],
-            pr["fref"],
-            pr["cstage"],
-            pr["cfeat"],
-            pr["cw"],
-            last + 1,
-            goal,
-            float(target),
-            np.array(idx, np.int64),
-            axis_rows,
-            np.array(counts, np.int64),
-            drop_idx,
-            0.05,
-            np.array(DROP_LEVELS),
-        )
+            v, free, pr["lo"], pr["hi"], pr["fmap"], pr["ftype"], pr["fref"], pr["cstage"],
+            pr["cfeat"], pr["cw"], last + 1, self.goal_stage, float(target), plan["axis_idx"],
+            plan["axis_rows"], plan["axis_n"], plan["drop_idx"], 0.05, plan["levels"],
+        )  # fmt: skip
         return {t: corrected[:, j] for j, t in enumerate(self.treatments)}, p, ok
 
-    def correct(
+    def correct_one(
         self,
         values: Mapping[str, object],
         *,
@@ -566,27 +795,40 @@ class BalanceModel:
         target: float | None = None,
         clip: bool = False,
     ) -> BalanceAnswer:
-        """One action: its prediction, its correction if flagged, and why in words."""
+        """One action: its prediction and, if flagged, its least-move correction (the robot's
+        query; the explanation is worded when first read).
+
+        Examples
+        --------
+        >>> from bn.logistic import LogisticCause
+        >>> c = LogisticCause("xBal_1_1", ("|xOver_1_1|",), (60.0, -2500.0))  # tips at 24 mm
+        >>> model = BalanceModel(1, [(c,)], options=SearchOptions(target=0.95))
+        >>> a = model.correct_one({"xOff_1": 0.027, "yOff_1": 0.0, "dropOff_1": 0.01})
+        >>> a.needs_correction, a.changed, round(a.corrected["xOff_1"], 4), a.p_solution > 0.95
+        (True, ('xOff_1',), 0.0227, True)
+        """
+        from search.balance_kernels import correct_one, p_one
+
         opts = self.options.replace(epsilon=epsilon, target=target)
-        ans = self.answers(
-            {k: [v] for k, v in self.check_values(values, clip).items()},
-            fixed=fixed,
-            evidence=evidence,
-            epsilon=epsilon,
-            target=target,
-        )
-        last = self.check_evidence(evidence)
-        given = {t: float(self.check_values(values, clip)[t]) for t in self.treatments}
-        corrected = {t: float(ans.corrected[t][0]) for t in self.treatments}
-        changed = tuple(t for j, t in enumerate(self.treatments) if ans.changed[0, j])
-        weakest = self.weakest_cause(given, last)
-        p0, p1 = float(ans.p[0]), float(ans.p_solution[0])
-        lines = self._explain(given, corrected, changed, weakest, p0, p1, bool(ans.needs[0]), opts)
-        if ans.needs[0] and not ans.reached[0]:
-            lines.append(
-                f"No move within the ranges reaches P({self.goal.variable}) > {opts.target:g}; "
-                "this is the likeliest plan found."
-            )
+        given = self.space.parse_values(values, clip)
+        last = self.check_evidence(evidence) if evidence else 0
+        held = self.check_fixed(fixed) if fixed else ()
+        pr = self._program
+        v = np.fromiter((given[t] for t in self.treatments), np.float64, len(self.treatments))
+        args = (pr["fmap"], pr["ftype"], pr["fref"], pr["cstage"], pr["cfeat"], pr["cw"])
+        p0 = float(p_one(v, *args, last + 1, self.goal_stage))
+        corrected, p1, reached, changed = given, p0, True, ()
+        if opts.flags(p0):
+            plan = self._plan_arrays(held, last)
+            best = np.empty_like(v)
+            p1, reached = correct_one(
+                v, plan["free"], pr["lo"], pr["hi"], *args, last + 1, self.goal_stage,
+                float(opts.target), plan["axis_idx"], plan["axis_rows"], plan["axis_n"],
+                plan["drop_idx"], 0.05, plan["levels"], best,
+            )  # fmt: skip
+            corrected = dict(zip(self.treatments, best.tolist(), strict=True))
+            changed = tuple(t for t in self.treatments if abs(corrected[t] - given[t]) > 1e-12)
+            p1, reached = float(p1), bool(reached)
         return BalanceAnswer(
             goal=str(self.goal),
             epsilon=opts.epsilon,
@@ -594,13 +836,12 @@ class BalanceModel:
             input=given,
             p_current=p0,
             p_solution=p1,
-            reached=bool(ans.reached[0]),
+            reached=reached,
             corrected=corrected,
             changed=changed,
-            explanation=lines,
-            weakest=weakest,
-            fixed=self.check_fixed(fixed),
+            fixed=held,
             evidence=dict(evidence or {}),
+            model=self,
         )
 
     def weakest_cause(self, given: Mapping[str, float], last: int = 0) -> dict[str, Any]:
@@ -638,10 +879,10 @@ class BalanceModel:
             "drop_m": float(given[f"dropOff_{stage}"]),
         }
 
-    def _explain(self, given, corrected, changed, weakest, p0, p1, needs, opts) -> list[str]:
+    def _explain(self, given, corrected, changed, weakest, p0, p1, needs, epsilon) -> list[str]:
         goal = self.goal.variable
         if not needs:
-            return [f"No correction needed: P({goal}) = {p0:.3g} > {opts.epsilon:g}."]
+            return [f"No correction needed: P({goal}) = {p0:.3g} > {epsilon:g}."]
         lines = []
         if weakest:
             sign = "+" if weakest["overhang_m"] >= 0 else "-"
@@ -681,15 +922,76 @@ def _experiment(name: str):
         raise InputError(str(exc)) from None
 
 
+@dataclass(frozen=True)
+class BalanceConfig:
+    """How :func:`learn_balance` learns: recorded in the model from itself.
+
+    Parameters
+    ----------
+    experiment
+        ``"e1"`` or ``"e2"`` (the tower height and the support of the offsets).
+    alpha, max_sx
+        PC-stable's significance level and largest conditioning set (None: no limit).
+    bins
+        Quantile intervals of each derived node and drop for the structure's x2 tests.
+    prior_sd
+        The logistic CPDs' prior (:func:`bn.fit_logistic_and`).
+    goal
+        The goal (default ``onTop_N = 1``).
+
+    Examples
+    --------
+    >>> BalanceConfig("e1").to_json()["max_sx"]
+    2
+    >>> BalanceConfig("e2", bins=1)
+    Traceback (most recent call last):
+    ...
+    search.errors.InputError: bins must be an integer >= 2, got 1
+    """
+
+    experiment: str = "e2"
+    alpha: float = 0.05
+    max_sx: int | None = 2
+    bins: int = 5
+    prior_sd: float = 10.0
+    goal: Goal | None = None
+
+    def __post_init__(self) -> None:
+        _experiment(self.experiment)
+        a = self.alpha
+        if isinstance(a, bool) or not isinstance(a, int | float) or not 0 < a < 1:
+            msg = f"alpha must be in (0, 1), got {a!r}"
+            raise InputError(msg)
+        m = self.max_sx
+        if m is not None and (isinstance(m, bool) or not isinstance(m, int) or m < 0):
+            msg = f"max_sx must be None or an integer >= 0, got {m!r}"
+            raise InputError(msg)
+        b = self.bins
+        if isinstance(b, bool) or not isinstance(b, int) or b < 2:
+            msg = f"bins must be an integer >= 2, got {b!r}"
+            raise InputError(msg)
+        sd = self.prior_sd
+        if (
+            isinstance(sd, bool)
+            or not isinstance(sd, int | float)
+            or not math.isfinite(sd)
+            or sd <= 0
+        ):
+            msg = f"prior_sd must be a positive number, got {sd!r}"
+            raise InputError(msg)
+
+    def to_json(self) -> dict[str, Any]:
+        from dataclasses import asdict
+
+        out = asdict(self)
+        out["goal"] = None if self.goal is None else self.goal.to_json()
+        return out
+
+
 def learn_balance(
     frame,
-    experiment: str = "e2",
+    config: BalanceConfig | None = None,
     *,
-    alpha: float = 0.05,
-    max_sx: int | None = 2,
-    bins: int = 5,
-    prior_sd: float = 10.0,
-    goal: Goal | None = None,
     options: SearchOptions | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> tuple[BalanceModel, BalanceReport]:
@@ -699,29 +1001,34 @@ def learn_balance(
     ----------
     frame
         ``xOff_i, yOff_i, dropOff_i, onTop_i`` for the experiment's cubes.
-    experiment
-        ``"e1"`` or ``"e2"`` (the tower height and the support of the offsets).
-    alpha, max_sx
-        PC-stable's significance level and largest conditioning set.
-    bins
-        Quantile intervals of each derived node and drop for the structure's x2 tests.
-    prior_sd
-        The logistic CPDs' prior (:func:`bn.fit_logistic_and`).
-    goal, options
-        The goal (default ``onTop_N = 1``) and the flag threshold and target stored in the model.
+    config
+        How to learn (:class:`BalanceConfig`; default: E2's).
+    options
+        The flag threshold and target stored in the model.
     progress
         Called with a short description before each step.
+
+    Returns
+    -------
+    (BalanceModel, BalanceReport)
+
+    Examples
+    --------
+    >>> from tests.search.test_balance import towers
+    >>> model, report = learn_balance(towers(3000, 1, 0), BalanceConfig("e1"))
+    >>> report.parents["onTop_1"]
+    ('|xOver_1_1|', '|yOver_1_1|')
     """
     import bn
     from search.learning import StageAwareTest
 
+    config = config or BalanceConfig()
+    if not isinstance(config, BalanceConfig):
+        msg = f"config must be a search.BalanceConfig, got {type(config).__name__}"
+        raise InputError(msg)
     step = progress or (lambda _s: None)
-    if not isinstance(alpha, int | float) or not 0 < alpha < 1:
-        msg = f"alpha must be in (0, 1), got {alpha!r}"
-        raise InputError(msg)
-    if not isinstance(bins, int) or bins < 2:
-        msg = f"bins must be an integer >= 2, got {bins!r}"
-        raise InputError(msg)
+    experiment, alpha, max_sx, bins = config.experiment, config.alpha, config.max_sx, config.bins
+    prior_sd, goal = config.prior_sd, config.goal
     exp = _experiment(experiment)
     n_cubes = exp.n_cubes
     treatments, outcomes = exp.treatments, exp.outcomes
@@ -843,9 +1150,9 @@ def learn_balance(
     }
     meta = {
         "experiment": experiment,
+        "config": config.to_json(),
         "n_rows": n,
         "n_dropped": int((~keep).sum()),
-        "prior_sd": float(prior_sd),
         "fits": fits,
     }
     model = BalanceModel(n_cubes, stages, goal, ranges, options, structure, meta)
@@ -853,7 +1160,27 @@ def learn_balance(
 
 
 def load_balance(path) -> BalanceModel:
-    """Read a model written by :meth:`BalanceModel.save`; a damaged file is a ModelError."""
+    """Read a model written by :meth:`BalanceModel.save`; a damaged file is a ModelError.
+
+    Parameters
+    ----------
+    path
+        The model file (JSON).
+
+    Returns
+    -------
+    BalanceModel
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from bn.logistic import LogisticCause
+    >>> c = LogisticCause("xBal_1_1", ("|xOver_1_1|",), (60.0, -2500.0))
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     BalanceModel(1, [(c,)]).save(tmp + "/m.json")
+    ...     load_balance(tmp + "/m.json").stages[0][0].name
+    'xBal_1_1'
+    """
 
     try:
         with open(path, encoding="utf-8") as fh:

@@ -26,12 +26,12 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["correct_rows", "p_rows"]
+__all__ = ["correct_one", "correct_rows", "p_one", "p_rows"]
 
 IDENTITY, ABSOLUTE, SIGNED = 0, 1, 2
 DROP_LEVELS = (-1.0, 0.02, 0.01, 0.0)  # keep, at most 20 mm, at most 10 mm, the lowest
-BISECTIONS = 8
-SWEEPS = 40
+BISECTIONS = 6
+SWEEPS = 8
 
 
 @njit(cache=True, nogil=True)
@@ -84,6 +84,13 @@ def p_rows(values, fmap, ftype, fref, cstage, cfeat, cw, first, last):
         feats = np.empty(fmap.shape[0])
         out[i] = _p(values[i], fmap, ftype, fref, cstage, cfeat, cw, first, last, feats)
     return out
+
+
+@njit(cache=True, nogil=True)
+def p_one(v, fmap, ftype, fref, cstage, cfeat, cw, first, last):
+    """P(goal) of one action ``v`` (treatments) over the stages ``first..last``."""
+    feats = np.empty(fmap.shape[0])
+    return _p(v, fmap, ftype, fref, cstage, cfeat, cw, first, last, feats)
 
 
 @njit(cache=True, nogil=True)
@@ -292,3 +299,51 @@ def correct_rows(
             levels,
         )
     return out, p, ok
+
+
+@njit(cache=True, nogil=True)
+def correct_one(
+    v,
+    free,
+    lo,
+    hi,
+    fmap,
+    ftype,
+    fref,
+    cstage,
+    cfeat,
+    cw,
+    first,
+    last,
+    target,
+    axis_idx,
+    axis_rows,
+    axis_n,
+    drop_idx,
+    bmax,
+    levels,
+    out,
+):
+    """The correction of one action into ``out``: ``(p, reached)``."""
+    return _correct(
+        v,
+        free,
+        lo,
+        hi,
+        fmap,
+        ftype,
+        fref,
+        cstage,
+        cfeat,
+        cw,
+        first,
+        last,
+        target,
+        axis_idx,
+        axis_rows,
+        axis_n,
+        drop_idx,
+        bmax,
+        out,
+        levels,
+    )

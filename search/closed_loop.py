@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from search.batch import TableAnswers, numeric_columns, table_answers
+from search.batch import numeric_columns
 from search.errors import InputError
 from search.table import LookupTable
 from stackfix.values import outcomes
@@ -385,7 +385,7 @@ def evaluate(
     resim = _Resimulator(simulate, samples, n_cubes)
     if mode == "plan":
         step("predicting and correcting every plan")
-        ans = table_answers(tables.get(), plan)
+        ans = tables.get().answers(plan)
         new_plan, flagged = ans.corrected, ans.needs
         unreached = int((ans.needs & ~ans.reached).sum())
         first = ~ans.needs
@@ -497,9 +497,7 @@ def _per_cube(table: LookupTable, plan: dict[str, np.ndarray], n_cubes: int):
     stages = []
     unreached = 0
     for k in range(1, n_cubes + 1):
-        ans: TableAnswers = table_answers(
-            table, {f"{kind}_1": plan[f"{kind}_{k}"] for kind in KINDS}
-        )
+        ans = table.answers({f"{kind}_1": plan[f"{kind}_{k}"] for kind in KINDS})
         for kind in KINDS:
             new[f"{kind}_{k}"] = ans.corrected[f"{kind}_1"]
         flagged |= ans.needs
@@ -525,7 +523,7 @@ def _online(tables: _Tables, plan, base, n_cubes: int, resim: _Resimulator, step
         step(f"cube {k}: predicting and correcting with the executed history")
         table = tables.get(fixed, evidence)
         standing = on_top[:, k - 2] if k > 1 else np.ones(len(base), dtype=bool)
-        ans = table_answers(table, cur)
+        ans = table.answers(cur)
         if first is None:
             first = ~ans.needs
         needs = standing & ans.needs

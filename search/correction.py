@@ -112,6 +112,33 @@ class Correction:
             [head, *text] if self.changed else [head, "No change improves on the current action."]
         )
 
+    def table_rows(self) -> tuple[list[str], list[list[str]]]:
+        """Headers and rows of the paper's Table 6 row (what ``stackfix correct`` prints)."""
+        rows = []
+        for n in self.input:
+            sol = self.solution_intervals[n] if self.solution_intervals else self.input_intervals[n]
+            mark = "*" if n in self.changed else ""
+            rows.append(
+                [
+                    f"{n}{mark}",
+                    f"{self.input[n]:g}",
+                    self.input_intervals[n],
+                    sol,
+                    f"{self.corrected[n]:.6g}",
+                ]
+            )
+        return ["variable", "input", "input interval", "solution interval", "corrected"], rows
+
+    def summary(self) -> str:
+        """The line under the table: the current and expected p, and how far the move went."""
+        short = f", no reachable state has {self.unreached}" if self.unreached else ""
+        p0 = "undefined" if math.isnan(self.p_current) else f"{self.p_current:.3f}"
+        p1 = "undefined" if math.isnan(self.p_solution) else f"{self.p_solution:.3f}"
+        return (
+            f"current p = {p0}; expected p = {p1} "
+            f"(epsilon {self.epsilon:g}, {self.distance} interval move(s){short})"
+        )
+
     def to_json(self) -> dict:
         return {
             "goal": self.goal,

@@ -124,6 +124,17 @@ class Derived:
 def derived_variables(n_cubes: int, stages: range | None = None) -> tuple[Derived, ...]:
     """Every derived variable of a tower of ``n_cubes``, stage by stage, level by level.
 
+    Parameters
+    ----------
+    n_cubes
+        Cubes of the tower.
+    stages
+        The stages to list (default: all of them).
+
+    Returns
+    -------
+    tuple of Derived
+
     Examples
     --------
     >>> [d.name for d in derived_variables(2)]
@@ -141,6 +152,18 @@ def derived_variables(n_cubes: int, stages: range | None = None) -> tuple[Derive
 
 def compute(values: Mapping[str, object], variables) -> dict[str, np.ndarray]:
     """The derived variables' values (metres) from the offsets (metres, arrays or numbers).
+
+    Parameters
+    ----------
+    values
+        Offset name -> value(s): every ``xOff_j``/``yOff_j`` the variables are computed from.
+    variables
+        The :class:`Derived` variables to compute.
+
+    Returns
+    -------
+    dict
+        Name -> values (arrays of the offsets' shape).
 
     Examples
     --------

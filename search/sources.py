@@ -28,8 +28,8 @@ def load_source(path: str | os.PathLike):
 
     Returns
     -------
-    CorrectionModel or LookupTable
-        Either answers the query interface (:class:`search.query.Source`).
+    CorrectionModel, BalanceModel or LookupTable
+        Each answers the query interface (:class:`search.query.Source`).
 
     Examples
     --------
@@ -48,6 +48,10 @@ def load_source(path: str | os.PathLike):
     fmt = d.get("format") if isinstance(d, dict) else None
     if fmt == "stackfix.table":
         return LookupTable.from_json(d, repr(str(p)))
+    if fmt == "stackfix.balance-model":
+        from search.balance import balance_from_json
+
+        return balance_from_json(d, repr(str(p)))
     if fmt == "bn.DiscreteBN":
         import bn
         from search.errors import ModelError
@@ -91,7 +95,7 @@ def require_model(path: str | os.PathLike):
     75
     """
     src = load_source(path)
-    if src.kind != "model":
+    if src.kind == "table":
         msg = f"{str(path)!r} is a lookup table; this command needs a model file"
         raise InputError(msg)
     return src

@@ -93,20 +93,9 @@ def text_table(
 
 def print_correction(c, title: str) -> None:
     """The paper's Table 6 row of one correction, its p and its explanation."""
-    rows = []
-    for n in c.input:
-        sol = c.solution_intervals[n] if c.solution_intervals else c.input_intervals[n]
-        mark = "*" if n in c.changed else ""
-        rows.append(
-            [f"{n}{mark}", f"{c.input[n]:g}", c.input_intervals[n], sol, f"{c.corrected[n]:.6g}"]
-        )
-    headers = ["variable", "input", "input interval", "solution interval", "corrected"]
-    typer.echo(text_table(title, headers, rows, frozenset({1, 4})))
-    short = f", no reachable state has {c.unreached}" if c.unreached else ""
-    typer.echo(
-        f"current p = {fmt_p(c.p_current)}; expected p = {fmt_p(c.p_solution)} "
-        f"(epsilon {c.epsilon:g}, {c.distance} interval move(s){short})"
-    )
+    headers, rows = c.table_rows()
+    typer.echo(text_table(title, headers, rows, frozenset({1, len(headers) - 1})))
+    typer.echo(c.summary())
     typer.echo("Explanation: " + " ".join(c.explanation))
 
 

@@ -27,21 +27,9 @@ _MASKS = (
 def _choices(ours: dict[str, Any] | None) -> dict[str, Any] | None:
     if ours is None:
         return None
-    learner, thr = ours["learner"], ours["thresholds"]
+    thr = ours["thresholds"]
     return {
-        "learner": {
-            "held_out": learner["held_out"],
-            "fit": learner["fit"],
-            "chosen": learner["chosen"],
-            "chosen_name": learner["chosen_name"],
-            "scores": [
-                {
-                    k: s[k]
-                    for k in ("name", "log_loss", "n", "by_epsilon", "arcs", "states", "latent")
-                }
-                for s in learner["scores"]
-            ],
-        },
+        "held_out": ours["held_out"],
         "thresholds": {k: thr[k] for k in ("rule", "held_out_towers", "points", "chosen")},
     }
 

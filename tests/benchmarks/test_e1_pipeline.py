@@ -29,12 +29,10 @@ ARGS = [
     "1",
     "--test-seed",
     "2",
-    "--grid",
-    "quantile:5;interval:4;supervised:3,5",
     "--epsilons",
     "0.6,0.8",
     "--targets",
-    "eps,0.9,0.95",
+    "0.8,0.9,0.95",
 ]
 
 
@@ -77,8 +75,9 @@ def test_the_figures_are_what_stackfix_evaluate_says(first_run):
     root, _, r = first_run
     data = root / "data"
     test = data / "test-s2-n300-native"
-    for name, table in ((e1.MODEL_NAME, "table.json"), (e1.OURS_NAME, "table-ours.json")):
-        out = CliRunner().invoke(app, ["evaluate", str(data / table), str(test), "--json"])
+    ours = root / "results" / "models" / "e1.json"
+    for name, source in ((e1.MODEL_NAME, data / "table.json"), (e1.OURS_NAME, ours)):
+        out = CliRunner().invoke(app, ["evaluate", str(source), str(test), "--json"])
         assert out.exit_code == 0, out.output
         assert json.loads(out.stdout)["evaluation"] == r["evaluations"][name]
     ev = r["evaluations"][e1.MODEL_NAME]
@@ -86,30 +85,27 @@ def test_the_figures_are_what_stackfix_evaluate_says(first_run):
     assert ev["failure_rate"] < ev["baseline"]["failure_rate"]
 
 
-def test_our_model_is_chosen_on_training_data_and_committed(first_run, tmp_path):
+def test_our_model_is_chosen_on_training_data_and_committed(first_run):
     import search
 
     root, _, r = first_run
-    learner, thr = r["ours"]["learner"], r["ours"]["thresholds"]
-    losses = [s["log_loss"] for s in learner["scores"]]
-    assert learner["chosen"] == losses.index(min(losses))
-    assert learner["held_out"] == 120 and learner["fit"] == 480  # every fifth of 600 drops
-    at = [p for p in thr["points"] if p["epsilon"] == r["epsilon"]]
-    best = max(at, key=lambda p: (p["prevented"], -p["new_failures"], -p["changed"], -p["target"]))
+    held, thr = r["ours"]["held_out"], r["ours"]["thresholds"]
+    assert held["held_out"] == 120 and held["fit"] == 480  # every fifth of 600 drops
+    assert thr["held_out_towers"] == 120
+    good = [p for p in thr["points"] if p["prevented"] >= 0.999]
+    best = (
+        min(good, key=lambda p: (p["false_alarm_rate"], p["new_failures"], p["target"]))
+        if good
+        else max(thr["points"], key=lambda p: (p["prevented"], -p["false_alarm_rate"]))
+    )
     assert thr["chosen"] == best
-    model_path = root / "results" / "models" / "e1.json"
-    model = search.load_model(model_path)
-    assert model.options.target == best["target"] and model.options.epsilon == r["epsilon"]
-    # the committed model rebuilds, with no option, the table the results used
-    out = tmp_path / "t.json"
-    cli = CliRunner().invoke(app, ["table", "build", str(model_path), "--out", str(out)])
-    assert cli.exit_code == 0, cli.output
-    used = search.LookupTable.load(root / "data" / "table-ours.json")
-    rebuilt = search.LookupTable.load(out)
-    assert rebuilt.header() == used.header()
-    for name in ("p", "solution", "distance", "reached", "support"):
-        assert (getattr(rebuilt, name) == getattr(used, name)).all()
+    model = search.load_balance(root / "results" / "models" / "e1.json")
+    assert (model.options.epsilon, model.options.target) == (best["epsilon"], best["target"])
+    assert model.meta["n_rows"] == 600
     assert (root / "results" / "e1_tradeoff.png").stat().st_size > 1000
+    assert (root / "results" / "e1_balance_model.png").stat().st_size > 1000
+    assert {e1.MODEL_NAME, e1.OURS_NAME} <= set(r["sharpness"])
+    assert "How sharply it predicts" in (root / "results" / "e1.md").read_text()
 
 
 def test_rerun_reuses_everything(first_run):
@@ -118,7 +114,7 @@ def test_rerun_reuses_everything(first_run):
     before = data_mtimes(data)
     r = e1.main(argv)
     assert r["reused"] == {"model": True, "table": True, "figure": True}
-    assert r["ours"]["reused"] == {"model": True, "table": True}
+    assert r["ours"]["reused"] == {"model": True}
     assert all(v["simulated_rows"] == 0 for v in r["datasets"].values())
     assert data_mtimes(data) == before  # the re-simulations were found in the store
 
@@ -134,7 +130,7 @@ def test_same_seeds_refused():
         ["--train-n", "600", "--train-n", "700"],
         ["--epsilon=0.8", "--epsilon", "0.7"],
         ["--epsilons", "0.5,0.5"],
-        ["--grid", "interval:x"],
+        ["--targets", "0.9,x"],
         ["--alpha", "2"],
     ],
 )
@@ -170,7 +166,8 @@ def test_the_worked_example_follows_its_rule_and_is_rendered(first_run):
     assert ex is not None
     towers = r["evaluations"][e1.OURS_NAME]
     assert towers["changed"] > 0
-    assert ex["p_current"] <= r["epsilon"] < ex["p_solution"]
+    chosen = r["ours"]["thresholds"]["chosen"]
+    assert ex["p_current"] <= chosen["epsilon"] < ex["p_solution"]
     assert ex["values"] != ex["corrected"]
     assert (root / "results" / ex["picture"]).stat().st_size > 1000
     gif = (root / "results" / ex["picture"]).with_suffix(".gif")

@@ -29,19 +29,16 @@ ARGS = [
     "3",
     "--test-seed",
     "4",
-    "--grid",
-    "interval:3,4;supervised:3",
     "--epsilons",
     "0.5,0.8",
     "--targets",
-    "eps,0.9",
-    "--min-supports",
-    "0,10",
+    "0.8,0.9",
     "--tradeoff-n",
     "300",
-    # the recorded run (tests/benchmarks/data/e2.json) learns without a conditioning-set limit
-    "--max-sx",
-    "none",
+    "--curve",
+    "1000,2400",
+    "--small-n",
+    "1200",
 ]
 
 
@@ -101,34 +98,46 @@ def test_our_models_choices_history_and_examples(first_run, tmp_path):
     from mjxstack.simulate import simulate
 
     root, _, r = first_run
-    learner, thr = r["ours"]["learner"], r["ours"]["thresholds"]
-    losses = [s["log_loss"] for s in learner["scores"]]
-    assert learner["chosen"] == losses.index(min(losses))
-    assert learner["held_out"] == TRAIN_N // 5
+    held, thr = r["ours"]["held_out"], r["ours"]["thresholds"]
+    assert held["held_out"] == TRAIN_N // 5 and held["fit"] == TRAIN_N - TRAIN_N // 5
     models = root / "results" / "models"
-    m3 = search.load_model(models / "e2_3stack.json")
-    m1 = search.load_model(models / "e2_1stack.json")
-    assert m3.options == m1.options and m3.options.target == thr["chosen"]["target"]
-    assert m3.latent and set(m1.treatments) == {"xOff_1", "yOff_1", "dropOff_1"}
-    out = tmp_path / "t"
-    cli = CliRunner().invoke(
-        app, ["table", "build", str(models / "e2_3stack.json"), "--out", str(out)]
+    m3 = search.load_balance(models / "e2_3stack.json")
+    m1 = search.load_balance(models / "e2_1stack.json")
+    chosen = thr["chosen"]
+    assert m3.options == m1.options
+    assert (m3.options.epsilon, m3.options.target) == (chosen["epsilon"], chosen["target"])
+    assert m3.n_cubes == 3 and set(m1.treatments) == {"xOff_1", "yOff_1", "dropOff_1"}
+    # the rule: the fewest false alarms among the points that reach the goal (if any does)
+    good = [p for p in thr["points"] if p["prevented"] >= 0.995]
+    if good:
+        assert chosen["false_alarm_rate"] == min(p["false_alarm_rate"] for p in good)
+    # `stackfix correct` answers from the committed model file itself
+    plan = (
+        [f"{t}={v!r}" for t, v in r["history_examples"][0]["values"].items()]
+        if r["history_examples"]
+        else [f"{t}=0.0" if not t.startswith("drop") else f"{t}=0.01" for t in e2.TREATMENTS]
     )
+    cli = CliRunner().invoke(app, ["correct", str(models / "e2_3stack.json"), *plan, "--json"])
     assert cli.exit_code == 0, cli.output
-    used = search.LookupTable.load(root / "data" / "table_ours_3stack")
-    assert (search.LookupTable.load(out).solution == used.solution).all()
+    assert "moved_m" in json.loads(cli.stdout)
     h = r["history"]
     parts = [c for name, c in h.items() if name != "all towers where they differ"]
     assert h["all towers where they differ"]["towers"] == sum(c["towers"] for c in parts)
     for c in h.values():
         assert 0 <= c["3-stack right"] <= c["towers"] and 0 <= c["1-stack right"] <= c["towers"]
     for ex in r["history_examples"]:
-        assert all(q["p"] > r["epsilon"] for q in ex["one_stack_p"])
-        assert ex["p_current"] <= r["epsilon"]
+        assert all(q["p"] > chosen["epsilon"] for q in ex["one_stack_p"])
+        assert ex["p_current"] <= chosen["epsilon"]
         for key, plan, want in (("original", ex["values"], 0), ("corrected", ex["corrected"], 1)):
             params = np.array([[[plan[f"{k}_{i}"] for k in e2.KINDS] for i in (1, 2, 3)]])
             frame = simulate(params, PhysicsConfig(), backend="native")
             assert int(frame["onTop_3"].iloc[0]) == want, key
+    # sharpness, the curve and the closed loop from fewer towers are on the page
+    assert {e2.MODEL3, e2.OURS3} <= set(r["sharpness"])
+    assert [row["rows"] for row in r["curve"]] == [1000, 2400]
+    assert r["small"]["rows"] == 1200 and r["small"]["evaluation"]["n"] == TEST_N
+    text = (root / "results" / "e2.md").read_text()
+    assert "How sharply it predicts" in text and "Fewer training towers" in text
 
 
 def test_examples_through_stackfix(first_run):

@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 from bn.logistic import LogisticCause, and_probability, fit_logistic_and
-from search.balance import BalanceModel, features, learn_balance, load_balance
+from search.balance import BalanceConfig, BalanceModel, features, learn_balance, load_balance
 from search.derived import Derived, compute, derived_variables
 from search.errors import InputError, ModelError
 
@@ -46,7 +46,7 @@ def towers(n, n_cubes, seed):
 
 @pytest.fixture(scope="module")
 def tower_model():
-    model, report = learn_balance(towers(30000, 3, 1), "e2", max_sx=1)
+    model, report = learn_balance(towers(30000, 3, 1), BalanceConfig("e2", max_sx=1))
     return model, report
 
 
@@ -177,13 +177,13 @@ def test_one_correction_explains_the_level_that_tips_and_the_moves(tower_model):
         "xOff_2": 0.015, "yOff_2": 0.0, "dropOff_2": 0.01,
         "xOff_3": 0.0, "yOff_3": 0.0, "dropOff_3": 0.01,
     }  # fmt: skip
-    c = model.correct(plan, target=0.95)
+    c = model.correct_one(plan, target=0.95)
     assert c.needs_correction and c.reached and c.p_solution > 0.95
     assert c.weakest["stage"] == 2 and c.weakest["level"] == 1 and c.weakest["axis"] == "x"
     text = " ".join(c.explanation)
     assert "the centre of mass of cubes 1-2 overhangs CubeDown by 27.5 mm in +x" in text
     assert "in -x" in text  # the correction moves a cube back
-    fine = model.correct(plan | {"xOff_1": 0.0, "xOff_2": 0.0})
+    fine = model.correct_one(plan | {"xOff_1": 0.0, "xOff_2": 0.0})
     assert not fine.needs_correction and fine.corrected == fine.input
 
 
