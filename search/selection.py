@@ -269,7 +269,7 @@ def tradeoff(
                     keys.setdefault((round(t, 12), int(m)), []).append(float(eps))
     decisions = []
     for (t, m), eps_list in keys.items():
-        step(f"table: target {t:g}, least support {m}")
+        step(f"corrections for target {t:g}, least support {m}")
         table = model.table(epsilon=min(eps_list), target=t, min_support=m, build=build_table)
         for eps in sorted(set(eps_list)):
             ans = table.with_options(epsilon=eps).answers(values)

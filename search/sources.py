@@ -86,8 +86,10 @@ def open_source(path: str | os.PathLike, table: str | os.PathLike | None = None)
     return src if table is None else src.with_table(LookupTable.load(table))
 
 
-def require_model(path: str | os.PathLike):
-    """The model in ``path``; a lookup table there is a one-line error naming the file.
+def require_model(path: str | os.PathLike, *, tables: bool = False):
+    """The model in ``path``; a lookup table there is a one-line error naming the file, and so
+    is a balance model when the command builds ``tables`` (it has none: it answers from the
+    action itself).
 
     Examples
     --------
@@ -97,5 +99,11 @@ def require_model(path: str | os.PathLike):
     src = load_source(path)
     if src.kind == "table":
         msg = f"{str(path)!r} is a lookup table; this command needs a model file"
+        raise InputError(msg)
+    if tables and src.kind == "balance":
+        msg = (
+            f"{str(path)!r} is a balance model: it needs no lookup table, it answers from the "
+            "action itself (stackfix correct MODEL NAME=VALUE ...)"
+        )
         raise InputError(msg)
     return src

@@ -25,6 +25,30 @@ __all__ = ["choose_app", "learn_app"]
 
 Experiment = o.choice("Experiment", EXPERIMENTS)
 Discretization = o.choice("Discretization", DISCRETIZATIONS)
+#: The kinds of model: the paper's (a discrete network and its lookup table) and the balance
+#: model (derived geometry nodes, logistic balance causes; no table).
+KINDS = ("table", "balance")
+Kind = o.choice("Kind", KINDS)
+KIND = Annotated[
+    Kind,
+    typer.Option(
+        "--kind",
+        help="table (a discrete network with interval CPTs and a lookup table, the paper's) "
+        "or balance (derived overhang nodes and logistic balance causes, search.BalanceModel).",
+    ),
+]
+
+
+def _refuse_for_balance(given: dict) -> None:
+    """The table models' options have no meaning for a balance model: refused if given."""
+    from search.errors import InputError
+
+    bad = [name for name, value in given.items() if value]
+    if bad:
+        verb = "belongs" if len(bad) == 1 else "belong"
+        msg = f"{', '.join(bad)} {verb} to --kind table; a balance model does not take them"
+        raise InputError(msg)
+
 
 DATA = o.data_set("DATA", "Data set: mjxstack.rollout directory, .csv(.gz) or .parquet.")
 OUT = o.output("Model file to write (JSON).", required=True)
@@ -100,6 +124,7 @@ def learn(
             "--balance", help="onTop_k = onTop_(k-1) AND latent x/y/drop causes, fitted by EM."
         ),
     ] = False,
+    kind: KIND = Kind("table"),
     as_json: o.JSON = False,
     *,
     options: SearchOptions,
@@ -107,7 +132,9 @@ def learn(
     """Learn a correction model: discretize, PC-stable, extend to a DAG, fit the CPTs.
 
     --epsilon, --target, --min-support and --tie-break are stored in the model as the
-    defaults of its tables and queries.
+    defaults of its tables and queries. --kind balance learns a balance model instead
+    (PC-stable on the derived geometry nodes, logistic balance causes): --alpha, --max-sx
+    (default 2), --goal, --epsilon and --target apply to it.
     """
     import mjxstack
     from search.goal import parse_goal
@@ -115,6 +142,22 @@ def learn(
     from search.learning import learn as learn_model
 
     exp = Experiment(experiment).value
+    if Kind(kind).value == "balance":
+        _refuse_for_balance(
+            {
+                "--intervals": intervals,
+                "--iss": iss != LearnConfig.iss,
+                "--discretize": Discretization(discretize).value != LearnConfig.discretization,
+                "--candidates": candidates is not None,
+                "--structure-intervals": structure_intervals,
+                "--stage-aware": stage_aware,
+                "--balance": balance,
+                "--min-support": options.min_support,
+                "--tie-break": options.tie_break.value != "first",
+            }
+        )
+        _learn_balance(data, out, exp, alpha, max_sx, goal, options, as_json)
+        return
     coarse = None
     if structure_intervals:
         text = "" if structure_intervals == "paper" else structure_intervals
@@ -160,6 +203,44 @@ def learn(
         f"outcomes), {report.dropped.get('treatments', 0)} for missing offsets) -> {out}"
     )
     typer.echo(f"arcs ({len(report.arcs)}): " + ", ".join(f"{u} -> {v}" for u, v in report.arcs))
+    typer.echo(f"goal: {model.goal}; fingerprint {model.fingerprint[:12]}")
+
+
+def _learn_balance(data, out, exp, alpha, max_sx, goal, options, as_json) -> None:
+    import mjxstack
+    import search
+    from search.goal import parse_goal
+
+    config = search.BalanceConfig(
+        exp,
+        alpha=alpha,
+        max_sx=2 if max_sx is None else max_sx,
+        goal=parse_goal(goal) if goal else None,
+    )
+    with steps(4, as_json) as step:
+        step("reading data set")
+        frame = mjxstack.read_dataset(data)
+        model, report = search.learn_balance(frame, config, options=options, progress=step)
+        model.save(out)
+    summary = {
+        "model": str(out),
+        "kind": "balance",
+        "experiment": exp,
+        "rows": report.n_rows,
+        "dropped_rows": report.n_dropped,
+        "dropped": report.dropped,
+        "parents": {o_: list(ps) for o_, ps in report.parents.items()},
+        "ntests": report.ntests,
+        "goal": str(model.goal),
+        "options": model.options.to_json(),
+        "fingerprint": model.fingerprint,
+    }
+    if as_json:
+        typer.echo(json.dumps(summary))
+        return
+    typer.echo(f"learned {exp} balance model from {report.n_rows} rows -> {out}")
+    for o_, ps in report.parents.items():
+        typer.echo(f"  {o_} <- {', '.join(ps) or 'none'}")
     typer.echo(f"goal: {model.goal}; fingerprint {model.fingerprint[:12]}")
 
 
@@ -223,6 +304,16 @@ def choose(
         int | None,
         typer.Option("--tradeoff-n", min=1, help="Held-out towers simulated for the trade-off."),
     ] = None,
+    kind: KIND = Kind("table"),
+    prevented: Annotated[
+        float | None,
+        typer.Option(
+            "--prevented",
+            help="--kind balance: the share of held-out failures to prevent (0.995 for "
+            "towers, 0.999 for one cube); the flag threshold is the one with the fewest false "
+            "alarms that does.",
+        ),
+    ] = None,
     as_json: o.JSON = False,
     record: o.output(
         "Write the choices (every candidate's scores, the trade-off) as JSON.", "--record"
@@ -245,6 +336,25 @@ def choose(
     from stackfix.files import atomic_write_text
 
     exp = Experiment(experiment).value
+    if Kind(kind).value == "balance":
+        _refuse_for_balance(
+            {
+                "--grid": grid,
+                "--drop-intervals": drop_intervals,
+                "--epsilon": epsilon is not None,
+                "--min-supports": min_supports,
+            }
+        )
+        _choose_balance(
+            data, out, exp, max_sx, epsilons, targets, tradeoff_n, prevented, as_json, record,
+            simulation,
+        )  # fmt: skip
+        return
+    if prevented is not None:
+        from search.errors import InputError
+
+        msg = "--prevented is the goal of --kind balance's choice; the table models' is --epsilon"
+        raise InputError(msg)
     given = {
         "grid": grid,
         "drop_intervals": drop_intervals,
@@ -288,6 +398,52 @@ def choose(
         f"thresholds: epsilon {point.epsilon:g}, target {point.target:g}, least support "
         f"{point.min_support} ({100 * point.prevented:.2f}% prevented, "
         f"{100 * point.false_alarm_rate:.1f}% false alarms on {point.n:,} held-out towers)"
+    )
+    typer.echo(f"model -> {out} (fingerprint {chosen.model.fingerprint[:12]})")
+
+
+def _choose_balance(
+    data, out, exp, max_sx, epsilons, targets, tradeoff_n, prevented, as_json, record, simulation
+) -> None:
+    import tempfile
+
+    import mjxstack
+    import search
+    from search.cli._output import stderr_console
+    from stackfix.files import atomic_write_text
+
+    given = {"epsilons": epsilons, "targets": targets, "tradeoff_n": tradeoff_n}
+    given["prevented"] = prevented
+    selection = search.BalanceSelection.for_experiment(
+        exp, **{k: v for k, v in given.items() if v is not None}
+    )
+    config = search.BalanceConfig(exp, max_sx=2 if max_sx is None else max_sx)
+    console = None if as_json else stderr_console()
+    say = (lambda s: console.print(s, highlight=False, markup=False)) if console else None
+    train = mjxstack.read_dataset(data)
+    work = simulation.pop("work")
+    with tempfile.TemporaryDirectory(prefix="stackfix-choose-") as tmp:
+        simulate = search.DataSetSimulator(
+            data,
+            Path(work) if work is not None else Path(tmp),
+            **simulation,
+            label="held-out training towers",
+            console=console,
+            quiet=as_json,
+        )
+        chosen = search.select_balance(train, config, selection, simulate, progress=say)
+    chosen.model.save(out)
+    rec = {"model": str(out), **chosen.to_json()}
+    if record is not None:
+        atomic_write_text(record, json.dumps(rec, indent=1) + "\n")
+    if as_json:
+        typer.echo(json.dumps(rec))
+        return
+    point = chosen.thresholds.chosen
+    typer.echo(
+        f"thresholds: epsilon {point.epsilon:g}, target {point.target:g} "
+        f"({100 * point.prevented:.2f}% prevented, {100 * point.false_alarm_rate:.1f}% false "
+        f"alarms on {point.n:,} held-out towers; rule: {chosen.thresholds.rule})"
     )
     typer.echo(f"model -> {out} (fingerprint {chosen.model.fingerprint[:12]})")
 

@@ -27,6 +27,9 @@ def show(
     from search.sources import require_model
 
     model = require_model(model_path)
+    if model.kind == "balance":
+        _show_balance(model, plot, counts, as_json)
+        return
     net = model.network
     info = {
         "goal": str(model.goal),
@@ -68,6 +71,58 @@ def show(
         f"goal: {info['goal']}; flag at p <= {opts.epsilon:g}, correct to p > "
         f"{opts.target:g} on >= {opts.min_support} rows ({opts.tie_break.value} tie-break); "
         f"fingerprint {model.fingerprint[:12]}"
+    )
+    if plot is not None:
+        con.print(f"figure -> {plot}")
+
+
+def _show_balance(model, plot, counts: bool, as_json: bool) -> None:
+    """A balance model: its structure, causes and options, and its figure."""
+    if counts:
+        from search.errors import InputError
+
+        msg = (
+            "--counts shows the training rows behind a table model's cells; a balance model "
+            "has none"
+        )
+        raise InputError(msg)
+    info = {
+        "kind": "balance",
+        "goal": str(model.goal),
+        "treatments": {t: list(r) for t, r in model.ranges.items()},
+        "parents": model.structure.get("parents", {}),
+        "causes": [[c.to_json() for c in cs] for cs in model.stages],
+        "options": model.options.to_json(),
+        "fingerprint": model.fingerprint,
+        "meta": model.meta,
+    }
+    if plot is not None:
+        from search.plots import plot_balance
+
+        drawn = plot_balance(model, plot)
+        info["plot"] = str(plot)
+        info["plot_panels"] = drawn.panels
+    if as_json:
+        typer.echo(json.dumps(info))
+        return
+    from rich.console import Console
+
+    con = Console(highlight=False, soft_wrap=True, markup=False)
+    con.print("treatments (range, m): " + ", ".join(
+        f"{t} [{lo:g}, {hi:g}]" for t, (lo, hi) in model.ranges.items()
+    ))  # fmt: skip
+    con.print("parents found by PC-stable:")
+    for o_, ps in info["parents"].items():
+        con.print(f"  {o_} <- {', '.join(ps) or 'none'}")
+    con.print("balance causes (logistic CPDs; onTop_k = onTop_(k-1) AND its causes):")
+    for cs in model.stages:
+        for c in cs:
+            w = ", ".join(f"{v:.4g}" for v in c.weights)
+            con.print(f"  {c.name} <- {', '.join(c.parents) or '-'}  [{w}]")
+    opts = model.options
+    con.print(
+        f"goal: {info['goal']}; flag at p <= {opts.epsilon:g}, correct to p > {opts.target:g} "
+        f"by the least move; fingerprint {model.fingerprint[:12]}"
     )
     if plot is not None:
         con.print(f"figure -> {plot}")

@@ -53,7 +53,7 @@ def table_build(
 
     with steps(4, as_json) as step:
         step("loading model")
-        model = require_model(model_path)
+        model = require_model(model_path, tables=True)
         model.check(q)
         tab = model.table(fixed=q.fixed, evidence=q.evidence, **q.overrides(), progress=step)
         step("writing table")

@@ -202,6 +202,29 @@ def test_a_model_file_round_trips_and_a_modified_one_is_refused(tower_model, tmp
         load_balance(path)
 
 
+def test_every_field_of_the_configuration_changes_the_model_or_is_refused():
+    from search.errors import InputError
+
+    changes = {
+        "alpha": 0.9,
+        "max_sx": 0,
+        "bins": 3,
+        "prior_sd": 0.05,
+        "drops": False,
+    }
+    frame3 = towers(6000, 3, 4)
+    base, _ = learn_balance(frame3, BalanceConfig("e2"))
+    for name, value in changes.items():
+        other, _ = learn_balance(frame3, BalanceConfig("e2", **{name: value}))
+        # the causes or their weights change (the structure's test count too, for PC's fields)
+        assert other.fingerprint != base.fingerprint, name
+        assert other.meta["config"][name] == value
+    with pytest.raises(InputError, match="drops"):
+        BalanceConfig("e2", drops="yes")
+    with pytest.raises(InputError, match="max_sx"):
+        BalanceConfig("e2", max_sx=-1)
+
+
 def test_a_cause_with_a_parent_of_another_stage_is_refused():
     c = LogisticCause("xBal_1_1", ("|xOver_2_1|",), (1.0, -1.0))
     with pytest.raises(ModelError, match="parent"):
