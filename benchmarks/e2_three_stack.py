@@ -389,7 +389,7 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         if args.small_n:
             small = _small(r, train, test, sim)
     identity = f"{dataset_identity(r.train_dir)}:{args.train_n}"
-    ref = recipe.reference_p(r, train, test, identity, N_CUBES, "onTop_3", "e2")
+    ref = recipe.reference_p(r, train, test, identity, N_CUBES, "onTop_3", f"e2-{args.train_n}")
     if ref is not None:
         sharpness[report_e2.REFERENCE] = recipe.sharpness_of(ref, test, "onTop_3")
     evaluations = {k: v.to_json() for k, v in evaluations.items()}
