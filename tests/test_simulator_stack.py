@@ -25,7 +25,8 @@ def pins() -> dict[str, str]:
 def chosen_in_readme() -> dict[str, str]:
     text = (ROOT / "benchmarks" / "README.md").read_text()
     line = next(ln for ln in text.splitlines() if ln.startswith("**Chosen:"))
-    return {name: version for name, version in re.findall(r"([a-z-]+) ([0-9][0-9.]*)", line)}
+    found = re.findall(r"([a-z-]+) ([0-9]+(?:\.[0-9]+)*)", line)
+    return dict(found)
 
 
 def test_the_pin_is_the_stack_the_benchmarks_chose():
