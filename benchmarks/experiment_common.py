@@ -174,6 +174,16 @@ def versions() -> dict[str, str]:
     return out
 
 
+def stack_note(r: dict[str, Any]) -> str:
+    """The simulator stack a result was simulated with (benchmarks/README.md chose it)."""
+    v = r["versions"]
+    return (
+        f"Simulated with jax {v['jax']}, jaxlib {v['jaxlib']}, mujoco {v['mujoco']} and "
+        f"mujoco-mjx {v['mujoco-mjx']} (the stack chosen in `benchmarks/README.md`, \"Choosing "
+        "the simulator stack\"), Newton 6 iterations, at rest judged on the pose over 0.1 s."
+    )
+
+
 def publish_model(model, path: Path) -> str:
     """Write a model into the results (``benchmarks/results/models/``) unless it is there
     already; returns the path as the results name it."""

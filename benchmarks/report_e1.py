@@ -14,6 +14,7 @@ from benchmarks.experiment_common import (
     closing_sections,
     pct,
     simulation_seconds,
+    stack_note,
 )
 from benchmarks.report_ours import markdown as ours_markdown
 from benchmarks.report_ours import sharpness_table
@@ -102,6 +103,8 @@ def render_markdown(r: dict[str, Any]) -> str:
         f"Command: `{r['command']}`; the closed loop is `search.evaluate` (`stackfix evaluate "
         "MODEL_OR_TABLE TEST_DATA` gives the same figures).",
         "",
+        stack_note(r),
+        "",
         "## Table 2: failed stacking actions",
         "",
         "| Single stack case | failure % (paper) | failure % (ours) | corrected failures (paper) "
@@ -114,7 +117,7 @@ def render_markdown(r: dict[str, Any]) -> str:
         f"{pct(ev['prevented'], 2)} |",
         *(
             [
-                f"| {OURS_NAME} (ours only) | - | {pct(vev['failure_rate'], 2)} | - | "
+                f"| {OURS_NAME} | - | {pct(vev['failure_rate'], 2)} | - | "
                 f"{pct(vev['prevented'], 2)} |"
             ]
             if vev

@@ -14,6 +14,7 @@ from benchmarks.experiment_common import (
     closing_sections,
     pct,
     simulation_seconds,
+    stack_note,
 )
 from benchmarks.report_ours import markdown as ours_markdown
 from benchmarks.report_ours import sharpness_table
@@ -212,6 +213,8 @@ def render_markdown(r: dict[str, Any]) -> str:
         "",
         f"Command: `{r['command']}`; the closed loop is `search.evaluate` (`stackfix evaluate "
         "MODEL_OR_TABLE TEST_DATA [--online]` gives the same figures).",
+        "",
+        stack_note(r),
         "",
         "## Table 4: failed towers and failures by stage",
         "",

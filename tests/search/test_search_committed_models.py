@@ -22,7 +22,7 @@ def _model(name: str):
     return search.load_model(path)
 
 
-@pytest.mark.parametrize("name", ["e1.json", "e1_paper.json", "e2_paper_3stack.json"])
+@pytest.mark.parametrize("name", ["e1_paper.json", "e2_paper_1stack.json", "e2_paper_3stack.json"])
 def test_binary_and_json_tables_agree_in_every_state(name, tmp_path):
     model = _model(name)
     table = build_table(model)  # the model's own options: the table of the results
@@ -50,29 +50,36 @@ def test_binary_and_json_tables_agree_in_every_state(name, tmp_path):
         assert plain.lookup(vals) == binary.lookup(vals)
 
 
-def test_our_models_store_their_chosen_thresholds():
-    model = _model("e1.json")
-    assert model.options.target >= model.options.epsilon == 0.8
-    assert model.meta["discretization"] in ("quantile", "interval", "supervised")
+def _balance(name: str):
+    path = MODELS / name
+    if not path.exists():
+        pytest.fail(f"committed model {path} is missing (the experiment drivers write it)")
+    return search.load_balance(path)
+
+
+@pytest.mark.parametrize(
+    ("name", "results"), [("e1.json", "e1.json"), ("e2_3stack.json", "e2.json")]
+)
+def test_our_models_store_the_thresholds_their_results_chose(name, results):
+    import json
+
+    record = json.loads((MODELS.parent / results).read_text())
+    model = _balance(name)
+    chosen = record["ours"]["thresholds"]["chosen"]
+    assert (model.options.epsilon, model.options.target) == (chosen["epsilon"], chosen["target"])
+    assert model.fingerprint == record["ours"]["model"]["fingerprint"]
     paper = _model("e1_paper.json")
     assert paper.options == search.SearchOptions()  # the paper's single threshold
     assert paper.meta["intervals"] == search.default_intervals("e1")
 
 
-def test_the_committed_tower_model_is_the_one_behind_the_e2_results():
-    # The 27-million-state model is too large to rebuild its table here; its stored choices
-    # and its exact p of the worked examples must still be those that e2.json reports.
+def test_the_committed_tower_model_explains_the_e2_worked_examples():
     import json
 
     results = json.loads((MODELS.parent / "e2.json").read_text())
-    model = _model("e2_3stack.json")
-    chosen = results["ours"]["thresholds"]["chosen"]
-    assert model.options.epsilon == chosen["epsilon"]
-    assert model.options.target == chosen["target"]
-    assert model.options.min_support == chosen["min_support"]
-    assert model.space.size == 27_000_000 and model.latent
+    model = _balance("e2_3stack.json")
     assert results["history_examples"], "e2.json lists no worked examples"
     for example in results["history_examples"]:
         assert model.p(example["values"]) == pytest.approx(example["p_current"], abs=1e-12)
         assert model.p(example["corrected"]) == pytest.approx(example["p_solution"], abs=1e-12)
-        assert example["p_current"] < model.options.epsilon <= example["p_solution"]
+        assert example["p_current"] <= model.options.epsilon < example["p_solution"]

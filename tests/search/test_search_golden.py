@@ -32,8 +32,10 @@ ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "benchmarks" / "results" / "models"
 GOLDEN = Path(__file__).with_name("data") / "golden.json"
 ARRAYS = ("p", "solution", "distance", "reached", "support")
-#: Committed models small enough to rebuild their tables here (not the 27-million-state one).
-TABLE_MODELS = ("e1.json", "e1_paper.json", "e2_1stack.json", "e2_paper_1stack.json")
+#: Committed table models small enough to rebuild their tables here.
+TABLE_MODELS = ("e1_paper.json", "e2_paper_1stack.json")
+#: Our committed models (balance models: they answer from the action, no table).
+BALANCE_MODELS = ("e1.json", "e2_1stack.json", "e2_3stack.json")
 E1_ACTIONS = (
     {"xOff_1": 0.027, "yOff_1": 0.0, "dropOff_1": 0.01},
     {"xOff_1": 0.0, "yOff_1": -0.028, "dropOff_1": 0.09},
@@ -70,8 +72,24 @@ def _tables() -> dict:
 
 
 def _commands(tmp: Path) -> dict:
-    e1, paper3 = MODELS / "e1.json", MODELS / "e2_paper_3stack.json"
+    e1, paper3 = MODELS / "e1_paper.json", MODELS / "e2_paper_3stack.json"
+    ours1, ours3 = MODELS / "e1.json", MODELS / "e2_3stack.json"
     out: dict = {}
+    for i, action in enumerate(E1_ACTIONS):
+        for command in ("predict", "correct", "explain"):
+            out[f"e1 ours {command} {i}"] = _cli(command, ours1, *_pairs(action), "--json")
+    for command in ("predict", "correct", "explain"):
+        out[f"e2 ours {command}"] = _cli(command, ours3, *_pairs(E2_ACTION), "--json")
+    out["e2 ours correct online"] = _cli(
+        "correct",
+        ours3,
+        *_pairs(E2_ACTION),
+        "--fixed",
+        "xOff_1,yOff_1,dropOff_1",
+        "--evidence",
+        "onTop_1=1",
+        "--json",
+    )
     for i, action in enumerate(E1_ACTIONS):
         for command in ("predict", "correct", "explain"):
             out[f"e1 {command} {i}"] = _cli(command, e1, *_pairs(action), "--json")
@@ -114,7 +132,9 @@ def _commands(tmp: Path) -> dict:
 
 def _closed_loop() -> dict:
     out = {}
-    e1 = search.load_model(MODELS / "e1.json")
+    e1 = search.load_model(MODELS / "e1_paper.json")
+    ours1 = search.load_balance(MODELS / "e1.json")
+    ours3 = search.load_balance(MODELS / "e2_3stack.json")
     paper3 = search.load_model(MODELS / "e2_paper_3stack.json")
     paper1 = search.load_model(MODELS / "e2_paper_1stack.json")
     one = towers(3000, 1, seed=3, spread=0.02)
@@ -124,6 +144,9 @@ def _closed_loop() -> dict:
         "e2 plan": (search.build_table(paper3), three, None),
         "e2 online": (paper3, three, "online"),
         "e2 per-cube": (search.build_table(paper1), three, None),
+        "e1 ours plan": (ours1, one, None),
+        "e2 ours plan": (ours3, three, None),
+        "e2 ours online": (ours3, three, "online"),
     }
     for name, (source, test, mode) in runs.items():
         ev = search.evaluate(source, test, Physics(), mode=mode)
@@ -133,7 +156,7 @@ def _closed_loop() -> dict:
 
 
 def _selection() -> dict:
-    e1 = search.load_model(MODELS / "e1.json")
+    e1 = search.load_model(MODELS / "e1_paper.json").with_options(target=0.9)
     paper = search.load_model(MODELS / "e1_paper.json")
     frame = towers(2500, 1, seed=8, spread=0.02)
     train, held = search.holdout(frame)
@@ -201,9 +224,22 @@ def _learned() -> dict:
     return out
 
 
+def _balance() -> dict:
+    return {
+        name: {
+            "fingerprint": m.fingerprint,
+            "options": m.options.to_json(),
+            "parents": m.structure.get("parents"),
+        }
+        for name in BALANCE_MODELS
+        if (m := search.load_balance(MODELS / name))
+    }
+
+
 def compute(tmp: Path) -> dict:
     return {
         "tables": _tables(),
+        "balance": _balance(),
         "commands": _commands(tmp),
         "closed_loop": _closed_loop(),
         "selection": _selection(),
