@@ -13,7 +13,7 @@ from mjxstack.dataset import (
     read_dataset,
     read_manifest,
 )
-from mjxstack.errors import ConfigError, DatasetError, ParamsError, SimError
+from mjxstack.errors import ConfigError, DatasetBusyError, DatasetError, ParamsError, SimError
 from mjxstack.experiments import EXPERIMENTS, Experiment, experiment
 from mjxstack.params import params_from_frame, read_params
 from mjxstack.progress import rollout_progress
@@ -25,6 +25,7 @@ __all__ = [
     "BACKENDS",
     "EXPERIMENTS",
     "ConfigError",
+    "DatasetBusyError",
     "DatasetError",
     "DatasetWriter",
     "Experiment",

@@ -23,3 +23,19 @@ class ParamsError(SimError, ValueError):
 
 class DatasetError(SimError):
     """A data set directory is missing, damaged, or belongs to a different command."""
+
+
+class DatasetBusyError(DatasetError):
+    """Another run holds the data set's lock.
+
+    Attributes
+    ----------
+    path : str
+        The data set directory.
+    holder : str
+        Who holds it, as the lock file says (process, host, since when).
+    """
+
+    def __init__(self, path: str, holder: str, advice: str) -> None:
+        self.path, self.holder = path, holder
+        super().__init__(f"{path!r} is being written by another run ({holder}); {advice}")

@@ -1,7 +1,7 @@
 """The experiments of the paper, in one registry: what is sampled, and how it is discretized.
 
 An :class:`Experiment` names a tower height, one sampling distribution per parameter and cube
-(DESIGN.md, "Sampling distributions") and the paper's interval count per treatment variable
+(docs/design.md, "Sampling distributions") and the paper's interval count per treatment variable
 (its Tables 1 and 5), so that simulation (``mjxstack.rollout``) and learning
 (``stackfix learn``) read the same definition:
 

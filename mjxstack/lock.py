@@ -15,7 +15,7 @@ import socket
 import time
 from pathlib import Path
 
-from mjxstack.errors import DatasetError
+from mjxstack.errors import DatasetBusyError, DatasetError
 
 try:  # POSIX; elsewhere a data set has no lock (and says so in its docstring only)
     import fcntl
@@ -39,7 +39,7 @@ class DatasetLock:
         return self._fh is not None
 
     def acquire(self) -> None:
-        """Take the lock or raise :class:`DatasetError` naming the run that holds it."""
+        """Take the lock or raise :class:`DatasetBusyError` naming the run that holds it."""
         if self._fh is not None:
             return
         if self.path.is_symlink():
@@ -57,11 +57,8 @@ class DatasetLock:
                 fh.seek(0)
                 holder = _describe(fh.read())
                 fh.close()
-                msg = (
-                    f"{str(self.path.parent)!r} is being written by another run ({holder}); "
-                    "wait for it to finish, or use another --out"
-                )
-                raise DatasetError(msg) from None
+                advice = "wait for it to finish, or use another --out"
+                raise DatasetBusyError(str(self.path.parent), holder, advice) from None
         stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
         try:  # who holds the lock is a courtesy to the next writer: a full disk costs only that
             fh.seek(0)

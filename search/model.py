@@ -414,9 +414,9 @@ def load_model(path) -> CorrectionModel:
 
     Examples
     --------
-    >>> model = load_model("benchmarks/results/models/e1.json")
-    >>> model.goal, model.options.epsilon
-    (Goal(variable='onTop_1', levels=('1',)), 0.8)
+    >>> model = load_model("benchmarks/results/models/e1_paper.json")
+    >>> model.goal
+    Goal(variable='onTop_1', levels=('1',))
     """
     import bn
 

@@ -108,13 +108,10 @@ class DataSetSimulator:
                 settings = {k: getattr(self, k) for k in ("physics", "backend", "batch")}
                 settings |= {k: getattr(self, k) for k in ("workers", "store", "cluster")}
                 frame = mjxstack.resimulate(plans, **settings, progress=bar[0], log=bar[1])
-        except mjxstack.DatasetError as exc:
+        except mjxstack.DatasetBusyError as exc:
             # the lock's advice names the rollout command's option; the store is ours
-            text, advice = str(exc), "; wait for it to finish, or use another --out"
-            if text.endswith(advice):
-                msg = text.removesuffix(advice) + "; wait for it to finish"
-                raise StoreBusyError(msg) from None
-            raise
+            msg = f"{exc.path!r} is being written by another run ({exc.holder}); wait for it to finish"
+            raise StoreBusyError(msg) from None
         wall = round(time.perf_counter() - t0, 3)
         self.calls.append({"label": self.label, "rows": len(plans), "wall_s": wall})
         return frame

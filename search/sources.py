@@ -33,8 +33,10 @@ def load_source(path: str | os.PathLike):
 
     Examples
     --------
-    >>> load_source("benchmarks/results/models/e1.json").kind
+    >>> load_source("benchmarks/results/models/e1_paper.json").kind
     'model'
+    >>> load_source("benchmarks/results/models/e1.json").kind
+    'balance'
     """
     p = Path(path)
     try:

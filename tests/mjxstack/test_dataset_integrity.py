@@ -54,6 +54,17 @@ def test_a_second_writer_is_refused_while_the_first_runs(tmp_path):
     assert _make(out)["simulated_rows"] == 0
 
 
+def test_a_held_lock_is_a_typed_error_naming_the_directory_and_its_holder(tmp_path):
+    from mjxstack import DatasetBusyError, DatasetError
+
+    with DatasetLock(tmp_path):
+        with pytest.raises(DatasetBusyError) as info:
+            DatasetLock(tmp_path).acquire()
+    assert isinstance(info.value, DatasetError)
+    assert info.value.path == str(tmp_path)
+    assert f"process {os.getpid()}" in info.value.holder
+
+
 def test_the_lock_of_a_killed_run_is_not_stale(tmp_path):
     out = tmp_path / "d"
     out.mkdir()
