@@ -80,6 +80,8 @@ __all__ = [
     "TieBreak",
     "blacklist",
     "build_table",
+    "check_action",
+    "check_actions",
     "choose",
     "choose_balance_thresholds",
     "choose_learner",
@@ -171,6 +173,8 @@ _WHERE = {
     "explain_change": "search.explain",
     "LookupTable": "search.table",
     "build_table": "search.table",
+    "check_action": "search.actions",
+    "check_actions": "search.actions",
     "TableAnswers": "search.batch",
     "table_answers": "search.batch",
     "Query": "search.query",
@@ -221,6 +225,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:
+    from search.actions import check_action, check_actions
     from search.batch import TableAnswers, table_answers
     from search.bfs import BFSResult, closest_success, nearest_success_grid
     from search.closed_loop import Confusion, Evaluation, evaluate, evaluate_files

@@ -42,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from search.actions import check_action, check_actions
 from search.derived import AXES, Derived, compute, derived_variables, ordinal
 from search.errors import InputError, ModelError
 from search.goal import Goal
@@ -248,35 +249,7 @@ class ActionSpace:
 
     def parse_values(self, values: Mapping[str, object], clip: bool = False) -> dict[str, float]:
         """One action: every treatment, nothing else, finite numbers in range (or clipped)."""
-        unknown = [n for n in values if n not in self._pos]
-        if unknown:
-            msg = f"unknown variable(s) {unknown}; treatment variables: {list(self.names)}"
-            raise InputError(msg)
-        missing = [n for n in self.names if n not in values]
-        if missing:
-            msg = f"missing value(s) for {missing}; give all of {list(self.names)}"
-            raise InputError(msg)
-        out = {}
-        for name, (lo, hi) in zip(self.names, self.ranges, strict=True):
-            raw = values[name]
-            try:
-                x = float(raw)
-            except (TypeError, ValueError):
-                msg = f"{name}={raw!r} is not a number"
-                raise InputError(msg) from None
-            if not math.isfinite(x):
-                msg = f"{name}={raw!r} is not a finite number"
-                raise InputError(msg)
-            if not lo <= x <= hi:
-                if not clip:
-                    msg = (
-                        f"{name}={raw!r} is outside its range [{lo:g}, {hi:g}] m; clip it to "
-                        "the range explicitly (--clip) if that is meant"
-                    )
-                    raise InputError(msg)
-                x = min(max(x, lo), hi)
-            out[name] = x
-        return out
+        return check_action(values, self.names, self.ranges, clip)
 
     def state_of(self, values: Mapping[str, float]) -> tuple[float, ...]:
         return tuple(float(values[n]) for n in self.names)
@@ -504,43 +477,8 @@ class BalanceModel:
     def check_values(self, values: Mapping[str, Any], clip: bool = False) -> dict[str, np.ndarray]:
         """Every treatment as a float64 array inside its range (or clipped to it); an unknown
         or missing name, a non-number or a value outside the range is an InputError."""
-        unknown = [n for n in values if n not in self.ranges]
-        if unknown:
-            msg = f"unknown variable(s) {unknown}; treatment variables: {list(self.treatments)}"
-            raise InputError(msg)
-        missing = [n for n in self.treatments if n not in values]
-        if missing:
-            msg = f"missing value(s) for {missing}; give all of {list(self.treatments)}"
-            raise InputError(msg)
-        out = {}
-        for name in self.treatments:
-            raw = values[name]
-            try:
-                v = np.asarray(raw, dtype=np.float64)
-            except (TypeError, ValueError):
-                msg = f"{name}={raw!r} is not a number"
-                raise InputError(msg) from None
-            bad = ~np.isfinite(v)
-            if bad.any():
-                row = int(np.flatnonzero(bad.ravel())[0]) if v.ndim else None
-                where = f"row {row + 1}: " if row is not None else ""
-                msg = f"{where}{name}={v.ravel()[row or 0]!r} is not a finite number"
-                raise InputError(msg)
-            lo, hi = self.ranges[name]
-            outside = (v < lo) | (v > hi)
-            if outside.any():
-                if not clip:
-                    row = int(np.flatnonzero(outside.ravel())[0]) if v.ndim else None
-                    where = f"row {row + 1}: " if row is not None else ""
-                    msg = (
-                        f"{where}{name}={float(v.ravel()[row or 0])!r} is outside its range "
-                        f"[{lo:g}, {hi:g}] m; clip it to the range explicitly (--clip) if "
-                        "that is meant"
-                    )
-                    raise InputError(msg)
-                v = np.clip(v, lo, hi)
-            out[name] = v
-        return out
+        ranges = [self.ranges[n] for n in self.treatments]
+        return check_actions(values, self.treatments, ranges, clip)
 
     def check_evidence(self, evidence: Mapping[str, str] | None) -> int:
         """The last stage known to have stood (0: none); evidence is ``onTop_j = "1"`` for

@@ -12,7 +12,6 @@ from typing import Any
 __all__ = [
     "TableAnswers",
     "correct_frame",
-    "in_ranges",
     "numeric_columns",
     "table_answers",
     "write_csv",
@@ -73,8 +72,10 @@ def table_answers(table, values: dict[str, Any], clip: bool = False) -> TableAns
     """
     import numpy as np
 
+    from search.actions import check_actions
+
     space = table.space
-    vals = in_ranges(space, {n: values[n] for n in space.names}, clip)
+    vals = check_actions(values, space.names, space.ranges, clip)
     state = space.states_of(vals)
     flat = space.flat_of(state)
     p = np.asarray(table.p)[flat]
@@ -99,30 +100,6 @@ def table_answers(table, values: dict[str, Any], clip: bool = False) -> TableAns
         np.asarray(table.p)[solution],
         np.asarray(table.support)[solution],
     )
-
-
-def in_ranges(space, values: dict[str, Any], clip: bool = False) -> dict:
-    """``values`` (name -> array) as float64 arrays inside ``space``'s ranges: a value outside
-    is an :class:`search.InputError` naming its row (1-based), or with ``clip`` moved to the
-    nearest end of the range."""
-    import numpy as np
-
-    from search.errors import RangeError
-
-    out = {}
-    for name, raw in values.items():
-        v = np.asarray(raw, dtype=np.float64)
-        lo, hi = space.ranges[space.position(name)]
-        outside = ~((v >= lo) & (v <= hi))
-        if outside.any():
-            if not clip:
-                row = int(np.flatnonzero(outside)[0])
-                bad = f"{name}={float(v[row])!r}"
-                msg = f"row {row + 1}: {bad} is outside its range [{lo:g}, {hi:g}] m"
-                raise RangeError(msg)
-            v = np.clip(v, lo, hi)
-        out[name] = v
-    return out
 
 
 def numeric_columns(frame, names, what: str = "") -> dict:

@@ -37,7 +37,7 @@ __all__ = [
 ]
 
 #: Changes when the figures are drawn differently (drivers redraw cached figures then).
-FIGURE_VERSION = 2
+FIGURE_VERSION = 3
 
 
 @dataclass
@@ -57,7 +57,9 @@ def _layout(model) -> dict[str, tuple[float, float]]:
     pos: dict[str, tuple[float, float]] = {}
     col = {t: float(i) for i, t in enumerate(model.treatments)}
     latent = set(model.latent)
-    rows = {"treatment": 2.0 if latent else 1.0, "latent": 1.0, "outcome": 0.0}
+    # two rows apart even with no latent row: an arc from cube 1's offsets to the top cube's
+    # outcome then clears the neighbouring treatment's box
+    rows = {"treatment": 2.0, "latent": 1.0, "outcome": 0.0}
     for t in model.treatments:
         pos[t] = (col[t], rows["treatment"])
     others = []

@@ -110,7 +110,8 @@ class DataSetSimulator:
                 frame = mjxstack.resimulate(plans, **settings, progress=bar[0], log=bar[1])
         except mjxstack.DatasetBusyError as exc:
             # the lock's advice names the rollout command's option; the store is ours
-            msg = f"{exc.path!r} is being written by another run ({exc.holder}); wait for it to finish"
+            msg = f"{exc.path!r} is being written by another run ({exc.holder})"
+            msg += "; wait for it to finish"
             raise StoreBusyError(msg) from None
         wall = round(time.perf_counter() - t0, 3)
         self.calls.append({"label": self.label, "rows": len(plans), "wall_s": wall})

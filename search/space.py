@@ -20,7 +20,8 @@ from dataclasses import dataclass
 from itertools import pairwise
 from typing import Any
 
-from search.errors import InputError, RangeError
+from search.actions import check_action
+from search.errors import InputError
 from stackfix.variables import KINDS, SUPPORT, cube_of, kind_of
 
 __all__ = ["StateSpace"]
@@ -120,33 +121,7 @@ class StateSpace:
     def parse_values(self, values: Mapping[str, object], clip: bool = False) -> dict[str, float]:
         """Validate one parametrization: every treatment variable, nothing else, finite numbers
         inside their ranges (or, with ``clip``, moved to the nearest end of the range)."""
-        unknown = [n for n in values if n not in self._pos]
-        if unknown:
-            msg = f"unknown variable(s) {unknown}; treatment variables: {list(self.names)}"
-            raise InputError(msg)
-        missing = [n for n in self.names if n not in values]
-        if missing:
-            msg = f"missing value(s) for {missing}; give all of {list(self.names)}"
-            raise InputError(msg)
-        out = {}
-        for name in self.names:
-            raw = values[name]
-            try:
-                x = float(raw)
-            except (TypeError, ValueError):
-                msg = f"{name}={raw!r} is not a number"
-                raise InputError(msg) from None
-            if not math.isfinite(x):
-                msg = f"{name}={raw!r} is not a finite number"
-                raise InputError(msg)
-            lo, hi = self.ranges[self._pos[name]]
-            if not lo <= x <= hi:
-                if not clip:
-                    msg = f"{name}={raw!r} is outside its range [{lo:g}, {hi:g}] m"
-                    raise RangeError(msg)
-                x = min(max(x, lo), hi)
-            out[name] = x
-        return out
+        return check_action(values, self.names, self.ranges, clip)
 
     def interval(self, name: str, value: float) -> int:
         """Interval index of ``value`` for variable ``name`` (bnlearn's closed-right rule).
