@@ -27,3 +27,21 @@ def test_table_answers_equal_lookup_for_every_row(tower_model):
         assert tuple(t for t, ch in zip(names, ans.changed[row], strict=True) if ch) == c.changed
         for t in names:
             assert ans.corrected[t][row] == c.corrected[t]
+
+
+def test_table_answers_refuse_what_one_action_refuses(tower_model):
+    import pytest
+
+    table = search.build_table(tower_model, epsilon=0.8)
+    names = table.space.names
+    vals = {t: np.zeros(3) + (0.01 if t.startswith("dropOff") else 0.0) for t in names}
+    nan = {**vals, names[0]: np.array([0.0, np.nan, 0.0])}
+    with pytest.raises(search.InputError, match=rf"row 2: {names[0]}=nan is not a finite"):
+        table_answers(table, nan, clip=True)  # clipping would have kept the NaN
+    with pytest.raises(search.InputError, match=r"missing value\(s\) for"):
+        table_answers(table, {t: v for t, v in vals.items() if t != names[-1]})
+    with pytest.raises(search.InputError, match=r"unknown variable\(s\) \['onTop_3'\]"):
+        table_answers(table, {**vals, "onTop_3": np.ones(3)})
+    far = {**vals, names[0]: np.array([0.0, 0.0, 0.5])}
+    with pytest.raises(search.RangeError, match=rf"row 3: {names[0]}=0.5 is outside its range"):
+        table_answers(table, far)
