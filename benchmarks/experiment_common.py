@@ -179,8 +179,8 @@ def stack_note(r: dict[str, Any]) -> str:
     v = r["versions"]
     return (
         f"Simulated with jax {v['jax']}, jaxlib {v['jaxlib']}, mujoco {v['mujoco']} and "
-        f"mujoco-mjx {v['mujoco-mjx']} (the stack chosen in `benchmarks/README.md`, \"Choosing "
-        "the simulator stack\"), Newton 6 iterations, at rest judged on the pose over 0.1 s."
+        f'mujoco-mjx {v["mujoco-mjx"]} (the stack chosen in `benchmarks/README.md`, "Choosing '
+        'the simulator stack"), Newton 6 iterations, at rest judged on the pose over 0.1 s.'
     )
 
 

@@ -18,7 +18,9 @@ def _arcs(model):
     return {(p, n) for n in model.network.nodes for p in model.network.parents(n)}
 
 
-@pytest.fixture(scope="module", params=["e1_paper.json", "e2_paper_1stack.json", "e2_paper_3stack.json"])
+@pytest.fixture(
+    scope="module", params=["e1_paper.json", "e2_paper_1stack.json", "e2_paper_3stack.json"]
+)
 def drawn(request):
     import matplotlib.pyplot as plt
 
