@@ -47,6 +47,7 @@ from search.derived import AXES, Derived, compute, derived_variables, ordinal
 from search.errors import InputError, ModelError
 from search.goal import Goal
 from search.options import SearchOptions
+from search.space import Treatments
 from stackfix.variables import SUPPORT, cube_of, kind_of, outcome_names, treatment_names
 
 __all__ = [
@@ -220,7 +221,7 @@ class BalanceAnswer:
         }
 
 
-class ActionSpace:
+class ActionSpace(Treatments):
     """The actions a balance model answers about: every treatment, a continuous value in its
     range. What a table model calls a *state* (interval indices) is here the action itself.
 
@@ -236,16 +237,6 @@ class ActionSpace:
         self.names = tuple(names)
         self.ranges = tuple(tuple(ranges[n]) for n in self.names)
         self._pos = {n: i for i, n in enumerate(self.names)}
-
-    def position(self, name: str) -> int:
-        try:
-            return self._pos[name]
-        except KeyError:
-            msg = f"unknown variable {name!r}; treatment variables: {list(self.names)}"
-            raise InputError(msg) from None
-
-    def axes(self, names) -> tuple[int, ...]:
-        return tuple(sorted({self.position(n) for n in names}))
 
     def parse_values(self, values: Mapping[str, object], clip: bool = False) -> dict[str, float]:
         """One action: every treatment, nothing else, finite numbers in range (or clipped)."""
@@ -710,18 +701,22 @@ class BalanceModel:
     def _correct(self, vals, fixed, last, target):
         """The cheapest plan with p > target per row (or the likeliest one found), computed by
         :func:`search.balance_kernels.correct_rows`."""
+        v = self._matrix(vals)
+        corrected, p, ok = self._correct_matrix(v, tuple(fixed), last, target)
+        return {t: corrected[:, j] for j, t in enumerate(self.treatments)}, p, ok
+
+    def _correct_matrix(self, v: np.ndarray, held: tuple[str, ...], last: int, target: float):
+        """The kernel's corrections of the rows of ``v`` (plans x treatments), ``held`` kept."""
         from search.balance_kernels import correct_rows
 
         pr = self._program
-        v = self._matrix(vals)
-        plan = self._plan_arrays(tuple(fixed), last)
+        plan = self._plan_arrays(held, last)
         free = np.broadcast_to(plan["free"], v.shape).copy()
-        corrected, p, ok = correct_rows(
+        return correct_rows(
             v, free, pr["lo"], pr["hi"], pr["fmap"], pr["ftype"], pr["fref"], pr["cstage"],
             pr["cfeat"], pr["cw"], last + 1, self.goal_stage, float(target), plan["axis_idx"],
             plan["axis_rows"], plan["axis_n"], plan["drop_idx"], 0.05, plan["levels"],
         )  # fmt: skip
-        return {t: corrected[:, j] for j, t in enumerate(self.treatments)}, p, ok
 
     def correct_one(
         self,
@@ -745,7 +740,7 @@ class BalanceModel:
         >>> a.needs_correction, a.changed, round(a.corrected["xOff_1"], 4), a.p_solution > 0.95
         (True, ('xOff_1',), 0.0227, True)
         """
-        from search.balance_kernels import correct_one, p_one
+        from search.balance_kernels import p_one
 
         opts = self.options.replace(epsilon=epsilon, target=target)
         given = self.space.parse_values(values, clip)
@@ -757,16 +752,10 @@ class BalanceModel:
         p0 = float(p_one(v, *args, last + 1, self.goal_stage))
         corrected, p1, reached, changed = given, p0, True, ()
         if opts.flags(p0):
-            plan = self._plan_arrays(held, last)
-            best = np.empty_like(v)
-            p1, reached = correct_one(
-                v, plan["free"], pr["lo"], pr["hi"], *args, last + 1, self.goal_stage,
-                float(opts.target), plan["axis_idx"], plan["axis_rows"], plan["axis_n"],
-                plan["drop_idx"], 0.05, plan["levels"], best,
-            )  # fmt: skip
-            corrected = dict(zip(self.treatments, best.tolist(), strict=True))
+            best, p1s, ok = self._correct_matrix(v[None, :], held, last, opts.target)
+            corrected = dict(zip(self.treatments, best[0].tolist(), strict=True))
             changed = tuple(t for t in self.treatments if abs(corrected[t] - given[t]) > 1e-12)
-            p1, reached = float(p1), bool(reached)
+            p1, reached = float(p1s[0]), bool(ok[0])
         return BalanceAnswer(
             goal=str(self.goal),
             epsilon=opts.epsilon,

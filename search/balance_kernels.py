@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["correct_one", "correct_rows", "p_one", "p_rows"]
+__all__ = ["correct_rows", "p_one", "p_rows"]
 
 IDENTITY, ABSOLUTE, SIGNED = 0, 1, 2
 DROP_LEVELS = (-1.0, 0.02, 0.01, 0.0)  # keep, at most 20 mm, at most 10 mm, the lowest
@@ -299,51 +299,3 @@ def correct_rows(
             levels,
         )
     return out, p, ok
-
-
-@njit(cache=True, nogil=True)
-def correct_one(
-    v,
-    free,
-    lo,
-    hi,
-    fmap,
-    ftype,
-    fref,
-    cstage,
-    cfeat,
-    cw,
-    first,
-    last,
-    target,
-    axis_idx,
-    axis_rows,
-    axis_n,
-    drop_idx,
-    bmax,
-    levels,
-    out,
-):
-    """The correction of one action into ``out``: ``(p, reached)``."""
-    return _correct(
-        v,
-        free,
-        lo,
-        hi,
-        fmap,
-        ftype,
-        fref,
-        cstage,
-        cfeat,
-        cw,
-        first,
-        last,
-        target,
-        axis_idx,
-        axis_rows,
-        axis_n,
-        drop_idx,
-        bmax,
-        out,
-        levels,
-    )

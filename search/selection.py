@@ -420,6 +420,16 @@ def compare_learners(
     return out
 
 
+def _whole_numbers(config, names: Sequence[str]) -> None:
+    """Each field of ``names`` a whole number: ``tradeoff_n`` at least 1, the others 2."""
+    for name in names:
+        v = getattr(config, name)
+        low = 1 if name == "tradeoff_n" else 2
+        if isinstance(v, bool) or not isinstance(v, int) or v < low:
+            msg = f"{name}={v!r}: expected a whole number >= {low}"
+            raise InputError(msg)
+
+
 def _distinct(name: str, values, option: str, *, allow_none: bool = False) -> tuple:
     """``values`` checked as the search option ``option`` each, none given twice."""
     out = []
@@ -535,12 +545,7 @@ class SelectionConfig:
         object.__setattr__(self, "epsilons", epsilons)
         object.__setattr__(self, "targets", targets)
         object.__setattr__(self, "min_supports", supports)
-        for name in ("drop_intervals", "supervised_candidates", "tradeoff_n", "every"):
-            v = getattr(self, name)
-            low = 1 if name == "tradeoff_n" else 2
-            if isinstance(v, bool) or not isinstance(v, int) or v < low:
-                msg = f"{name}={v!r}: expected a whole number >= {low}"
-                raise InputError(msg)
+        _whole_numbers(self, ("drop_intervals", "supervised_candidates", "tradeoff_n", "every"))
         if self.epsilon not in self.epsilons:
             msg = f"epsilon {self.epsilon:g} is not among the trade-off's epsilons {self.epsilons}"
             raise InputError(msg)
@@ -937,12 +942,9 @@ class BalanceSelection:
     prevented
         The share of held-out failures the choice must prevent (the goal: 0.995 for towers,
         0.999 for single stacks).
-    epsilons, targets
-        The trade-off's grid.
-    tradeoff_n
-        Held-out towers simulated for the trade-off (the first by sample index).
-    every
-        Every ``every``-th training tower is held out.
+    epsilons, targets, tradeoff_n, every
+        The flag thresholds and correction targets tried, and the held-out towers, as in
+        :class:`SelectionConfig` (every target is a number here).
 
     Examples
     --------
@@ -967,12 +969,7 @@ class BalanceSelection:
             raise InputError(msg)
         object.__setattr__(self, "epsilons", _distinct("epsilons", self.epsilons, "epsilon"))
         object.__setattr__(self, "targets", _distinct("targets", self.targets, "target"))
-        for name in ("tradeoff_n", "every"):
-            v = getattr(self, name)
-            low = 1 if name == "tradeoff_n" else 2
-            if isinstance(v, bool) or not isinstance(v, int) or v < low:
-                msg = f"{name}={v!r}: expected a whole number >= {low}"
-                raise InputError(msg)
+        _whole_numbers(self, ("tradeoff_n", "every"))
 
     @classmethod
     def for_experiment(cls, experiment: str, **changes) -> BalanceSelection:

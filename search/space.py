@@ -24,11 +24,32 @@ from search.actions import check_action
 from search.errors import InputError
 from stackfix.variables import KINDS, SUPPORT, cube_of, kind_of
 
-__all__ = ["StateSpace"]
+__all__ = ["StateSpace", "Treatments"]
+
+
+class Treatments:
+    """Positions of a space's treatment variables (``names``, with ``_pos`` their index by
+    name): what the interval space of a table model and the action space of a balance model
+    share."""
+
+    names: tuple[str, ...]
+    _pos: dict[str, int]
+
+    def position(self, name: str) -> int:
+        """The position of ``name`` among the treatments (unknown: an :class:`InputError`)."""
+        try:
+            return self._pos[name]
+        except KeyError:
+            msg = f"unknown variable {name!r}; treatment variables: {list(self.names)}"
+            raise InputError(msg) from None
+
+    def axes(self, names: Iterable[str]) -> tuple[int, ...]:
+        """Positions of ``names`` (unknown names are an :class:`InputError`), sorted."""
+        return tuple(sorted({self.position(n) for n in names}))
 
 
 @dataclass(frozen=True)
-class StateSpace:
+class StateSpace(Treatments):
     """Names, interval edges, labels and midpoints of the treatment variables.
 
     ``edges[i]`` has ``n_i + 1`` increasing breaks (metres) for the ``n_i`` intervals of
@@ -105,17 +126,6 @@ class StateSpace:
     @property
     def size(self) -> int:
         return self._size
-
-    def position(self, name: str) -> int:
-        try:
-            return self._pos[name]
-        except KeyError:
-            msg = f"unknown variable {name!r}; treatment variables: {list(self.names)}"
-            raise InputError(msg) from None
-
-    def axes(self, names: Iterable[str]) -> tuple[int, ...]:
-        """Positions of ``names`` (unknown names are an :class:`InputError`), sorted."""
-        return tuple(sorted({self.position(n) for n in names}))
 
     # ----------------------------------------------------------------- values
     def parse_values(self, values: Mapping[str, object], clip: bool = False) -> dict[str, float]:

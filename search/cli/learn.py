@@ -180,20 +180,15 @@ def learn(
         frame = mjxstack.read_dataset(data)
         model, report = learn_model(frame, config, options=options, progress=step)
         model.save(out)
-    summary = {
-        "model": str(out),
-        "experiment": exp,
-        "rows": report.n_rows,
-        "dropped_rows": report.n_dropped,
-        "dropped": report.dropped,
-        "intervals": report.intervals,
-        "arcs": [list(a) for a in report.arcs],
-        "ntests": report.ntests,
-        "goal": str(model.goal),
-        "latent": list(model.latent),
-        "options": model.options.to_json(),
-        "fingerprint": model.fingerprint,
-    }
+    summary = _summary(
+        out,
+        exp,
+        report,
+        model,
+        intervals=report.intervals,
+        arcs=[list(a) for a in report.arcs],
+        latent=list(model.latent),
+    )
     if as_json:
         typer.echo(json.dumps(summary))
         return
@@ -204,6 +199,23 @@ def learn(
     )
     typer.echo(f"arcs ({len(report.arcs)}): " + ", ".join(f"{u} -> {v}" for u, v in report.arcs))
     typer.echo(f"goal: {model.goal}; fingerprint {model.fingerprint[:12]}")
+
+
+def _summary(out, exp: str, report, model, **structure) -> dict:
+    """What ``learn --json`` prints: the rows used and dropped, the structure found (the
+    keyword arguments), the model's goal, options and fingerprint."""
+    return {
+        "model": str(out),
+        "experiment": exp,
+        "rows": report.n_rows,
+        "dropped_rows": report.n_dropped,
+        "dropped": report.dropped,
+        **structure,
+        "ntests": report.ntests,
+        "goal": str(model.goal),
+        "options": model.options.to_json(),
+        "fingerprint": model.fingerprint,
+    }
 
 
 def _learn_balance(data, out, exp, alpha, max_sx, goal, options, as_json) -> None:
@@ -222,19 +234,8 @@ def _learn_balance(data, out, exp, alpha, max_sx, goal, options, as_json) -> Non
         frame = mjxstack.read_dataset(data)
         model, report = search.learn_balance(frame, config, options=options, progress=step)
         model.save(out)
-    summary = {
-        "model": str(out),
-        "kind": "balance",
-        "experiment": exp,
-        "rows": report.n_rows,
-        "dropped_rows": report.n_dropped,
-        "dropped": report.dropped,
-        "parents": {o_: list(ps) for o_, ps in report.parents.items()},
-        "ntests": report.ntests,
-        "goal": str(model.goal),
-        "options": model.options.to_json(),
-        "fingerprint": model.fingerprint,
-    }
+    parents = {o_: list(ps) for o_, ps in report.parents.items()}
+    summary = {"kind": "balance", **_summary(out, exp, report, model, parents=parents)}
     if as_json:
         typer.echo(json.dumps(summary))
         return
@@ -328,12 +329,7 @@ def choose(
     and least supports, keeping the setting that prevents the most failures at --epsilon;
     then that learner on every training tower, with those thresholds stored in the model.
     """
-    import tempfile
-
-    import mjxstack
     import search
-    from search.cli._output import stderr_console
-    from stackfix.files import atomic_write_text
 
     exp = Experiment(experiment).value
     if Kind(kind).value == "balance":
@@ -368,26 +364,13 @@ def choose(
     selection = search.SelectionConfig.for_experiment(
         exp, **{k: v for k, v in given.items() if v is not None}
     )
-    console = None if as_json else stderr_console()
-    say = (lambda s: console.print(s, highlight=False, markup=False)) if console else None
-    train = mjxstack.read_dataset(data)
-    work = simulation.pop("work")
-    with tempfile.TemporaryDirectory(prefix="stackfix-choose-") as tmp:
-        simulate = search.DataSetSimulator(
-            data,
-            Path(work) if work is not None else Path(tmp),
-            **simulation,
-            label="held-out training towers",
-            console=console,
-            quiet=as_json,
-        )
-        chosen = search.select(train, selection, simulate, progress=say)
-    chosen.model.save(out)
-    rec = {"model": str(out), "selection": selection.to_json(), **chosen.to_json()}
-    if record is not None:
-        atomic_write_text(record, json.dumps(rec, indent=1) + "\n")
-    if as_json:
-        typer.echo(json.dumps(rec))
+    chosen = _held_out(
+        data,
+        simulation,
+        as_json,
+        lambda train, simulate, say: search.select(train, selection, simulate, progress=say),
+    )
+    if _saved(chosen, out, {"selection": selection.to_json()}, record, as_json):
         return
     point, learner = chosen.thresholds.chosen, chosen.learner
     typer.echo(
@@ -405,12 +388,7 @@ def choose(
 def _choose_balance(
     data, out, exp, max_sx, epsilons, targets, tradeoff_n, prevented, as_json, record, simulation
 ) -> None:
-    import tempfile
-
-    import mjxstack
     import search
-    from search.cli._output import stderr_console
-    from stackfix.files import atomic_write_text
 
     given = {"epsilons": epsilons, "targets": targets, "tradeoff_n": tradeoff_n}
     given["prevented"] = prevented
@@ -418,6 +396,34 @@ def _choose_balance(
         exp, **{k: v for k, v in given.items() if v is not None}
     )
     config = search.BalanceConfig(exp, max_sx=2 if max_sx is None else max_sx)
+    chosen = _held_out(
+        data,
+        simulation,
+        as_json,
+        lambda train, simulate, say: search.select_balance(
+            train, config, selection, simulate, progress=say
+        ),
+    )
+    if _saved(chosen, out, {}, record, as_json):
+        return
+    point = chosen.thresholds.chosen
+    typer.echo(
+        f"thresholds: epsilon {point.epsilon:g}, target {point.target:g} "
+        f"({100 * point.prevented:.2f}% prevented, {100 * point.false_alarm_rate:.1f}% false "
+        f"alarms on {point.n:,} held-out towers; rule: {chosen.thresholds.rule})"
+    )
+    typer.echo(f"model -> {out} (fingerprint {chosen.model.fingerprint[:12]})")
+
+
+def _held_out(data, simulation: dict, as_json: bool, choose):
+    """Run ``choose(train, simulate, say)`` over the training data set, corrected plans
+    simulated in ``--work`` (or a temporary folder) with the data set's physics."""
+    import tempfile
+
+    import mjxstack
+    import search
+    from search.cli._output import stderr_console
+
     console = None if as_json else stderr_console()
     say = (lambda s: console.print(s, highlight=False, markup=False)) if console else None
     train = mjxstack.read_dataset(data)
@@ -431,21 +437,20 @@ def _choose_balance(
             console=console,
             quiet=as_json,
         )
-        chosen = search.select_balance(train, config, selection, simulate, progress=say)
+        return choose(train, simulate, say)
+
+
+def _saved(chosen, out, extra: dict, record, as_json: bool) -> bool:
+    """Save the chosen model and its record; True when the record was printed as JSON."""
+    from stackfix.files import atomic_write_text
+
     chosen.model.save(out)
-    rec = {"model": str(out), **chosen.to_json()}
+    rec = {"model": str(out), **extra, **chosen.to_json()}
     if record is not None:
         atomic_write_text(record, json.dumps(rec, indent=1) + "\n")
     if as_json:
         typer.echo(json.dumps(rec))
-        return
-    point = chosen.thresholds.chosen
-    typer.echo(
-        f"thresholds: epsilon {point.epsilon:g}, target {point.target:g} "
-        f"({100 * point.prevented:.2f}% prevented, {100 * point.false_alarm_rate:.1f}% false "
-        f"alarms on {point.n:,} held-out towers; rule: {chosen.thresholds.rule})"
-    )
-    typer.echo(f"model -> {out} (fingerprint {chosen.model.fingerprint[:12]})")
+    return as_json
 
 
 learn_app = o.command(learn)

@@ -41,19 +41,13 @@ def show(
         "fingerprint": model.fingerprint,
         "meta": model.meta,
     }
-    if plot is not None:
-        from search.plots import plot_model
-
-        drawn = plot_model(model, plot, counts=counts)
-        info["plot"] = str(plot)
-        info["plot_panels"] = drawn.panels
-    if as_json:
-        typer.echo(json.dumps(info))
+    con = _drawn_or_json(
+        info, plot, lambda: _plots().plot_model(model, plot, counts=counts), as_json
+    )
+    if con is None:
         return
-    from rich.console import Console
     from rich.table import Table
 
-    con = Console(highlight=False, soft_wrap=True, markup=False)
     t = Table(title="variables")
     t.add_column("variable")
     t.add_column("intervals / levels")
@@ -76,6 +70,26 @@ def show(
         con.print(f"figure -> {plot}")
 
 
+def _plots():
+    import search.plots
+
+    return search.plots
+
+
+def _drawn_or_json(info: dict, plot, draw, as_json: bool):
+    """Draw the figure if one was asked for (recorded in ``info``), then print ``info`` as
+    JSON (None returned) or return the console the words go to."""
+    if plot is not None:
+        info["plot"] = str(plot)
+        info["plot_panels"] = draw().panels
+    if as_json:
+        typer.echo(json.dumps(info))
+        return None
+    from rich.console import Console
+
+    return Console(highlight=False, soft_wrap=True, markup=False)
+
+
 def _show_balance(model, plot, counts: bool, as_json: bool) -> None:
     """A balance model: its structure, causes and options, and its figure."""
     if counts:
@@ -96,18 +110,9 @@ def _show_balance(model, plot, counts: bool, as_json: bool) -> None:
         "fingerprint": model.fingerprint,
         "meta": model.meta,
     }
-    if plot is not None:
-        from search.plots import plot_balance
-
-        drawn = plot_balance(model, plot)
-        info["plot"] = str(plot)
-        info["plot_panels"] = drawn.panels
-    if as_json:
-        typer.echo(json.dumps(info))
+    con = _drawn_or_json(info, plot, lambda: _plots().plot_balance(model, plot), as_json)
+    if con is None:
         return
-    from rich.console import Console
-
-    con = Console(highlight=False, soft_wrap=True, markup=False)
     con.print("treatments (range, m): " + ", ".join(
         f"{t} [{lo:g}, {hi:g}]" for t, (lo, hi) in model.ranges.items()
     ))  # fmt: skip
