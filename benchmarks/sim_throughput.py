@@ -7,6 +7,7 @@ runs one MJX process per core: ``--cli`` times the whole command on both backend
 experiments and prints that ratio too.
 
     python benchmarks/sim_throughput.py                     # E1 8192 stacks, E2 4096 towers
+    taskset -c 0 python benchmarks/sim_throughput.py        # per core (per CPU-second too)
     python benchmarks/sim_throughput.py --cli --e1-n 40000 --e2-n 12000  # + the rollout command
 """
 
@@ -44,9 +45,9 @@ def measure(name, n, backend, batch, physics):
     if exp.n_cubes > 1:
         simulate(params[: min(n, 2 * batch)], physics, backend=backend, batch=batch)
     compile_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     frame = simulate(params, physics, backend=backend, batch=batch)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     steps = steps_of(frame, exp.n_cubes, physics)
     return {
         "experiment": name,
@@ -57,6 +58,8 @@ def measure(name, n, backend, batch, physics):
         "wall_s": round(wall, 2),
         "rollouts_per_s": round(n / wall, 1),
         "env_steps_per_s": round(steps / wall),
+        "cpu_s": round(cpu, 2),
+        "rollouts_per_cpu_s": round(n / cpu, 1),
         "mean_steps_per_tower": round(steps / n, 1),
         "success": float((frame[f"onTop_{exp.n_cubes}"] == 1).mean()),
     }
@@ -116,7 +119,8 @@ def main() -> None:
         mjx_, nat = rows[-1], rows[-2]
         print(
             f"{name}: MJX/native throughput ratio "
-            f"{mjx_['rollouts_per_s'] / nat['rollouts_per_s']:.3f}",
+            f"{mjx_['rollouts_per_s'] / nat['rollouts_per_s']:.3f} (per CPU-second "
+            f"{mjx_['rollouts_per_cpu_s'] / nat['rollouts_per_cpu_s']:.3f})",
             flush=True,
         )
     if args.cli:
