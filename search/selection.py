@@ -933,6 +933,10 @@ def select(
 
 
 # ----------------------------------------------------------------------------- balance models
+TOWER_TARGETS = (0.9999, 0.99999, 0.999999)
+"""The further correction targets a tower's held-out choice tries."""
+
+
 @dataclass(frozen=True)
 class BalanceSelection:
     """The held-out choice of a balance model's flag threshold and correction target.
@@ -973,8 +977,19 @@ class BalanceSelection:
 
     @classmethod
     def for_experiment(cls, experiment: str, **changes) -> BalanceSelection:
-        """The goal of each of the paper's experiments (E1 99.9%, towers 99.5% prevented)."""
-        return cls(**{"prevented": 0.999 if experiment == "e1" else 0.995, **changes})
+        """The goal of each of the paper's experiments (E1 99.9%, towers 99.5% prevented).
+
+        Towers also try targets up to 0.999999: on held-out E2 towers the failures left after
+        correction kept falling with the target (at epsilon 0.8, targets 0.99, 0.999, 0.99999
+        left 124, 88 and 58 of 7,123), a corrected tower needing a margin from the edge that a
+        single drop does not.
+
+        >>> BalanceSelection.for_experiment("e2").targets[-1]
+        0.999999
+        """
+        tower = {} if experiment == "e1" else {"targets": (*cls.targets, *TOWER_TARGETS)}
+        goal = 0.999 if experiment == "e1" else 0.995
+        return cls(**{"prevented": goal, **tower, **changes})
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
