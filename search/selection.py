@@ -981,15 +981,17 @@ class BalanceSelection:
 
         Towers also try targets up to 0.999999: on held-out E2 towers the failures left after
         correction kept falling with the target (at epsilon 0.8, targets 0.99, 0.999, 0.99999
-        left 124, 88 and 58 of 7,123), a corrected tower needing a margin from the edge that a
-        single drop does not.
+        left 124, 88 and 58 of 7,123; every point is in ``benchmarks/results/e2.json``), a
+        corrected tower needing a margin from the edge that a single drop does not.
 
         >>> BalanceSelection.for_experiment("e2").targets[-1]
         0.999999
+        >>> BalanceSelection.for_experiment("e1").targets[-1]
+        0.999
         """
-        tower = {} if experiment == "e1" else {"targets": (*cls.targets, *TOWER_TARGETS)}
-        goal = 0.999 if experiment == "e1" else 0.995
-        return cls(**{"prevented": goal, **tower, **changes})
+        if experiment == "e1":
+            return cls(**{"prevented": 0.999, **changes})
+        return cls(**{"prevented": 0.995, "targets": (*cls.targets, *TOWER_TARGETS), **changes})
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
