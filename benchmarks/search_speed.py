@@ -29,7 +29,7 @@ import numpy as np  # noqa: E402
 
 import bn  # noqa: E402
 from search.bfs import closest_success  # noqa: E402
-from search.goal import Goal  # noqa: E402
+from search.core.goal import Goal  # noqa: E402
 from search.learn_config import LearnConfig  # noqa: E402
 from search.learning import learn  # noqa: E402
 from search.model import CorrectionModel  # noqa: E402

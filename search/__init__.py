@@ -9,7 +9,8 @@ numpy, pandas or bn for a command that does not need them):
   :class:`Goal`, :func:`parse_goal`, :class:`StateSpace`
 * options: :class:`SearchOptions` (its :meth:`~SearchOptions.flags` is the one flag rule),
   :class:`TieBreak`
-* the query interface over models and tables (:class:`Source`): :class:`Query`,
+* the query interface over models and tables (:class:`Source`, answering one action with an
+  :class:`Answer` and many with :class:`Answers`): :class:`Query`,
   :func:`predict`, :func:`correct`, :func:`explanation`, :func:`correct_many`,
   :func:`load_source`, :func:`open_source`
 * inference: :func:`success_grid` (exact, all states at once), :func:`sampled_probability`,
@@ -38,6 +39,8 @@ from typing import TYPE_CHECKING
 
 __all__ = [
     "ActionSpace",
+    "Answer",
+    "Answers",
     "BFSResult",
     "BalanceAnswer",
     "BalanceAnswers",
@@ -140,16 +143,16 @@ _WHERE = {
     "select_balance": "search.selection",
     "least_alarms": "search.selection",
     "sharpness": "search.sharpness",
-    "SearchError": "search.errors",
-    "InputError": "search.errors",
-    "ModelError": "search.errors",
-    "RangeError": "search.errors",
-    "StoreBusyError": "search.errors",
-    "TableError": "search.errors",
-    "FingerprintError": "search.errors",
-    "DEFAULT_EPSILON": "search.options",
-    "SearchOptions": "search.options",
-    "TieBreak": "search.options",
+    "SearchError": "search.core.errors",
+    "InputError": "search.core.errors",
+    "ModelError": "search.core.errors",
+    "RangeError": "search.core.errors",
+    "StoreBusyError": "search.core.errors",
+    "TableError": "search.core.errors",
+    "FingerprintError": "search.core.errors",
+    "DEFAULT_EPSILON": "search.core.options",
+    "SearchOptions": "search.core.options",
+    "TieBreak": "search.core.options",
     "DISCRETIZATIONS": "search.learn_config",
     "LearnConfig": "search.learn_config",
     "default_intervals": "search.learn_config",
@@ -159,8 +162,8 @@ _WHERE = {
     "learn": "search.learning",
     "CorrectionModel": "search.model",
     "load_model": "search.model",
-    "Goal": "search.goal",
-    "parse_goal": "search.goal",
+    "Goal": "search.core.goal",
+    "parse_goal": "search.core.goal",
     "StateSpace": "search.space",
     "success_grid": "search.inference",
     "sampled_probability": "search.inference",
@@ -173,19 +176,21 @@ _WHERE = {
     "explain_change": "search.explain",
     "LookupTable": "search.table",
     "build_table": "search.table",
-    "check_action": "search.actions",
-    "check_actions": "search.actions",
+    "check_action": "search.core.actions",
+    "check_actions": "search.core.actions",
     "TableAnswers": "search.batch",
     "table_answers": "search.batch",
-    "Query": "search.query",
-    "Prediction": "search.query",
-    "Source": "search.query",
-    "predict": "search.query",
-    "correct": "search.query",
-    "explanation": "search.query",
-    "correct_many": "search.query",
-    "load_source": "search.sources",
-    "open_source": "search.sources",
+    "Query": "search.core.query",
+    "Prediction": "search.core.query",
+    "Source": "search.core.protocol",
+    "Answer": "search.core.protocol",
+    "Answers": "search.core.protocol",
+    "predict": "search.core.query",
+    "correct": "search.core.query",
+    "explanation": "search.core.query",
+    "correct_many": "search.core.query",
+    "load_source": "search.core.sources",
+    "open_source": "search.core.sources",
     "evaluate": "search.closed_loop",
     "evaluate_files": "search.closed_loop",
     "Evaluation": "search.closed_loop",
@@ -225,13 +230,12 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:
-    from search.actions import check_action, check_actions
     from search.batch import TableAnswers, table_answers
     from search.bfs import BFSResult, closest_success, nearest_success_grid
     from search.closed_loop import Confusion, Evaluation, evaluate, evaluate_files
     from search.compare import Disagreement, disagreement
-    from search.correction import Correction
-    from search.errors import (
+    from search.core.actions import check_action, check_actions
+    from search.core.errors import (
         FingerprintError,
         InputError,
         ModelError,
@@ -240,15 +244,18 @@ if TYPE_CHECKING:
         StoreBusyError,
         TableError,
     )
+    from search.core.goal import Goal, parse_goal
+    from search.core.options import DEFAULT_EPSILON, SearchOptions, TieBreak
+    from search.core.protocol import Answer, Answers, Source
+    from search.core.query import Prediction, Query, correct, correct_many, explanation, predict
+    from search.core.sources import load_source, open_source
+    from search.correction import Correction
     from search.explain import explain_change
-    from search.goal import Goal, parse_goal
     from search.inference import sampled_probability, success_grid, support_grid
     from search.learn_config import DISCRETIZATIONS, LearnConfig, default_intervals, parse_intervals
     from search.learning import LearnReport, blacklist, learn
     from search.model import CorrectionModel, load_model
-    from search.options import DEFAULT_EPSILON, SearchOptions, TieBreak
     from search.prevention import prevent
-    from search.query import Prediction, Query, Source, correct, correct_many, explanation, predict
     from search.selection import (
         LearnerChoice,
         Point,
@@ -267,6 +274,5 @@ if TYPE_CHECKING:
         tradeoff,
     )
     from search.simulator import DataSetSimulator
-    from search.sources import load_source, open_source
     from search.space import StateSpace
     from search.table import LookupTable, build_table

@@ -42,12 +42,11 @@ from typing import Any
 
 import numpy as np
 
-from search.actions import check_action, check_actions
+from search.core.actions import Treatments, check_action, check_actions
+from search.core.errors import InputError, ModelError
+from search.core.goal import Goal
+from search.core.options import SearchOptions
 from search.derived import AXES, Derived, compute, derived_variables, ordinal
-from search.errors import InputError, ModelError
-from search.goal import Goal
-from search.options import SearchOptions
-from search.space import Treatments
 from stackfix.variables import SUPPORT, cube_of, kind_of, outcome_names, treatment_names
 
 __all__ = [
@@ -880,7 +879,7 @@ class BalanceConfig:
     >>> BalanceConfig("e2", bins=1)
     Traceback (most recent call last):
     ...
-    search.errors.InputError: bins must be an integer >= 2, got 1
+    search.core.errors.InputError: bins must be an integer >= 2, got 1
     """
 
     experiment: str = "e2"

@@ -202,6 +202,7 @@ def _correct(
                 _plan(
                     v, 0.0, lev, axis_idx, axis_rows, axis_n, free, lo, hi, drop_idx, inc, x, plan
                 )
+                # the success rule, p > target (search.SearchOptions.reaches), inline here
                 if not _p(plan, fmap, ftype, fref, cstage, cfeat, cw, first, last, feats) > target:
                     b = 0.0
                 else:
@@ -236,7 +237,7 @@ def _correct(
             cost = 0.0
             for j in range(v.shape[0]):
                 cost += (plan[j] - v[j]) ** 2
-            ok = p > target
+            ok = p > target  # SearchOptions.reaches, inline (numba)
             if (ok and (not reached or cost < best_cost)) or (
                 not ok and not reached and p > best_p
             ):

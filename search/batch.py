@@ -72,7 +72,7 @@ def table_answers(table, values: dict[str, Any], clip: bool = False) -> TableAns
     """
     import numpy as np
 
-    from search.actions import check_actions
+    from search.core.actions import check_actions
 
     space = table.space
     vals = check_actions(values, space.names, space.ranges, clip)
@@ -109,7 +109,7 @@ def numeric_columns(frame, names, what: str = "") -> dict:
     import numpy as np
     import pandas as pd
 
-    from search.errors import InputError
+    from search.core.errors import InputError
 
     head = f"{what} " if what else ""
     missing = [n for n in names if n not in frame.columns]
@@ -143,7 +143,7 @@ def correct_frame(table, frame, clip: bool = False):
     import numpy as np
     import pandas as pd
 
-    from search.errors import InputError
+    from search.core.errors import InputError
     from stackfix.values import whole_numbers
 
     names = table.space.names

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from search.options import TieBreak
+from search.core.options import TieBreak, reaches
 
 __all__ = ["BFSResult", "TieBreak", "closest_success", "moves", "nearest_success_grid"]
 
@@ -106,7 +106,7 @@ def closest_success(
     allowed = eligible or (lambda _state: True)
 
     def succeeds(state, p: float) -> bool:
-        return bool(p > target) and bool(allowed(state))
+        return bool(reaches(p, target)) and bool(allowed(state))
 
     p0 = float(p_of(start))
     n_queries = 1
@@ -289,7 +289,7 @@ def nearest_success_grid(
         if eligible is None
         else np.asarray(eligible, dtype=bool).reshape(-1)
     )
-    success = (np.nan_to_num(flat_p, nan=-np.inf) > target) & ok
+    success = reaches(np.nan_to_num(flat_p, nan=-np.inf), target) & ok
     rank = flat_p if tie_break is TieBreak.BEST else None
     choice, dist = _waves(success, shape, fixed_axes, rank)
     reached = dist >= 0

@@ -38,7 +38,7 @@ import numpy as np
 import pandas as pd
 
 from search.batch import numeric_columns
-from search.errors import InputError
+from search.core.errors import InputError
 from search.table import LookupTable
 from stackfix.values import outcomes
 from stackfix.variables import KINDS, cube_vars, treatment_names
@@ -628,8 +628,8 @@ def evaluate_files(
     from pathlib import Path
 
     import mjxstack
+    from search.core.sources import load_source
     from search.simulator import DataSetSimulator
-    from search.sources import load_source
 
     src = load_source(source_path)
     test_path = Path(test_path)

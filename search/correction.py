@@ -12,8 +12,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
+from search.core.options import SearchOptions
 from search.explain import explain_change
-from search.options import SearchOptions
 from search.space import StateSpace
 
 __all__ = ["Correction", "make_correction"]

@@ -22,8 +22,8 @@ import numpy as np
 
 import bn
 from bn.dag import ancestral_nodes
-from search.errors import InputError
-from search.goal import Goal
+from search.core.errors import InputError
+from search.core.goal import Goal
 
 __all__ = ["sampled_probability", "success_grid", "support_grid"]
 

@@ -37,8 +37,8 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
-from search.errors import InputError
-from search.goal import Goal
+from search.core.errors import InputError
+from search.core.goal import Goal
 from stackfix.assignments import parse_assignments
 from stackfix.variables import KINDS
 
@@ -186,7 +186,7 @@ class LearnConfig:
     >>> LearnConfig("e1", candidates=50)
     Traceback (most recent call last):
     ...
-    search.errors.InputError: candidates=50 applies to the supervised discretization only
+    search.core.errors.InputError: candidates=50 applies to the supervised discretization only
     """
 
     experiment: str = "e1"
@@ -261,7 +261,7 @@ class LearnConfig:
         >>> LearnConfig.check("alpha", 2)
         Traceback (most recent call last):
         ...
-        search.errors.InputError: alpha=2 is not in the open interval (0, 1)
+        search.core.errors.InputError: alpha=2 is not in the open interval (0, 1)
         """
         if name == "experiment":
             if not isinstance(value, str):

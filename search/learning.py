@@ -17,10 +17,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from search.errors import InputError, ModelError
+from search.core.errors import InputError, ModelError
+from search.core.options import SearchOptions
 from search.learn_config import LearnConfig, _experiment
 from search.model import CorrectionModel
-from search.options import SearchOptions
 from stackfix.values import outcomes as outcome_values
 from stackfix.variables import cube_of
 

@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from search.errors import InputError, ModelError
-from search.goal import Goal
-from search.options import SearchOptions
+from search.core.errors import InputError, ModelError
+from search.core.goal import Goal
+from search.core.options import SearchOptions
 from search.space import StateSpace
 from stackfix.variables import cube_of
 
@@ -222,7 +222,7 @@ class CorrectionModel:
         return support >= min_support
 
     # ------------------------------------------------------- the query interface
-    #: What :class:`search.query.Source` calls this kind of source.
+    #: What :class:`search.core.query.Source` calls this kind of source.
     kind = "model"
 
     def p_of(self, states, evidence: Mapping[str, str] | None = None) -> np.ndarray:

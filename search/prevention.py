@@ -19,13 +19,12 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from search.bfs import closest_success
+from search.core.errors import InputError
+from search.core.options import TieBreak
+from search.core.query import METHODS
 from search.correction import Correction, make_correction
-from search.errors import InputError
-from search.options import TieBreak
 
-__all__ = ["METHODS", "prevent"]
-
-METHODS = ("exact", "logic")
+__all__ = ["prevent"]
 
 
 def prevent(

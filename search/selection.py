@@ -32,9 +32,9 @@ import numpy as np
 import pandas as pd
 
 from search.closed_loop import Simulator, score, test_plans
-from search.errors import InputError
+from search.core.errors import InputError
+from search.core.options import SearchOptions
 from search.learn_config import LearnConfig, default_intervals
-from search.options import SearchOptions
 
 __all__ = [
     "BalanceSelected",
@@ -98,7 +98,7 @@ def prediction_scores(source, frame: pd.DataFrame, epsilons: Sequence[float]) ->
     Parameters
     ----------
     source
-        A model or a lookup table (:class:`search.query.Source`).
+        A model or a lookup table (:class:`search.core.query.Source`).
     frame
         Towers with the source's treatment columns and its goal variable.
     epsilons
@@ -504,7 +504,7 @@ class SelectionConfig:
     >>> SelectionConfig.for_experiment("e1", epsilons=(0.8, 0.8))
     Traceback (most recent call last):
     ...
-    search.errors.InputError: epsilons: 0.8 given twice
+    search.core.errors.InputError: epsilons: 0.8 given twice
     """
 
     experiment: str
@@ -957,7 +957,7 @@ class BalanceSelection:
     >>> BalanceSelection(prevented=1.5)
     Traceback (most recent call last):
     ...
-    search.errors.InputError: prevented must be in (0, 1], got 1.5
+    search.core.errors.InputError: prevented must be in (0, 1], got 1.5
     """
 
     prevented: float = 0.995

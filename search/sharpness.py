@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from search.errors import InputError
+from search.core.errors import InputError
 
 __all__ = ["sharpness"]
 

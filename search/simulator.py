@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from search.errors import StoreBusyError
+from search.core.errors import StoreBusyError
 
 __all__ = ["DataSetSimulator"]
 

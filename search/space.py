@@ -15,37 +15,16 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_left
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from itertools import pairwise
 from typing import Any
 
-from search.actions import check_action
-from search.errors import InputError
+from search.core.actions import Treatments, check_action
+from search.core.errors import InputError
 from stackfix.variables import KINDS, SUPPORT, cube_of, kind_of
 
-__all__ = ["StateSpace", "Treatments"]
-
-
-class Treatments:
-    """Positions of a space's treatment variables (``names``, with ``_pos`` their index by
-    name): what the interval space of a table model and the action space of a balance model
-    share."""
-
-    names: tuple[str, ...]
-    _pos: dict[str, int]
-
-    def position(self, name: str) -> int:
-        """The position of ``name`` among the treatments (unknown: an :class:`InputError`)."""
-        try:
-            return self._pos[name]
-        except KeyError:
-            msg = f"unknown variable {name!r}; treatment variables: {list(self.names)}"
-            raise InputError(msg) from None
-
-    def axes(self, names: Iterable[str]) -> tuple[int, ...]:
-        """Positions of ``names`` (unknown names are an :class:`InputError`), sorted."""
-        return tuple(sorted({self.position(n) for n in names}))
+__all__ = ["StateSpace"]
 
 
 @dataclass(frozen=True)

@@ -57,10 +57,10 @@ from pathlib import Path
 
 import numpy as np
 
+from search.core.errors import FingerprintError, InputError, TableError
+from search.core.goal import Goal
+from search.core.options import SearchOptions, TieBreak
 from search.correction import Correction, make_correction
-from search.errors import FingerprintError, InputError, TableError
-from search.goal import Goal
-from search.options import SearchOptions, TieBreak
 from search.space import StateSpace
 from stackfix.files import DuplicateKeyError, atomic_write, atomic_write_text, unique_keys
 from stackfix.variables import cube_of
@@ -318,7 +318,7 @@ class LookupTable:
         return out
 
     # ------------------------------------------------------- the query interface
-    #: What :class:`search.query.Source` calls this kind of source.
+    #: What :class:`search.core.query.Source` calls this kind of source.
     kind = "table"
 
     def p_of(self, states, evidence: Mapping[str, str] | None = None) -> np.ndarray:

@@ -19,10 +19,9 @@ from typing import Annotated, Any
 
 import typer
 
-from search.errors import InputError
-from search.options import SearchOptions, TieBreak
-from search.prevention import METHODS
-from search.query import Query
+from search.core.errors import InputError
+from search.core.options import SearchOptions, TieBreak
+from search.core.query import METHODS, Query
 from stackfix.assignments import parse_assignments, parse_names
 from stackfix.cli import one_command
 from stackfix.errors import StackfixError

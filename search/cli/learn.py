@@ -18,8 +18,8 @@ from mjxstack.experiments import EXPERIMENTS
 from search.cli import _options as o
 from search.cli import _simulation as sim
 from search.cli._output import steps
+from search.core.options import SearchOptions
 from search.learn_config import DISCRETIZATIONS, LearnConfig
-from search.options import SearchOptions
 
 __all__ = ["choose_app", "learn_app"]
 
@@ -41,7 +41,7 @@ KIND = Annotated[
 
 def _refuse_for_balance(given: dict) -> None:
     """The table models' options have no meaning for a balance model: refused if given."""
-    from search.errors import InputError
+    from search.core.errors import InputError
 
     bad = [name for name, value in given.items() if value]
     if bad:
@@ -137,7 +137,7 @@ def learn(
     (default 2), --goal, --epsilon and --target apply to it.
     """
     import mjxstack
-    from search.goal import parse_goal
+    from search.core.goal import parse_goal
     from search.learn_config import parse_intervals
     from search.learning import learn as learn_model
 
@@ -221,7 +221,7 @@ def _summary(out, exp: str, report, model, **structure) -> dict:
 def _learn_balance(data, out, exp, alpha, max_sx, goal, options, as_json) -> None:
     import mjxstack
     import search
-    from search.goal import parse_goal
+    from search.core.goal import parse_goal
 
     config = search.BalanceConfig(
         exp,
@@ -347,7 +347,7 @@ def choose(
         )  # fmt: skip
         return
     if prevented is not None:
-        from search.errors import InputError
+        from search.core.errors import InputError
 
         msg = "--prevented is the goal of --kind balance's choice; the table models' is --epsilon"
         raise InputError(msg)

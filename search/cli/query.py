@@ -17,8 +17,8 @@ import typer
 
 from search.cli import _options as o
 from search.cli._output import fmt_p, print_correction, render_correction, text_table
-from search.errors import InputError
-from search.query import Query
+from search.core.errors import InputError
+from search.core.query import Query
 
 __all__ = ["correct_app", "explain_app", "predict_app"]
 

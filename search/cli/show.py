@@ -24,7 +24,7 @@ def show(
     as_json: o.JSON = False,
 ) -> None:
     """Variables and intervals, the DAG, and optionally a figure."""
-    from search.sources import require_model
+    from search.core.sources import require_model
 
     model = require_model(model_path)
     if model.kind == "balance":
@@ -93,7 +93,7 @@ def _drawn_or_json(info: dict, plot, draw, as_json: bool):
 def _show_balance(model, plot, counts: bool, as_json: bool) -> None:
     """A balance model: its structure, causes and options, and its figure."""
     if counts:
-        from search.errors import InputError
+        from search.core.errors import InputError
 
         msg = (
             "--counts shows the training rows behind a table model's cells; a balance model "

@@ -10,7 +10,7 @@ import typer
 
 from search.cli import _options as o
 from search.cli._output import steps
-from search.query import Query
+from search.core.query import Query
 from search.table import EXPORT_FORMATS, FORMATS
 from stackfix.cli import OneLineErrorsCommand, OneLineErrorsGroup, typer_app
 
@@ -49,7 +49,7 @@ def table_build(
     """
     import numpy as np
 
-    from search.sources import require_model
+    from search.core.sources import require_model
 
     with steps(4, as_json) as step:
         step("loading model")

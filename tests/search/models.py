@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 import bn
-from search.goal import Goal
+from search.core.goal import Goal
 from search.model import CorrectionModel
 
 

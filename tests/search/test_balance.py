@@ -13,8 +13,8 @@ import pytest
 
 from bn.logistic import LogisticCause, and_probability, fit_logistic_and
 from search.balance import BalanceConfig, BalanceModel, features, learn_balance, load_balance
+from search.core.errors import InputError, ModelError
 from search.derived import Derived, compute, derived_variables
-from search.errors import InputError, ModelError
 
 THRESHOLD = 0.024  # m: where a level tips at the lowest drop
 SLOPE = 0.03  # m of threshold lost per m of drop height
@@ -203,7 +203,7 @@ def test_a_model_file_round_trips_and_a_modified_one_is_refused(tower_model, tmp
 
 
 def test_every_field_of_the_configuration_changes_the_model_or_is_refused():
-    from search.errors import InputError
+    from search.core.errors import InputError
 
     changes = {
         "alpha": 0.9,

@@ -17,7 +17,7 @@ import pytest
 import search
 from search.batch import table_answers
 from search.closed_loop import Evaluation, evaluate, first_failed_stage
-from search.errors import InputError
+from search.core.errors import InputError
 from stackfix.variables import cube_vars, treatment_names
 
 HALF = 0.025

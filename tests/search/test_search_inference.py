@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import bn
-from search.errors import InputError
-from search.goal import Goal
+from search.core.errors import InputError
+from search.core.goal import Goal
 from search.inference import success_grid
 
 

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 import bn
-from search.errors import InputError
+from search.core.errors import InputError
 from search.learn_config import LearnConfig
 from search.learning import StageAwareTest, learn
 from search.model import load_model

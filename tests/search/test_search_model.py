@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from search.errors import InputError, ModelError
+from search.core.errors import InputError, ModelError
 from search.learn_config import LearnConfig, default_intervals, parse_intervals
 from search.learning import blacklist, learn
 from search.model import load_model

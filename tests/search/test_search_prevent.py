@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from search.errors import InputError
+from search.core.errors import InputError
 from search.explain import change_sentence
 from search.prevention import prevent
 from tests.search.models import midpoint_values
@@ -170,7 +170,7 @@ def _paper_tower():
     Intervals as the paper's Table 5; cube 1 alone falls only from x5.
     """
     import bn
-    from search.goal import Goal
+    from search.core.goal import Goal
     from search.model import CorrectionModel
 
     xy5, xy3, z3 = (

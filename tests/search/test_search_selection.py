@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from search.closed_loop import evaluate
-from search.errors import InputError
+from search.core.errors import InputError
 from search.learn_config import LearnConfig
 from search.learning import learn
 from search.selection import MemoSimulator, Point, choose, holdout, prediction_scores, tradeoff

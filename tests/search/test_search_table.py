@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from search.errors import FingerprintError, TableError
+from search.core.errors import FingerprintError, TableError
 from search.prevention import prevent
 from search.table import LookupTable, build_table
 from tests.search.models import make_model, midpoint_values

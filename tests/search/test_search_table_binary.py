@@ -11,7 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from search.cli import app
-from search.errors import TableError
+from search.core.errors import TableError
 from search.table import MAGIC, LookupTable, build_table
 from tests.search.models import midpoint_values
 

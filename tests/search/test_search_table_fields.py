@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from search.errors import TableError
+from search.core.errors import TableError
 from search.table import LookupTable, _document_sha256, build_table
 
 

@@ -12,10 +12,10 @@ import itertools
 import numpy as np
 import pytest
 
-from search.errors import InputError
+from search.core.errors import InputError
+from search.core.options import SearchOptions
 from search.learn_config import LearnConfig
 from search.learning import learn
-from search.options import SearchOptions
 from search.prevention import prevent
 from search.table import build_table
 from tests.search.models import midpoint_values

@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from search.errors import InputError
+from search.core.errors import InputError
 from search.table import MAGIC, LookupTable
 from stackfix.files import read_json
 
@@ -29,7 +29,7 @@ def load_source(path: str | os.PathLike):
     Returns
     -------
     CorrectionModel, BalanceModel or LookupTable
-        Each answers the query interface (:class:`search.query.Source`).
+        Each answers the query interface (:class:`search.core.query.Source`).
 
     Examples
     --------
@@ -56,7 +56,7 @@ def load_source(path: str | os.PathLike):
         return balance_from_json(d, repr(str(p)))
     if fmt == "bn.DiscreteBN":
         import bn
-        from search.errors import ModelError
+        from search.core.errors import ModelError
         from search.model import model_from_network
 
         try:

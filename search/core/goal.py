@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from search.errors import InputError
+from search.core.errors import InputError
 
 __all__ = ["Goal", "parse_goal"]
 

@@ -1,11 +1,13 @@
-"""Search options shared by the model path and the table path, and the one rule that flags a plan.
+"""Search options shared by the model path and the table path, and the rules that flag a plan
+and that say when a correction succeeds.
 
 Two thresholds: a plan is *flagged* when its success probability is not above ``epsilon`` (0.8,
 the paper's): :meth:`SearchOptions.flags` is that rule, and every place that decides whether a
 plan needs a correction asks it. A flagged plan is corrected to the closest state with
 ``p > target`` (``target >= epsilon``; target = epsilon is the paper's rule) whose CPT cells rest
 on at least ``min_support`` training rows (BDeu with iss 1 makes a cell with one tower look
-certain). The tie-break picks among equally close corrections. A model file stores its chosen
+certain): :meth:`SearchOptions.reaches` (:func:`reaches` for a bare target) is that success
+rule. The tie-break picks among equally close corrections. A model file stores its chosen
 :class:`SearchOptions`, so a table built from it with no further options is the table used in
 the results.
 """
@@ -17,9 +19,9 @@ from dataclasses import asdict, dataclass, fields, replace
 from enum import StrEnum
 from typing import Any
 
-from search.errors import InputError
+from search.core.errors import InputError
 
-__all__ = ["DEFAULT_EPSILON", "SearchOptions", "TieBreak"]
+__all__ = ["DEFAULT_EPSILON", "SearchOptions", "TieBreak", "reaches"]
 
 DEFAULT_EPSILON = 0.8  # the paper's threshold in its Table 6 examples
 
@@ -44,6 +46,38 @@ class TieBreak(StrEnum):
         except ValueError:
             msg = f"unknown tie-break {value!r}; known: {[t.value for t in cls]}"
             raise InputError(msg) from None
+
+
+def reaches(p, target: float):
+    """The success rule: a p reaches the target when it is above it (``p > target``).
+
+    An undefined p (NaN) reaches nothing. :meth:`SearchOptions.reaches` is this rule at the
+    options' target; the compiled balance kernels (:mod:`search.balance.kernels`) write the
+    same comparison inline.
+
+    Parameters
+    ----------
+    p
+        One success probability, or an array of them.
+    target
+        The correction target.
+
+    Returns
+    -------
+    bool or numpy.ndarray
+        ``p > target``, elementwise for an array.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> reaches(0.9, 0.9), reaches(np.array([0.85, 0.95, np.nan]), 0.9)
+    (False, array([False,  True, False]))
+    """
+    if isinstance(p, int | float):
+        return p > target
+    import numpy as np
+
+    return np.asarray(p) > target
 
 
 def _open_unit(name: str, value) -> float:
@@ -77,12 +111,12 @@ class SearchOptions:
     Examples
     --------
     >>> opts = SearchOptions(epsilon=0.8, target=0.9)
-    >>> opts.flags(0.8), opts.flags(0.85)
-    (True, False)
+    >>> opts.flags(0.8), opts.flags(0.85), opts.reaches(0.9), opts.reaches(0.95)
+    (True, False, False, True)
     >>> SearchOptions(epsilon=0.8, target=0.7)
     Traceback (most recent call last):
     ...
-    search.errors.InputError: target must be in [epsilon, 1) = [0.8, 1), got 0.7
+    search.core.errors.InputError: target must be in [epsilon, 1) = [0.8, 1), got 0.7
     """
 
     epsilon: float = DEFAULT_EPSILON
@@ -128,7 +162,7 @@ class SearchOptions:
         >>> SearchOptions.check("epsilon", 1.5)
         Traceback (most recent call last):
         ...
-        search.errors.InputError: epsilon=1.5 is not in the open interval (0, 1)
+        search.core.errors.InputError: epsilon=1.5 is not in the open interval (0, 1)
         """
         if name in ("epsilon", "target"):
             return _open_unit(name, value)
@@ -168,6 +202,29 @@ class SearchOptions:
         import numpy as np
 
         return ~(np.asarray(p) > self.epsilon)
+
+    def reaches(self, p):
+        """The success rule: a correction reaches the target when its p is above it.
+
+        An undefined p (NaN) reaches nothing (:func:`reaches` at this target).
+
+        Parameters
+        ----------
+        p
+            One success probability, or an array of them.
+
+        Returns
+        -------
+        bool or numpy.ndarray
+            ``p > target``, elementwise for an array.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> SearchOptions(epsilon=0.5, target=0.9).reaches(np.array([0.5, 0.9, 0.95, np.nan]))
+        array([False, False,  True, False])
+        """
+        return reaches(p, self.target)
 
     def replace(self, **changes) -> SearchOptions:
         """A copy with some options changed (``None`` values keep the current one).

@@ -4,18 +4,19 @@ One rule: every treatment variable and nothing else; each value a finite number;
 variable's range, or a :class:`search.RangeError` naming it (and its row, for many actions),
 or with ``clip`` moved to the nearest end of the range. A command that takes ``--clip`` adds
 that remedy to the message (``stackfix.cli``); the Python API does not name an option it
-does not have.
+does not have. :class:`Treatments` is where a space's treatment variables sit, shared by the
+interval space of a table model and the action space of a balance model.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-from search.errors import InputError, RangeError
+from search.core.errors import InputError, RangeError
 
-__all__ = ["check_action", "check_actions"]
+__all__ = ["Treatments", "check_action", "check_actions"]
 
 
 def _names(values: Mapping[str, Any], names: Sequence[str]) -> None:
@@ -59,7 +60,7 @@ def check_action(
     >>> check_action({"x": 0.04, "d": 0.05}, ("x", "d"), ((-0.03, 0.03), (0.005, 0.1)))
     Traceback (most recent call last):
     ...
-    search.errors.RangeError: x=0.04 is outside its range [-0.03, 0.03] m
+    search.core.errors.RangeError: x=0.04 is outside its range [-0.03, 0.03] m
     """
     _names(values, names)
     out = {}
@@ -115,7 +116,7 @@ def check_actions(
     >>> check_actions({"x": [0.0, float("nan")]}, ("x",), ((-0.03, 0.03),), clip=True)
     Traceback (most recent call last):
     ...
-    search.errors.InputError: row 2: x=nan is not a finite number
+    search.core.errors.InputError: row 2: x=nan is not a finite number
     """
     import numpy as np
 
@@ -141,3 +142,24 @@ def check_actions(
             raise error(msg)
         out[name] = np.clip(v, lo, hi) if clip else v
     return out
+
+
+class Treatments:
+    """Positions of a space's treatment variables (``names``, with ``_pos`` their index by
+    name): what the interval space of a table model and the action space of a balance model
+    share."""
+
+    names: tuple[str, ...]
+    _pos: dict[str, int]
+
+    def position(self, name: str) -> int:
+        """The position of ``name`` among the treatments (unknown: an :class:`InputError`)."""
+        try:
+            return self._pos[name]
+        except KeyError:
+            msg = f"unknown variable {name!r}; treatment variables: {list(self.names)}"
+            raise InputError(msg) from None
+
+    def axes(self, names: Iterable[str]) -> tuple[int, ...]:
+        """Positions of ``names`` (unknown names are an :class:`InputError`), sorted."""
+        return tuple(sorted({self.position(n) for n in names}))

@@ -1,17 +1,19 @@
 """One query interface over correction models and lookup tables.
 
-A *source* answers queries about actions: a :class:`search.CorrectionModel` (computes) or a
-:class:`search.LookupTable` (reads what was computed for one model and one set of options).
-Both implement :class:`Source`; nothing outside these two classes asks which one it holds.
+A *source* answers queries about actions: a :class:`search.CorrectionModel` (computes), a
+:class:`search.BalanceModel` (computes from the action itself) or a :class:`search.LookupTable`
+(reads what was computed for one model and one set of options). Each implements
+:class:`search.core.protocol.Source`; nothing outside these classes asks which one it holds.
 
 * ``space``, ``goal``, ``fingerprint``, ``options``, ``kind``: what the source answers about;
 * ``p_of(states)``: P(goal) of many states at once;
 * ``table(...)``: the lookup table that answers given fixed variables, evidence and options (a
   model builds it, a table is itself when they are its own);
 * ``answers(values)``: :meth:`search.LookupTable.lookup` for many actions at once
-  (:class:`search.TableAnswers`);
+  (:class:`search.core.protocol.Answers`);
 * ``check(query)``, ``predict(state, query)``, ``correct(values, query)``: one action, with
-  the :class:`Query` options (a table refuses options other than its own).
+  the :class:`Query` options (a table refuses options other than its own); ``correct`` gives
+  an :class:`search.core.protocol.Answer`.
 
 :func:`predict`, :func:`correct`, :func:`explanation` and :func:`correct_many` are the query engine
 that ``stackfix predict/correct/explain`` print; the flag rule is
@@ -23,22 +25,26 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any
 
-from search.correction import Correction
-from search.errors import InputError
-from search.options import SearchOptions, TieBreak
-from search.prevention import METHODS
+from search.core.errors import InputError
+from search.core.options import SearchOptions, TieBreak
+
+if TYPE_CHECKING:
+    from search.core.protocol import Answer
 
 __all__ = [
+    "METHODS",
     "Prediction",
     "Query",
-    "Source",
     "correct",
     "correct_many",
     "explanation",
     "predict",
 ]
+
+#: How a query's p is computed: exactly (the vectorised grid), or by logic sampling (a model).
+METHODS = ("exact", "logic")
 
 
 @dataclass(frozen=True)
@@ -69,7 +75,7 @@ class Query:
     >>> Query(method="magic")
     Traceback (most recent call last):
     ...
-    search.errors.InputError: unknown method 'magic'; known: ['exact', 'logic']
+    search.core.errors.InputError: unknown method 'magic'; known: ['exact', 'logic']
     """
 
     epsilon: float | None = None
@@ -107,30 +113,6 @@ class Query:
         """The options this query sets (for :func:`search.build_table` and friends)."""
         names = ("epsilon", "target", "min_support", "tie_break")
         return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
-
-
-class Source(Protocol):
-    """What :class:`search.CorrectionModel` and :class:`search.LookupTable` both answer."""
-
-    kind: str
-    space: Any
-    goal: Any
-    fingerprint: str
-    options: SearchOptions
-
-    def p_of(self, states, evidence: Mapping[str, str] | None = None): ...
-
-    def table(self, *, fixed=None, evidence=None, build=None, **options): ...
-
-    def answers(self, values, clip: bool = False, *, fixed=None, evidence=None): ...
-
-    def check(self, query: Query) -> None: ...
-
-    def predict(self, state: tuple[int, ...], query: Query) -> dict[str, Any]: ...
-
-    def correct(self, values: Mapping[str, object], query: Query) -> Correction: ...
-
-    def with_table(self, table) -> Source: ...
 
 
 @dataclass(frozen=True)
@@ -181,7 +163,7 @@ def predict(source, values: Mapping[str, object], query: Query | None = None) ->
 
     Examples
     --------
-    >>> from search.sources import load_source
+    >>> from search.core.sources import load_source
     >>> table_or_model = load_source("benchmarks/results/models/e1_paper.json")
     >>> pred = predict(table_or_model, {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01})
     >>> pred.input_intervals["xOff_1"], round(pred.p, 3)
@@ -203,13 +185,14 @@ def predict(source, values: Mapping[str, object], query: Query | None = None) ->
     )
 
 
-def correct(source, values: Mapping[str, object], query: Query | None = None) -> Correction:
+def correct(source, values: Mapping[str, object], query: Query | None = None) -> Answer:
     """Predict and prevent one action (Algorithm 2) with a model or a table.
 
     Parameters
     ----------
     source
-        A :class:`search.CorrectionModel` or a :class:`search.LookupTable`.
+        A :class:`search.CorrectionModel`, a :class:`search.BalanceModel` or a
+        :class:`search.LookupTable` (:class:`search.core.protocol.Source`).
     values
         Every treatment variable -> its value in metres (text is parsed).
     query
@@ -217,8 +200,10 @@ def correct(source, values: Mapping[str, object], query: Query | None = None) ->
 
     Returns
     -------
-    Correction
-        The action, its p, the solution's intervals and p, and the corrected action.
+    Answer
+        The action, its p, the solution's p and the corrected action
+        (:class:`search.core.protocol.Answer`: a :class:`search.Correction` from a table model
+        or its table, a :class:`search.BalanceAnswer` from a balance model).
 
     Examples
     --------
@@ -296,7 +281,7 @@ def correct_many(source, frame, query: Query | None = None):
     Examples
     --------
     >>> import pandas as pd
-    >>> from search.sources import open_source
+    >>> from search.core.sources import open_source
     >>> frame = pd.DataFrame({"xOff_1": [0.0, 0.025], "yOff_1": [0.0, 0.0], "dropOff_1": 0.01})
     >>> paper = open_source("benchmarks/results/models/e1_paper.json")
     >>> correct_many(paper, frame)["changed"].tolist()
