@@ -96,7 +96,7 @@ def add_arguments(
     import mjxstack
     from mjxstack.run import Job
     from search import DEFAULT_EPSILON, BalanceConfig, BalanceSelection, LearnConfig, SearchOptions
-    from search.selection import parse_values
+    from search.paper.selection import parse_values
 
     grid = BalanceSelection.for_experiment(experiment)
 
@@ -409,11 +409,11 @@ def model_record(model, name: str) -> dict[str, Any]:
 
 
 def figures(args: argparse.Namespace, models: dict[str, tuple[Any, Path]]):
-    """The model figures (``search.plots.plot_model``), each redrawn only when its model or
+    """The model figures (``search.paper.figure.plot_model``), each redrawn only when its model or
     the drawing changed; returns ``({name: file name}, all reused)``."""
     if args.no_figure:
         return {}, False
-    from search.plots import FIGURE_VERSION, plot_model
+    from search.paper.figure import FIGURE_VERSION, plot_model
 
     names, all_reused = {}, True
     for name, (model, png) in models.items():

@@ -28,12 +28,12 @@ sys.path.insert(0, str(ROOT))  # run as a script: the repository root (and its t
 import numpy as np  # noqa: E402
 
 import bn  # noqa: E402
-from search.bfs import closest_success  # noqa: E402
 from search.core.goal import Goal  # noqa: E402
-from search.learn_config import LearnConfig  # noqa: E402
-from search.learning import learn  # noqa: E402
-from search.model import CorrectionModel  # noqa: E402
-from search.table import build_table  # noqa: E402
+from search.paper.bfs import closest_success  # noqa: E402
+from search.paper.config import LearnConfig  # noqa: E402
+from search.paper.learning import learn  # noqa: E402
+from search.paper.model import CorrectionModel  # noqa: E402
+from search.paper.table.build import build_table  # noqa: E402
 from tests.search.synth import stack_frame  # noqa: E402
 
 

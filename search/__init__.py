@@ -137,11 +137,11 @@ _WHERE = {
     "load_balance": "search.balance",
     "Derived": "search.derived",
     "derived_variables": "search.derived",
-    "BalanceSelection": "search.selection",
-    "BalanceSelected": "search.selection",
-    "choose_balance_thresholds": "search.selection",
-    "select_balance": "search.selection",
-    "least_alarms": "search.selection",
+    "BalanceSelection": "search.paper.selection",
+    "BalanceSelected": "search.paper.selection",
+    "choose_balance_thresholds": "search.paper.selection",
+    "select_balance": "search.paper.selection",
+    "least_alarms": "search.paper.selection",
     "sharpness": "search.sharpness",
     "SearchError": "search.core.errors",
     "InputError": "search.core.errors",
@@ -153,33 +153,33 @@ _WHERE = {
     "DEFAULT_EPSILON": "search.core.options",
     "SearchOptions": "search.core.options",
     "TieBreak": "search.core.options",
-    "DISCRETIZATIONS": "search.learn_config",
-    "LearnConfig": "search.learn_config",
-    "default_intervals": "search.learn_config",
-    "parse_intervals": "search.learn_config",
-    "LearnReport": "search.learning",
-    "blacklist": "search.learning",
-    "learn": "search.learning",
-    "CorrectionModel": "search.model",
-    "load_model": "search.model",
+    "DISCRETIZATIONS": "search.paper.config",
+    "LearnConfig": "search.paper.config",
+    "default_intervals": "search.paper.config",
+    "parse_intervals": "search.paper.config",
+    "LearnReport": "search.paper.learning",
+    "blacklist": "search.paper.learning",
+    "learn": "search.paper.learning",
+    "CorrectionModel": "search.paper.model",
+    "load_model": "search.paper.model",
     "Goal": "search.core.goal",
     "parse_goal": "search.core.goal",
-    "StateSpace": "search.space",
-    "success_grid": "search.inference",
-    "sampled_probability": "search.inference",
-    "support_grid": "search.inference",
-    "BFSResult": "search.bfs",
-    "closest_success": "search.bfs",
-    "nearest_success_grid": "search.bfs",
-    "prevent": "search.prevention",
-    "Correction": "search.correction",
-    "explain_change": "search.explain",
-    "LookupTable": "search.table",
-    "build_table": "search.table",
+    "StateSpace": "search.paper.space",
+    "success_grid": "search.paper.inference",
+    "sampled_probability": "search.paper.inference",
+    "support_grid": "search.paper.inference",
+    "BFSResult": "search.paper.bfs",
+    "closest_success": "search.paper.bfs",
+    "nearest_success_grid": "search.paper.bfs",
+    "prevent": "search.paper.prevention",
+    "Correction": "search.paper.correction",
+    "explain_change": "search.paper.explain",
+    "LookupTable": "search.paper.table.memory",
+    "build_table": "search.paper.table.build",
     "check_action": "search.core.actions",
     "check_actions": "search.core.actions",
-    "TableAnswers": "search.batch",
-    "table_answers": "search.batch",
+    "TableAnswers": "search.paper.batch",
+    "table_answers": "search.paper.batch",
     "Query": "search.core.query",
     "Prediction": "search.core.query",
     "Source": "search.core.protocol",
@@ -198,21 +198,21 @@ _WHERE = {
     "DataSetSimulator": "search.simulator",
     "disagreement": "search.compare",
     "Disagreement": "search.compare",
-    "holdout": "search.selection",
-    "prediction_scores": "search.selection",
-    "compare_learners": "search.selection",
-    "tradeoff": "search.selection",
-    "choose": "search.selection",
-    "Point": "search.selection",
-    "SelectionConfig": "search.selection",
-    "LearnerChoice": "search.selection",
-    "ThresholdChoice": "search.selection",
-    "Selected": "search.selection",
-    "choose_learner": "search.selection",
-    "choose_thresholds": "search.selection",
-    "final_model": "search.selection",
-    "select": "search.selection",
-    "describe": "search.selection",
+    "holdout": "search.paper.selection",
+    "prediction_scores": "search.paper.selection",
+    "compare_learners": "search.paper.selection",
+    "tradeoff": "search.paper.selection",
+    "choose": "search.paper.selection",
+    "Point": "search.paper.selection",
+    "SelectionConfig": "search.paper.selection",
+    "LearnerChoice": "search.paper.selection",
+    "ThresholdChoice": "search.paper.selection",
+    "Selected": "search.paper.selection",
+    "choose_learner": "search.paper.selection",
+    "choose_thresholds": "search.paper.selection",
+    "final_model": "search.paper.selection",
+    "select": "search.paper.selection",
+    "describe": "search.paper.selection",
 }
 
 
@@ -230,8 +230,6 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:
-    from search.batch import TableAnswers, table_answers
-    from search.bfs import BFSResult, closest_success, nearest_success_grid
     from search.closed_loop import Confusion, Evaluation, evaluate, evaluate_files
     from search.compare import Disagreement, disagreement
     from search.core.actions import check_action, check_actions
@@ -249,14 +247,16 @@ if TYPE_CHECKING:
     from search.core.protocol import Answer, Answers, Source
     from search.core.query import Prediction, Query, correct, correct_many, explanation, predict
     from search.core.sources import load_source, open_source
-    from search.correction import Correction
-    from search.explain import explain_change
-    from search.inference import sampled_probability, success_grid, support_grid
-    from search.learn_config import DISCRETIZATIONS, LearnConfig, default_intervals, parse_intervals
-    from search.learning import LearnReport, blacklist, learn
-    from search.model import CorrectionModel, load_model
-    from search.prevention import prevent
-    from search.selection import (
+    from search.paper.batch import TableAnswers, table_answers
+    from search.paper.bfs import BFSResult, closest_success, nearest_success_grid
+    from search.paper.config import DISCRETIZATIONS, LearnConfig, default_intervals, parse_intervals
+    from search.paper.correction import Correction
+    from search.paper.explain import explain_change
+    from search.paper.inference import sampled_probability, success_grid, support_grid
+    from search.paper.learning import LearnReport, blacklist, learn
+    from search.paper.model import CorrectionModel, load_model
+    from search.paper.prevention import prevent
+    from search.paper.selection import (
         LearnerChoice,
         Point,
         Selected,
@@ -273,6 +273,7 @@ if TYPE_CHECKING:
         select,
         tradeoff,
     )
+    from search.paper.space import StateSpace
+    from search.paper.table.build import build_table
+    from search.paper.table.memory import LookupTable
     from search.simulator import DataSetSimulator
-    from search.space import StateSpace
-    from search.table import LookupTable, build_table

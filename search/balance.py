@@ -13,7 +13,7 @@ The network, for a tower of N cubes:
 * the outcomes: ``onTop_k = onTop_(k-1) AND every balance cause of stage k``.
 
 Which derived nodes and drops are parents of each stage's balance is learned by PC-stable
-(stage-aware x2 tests on their quantile intervals, :class:`search.learning.StageAwareTest`)
+(stage-aware x2 tests on their quantile intervals, :class:`search.paper.learning.StageAwareTest`)
 with the background knowledge of the physics as a blacklist: a stage's outcome can depend only
 on the tower as it stands at that stage (its own derived nodes and the drop of its cube),
 derived nodes do not cause each other (they are functions of the same offsets), and a tower
@@ -957,7 +957,7 @@ def learn_balance(
     ('|xOver_1_1|', '|yOver_1_1|', 'dropOff_1')
     """
     import bn
-    from search.learning import StageAwareTest
+    from search.paper.learning import StageAwareTest
 
     config = config or BalanceConfig()
     if not isinstance(config, BalanceConfig):

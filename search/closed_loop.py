@@ -37,9 +37,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from search.batch import numeric_columns
 from search.core.errors import InputError
-from search.table import LookupTable
+from search.paper.batch import numeric_columns
+from search.paper.table.memory import LookupTable
 from stackfix.values import outcomes
 from stackfix.variables import KINDS, cube_vars, treatment_names
 
@@ -353,7 +353,7 @@ def evaluate(
     step = progress or (lambda _text: None)
     plans, base, n_cubes = test_plans(test)
     if build_table is None:
-        from search.table import build_table as default_build
+        from search.paper.table.build import build_table as default_build
 
         def build_table(model, **kw):
             return default_build(model, **kw)

@@ -37,8 +37,8 @@ def evaluate(
     simulation: dict,
 ) -> None:
     """Closed loop: predict every test tower, correct, re-simulate the corrections, score."""
-    from search.batch import write_csv
     from search.closed_loop import evaluate_files
+    from search.paper.batch import write_csv
     from stackfix.files import atomic_write_text
 
     ev, record = evaluate_files(

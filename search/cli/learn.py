@@ -19,7 +19,7 @@ from search.cli import _options as o
 from search.cli import _simulation as sim
 from search.cli._output import steps
 from search.core.options import SearchOptions
-from search.learn_config import DISCRETIZATIONS, LearnConfig
+from search.paper.config import DISCRETIZATIONS, LearnConfig
 
 __all__ = ["choose_app", "learn_app"]
 
@@ -138,8 +138,8 @@ def learn(
     """
     import mjxstack
     from search.core.goal import parse_goal
-    from search.learn_config import parse_intervals
-    from search.learning import learn as learn_model
+    from search.paper.config import parse_intervals
+    from search.paper.learning import learn as learn_model
 
     exp = Experiment(experiment).value
     if Kind(kind).value == "balance":
@@ -246,19 +246,19 @@ def _learn_balance(data, out, exp, alpha, max_sx, goal, options, as_json) -> Non
 
 
 def _grid(text: str):
-    from search.selection import parse_grid
+    from search.paper.selection import parse_grid
 
     return parse_grid(text)
 
 
 def _values(text: str):
-    from search.selection import parse_values
+    from search.paper.selection import parse_values
 
     return parse_values(text)
 
 
 def _targets(text: str):
-    from search.selection import parse_values
+    from search.paper.selection import parse_values
 
     return parse_values(text, targets=True)
 

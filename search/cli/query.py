@@ -55,7 +55,7 @@ def predict(
 def _correct_csv(src, q: Query, input_csv: Path, out: Path, as_json: bool) -> None:
     """Many actions from a CSV, corrected into a CSV (the input of ``mjxstack.rollout``)."""
     import search
-    from search.batch import write_csv
+    from search.paper.batch import write_csv
     from stackfix.csvfile import read_csv
 
     frame = read_csv(input_csv, "input file", InputError)
@@ -111,7 +111,7 @@ def correct(
 ) -> None:
     """Predict and prevent (Algorithm 2): the closest correction that makes the action succeed."""
     import search
-    from search.batch import write_csv
+    from search.paper.batch import write_csv
 
     src = search.open_source(source, table)
     if input_csv is not None:

@@ -71,9 +71,9 @@ def show(
 
 
 def _plots():
-    import search.plots
+    import search.paper.figure
 
-    return search.plots
+    return search.paper.figure
 
 
 def _drawn_or_json(info: dict, plot, draw, as_json: bool):

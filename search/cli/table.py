@@ -11,7 +11,8 @@ import typer
 from search.cli import _options as o
 from search.cli._output import steps
 from search.core.query import Query
-from search.table import EXPORT_FORMATS, FORMATS
+from search.paper.table.export import EXPORT_FORMATS
+from search.paper.table.formats import FORMATS
 from stackfix.cli import OneLineErrorsCommand, OneLineErrorsGroup, typer_app
 
 __all__ = ["app"]
@@ -87,7 +88,7 @@ def table_export(
     out: o.output("Output file; default: TABLE with .csv / .rows.json.") = None,
 ) -> None:
     """Export a table as CSV or row-wise JSON."""
-    from search.table import LookupTable
+    from search.paper.table.memory import LookupTable
 
     tab = LookupTable.load(table_path)
     kind = ExportFormat(fmt).value

@@ -207,7 +207,7 @@ def correct(source, values: Mapping[str, object], query: Query | None = None) ->
 
     Examples
     --------
-    >>> from search.model import load_model
+    >>> from search.paper.model import load_model
     >>> paper = load_model("benchmarks/results/models/e1_paper.json")
     >>> c = correct(paper, {"xOff_1": 0.025, "yOff_1": 0.0, "dropOff_1": 0.01})
     >>> c.needs_correction, c.changed, round(c.p_current, 3), round(c.p_solution, 3)
@@ -261,7 +261,8 @@ def explanation(source, values: Mapping[str, object], query: Query | None = None
 
 
 def correct_many(source, frame, query: Query | None = None):
-    """Correct many actions at once (:func:`search.batch.correct_frame` on the source's table).
+    """Correct many actions at once (:func:`search.paper.batch.correct_frame` on the source's
+    table).
 
     A model builds the table of the query's options first; logic sampling takes one action.
 
@@ -287,7 +288,7 @@ def correct_many(source, frame, query: Query | None = None):
     >>> correct_many(paper, frame)["changed"].tolist()
     ['', 'xOff_1']
     """
-    from search.batch import correct_frame
+    from search.paper.batch import correct_frame
 
     query = query or Query()
     if query.method != "exact":

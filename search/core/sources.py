@@ -11,7 +11,8 @@ import os
 from pathlib import Path
 
 from search.core.errors import InputError
-from search.table import MAGIC, LookupTable
+from search.paper.table.formats import MAGIC
+from search.paper.table.memory import LookupTable
 from stackfix.files import read_json
 
 __all__ = ["load_source", "open_source", "require_model"]
@@ -57,7 +58,7 @@ def load_source(path: str | os.PathLike):
     if fmt == "bn.DiscreteBN":
         import bn
         from search.core.errors import ModelError
-        from search.model import model_from_network
+        from search.paper.model import model_from_network
 
         try:
             net = bn.io.model_from_dict(d, repr(str(p)))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from search.model import CorrectionModel
+from search.paper.model import CorrectionModel
 from tests.search.models import E1_SIZES, TOWER_SIZES, make_model
 
 

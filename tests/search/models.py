@@ -10,7 +10,7 @@ import numpy as np
 
 import bn
 from search.core.goal import Goal
-from search.model import CorrectionModel
+from search.paper.model import CorrectionModel
 
 
 def _edges(n: int, lo: float, hi: float) -> list[float]:

@@ -3,7 +3,7 @@
 import numpy as np
 
 import search
-from search.batch import table_answers
+from search.paper.batch import table_answers
 
 
 def test_table_answers_equal_lookup_for_every_row(tower_model):

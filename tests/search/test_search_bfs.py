@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from search.bfs import TieBreak, closest_success, moves, nearest_success_grid
+from search.paper.bfs import TieBreak, closest_success, moves, nearest_success_grid
 
 
 def bfs_order(shape, start, fixed_axes=()):

@@ -16,8 +16,8 @@ from typer.testing import CliRunner
 
 import search
 from search.cli import app
-from search.model import load_model
-from search.prevention import prevent
+from search.paper.model import load_model
+from search.paper.prevention import prevent
 from tests.search.models import make_model, midpoint_values
 from tests.search.synth import stack_frame
 

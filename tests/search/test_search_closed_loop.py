@@ -15,9 +15,9 @@ import pandas as pd
 import pytest
 
 import search
-from search.batch import table_answers
 from search.closed_loop import Evaluation, evaluate, first_failed_stage
 from search.core.errors import InputError
+from search.paper.batch import table_answers
 from stackfix.variables import cube_vars, treatment_names
 
 HALF = 0.025

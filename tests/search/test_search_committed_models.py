@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import search
-from search.table import build_table
+from search.paper.table.build import build_table
 
 MODELS = Path(__file__).resolve().parents[2] / "benchmarks" / "results" / "models"
 ARRAYS = ("p", "solution", "distance", "reached", "support")

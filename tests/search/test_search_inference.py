@@ -10,7 +10,7 @@ import pytest
 import bn
 from search.core.errors import InputError
 from search.core.goal import Goal
-from search.inference import success_grid
+from search.paper.inference import success_grid
 
 
 def _states(model, k, seed):

@@ -8,9 +8,9 @@ import pytest
 
 import bn
 from search.core.errors import InputError
-from search.learn_config import LearnConfig
-from search.learning import StageAwareTest, learn
-from search.model import load_model
+from search.paper.config import LearnConfig
+from search.paper.learning import StageAwareTest, learn
+from search.paper.model import load_model
 from tests.search.test_search_closed_loop import towers
 
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from search.core.errors import InputError, ModelError
-from search.learn_config import LearnConfig, default_intervals, parse_intervals
-from search.learning import blacklist, learn
-from search.model import load_model
+from search.paper.config import LearnConfig, default_intervals, parse_intervals
+from search.paper.learning import blacklist, learn
+from search.paper.model import load_model
 from tests.search.synth import stack_frame
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import search
-from search.plots import model_figure, plot_model
+from search.paper.figure import model_figure, plot_model
 
 MODELS = Path(__file__).resolve().parents[2] / "benchmarks" / "results" / "models"
 

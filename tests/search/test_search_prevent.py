@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from search.core.errors import InputError
-from search.explain import change_sentence
-from search.prevention import prevent
+from search.paper.explain import change_sentence
+from search.paper.prevention import prevent
 from tests.search.models import midpoint_values
 
 
@@ -171,7 +171,7 @@ def _paper_tower():
     """
     import bn
     from search.core.goal import Goal
-    from search.model import CorrectionModel
+    from search.paper.model import CorrectionModel
 
     xy5, xy3, z3 = (
         [-0.03, -0.014, -0.004, 0.004, 0.014, 0.03],

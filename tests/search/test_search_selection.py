@@ -7,10 +7,17 @@ import pytest
 
 from search.closed_loop import evaluate
 from search.core.errors import InputError
-from search.learn_config import LearnConfig
-from search.learning import learn
-from search.selection import MemoSimulator, Point, choose, holdout, prediction_scores, tradeoff
-from search.table import build_table
+from search.paper.config import LearnConfig
+from search.paper.learning import learn
+from search.paper.selection import (
+    MemoSimulator,
+    Point,
+    choose,
+    holdout,
+    prediction_scores,
+    tradeoff,
+)
+from search.paper.table.build import build_table
 from tests.search.test_search_closed_loop import Physics, towers
 
 

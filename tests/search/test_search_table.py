@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from search.core.errors import FingerprintError, TableError
-from search.prevention import prevent
-from search.table import LookupTable, build_table
+from search.paper.prevention import prevent
+from search.paper.table.build import build_table
+from search.paper.table.memory import LookupTable
 from tests.search.models import make_model, midpoint_values
 
 

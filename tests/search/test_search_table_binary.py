@@ -12,7 +12,9 @@ from typer.testing import CliRunner
 
 from search.cli import app
 from search.core.errors import TableError
-from search.table import MAGIC, LookupTable, build_table
+from search.paper.table.build import build_table
+from search.paper.table.formats import MAGIC
+from search.paper.table.memory import LookupTable
 from tests.search.models import midpoint_values
 
 ARRAYS = ("p", "solution", "distance", "reached", "support")
@@ -43,7 +45,7 @@ def test_binary_equals_json_in_every_state(table, tmp_path):
 
 
 def test_format_follows_the_size_unless_told(e1_model, tmp_path, monkeypatch):
-    import search.table as table_mod
+    import search.paper.table.formats as table_mod
 
     tab = build_table(e1_model)
     assert tab.save(tmp_path / "small") == "json"

@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 
 from search.core.errors import TableError
-from search.table import LookupTable, _document_sha256, build_table
+from search.paper.table.build import build_table
+from search.paper.table.formats import _document_sha256
+from search.paper.table.memory import LookupTable
 
 
 def _json_table(tmp_path, tower_model):

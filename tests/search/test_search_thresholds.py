@@ -14,10 +14,10 @@ import pytest
 
 from search.core.errors import InputError
 from search.core.options import SearchOptions
-from search.learn_config import LearnConfig
-from search.learning import learn
-from search.prevention import prevent
-from search.table import build_table
+from search.paper.config import LearnConfig
+from search.paper.learning import learn
+from search.paper.prevention import prevent
+from search.paper.table.build import build_table
 from tests.search.models import midpoint_values
 from tests.search.synth import stack_frame
 
@@ -117,7 +117,7 @@ def test_options_are_checked_and_travel_with_the_model(tower, tmp_path):
     chosen = tower.with_options(epsilon=0.7, target=0.9, min_support=25)
     assert chosen.fingerprint == tower.fingerprint  # options are not the model's content
     chosen.save(tmp_path / "m.json")
-    from search.model import load_model
+    from search.paper.model import load_model
 
     back = load_model(tmp_path / "m.json")
     assert back.options == chosen.options and back.fingerprint == tower.fingerprint

@@ -62,7 +62,7 @@ def table_answers(table, values: dict[str, Any], clip: bool = False) -> TableAns
 
     Examples
     --------
-    >>> from search.table import build_table
+    >>> from search.paper.table.build import build_table
     >>> from tests.search.models import E1_SIZES, make_model
     >>> model = make_model(1, E1_SIZES, seed=11)
     >>> values = {"xOff_1": [0.0, 0.02], "yOff_1": [0.0, 0.0], "dropOff_1": [0.01, 0.01]}

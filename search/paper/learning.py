@@ -19,8 +19,8 @@ import numpy as np
 
 from search.core.errors import InputError, ModelError
 from search.core.options import SearchOptions
-from search.learn_config import LearnConfig, _experiment
-from search.model import CorrectionModel
+from search.paper.config import LearnConfig, _experiment
+from search.paper.model import CorrectionModel
 from stackfix.values import outcomes as outcome_values
 from stackfix.variables import cube_of
 

@@ -235,7 +235,7 @@ def plot_tradeoff(points, chosen, path: str | os.PathLike, *, title: str = "") -
     """Write a PNG: failures prevented against false alarms, one line per correction target
     and least support, a dot per flag threshold (labelled), the chosen point circled.
 
-    ``points`` are :class:`search.selection.Point` (or objects with the same fields).
+    ``points`` are :class:`search.paper.selection.Point` (or objects with the same fields).
     """
     import matplotlib
 

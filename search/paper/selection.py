@@ -34,7 +34,7 @@ import pandas as pd
 from search.closed_loop import Simulator, score, test_plans
 from search.core.errors import InputError
 from search.core.options import SearchOptions
-from search.learn_config import LearnConfig, default_intervals
+from search.paper.config import LearnConfig, default_intervals
 
 __all__ = [
     "BalanceSelected",
@@ -249,7 +249,7 @@ def tradeoff(
     --------
     >>> from tests.search.synth import stacks_and_physics
     >>> train, physics = stacks_and_physics(3000)
-    >>> from search.learning import learn
+    >>> from search.paper.learning import learn
     >>> model, _ = learn(train, LearnConfig("e1"))
     >>> points = tradeoff(model, train.head(300), physics, epsilons=[0.5, 0.8])
     >>> [(p.epsilon, p.target, round(p.prevented, 3)) for p in points]
@@ -400,7 +400,7 @@ def compare_learners(
     >>> [round(r["log_loss"], 3) for r in compare_learners(fit, held, [LearnConfig("e1")])]
     [0.314]
     """
-    from search.learning import learn
+    from search.paper.learning import learn
 
     step = progress or (lambda _text: None)
     out = []
@@ -821,7 +821,7 @@ def choose_thresholds(
     >>> choice.options
     SearchOptions(epsilon=0.8, target=0.8, min_support=0, tie_break=<TieBreak.FIRST: 'first'>)
     """
-    from search.learning import learn
+    from search.paper.learning import learn
 
     fit, held = holdout(train, selection.every)
     model, _ = learn(fit, config)
@@ -869,7 +869,7 @@ def final_model(train: pd.DataFrame, config: LearnConfig, options: SearchOptions
     >>> model.options.target, model.meta["n_rows"]
     (0.9, 3000)
     """
-    from search.learning import learn
+    from search.paper.learning import learn
 
     return learn(train, config, options=options)[0]
 

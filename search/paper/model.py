@@ -20,7 +20,7 @@ import numpy as np
 from search.core.errors import InputError, ModelError
 from search.core.goal import Goal
 from search.core.options import SearchOptions
-from search.space import StateSpace
+from search.paper.space import StateSpace
 from stackfix.variables import cube_of
 
 __all__ = ["CorrectionModel", "load_model", "model_from_network"]
@@ -185,7 +185,7 @@ class CorrectionModel:
     # -------------------------------------------------------------- inference
     def success_grid(self, evidence: Mapping[str, str] | None = None) -> np.ndarray:
         """P(goal | state, evidence) of every state, shape ``space.shape`` (cached, read-only)."""
-        from search.inference import success_grid
+        from search.paper.inference import success_grid
 
         evidence = self.check_evidence(evidence)
         key = tuple(sorted(evidence.items()))
@@ -197,7 +197,7 @@ class CorrectionModel:
 
     def support_grid(self, evidence: Mapping[str, str] | None = None) -> np.ndarray | None:
         """Training rows behind each state's CPT cells (see :func:`search.support_grid`)."""
-        from search.inference import support_grid
+        from search.paper.inference import support_grid
 
         evidence = self.check_evidence(evidence)
         key = tuple(sorted(evidence.items()))
@@ -270,7 +270,7 @@ class CorrectionModel:
         75
         """
         if build is None:
-            from search.table import build_table as build
+            from search.paper.table.build import build_table as build
         return build(self, fixed=list(fixed or ()), evidence=dict(evidence or {}), **options)
 
     def answers(self, values, clip: bool = False, *, fixed=None, evidence=None):
@@ -309,7 +309,7 @@ class CorrectionModel:
 
     def correct(self, values, query):
         """Algorithm 2 for one action with the query's options (:func:`search.prevent`)."""
-        from search.prevention import prevent
+        from search.paper.prevention import prevent
 
         return prevent(
             self,
@@ -356,7 +356,7 @@ class CorrectionModel:
     def sampled_p(self, state, evidence=None, *, n: int, rng: np.random.Generator):
         """Logic-sampling estimate of ``P(goal | state, evidence)`` (``bn.LogicSamplingResult``)."""
         import bn
-        from search.inference import sampled_probability
+        from search.paper.inference import sampled_probability
 
         assignment = {**self.assignment(state), **self.check_evidence(evidence)}
         try:

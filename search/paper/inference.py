@@ -198,7 +198,7 @@ def support_grid(
 
     Examples
     --------
-    >>> from search.model import load_model
+    >>> from search.paper.model import load_model
     >>> model = load_model("benchmarks/results/models/e2_paper_1stack.json")
     >>> grid = support_grid(model.network, model.goal, model.treatments)
     >>> grid.shape, int(grid.min()), int(grid.max())

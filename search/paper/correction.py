@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 from search.core.options import SearchOptions
-from search.explain import explain_change
-from search.space import StateSpace
+from search.paper.explain import explain_change
+from search.paper.space import StateSpace
 
 __all__ = ["Correction", "make_correction"]
 
@@ -70,7 +70,7 @@ class Correction:
 
         Examples
         --------
-        >>> from search.space import StateSpace
+        >>> from search.paper.space import StateSpace
         >>> space = StateSpace(("xOff_1",), ((-0.03, 0.0, 0.03),), (("a", "b"),), ((-0.01, 0.01),))
         >>> opts = SearchOptions(epsilon=0.5, target=0.9, min_support=20)
         >>> c = make_correction(space, {"xOff_1": -0.01}, 0.2, (1,), 0.6, 1, False, options=opts)
@@ -220,7 +220,7 @@ def make_correction(
 
     Examples
     --------
-    >>> from search.space import StateSpace
+    >>> from search.paper.space import StateSpace
     >>> space = StateSpace(("xOff_1",), ((-0.03, 0.0, 0.03),), (("a", "b"),), ((-0.015, 0.015),))
     >>> opts = SearchOptions()
     >>> c = make_correction(space, {"xOff_1": 0.02}, 0.3, (0,), 0.9, 1, True, options=opts)

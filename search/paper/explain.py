@@ -12,7 +12,7 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 
-from search.space import StateSpace
+from search.paper.space import StateSpace
 
 __all__ = ["change_sentence", "explain_change", "ordinal"]
 
@@ -72,7 +72,7 @@ def explain_change(space: StateSpace, current: Sequence[int], solution: Sequence
 
     Examples
     --------
-    >>> from search.space import StateSpace
+    >>> from search.paper.space import StateSpace
     >>> labels = (("left", "right"),)
     >>> space = StateSpace(("xOff_1",), ((-0.03, 0.0, 0.03),), labels, ((-0.01, 0.01),))
     >>> explain_change(space, (1,), (0,))

@@ -18,11 +18,11 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from search.bfs import closest_success
 from search.core.errors import InputError
 from search.core.options import TieBreak
 from search.core.query import METHODS
-from search.correction import Correction, make_correction
+from search.paper.bfs import closest_success
+from search.paper.correction import Correction, make_correction
 
 __all__ = ["prevent"]
 
