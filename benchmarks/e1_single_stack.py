@@ -146,7 +146,7 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
     evaluations = {k: v.to_json() for k, v in evaluations.items()}
     figures, figure_reused = recipe.figures(args, {MODEL_NAME: (model, r.results / "e1_model.png")})
     if ours is not None and not args.no_figure:
-        from search.paper.figure import plot_balance
+        from search.balance.figure import plot_balance
 
         plot_balance(o_model, r.results / "e1_balance_model.png")
         ours["figure"] = "e1_balance_model.png"

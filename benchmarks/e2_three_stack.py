@@ -369,7 +369,7 @@ def run(args: argparse.Namespace, argv: list[str] | None = None) -> dict[str, An
         history = report_e2.history(search.disagreement(evaluations[OURS3], evaluations[OURS1]))
         history_examples = _history_examples(evaluations[OURS3], evaluations[OURS1], test, m3, m1)
         if not args.no_figure:
-            from search.paper.figure import plot_balance
+            from search.balance.figure import plot_balance
 
             plot_balance(m3, r.results / "e2_balance_model.png")
             ours["figure"] = "e2_balance_model.png"

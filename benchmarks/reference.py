@@ -3,7 +3,7 @@
 scikit-learn's ``HistGradientBoostingClassifier`` with its default settings (nothing tuned),
 trained on the same training towers as our model to predict the goal (the last cube on top)
 from the offsets and, for every stage and level, the overhang of the centre of mass of the
-cubes above that level over the face below (:mod:`search.derived`). It is a comparison, not
+cubes above that level over the face below (:mod:`search.balance.derived`). It is a comparison, not
 part of the packages: scikit-learn comes with the ``bench`` extra (``pip install -e
 '.[bench]'``); without it the drivers leave the reference out and say so.
 """
@@ -30,7 +30,7 @@ def available() -> bool:
 
 def features(frame, n_cubes: int) -> np.ndarray:
     """``(n, 3 N + N (N + 1))``: the offsets, then every stage's and level's overhang in x, y."""
-    from search.derived import compute, derived_variables
+    from search.balance.derived import compute, derived_variables
     from stackfix.variables import treatment_names
 
     offsets = [frame[t].to_numpy(dtype=np.float64) for t in treatment_names(n_cubes)]

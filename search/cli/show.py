@@ -76,6 +76,12 @@ def _plots():
     return search.paper.figure
 
 
+def _balance_figure():
+    import search.balance.figure
+
+    return search.balance.figure
+
+
 def _drawn_or_json(info: dict, plot, draw, as_json: bool):
     """Draw the figure if one was asked for (recorded in ``info``), then print ``info`` as
     JSON (None returned) or return the console the words go to."""
@@ -110,7 +116,7 @@ def _show_balance(model, plot, counts: bool, as_json: bool) -> None:
         "fingerprint": model.fingerprint,
         "meta": model.meta,
     }
-    con = _drawn_or_json(info, plot, lambda: _plots().plot_balance(model, plot), as_json)
+    con = _drawn_or_json(info, plot, lambda: _balance_figure().plot_balance(model, plot), as_json)
     if con is None:
         return
     con.print("treatments (range, m): " + ", ".join(

@@ -52,7 +52,7 @@ def load_source(path: str | os.PathLike):
     if fmt == "stackfix.table":
         return LookupTable.from_json(d, repr(str(p)))
     if fmt == "stackfix.balance-model":
-        from search.balance import balance_from_json
+        from search.balance.io import balance_from_json
 
         return balance_from_json(d, repr(str(p)))
     if fmt == "bn.DiscreteBN":

@@ -12,9 +12,13 @@ import pandas as pd
 import pytest
 
 from bn.logistic import LogisticCause, and_probability, fit_logistic_and
-from search.balance import BalanceConfig, BalanceModel, features, learn_balance, load_balance
+from search.balance.config import BalanceConfig
+from search.balance.derived import Derived, compute, derived_variables
+from search.balance.features import features
+from search.balance.io import load_balance
+from search.balance.learning import learn_balance
+from search.balance.model import BalanceModel
 from search.core.errors import InputError, ModelError
-from search.derived import Derived, compute, derived_variables
 
 THRESHOLD = 0.024  # m: where a level tips at the lowest drop
 SLOPE = 0.03  # m of threshold lost per m of drop height

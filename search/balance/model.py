@@ -3,8 +3,8 @@
 The network, for a tower of N cubes:
 
 * the treatments ``xOff_i, yOff_i, dropOff_i`` (what the robot sets, metres);
-* derived nodes, deterministic children of the offsets (:mod:`search.derived`): for each stage
-  k and level l <= k, the overhang of the centre of mass of cubes l..k over cube l-1
+* derived nodes, deterministic children of the offsets (:mod:`search.balance.derived`): for each
+  stage k and level l <= k, the overhang of the centre of mass of cubes l..k over cube l-1
   (``xOver_k_l``, ``yOver_k_l``) and where cube k lands over cube l-1 in the direction of that
   overhang (``xLand_k_l``, ``yLand_k_l``, for l < k);
 * latent balance causes ``xBal_k_l`` / ``yBal_k_l``: level l balances along that axis after
@@ -27,7 +27,7 @@ plan is corrected by the least move that brings it to ``p > target``
 (:meth:`BalanceModel.answers`): its free offsets projected so that every level's overhang
 is within a bound, the largest bound that reaches the target found by bisection, its free
 drops kept or lowered; the cheapest such plan (Euclidean distance in metres) is the answer
-(:mod:`search.balance_kernels`).
+(:mod:`search.balance.kernels`).
 """
 
 from __future__ import annotations
@@ -35,259 +35,24 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
 from functools import cached_property
 from typing import Any
 
 import numpy as np
 
-from search.core.actions import Treatments, check_action, check_actions
+from search.balance.answers import BalanceAnswer, BalanceAnswers
+from search.balance.derived import AXES, Derived, derived_variables
+from search.balance.features import _abs_name, features, stage_features
+from search.balance.policy import BalancePolicy
+from search.balance.space import ActionSpace
+from search.core.actions import check_actions
 from search.core.errors import InputError, ModelError
 from search.core.goal import Goal
 from search.core.options import SearchOptions
-from search.derived import AXES, Derived, compute, derived_variables, ordinal
 from stackfix.variables import SUPPORT, cube_of, kind_of, outcome_names, treatment_names
 
-__all__ = [
-    "FORMAT",
-    "ActionSpace",
-    "BalanceConfig",
-    "BalancePolicy",
-    "BalanceAnswer",
-    "BalanceAnswers",
-    "BalanceModel",
-    "BalanceReport",
-    "learn_balance",
-    "load_balance",
-]
-
-FORMAT = "stackfix.balance-model"
-VERSION = 1
-
-
-def _abs_name(d: Derived) -> str:
-    return f"|{d.name}|"
-
-
-def stage_features(n_cubes: int, stage: int) -> list[str]:
-    """The candidate parents of stage ``stage``'s balance: ``|xOver_k_l|``, ``xLand_k_l``
-    (and y), ``dropOff_k``."""
-    out = []
-    for d in derived_variables(n_cubes, range(stage, stage + 1)):
-        out.append(_abs_name(d) if d.kind == "over" else d.name)
-    return [*out, f"dropOff_{stage}"]
-
-
-def features(values: Mapping[str, np.ndarray], n_cubes: int, stages) -> dict[str, np.ndarray]:
-    """Every feature of the given stages from the treatments (arrays, metres)."""
-    derived = compute(values, derived_variables(n_cubes, stages))
-    out: dict[str, np.ndarray] = {}
-    for d in derived_variables(n_cubes, stages):
-        out[_abs_name(d) if d.kind == "over" else d.name] = (
-            np.abs(derived[d.name]) if d.kind == "over" else derived[d.name]
-        )
-    for k in stages:
-        out[f"dropOff_{k}"] = np.asarray(values[f"dropOff_{k}"], dtype=np.float64)
-    out.update({f"signed {name}": v for name, v in derived.items() if "Over" in name})
-    return out
-
-
-@dataclass(frozen=True)
-class BalanceReport:
-    """What :func:`learn_balance` did: rows used and dropped, parents found, tests run."""
-
-    n_rows: int
-    n_dropped: int
-    parents: dict[str, tuple[str, ...]]
-    ntests: int
-    dropped: dict[str, int] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class BalanceAnswers:
-    """Answers for many actions at once (as :class:`search.TableAnswers`): ``p``, ``needs``
-    (flagged), ``reached`` (the correction meets the target), ``changed`` (rows x treatments),
-    ``corrected`` (name -> values), ``p_solution`` and ``support`` (-1: not recorded)."""
-
-    p: np.ndarray
-    needs: np.ndarray
-    reached: np.ndarray
-    changed: np.ndarray
-    corrected: dict[str, np.ndarray]
-    names: tuple[str, ...]
-    p_solution: np.ndarray
-    support: np.ndarray
-
-    @property
-    def any_changed(self) -> np.ndarray:
-        return self.changed.any(axis=1)
-
-
-@dataclass(frozen=True)
-class BalanceAnswer:
-    """One action, its prediction and (if flagged) its correction.
-
-    The explanation and the weakest cause are worded when first read: a robot that needs only
-    ``corrected`` does not pay for the sentences.
-    """
-
-    goal: str
-    epsilon: float
-    target: float
-    input: dict[str, float]
-    p_current: float
-    p_solution: float
-    reached: bool
-    corrected: dict[str, float]
-    changed: tuple[str, ...]
-    fixed: tuple[str, ...] = ()
-    evidence: dict[str, str] = field(default_factory=dict)
-    model: Any = field(default=None, repr=False, compare=False)
-
-    @cached_property
-    def weakest(self) -> dict[str, Any]:
-        """The balance cause most likely to fail (see :meth:`BalanceModel.weakest_cause`)."""
-        return self.model.weakest_cause(self.input, self.model.check_evidence(self.evidence))
-
-    @cached_property
-    def explanation(self) -> list[str]:
-        """Why the plan fails (its weakest level) and what the correction moves, in words."""
-        lines = self.model._explain(
-            self.input,
-            self.corrected,
-            self.changed,
-            self.weakest if self.needs_correction else {},
-            self.p_current,
-            self.p_solution,
-            self.needs_correction,
-            self.epsilon,
-        )
-        if self.needs_correction and not self.reached:
-            lines.append(
-                f"No move within the ranges reaches P({self.model.goal.variable}) > "
-                f"{self.target:g}; this is the likeliest plan found."
-            )
-        return lines
-
-    @property
-    def needs_correction(self) -> bool:
-        return not self.p_current > self.epsilon
-
-    @property
-    def moved_m(self) -> float:
-        """How far the correction moves the action (Euclidean, metres)."""
-        return math.sqrt(sum((self.corrected[n] - self.input[n]) ** 2 for n in self.input))
-
-    def table_rows(self) -> tuple[list[str], list[list[str]]]:
-        """Headers and rows of what ``stackfix correct`` prints."""
-        rows = [
-            [
-                f"{n}{'*' if n in self.changed else ''}",
-                f"{self.input[n]:g}",
-                f"{1000 * (self.corrected[n] - self.input[n]):+.2f}",
-                f"{self.corrected[n]:.6g}",
-            ]
-            for n in self.input
-        ]
-        return ["variable", "input", "move (mm)", "corrected"], rows
-
-    def summary(self) -> str:
-        short = "" if self.reached or not self.needs_correction else ", target not reached"
-        return (
-            f"current p = {self.p_current:.3f}; expected p = {self.p_solution:.3f} "
-            f"(epsilon {self.epsilon:g}, target {self.target:g}, moved "
-            f"{1000 * self.moved_m:.1f} mm{short})"
-        )
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "goal": self.goal,
-            "epsilon": self.epsilon,
-            "target": self.target,
-            "input": self.input,
-            "p_current": self.p_current,
-            "needs_correction": self.needs_correction,
-            "p_solution": self.p_solution,
-            "reached": self.reached,
-            "corrected": self.corrected,
-            "changed": list(self.changed),
-            "moved_m": self.moved_m,
-            "weakest": self.weakest,
-            "explanation": " ".join(self.explanation),
-            "fixed": list(self.fixed),
-            "evidence": self.evidence,
-        }
-
-
-class ActionSpace(Treatments):
-    """The actions a balance model answers about: every treatment, a continuous value in its
-    range. What a table model calls a *state* (interval indices) is here the action itself.
-
-    Examples
-    --------
-    >>> space = ActionSpace(("xOff_1", "yOff_1", "dropOff_1"), {"xOff_1": (-0.03, 0.03),
-    ...     "yOff_1": (-0.03, 0.03), "dropOff_1": (0.005, 0.1)})
-    >>> space.state_of(space.parse_values({"xOff_1": "0.01", "yOff_1": 0, "dropOff_1": 0.02}))
-    (0.01, 0.0, 0.02)
-    """
-
-    def __init__(self, names: Sequence[str], ranges: Mapping[str, tuple[float, float]]) -> None:
-        self.names = tuple(names)
-        self.ranges = tuple(tuple(ranges[n]) for n in self.names)
-        self._pos = {n: i for i, n in enumerate(self.names)}
-
-    def parse_values(self, values: Mapping[str, object], clip: bool = False) -> dict[str, float]:
-        """One action: every treatment, nothing else, finite numbers in range (or clipped)."""
-        return check_action(values, self.names, self.ranges, clip)
-
-    def state_of(self, values: Mapping[str, float]) -> tuple[float, ...]:
-        return tuple(float(values[n]) for n in self.names)
-
-    def states_of(self, values: Mapping[str, Any]) -> dict[str, np.ndarray]:
-        return {n: np.asarray(values[n], dtype=np.float64) for n in self.names}
-
-    def interval_labels(self, state) -> dict[str, str]:
-        return {n: f"{1000 * v:.2f} mm" for n, v in zip(self.names, state, strict=True)}
-
-
-@dataclass(frozen=True)
-class BalancePolicy:
-    """A balance model bound to fixed variables, evidence and options: what a lookup table is
-    to a table model (:meth:`BalanceModel.table`), answering many actions at once."""
-
-    model: BalanceModel
-    options: SearchOptions
-    fixed: tuple[str, ...] = ()
-    evidence: dict[str, str] = field(default_factory=dict)
-
-    kind = "balance"
-
-    @property
-    def space(self) -> ActionSpace:
-        return self.model.space
-
-    @property
-    def epsilon(self) -> float:
-        return self.options.epsilon
-
-    def with_options(self, *, epsilon: float | None = None) -> BalancePolicy:
-        return BalancePolicy(
-            self.model, self.options.replace(epsilon=epsilon), self.fixed, self.evidence
-        )
-
-    def answers(self, values, clip: bool = False, *, fixed=None, evidence=None) -> BalanceAnswers:
-        if (fixed and tuple(fixed) != self.fixed) or (evidence and dict(evidence) != self.evidence):
-            msg = "this policy answers for its own fixed variables and evidence only"
-            raise InputError(msg)
-        return self.model.answers(
-            values,
-            clip,
-            fixed=self.fixed,
-            evidence=self.evidence,
-            epsilon=self.options.epsilon,
-            target=self.options.target,
-        )
+__all__ = ["BalanceModel"]
 
 
 class BalanceModel:
@@ -365,16 +130,10 @@ class BalanceModel:
 
     # ------------------------------------------------------------------ identity
     def to_json(self) -> dict[str, Any]:
-        body = self._content()
-        return {
-            "format": FORMAT,
-            "version": VERSION,
-            **body,
-            "options": self.options.to_json(),
-            "structure": self.structure,
-            "meta": self.meta,
-            "fingerprint": self.fingerprint,
-        }
+        """The model file's content (:func:`search.balance.io.to_json`)."""
+        from search.balance.io import to_json
+
+        return to_json(self)
 
     def _content(self) -> dict[str, Any]:
         return {
@@ -402,10 +161,10 @@ class BalanceModel:
         )
 
     def save(self, path) -> None:
-        """Write the model as JSON, atomically."""
-        from stackfix.files import atomic_write_text
+        """Write the model as JSON, atomically (:func:`search.balance.io.save`)."""
+        from search.balance.io import save
 
-        atomic_write_text(path, json.dumps(self.to_json(), indent=1) + "\n")
+        save(self, path)
 
     # ------------------------------------------------------- the query interface
     @cached_property
@@ -542,8 +301,8 @@ class BalanceModel:
 
     @cached_property
     def _program(self) -> dict[str, np.ndarray]:
-        """The model as the arrays of :mod:`search.balance_kernels`."""
-        from search.balance_kernels import ABSOLUTE, IDENTITY, SIGNED
+        """The model as the arrays of :mod:`search.balance.kernels`."""
+        from search.balance.kernels import ABSOLUTE, IDENTITY, SIGNED
 
         index = {t: j for j, t in enumerate(self.treatments)}
         names = [f for k in range(1, self.n_cubes + 1) for f in stage_features(self.n_cubes, k)]
@@ -581,7 +340,7 @@ class BalanceModel:
 
     def p_values(self, vals: Mapping[str, np.ndarray], last: int = 0) -> np.ndarray:
         """P(goal | action, stages 1..last stood) for checked values (arrays)."""
-        from search.balance_kernels import p_rows
+        from search.balance.kernels import p_rows
 
         pr = self._program
         v = self._matrix(vals)
@@ -612,7 +371,7 @@ class BalanceModel:
         >>> round(model.p({"xOff_1": -0.026, "yOff_1": 0.0, "dropOff_1": 0.01}), 3)
         0.007
         """
-        from search.balance_kernels import p_one
+        from search.balance.kernels import p_one
 
         given = self.space.parse_values(values, clip)
         last = self.check_evidence(evidence) if evidence else 0
@@ -663,7 +422,7 @@ class BalanceModel:
 
     def _plan_arrays(self, held: Sequence[str], last: int) -> dict[str, np.ndarray]:
         """What the correction kernels need for these fixed variables and evidence (cached)."""
-        from search.balance_kernels import DROP_LEVELS
+        from search.balance.kernels import DROP_LEVELS
 
         key = (tuple(held), last)
         cache = self.__dict__.setdefault("_plans", {})
@@ -699,14 +458,14 @@ class BalanceModel:
 
     def _correct(self, vals, fixed, last, target):
         """The cheapest plan with p > target per row (or the likeliest one found), computed by
-        :func:`search.balance_kernels.correct_rows`."""
+        :func:`search.balance.kernels.correct_rows`."""
         v = self._matrix(vals)
         corrected, p, ok = self._correct_matrix(v, tuple(fixed), last, target)
         return {t: corrected[:, j] for j, t in enumerate(self.treatments)}, p, ok
 
     def _correct_matrix(self, v: np.ndarray, held: tuple[str, ...], last: int, target: float):
         """The kernel's corrections of the rows of ``v`` (plans x treatments), ``held`` kept."""
-        from search.balance_kernels import correct_rows
+        from search.balance.kernels import correct_rows
 
         pr = self._program
         plan = self._plan_arrays(held, last)
@@ -739,7 +498,7 @@ class BalanceModel:
         >>> a.needs_correction, a.changed, round(a.corrected["xOff_1"], 4), a.p_solution > 0.95
         (True, ('xOff_1',), 0.0227, True)
         """
-        from search.balance_kernels import p_one
+        from search.balance.kernels import p_one
 
         opts = self.options.replace(epsilon=epsilon, target=target)
         given = self.space.parse_values(values, clip)
@@ -804,361 +563,3 @@ class BalanceModel:
             "below": over.below(),
             "drop_m": float(given[f"dropOff_{stage}"]),
         }
-
-    def _explain(self, given, corrected, changed, weakest, p0, p1, needs, epsilon) -> list[str]:
-        goal = self.goal.variable
-        if not needs:
-            return [f"No correction needed: P({goal}) = {p0:.3g} > {epsilon:g}."]
-        lines = []
-        if weakest:
-            sign = "+" if weakest["overhang_m"] >= 0 else "-"
-            lines.append(
-                f"After cube {weakest['stage']} is dropped, the centre of mass of "
-                f"{weakest['cubes']} overhangs {weakest['below']} by "
-                f"{abs(weakest['overhang_m']) * 1000:.1f} mm in {sign}{weakest['axis']} "
-                f"(dropped from {weakest['drop_m'] * 1000:.0f} mm): that level balances with "
-                f"probability {weakest['p']:.2g}, and P({goal}) = {p0:.3g}."
-            )
-        moves = []
-        for t in changed:
-            kind, cube = kind_of(t), cube_of(t)
-            delta = corrected[t] - given[t]
-            if kind == "dropOff":
-                moves.append(
-                    f"drop the {ordinal(cube)} cube from {corrected[t] * 1000:.0f} mm instead "
-                    f"of {given[t] * 1000:.0f} mm"
-                )
-            else:
-                axis = "x" if kind == "xOff" else "y"
-                sign = "+" if delta > 0 else "-"
-                moves.append(f"move cube {cube} {abs(delta) * 1000:.1f} mm in {sign}{axis}")
-        if moves:
-            lines.append("Correction: " + "; ".join(moves) + f" (P({goal}) = {p1:.3g} after it).")
-        return lines
-
-
-# ---------------------------------------------------------------------- learning
-def _experiment(name: str):
-    from mjxstack.errors import ConfigError
-    from mjxstack.experiments import experiment
-
-    try:
-        return experiment(name)
-    except ConfigError as exc:
-        raise InputError(str(exc)) from None
-
-
-@dataclass(frozen=True)
-class BalanceConfig:
-    """How :func:`learn_balance` learns: recorded in the model from itself.
-
-    Parameters
-    ----------
-    experiment
-        ``"e1"`` or ``"e2"`` (the tower height and the support of the offsets).
-    alpha, max_sx
-        PC-stable's significance level and largest conditioning set (None: no limit).
-    bins
-        Quantile intervals of each derived node and drop for the structure's x2 tests.
-    prior_sd
-        The logistic CPDs' prior (:func:`bn.fit_logistic_and`).
-    goal
-        The goal (default ``onTop_N = 1``).
-    drops
-        Whitelist ``dropOff_k -> onTop_k`` for every stage (background knowledge: the impact
-        of the cube dropped at stage k can tip that stage). The drop shifts a level's tipping
-        point by a fraction of a millimetre, which x2 tests on quantile intervals do not see:
-        PC-stable left ``dropOff_1`` out of E1's model at any interval count, and on held-out
-        E1 drops catching 99.9% of the failures then cost 1.15% false alarms against 0.70%
-        with the drop as a parent.
-
-    Examples
-    --------
-    >>> BalanceConfig("e1").to_json()["max_sx"]
-    2
-    >>> BalanceConfig("e2", bins=1)
-    Traceback (most recent call last):
-    ...
-    search.core.errors.InputError: bins must be an integer >= 2, got 1
-    """
-
-    experiment: str = "e2"
-    alpha: float = 0.05
-    max_sx: int | None = 2
-    bins: int = 5
-    prior_sd: float = 10.0
-    goal: Goal | None = None
-    drops: bool = True
-
-    def __post_init__(self) -> None:
-        _experiment(self.experiment)
-        a = self.alpha
-        if isinstance(a, bool) or not isinstance(a, int | float) or not 0 < a < 1:
-            msg = f"alpha must be in (0, 1), got {a!r}"
-            raise InputError(msg)
-        m = self.max_sx
-        if m is not None and (isinstance(m, bool) or not isinstance(m, int) or m < 0):
-            msg = f"max_sx must be None or an integer >= 0, got {m!r}"
-            raise InputError(msg)
-        b = self.bins
-        if isinstance(b, bool) or not isinstance(b, int) or b < 2:
-            msg = f"bins must be an integer >= 2, got {b!r}"
-            raise InputError(msg)
-        sd = self.prior_sd
-        if (
-            isinstance(sd, bool)
-            or not isinstance(sd, int | float)
-            or not math.isfinite(sd)
-            or sd <= 0
-        ):
-            msg = f"prior_sd must be a positive number, got {sd!r}"
-            raise InputError(msg)
-        if not isinstance(self.drops, bool):
-            msg = f"drops must be True or False, got {self.drops!r}"
-            raise InputError(msg)
-
-    def to_json(self) -> dict[str, Any]:
-        from dataclasses import asdict
-
-        out = asdict(self)
-        out["goal"] = None if self.goal is None else self.goal.to_json()
-        return out
-
-
-def learn_balance(
-    frame,
-    config: BalanceConfig | None = None,
-    *,
-    options: SearchOptions | None = None,
-    progress: Callable[[str], None] | None = None,
-) -> tuple[BalanceModel, BalanceReport]:
-    """Learn a balance model from a simulated data set (a pandas DataFrame).
-
-    Parameters
-    ----------
-    frame
-        ``xOff_i, yOff_i, dropOff_i, onTop_i`` for the experiment's cubes.
-    config
-        How to learn (:class:`BalanceConfig`; default: E2's).
-    options
-        The flag threshold and target stored in the model.
-    progress
-        Called with a short description before each step.
-
-    Returns
-    -------
-    (BalanceModel, BalanceReport)
-
-    Examples
-    --------
-    >>> from tests.search.test_balance import towers
-    >>> model, report = learn_balance(towers(3000, 1, 0), BalanceConfig("e1"))
-    >>> report.parents["onTop_1"]
-    ('|xOver_1_1|', '|yOver_1_1|', 'dropOff_1')
-    """
-    import bn
-    from search.paper.learning import StageAwareTest
-
-    config = config or BalanceConfig()
-    if not isinstance(config, BalanceConfig):
-        msg = f"config must be a search.BalanceConfig, got {type(config).__name__}"
-        raise InputError(msg)
-    step = progress or (lambda _s: None)
-    experiment, alpha, max_sx, bins = config.experiment, config.alpha, config.max_sx, config.bins
-    prior_sd, goal = config.prior_sd, config.goal
-    exp = _experiment(experiment)
-    n_cubes = exp.n_cubes
-    treatments, outcomes = exp.treatments, exp.outcomes
-    missing = [c for c in (*treatments, *outcomes) if c not in frame.columns]
-    if missing:
-        msg = f"data set lacks column(s) {missing} needed for experiment {experiment!r}"
-        raise ModelError(msg)
-    step("reading")
-    import pandas as pd
-
-    cols = {}
-    for c in (*treatments, *outcomes):
-        raw = frame[c]
-        v = pd.to_numeric(raw, errors="coerce")
-        text = v.isna() & raw.notna()
-        if text.any():
-            row = int(np.flatnonzero(text.to_numpy())[0])
-            msg = f"column {c} in row {row + 1} is {raw.iloc[row]!r}; expected a number"
-            raise ModelError(msg)
-        cols[c] = v.to_numpy(dtype=np.float64, na_value=np.nan)
-    ok_t = np.logical_and.reduce([np.isfinite(cols[t]) for t in treatments])
-    ok_o = np.logical_and.reduce([~np.isnan(cols[o]) for o in outcomes])
-    keep = ok_t & ok_o
-    dropped = {"outcomes": int((~ok_o).sum()), "treatments": int((ok_o & ~ok_t).sum())}
-    for o in outcomes:
-        bad = keep & (cols[o] != 0) & (cols[o] != 1)
-        if bad.any():
-            msg = f"column {o} must hold 0/1, found {cols[o][bad][0]!r}"
-            raise ModelError(msg)
-    n = int(keep.sum())
-    goal = goal or Goal(outcomes[-1], ("1",))
-    if n < 2 or len(np.unique(cols[goal.variable][keep])) < 2:
-        msg = (
-            f"{n} usable row(s), and a model needs towers that stood and towers that fell "
-            f"({goal.variable})"
-        )
-        raise ModelError(msg)
-    vals = {t: cols[t][keep] for t in treatments}
-    top = {o: cols[o][keep].astype(np.int8) for o in outcomes}
-    feats = features(vals, n_cubes, range(1, n_cubes + 1))
-    per_stage = {k: stage_features(n_cubes, k) for k in range(1, n_cubes + 1)}
-    names = [f for k in per_stage for f in per_stage[k]]
-
-    step("learning structure (PC-stable)")
-    try:
-        disc = bn.discretize({f: feats[f] for f in names}, dict.fromkeys(names, bins), "quantile")
-    except bn.BNError as exc:
-        msg = f"learning failed: {exc}"
-        raise ModelError(msg) from None
-    data_cols = {f: disc.interval_index(f, feats[f]) for f in names} | top
-    levels = {f: disc.labels(f) for f in names} | dict.fromkeys(outcomes, ("0", "1"))
-    data = bn.DiscreteData.from_columns(data_cols, levels)
-    allowed = {(f, f"onTop_{k}") for k, fs in per_stage.items() for f in fs}
-    chain = [(a, b) for a, b in zip(outcomes, outcomes[1:], strict=False)]
-    white = chain + (
-        [(f"dropOff_{k}", o) for k, o in enumerate(outcomes, 1)] if config.drops else []
-    )
-    every = [*names, *outcomes]
-    black = [(u, v) for u in every for v in every if u != v and (u, v) not in allowed]
-    black = [a for a in black if a not in white]
-    pc = bn.pc_stable(
-        data,
-        alpha=alpha,
-        test=StageAwareTest(data) if n_cubes > 1 else "x2",
-        max_sx=max_sx,
-        blacklist=black,
-        whitelist=white,
-    )
-    adjacent = {frozenset(e) for e in pc.skeleton.edges}
-    parents = {
-        o: tuple(f for f in per_stage[k] if frozenset((f, o)) in adjacent)
-        for k, o in enumerate(outcomes, start=1)
-    }
-
-    step("fitting the balance causes")
-    stages = []
-    fits = []
-    for k, o in enumerate(outcomes, start=1):
-        reach = np.ones(n, bool) if k == 1 else top[outcomes[k - 2]] == 1
-        causes: dict[str, dict[str, np.ndarray]] = {}
-        drop = f"dropOff_{k}"
-        for lev in range(1, k + 1):
-            for axis in AXES:
-                over = Derived("over", axis, k, lev)
-                geometry = [_abs_name(over)]
-                if lev < k:
-                    geometry.append(Derived("land", axis, k, lev).name)
-                mine = [f for f in geometry if f in parents[o]]
-                if not mine:
-                    continue
-                if drop in parents[o]:
-                    mine.append(drop)
-                causes[f"{axis}Bal_{k}_{lev}"] = {f: feats[f][reach] for f in mine}
-        if not causes:
-            causes[f"ok_{k}"] = {}
-        try:
-            fit = bn.fit_logistic_and(causes, top[o][reach], prior_sd=prior_sd)
-        except bn.BNError as exc:
-            msg = f"fitting stage {k} failed: {exc}"
-            raise ModelError(msg) from None
-        stages.append(fit.causes)
-        fits.append(
-            {
-                "stage": k,
-                "rows": fit.n,
-                "failures": fit.failures,
-                "log_likelihood": fit.log_likelihood,
-                "iterations": fit.iterations,
-                "converged": fit.converged,
-            }
-        )
-    ranges = {}
-    for t in treatments:
-        lo, hi = SUPPORT[kind_of(t)]
-        ranges[t] = (min(lo, float(vals[t].min())), max(hi, float(vals[t].max())))
-    structure = {
-        "alpha": float(alpha),
-        "max_sx": max_sx,
-        "bins": bins,
-        "ntests": int(pc.ntests),
-        "parents": {o: list(ps) for o, ps in parents.items()},
-    }
-    meta = {
-        "experiment": experiment,
-        "config": config.to_json(),
-        "n_rows": n,
-        "n_dropped": int((~keep).sum()),
-        "fits": fits,
-    }
-    model = BalanceModel(n_cubes, stages, goal, ranges, options, structure, meta)
-    return model, BalanceReport(n, int((~keep).sum()), parents, int(pc.ntests), dropped)
-
-
-def load_balance(path) -> BalanceModel:
-    """Read a model written by :meth:`BalanceModel.save`; a damaged file is a ModelError.
-
-    Parameters
-    ----------
-    path
-        The model file (JSON).
-
-    Returns
-    -------
-    BalanceModel
-
-    Examples
-    --------
-    >>> import tempfile
-    >>> from bn.logistic import LogisticCause
-    >>> c = LogisticCause("xBal_1_1", ("|xOver_1_1|",), (60.0, -2500.0))
-    >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     BalanceModel(1, [(c,)]).save(tmp + "/m.json")
-    ...     load_balance(tmp + "/m.json").stages[0][0].name
-    'xBal_1_1'
-    """
-
-    try:
-        with open(path, encoding="utf-8") as fh:
-            obj = json.load(fh)
-    except FileNotFoundError:
-        msg = f"model file {str(path)!r} does not exist"
-        raise ModelError(msg) from None
-    except (OSError, ValueError) as exc:
-        msg = f"cannot read model file {str(path)!r}: {exc}"
-        raise ModelError(msg) from None
-    return balance_from_json(obj, repr(str(path)))
-
-
-def balance_from_json(obj, source: str = "<model>") -> BalanceModel:
-    from bn.errors import BNError
-    from bn.logistic import LogisticCause
-
-    if not isinstance(obj, dict) or obj.get("format") != FORMAT:
-        msg = f"{source} is not a {FORMAT} file"
-        raise ModelError(msg)
-    if obj.get("version") != VERSION:
-        msg = f"{source}: unsupported version {obj.get('version')!r}; expected {VERSION}"
-        raise ModelError(msg)
-    try:
-        stages = [[LogisticCause.from_json(c) for c in causes] for causes in obj["stages"]]
-        model = BalanceModel(
-            int(obj["n_cubes"]),
-            stages,
-            Goal.from_json(obj["goal"]),
-            {t: (float(r[0]), float(r[1])) for t, r in obj["ranges"].items()},
-            SearchOptions.from_json(obj.get("options")),
-            obj.get("structure"),
-            obj.get("meta"),
-        )
-    except (KeyError, TypeError, ValueError, IndexError, BNError) as exc:
-        msg = f"{source}: malformed balance model ({exc})"
-        raise ModelError(msg) from None
-    if obj.get("fingerprint") != model.fingerprint:
-        msg = f"{source}: content does not match its fingerprint (the file was modified)"
-        raise ModelError(msg)
-    return model

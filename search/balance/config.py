@@ -1,0 +1,100 @@
+"""How a balance model is learned: :class:`BalanceConfig`, checked when made and recorded in
+the model."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from search.core.errors import InputError
+from search.core.goal import Goal
+
+__all__ = ["BalanceConfig"]
+
+
+def _experiment(name: str):
+    from mjxstack.errors import ConfigError
+    from mjxstack.experiments import experiment
+
+    try:
+        return experiment(name)
+    except ConfigError as exc:
+        raise InputError(str(exc)) from None
+
+
+@dataclass(frozen=True)
+class BalanceConfig:
+    """How :func:`learn_balance` learns: recorded in the model from itself.
+
+    Parameters
+    ----------
+    experiment
+        ``"e1"`` or ``"e2"`` (the tower height and the support of the offsets).
+    alpha, max_sx
+        PC-stable's significance level and largest conditioning set (None: no limit).
+    bins
+        Quantile intervals of each derived node and drop for the structure's x2 tests.
+    prior_sd
+        The logistic CPDs' prior (:func:`bn.fit_logistic_and`).
+    goal
+        The goal (default ``onTop_N = 1``).
+    drops
+        Whitelist ``dropOff_k -> onTop_k`` for every stage (background knowledge: the impact
+        of the cube dropped at stage k can tip that stage). The drop shifts a level's tipping
+        point by a fraction of a millimetre, which x2 tests on quantile intervals do not see:
+        PC-stable left ``dropOff_1`` out of E1's model at any interval count, and on held-out
+        E1 drops catching 99.9% of the failures then cost 1.15% false alarms against 0.70%
+        with the drop as a parent.
+
+    Examples
+    --------
+    >>> BalanceConfig("e1").to_json()["max_sx"]
+    2
+    >>> BalanceConfig("e2", bins=1)
+    Traceback (most recent call last):
+    ...
+    search.core.errors.InputError: bins must be an integer >= 2, got 1
+    """
+
+    experiment: str = "e2"
+    alpha: float = 0.05
+    max_sx: int | None = 2
+    bins: int = 5
+    prior_sd: float = 10.0
+    goal: Goal | None = None
+    drops: bool = True
+
+    def __post_init__(self) -> None:
+        _experiment(self.experiment)
+        a = self.alpha
+        if isinstance(a, bool) or not isinstance(a, int | float) or not 0 < a < 1:
+            msg = f"alpha must be in (0, 1), got {a!r}"
+            raise InputError(msg)
+        m = self.max_sx
+        if m is not None and (isinstance(m, bool) or not isinstance(m, int) or m < 0):
+            msg = f"max_sx must be None or an integer >= 0, got {m!r}"
+            raise InputError(msg)
+        b = self.bins
+        if isinstance(b, bool) or not isinstance(b, int) or b < 2:
+            msg = f"bins must be an integer >= 2, got {b!r}"
+            raise InputError(msg)
+        sd = self.prior_sd
+        if (
+            isinstance(sd, bool)
+            or not isinstance(sd, int | float)
+            or not math.isfinite(sd)
+            or sd <= 0
+        ):
+            msg = f"prior_sd must be a positive number, got {sd!r}"
+            raise InputError(msg)
+        if not isinstance(self.drops, bool):
+            msg = f"drops must be True or False, got {self.drops!r}"
+            raise InputError(msg)
+
+    def to_json(self) -> dict[str, Any]:
+        from dataclasses import asdict
+
+        out = asdict(self)
+        out["goal"] = None if self.goal is None else self.goal.to_json()
+        return out

@@ -1,0 +1,274 @@
+"""Choosing a balance model's thresholds on held-out *training* towers, never on the test set.
+
+:func:`select_balance` (``stackfix choose --kind balance``): :func:`choose_balance_thresholds`
+learns the model on the training towers not held out, scores its predictions on the held-out
+ones, runs the closed loop on them for a grid of flag thresholds and targets
+(:class:`BalanceSelection`, every correction simulated) and picks with :func:`least_alarms`, a
+rule written before any test; then the model is learned again on every training tower with the
+chosen setting stored in it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import pandas as pd
+
+from search.closed_loop import Simulator
+from search.core.errors import InputError
+from search.core.options import SearchOptions
+from search.paper.selection import (
+    Point,
+    ThresholdChoice,
+    _distinct,
+    _whole_numbers,
+    holdout,
+    prediction_scores,
+    tradeoff,
+)
+
+__all__ = [
+    "TOWER_TARGETS",
+    "BalanceSelected",
+    "BalanceSelection",
+    "choose_balance_thresholds",
+    "least_alarms",
+    "select_balance",
+]
+
+TOWER_TARGETS = (0.9999, 0.99999, 0.999999)
+"""The further correction targets a tower's held-out choice tries."""
+
+
+@dataclass(frozen=True)
+class BalanceSelection:
+    """The held-out choice of a balance model's flag threshold and correction target.
+
+    Parameters
+    ----------
+    prevented
+        The share of held-out failures the choice must prevent (the goal: 0.995 for towers,
+        0.999 for single stacks).
+    epsilons, targets, tradeoff_n, every
+        The flag thresholds and correction targets tried, and the held-out towers, as in
+        :class:`SelectionConfig` (every target is a number here).
+
+    Examples
+    --------
+    >>> BalanceSelection.for_experiment("e1").prevented
+    0.999
+    >>> BalanceSelection(prevented=1.5)
+    Traceback (most recent call last):
+    ...
+    search.core.errors.InputError: prevented must be in (0, 1], got 1.5
+    """
+
+    prevented: float = 0.995
+    epsilons: tuple[float, ...] = (0.3, 0.5, 0.7, 0.8, 0.9, 0.95, 0.98, 0.99)
+    targets: tuple[float, ...] = (0.9, 0.95, 0.98, 0.99, 0.995, 0.999)
+    tradeoff_n: int = 10_000
+    every: int = 5
+
+    def __post_init__(self) -> None:
+        p = self.prevented
+        if isinstance(p, bool) or not isinstance(p, int | float) or not 0 < p <= 1:
+            msg = f"prevented must be in (0, 1], got {p!r}"
+            raise InputError(msg)
+        object.__setattr__(self, "epsilons", _distinct("epsilons", self.epsilons, "epsilon"))
+        object.__setattr__(self, "targets", _distinct("targets", self.targets, "target"))
+        _whole_numbers(self, ("tradeoff_n", "every"))
+
+    @classmethod
+    def for_experiment(cls, experiment: str, **changes) -> BalanceSelection:
+        """The goal of each of the paper's experiments (E1 99.9%, towers 99.5% prevented).
+
+        Towers also try targets up to 0.999999: on held-out E2 towers the failures left after
+        correction kept falling with the target (at epsilon 0.8, targets 0.99, 0.999, 0.99999
+        left 124, 88 and 58 of 7,123; every point is in ``benchmarks/results/e2.json``), a
+        corrected tower needing a margin from the edge that a single drop does not.
+
+        >>> BalanceSelection.for_experiment("e2").targets[-1]
+        0.999999
+        >>> BalanceSelection.for_experiment("e1").targets[-1]
+        0.999
+        """
+        if experiment == "e1":
+            return cls(**{"prevented": 0.999, **changes})
+        return cls(**{"prevented": 0.995, "targets": (*cls.targets, *TOWER_TARGETS), **changes})
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def least_alarms(points: Sequence[Point], prevented: float) -> Point:
+    """The rule that picks a balance model's setting, written before any test is run.
+
+    Among the settings whose held-out prevention reaches ``prevented``: the fewest false
+    alarms, then the fewest new failures, the lowest target. If none reaches it: the most
+    failures prevented, then the fewest false alarms.
+
+    Parameters
+    ----------
+    points
+        The trade-off's points (:func:`tradeoff`).
+    prevented
+        The share of failures to prevent.
+
+    Returns
+    -------
+    Point
+
+    Examples
+    --------
+    >>> pts = [Point(e, 0.99, 0, p, fa, 0.0, 0, 0, 100, 50, 1000)
+    ...        for e, p, fa in ((0.5, 0.99, 0.05), (0.8, 0.996, 0.08), (0.9, 0.998, 0.12))]
+    >>> least_alarms(pts, 0.995).epsilon
+    0.8
+    >>> least_alarms(pts, 0.999).epsilon  # none reaches it: the most prevented
+    0.9
+    """
+    if not points:
+        msg = "no trade-off point to choose from"
+        raise InputError(msg)
+    good = [p for p in points if p.prevented >= prevented]
+    if good:
+        return min(good, key=lambda p: (p.false_alarm_rate, p.new_failures, p.target))
+    return max(points, key=lambda p: (p.prevented, -p.false_alarm_rate, -p.target))
+
+
+@dataclass(frozen=True)
+class BalanceSelected:
+    """A balance model's held-out choice: the held-out scores, the trade-off, the model."""
+
+    config: Any
+    selection: BalanceSelection
+    held_out: dict[str, Any]
+    thresholds: ThresholdChoice
+    model: Any = field(repr=False)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "config": self.config.to_json(),
+            "selection": self.selection.to_json(),
+            "held_out": self.held_out,
+            "thresholds": self.thresholds.to_json(),
+            "fingerprint": self.model.fingerprint,
+        }
+
+
+def choose_balance_thresholds(
+    train: pd.DataFrame,
+    config,
+    selection: BalanceSelection,
+    simulate: Simulator,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[dict[str, Any], ThresholdChoice]:
+    """A balance model's steps 1-2: learn it on the training towers not held out, score its
+    predictions on the held-out ones, run the closed loop on them for the grid of flag
+    thresholds and targets (every correction simulated) and pick with :func:`least_alarms`.
+
+    Parameters
+    ----------
+    train
+        Every training tower (with ``sample``).
+    config
+        The :class:`search.BalanceConfig`.
+    selection
+        The goal and the grid (:class:`BalanceSelection`).
+    simulate
+        The simulator of corrected plans.
+    progress
+        Called with a short description before each step.
+
+    Returns
+    -------
+    (dict, ThresholdChoice)
+        The held-out record (rows learned from and held out, prediction scores, the parents
+        found) and the trade-off with the setting chosen.
+
+    Examples
+    --------
+    >>> from tests.search.synth import stacks_and_physics
+    >>> from search.balance.config import BalanceConfig
+    >>> train, physics = stacks_and_physics(3000)
+    >>> grid = BalanceSelection(prevented=0.95, epsilons=(0.5, 0.8), targets=(0.9,))
+    >>> held, choice = choose_balance_thresholds(train, BalanceConfig("e1"), grid, physics)
+    >>> held["fit"], held["held_out"], choice.chosen.target
+    (2400, 600, 0.9)
+    """
+    from search.balance.learning import learn_balance
+
+    step = progress or (lambda _text: None)
+    fit, held = holdout(train, selection.every)
+    step(f"learning the balance model on {len(fit):,} training towers")
+    model, report = learn_balance(fit, config)
+    scores = prediction_scores(model, held, selection.epsilons)
+    sample = held.sort_values("sample").head(selection.tradeoff_n)
+    points = tradeoff(
+        model,
+        sample,
+        simulate,
+        epsilons=list(selection.epsilons),
+        targets=list(selection.targets),
+        progress=progress,
+    )
+    chosen = least_alarms(points, selection.prevented)
+    thresholds = ThresholdChoice(
+        f"the fewest false alarms among the settings that prevent at least "
+        f"{100 * selection.prevented:g}% of the held-out failures, then the fewest new "
+        "failures, the lowest target",
+        len(sample),
+        tuple(points),
+        chosen,
+    )
+    record = {
+        "fit": len(fit),
+        "held_out": len(held),
+        "scores": scores,
+        "parents": {o: list(ps) for o, ps in report.parents.items()},
+        "ntests": report.ntests,
+    }
+    return record, thresholds
+
+
+def select_balance(
+    train: pd.DataFrame,
+    config,
+    selection: BalanceSelection,
+    simulate: Simulator,
+    progress: Callable[[str], None] | None = None,
+) -> BalanceSelected:
+    """The balance model's recipe: :func:`choose_balance_thresholds`, then the model learned
+    again on every training tower with the setting chosen stored in it.
+
+    Parameters
+    ----------
+    train, config, selection, simulate, progress
+        As :func:`choose_balance_thresholds`.
+
+    Returns
+    -------
+    BalanceSelected
+
+    Examples
+    --------
+    >>> from tests.search.synth import stacks_and_physics
+    >>> from search.balance.config import BalanceConfig
+    >>> train, physics = stacks_and_physics(3000)
+    >>> grid = BalanceSelection(prevented=0.95, epsilons=(0.5, 0.8), targets=(0.9,))
+    >>> chosen = select_balance(train, BalanceConfig("e1"), grid, physics)
+    >>> chosen.model.options.target, chosen.model.meta["n_rows"]
+    (0.9, 3000)
+    """
+    from search.balance.learning import learn_balance
+
+    step = progress or (lambda _text: None)
+    held, thresholds = choose_balance_thresholds(train, config, selection, simulate, progress)
+    c = thresholds.chosen
+    step(f"learning the balance model on every one of {len(train):,} training towers")
+    final, _ = learn_balance(
+        train, config, options=SearchOptions(epsilon=c.epsilon, target=c.target)
+    )
+    return BalanceSelected(config, selection, held, thresholds, final)
