@@ -96,7 +96,7 @@ def add_arguments(
     import mjxstack
     from mjxstack.run import Job
     from search import DEFAULT_EPSILON, BalanceConfig, BalanceSelection, LearnConfig, SearchOptions
-    from search.paper.selection import parse_values
+    from search.evaluation.tradeoff import parse_values
 
     grid = BalanceSelection.for_experiment(experiment)
 

@@ -118,7 +118,7 @@ def sharpness_table(rows: dict[str, dict[str, Any]], unit: str) -> list[str]:
 def tradeoff_figure(thr: dict[str, Any], path: Path, title: str) -> str:
     """Draw the held-out trade-off (cached by its points)."""
     from search import ThresholdChoice
-    from search.paper.figure import plot_tradeoff
+    from search.evaluation.figure import plot_tradeoff
 
     choice = ThresholdChoice.from_json(thr)
     points, chosen = list(choice.points), choice.chosen

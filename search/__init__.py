@@ -142,7 +142,7 @@ _WHERE = {
     "choose_balance_thresholds": "search.balance.selection",
     "select_balance": "search.balance.selection",
     "least_alarms": "search.balance.selection",
-    "sharpness": "search.sharpness",
+    "sharpness": "search.evaluation.sharpness",
     "SearchError": "search.core.errors",
     "InputError": "search.core.errors",
     "ModelError": "search.core.errors",
@@ -191,22 +191,22 @@ _WHERE = {
     "correct_many": "search.core.query",
     "load_source": "search.core.sources",
     "open_source": "search.core.sources",
-    "evaluate": "search.closed_loop",
-    "evaluate_files": "search.closed_loop",
-    "Evaluation": "search.closed_loop",
-    "Confusion": "search.closed_loop",
-    "DataSetSimulator": "search.simulator",
-    "disagreement": "search.compare",
-    "Disagreement": "search.compare",
-    "holdout": "search.paper.selection",
-    "prediction_scores": "search.paper.selection",
+    "evaluate": "search.evaluation.closed_loop",
+    "evaluate_files": "search.evaluation.files",
+    "Evaluation": "search.evaluation.scoring",
+    "Confusion": "search.evaluation.scoring",
+    "DataSetSimulator": "search.evaluation.simulator",
+    "disagreement": "search.evaluation.compare",
+    "Disagreement": "search.evaluation.compare",
+    "holdout": "search.evaluation.tradeoff",
+    "prediction_scores": "search.evaluation.tradeoff",
     "compare_learners": "search.paper.selection",
-    "tradeoff": "search.paper.selection",
-    "choose": "search.paper.selection",
-    "Point": "search.paper.selection",
+    "tradeoff": "search.evaluation.tradeoff",
+    "choose": "search.evaluation.tradeoff",
+    "Point": "search.evaluation.tradeoff",
     "SelectionConfig": "search.paper.selection",
     "LearnerChoice": "search.paper.selection",
-    "ThresholdChoice": "search.paper.selection",
+    "ThresholdChoice": "search.evaluation.tradeoff",
     "Selected": "search.paper.selection",
     "choose_learner": "search.paper.selection",
     "choose_thresholds": "search.paper.selection",
@@ -230,8 +230,21 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:
-    from search.closed_loop import Confusion, Evaluation, evaluate, evaluate_files
-    from search.compare import Disagreement, disagreement
+    from search.balance.answers import BalanceAnswer, BalanceAnswers
+    from search.balance.config import BalanceConfig
+    from search.balance.derived import Derived, derived_variables
+    from search.balance.io import load_balance
+    from search.balance.learning import learn_balance
+    from search.balance.model import BalanceModel
+    from search.balance.policy import BalancePolicy
+    from search.balance.selection import (
+        BalanceSelected,
+        BalanceSelection,
+        choose_balance_thresholds,
+        least_alarms,
+        select_balance,
+    )
+    from search.balance.space import ActionSpace
     from search.core.actions import check_action, check_actions
     from search.core.errors import (
         FingerprintError,
@@ -247,6 +260,20 @@ if TYPE_CHECKING:
     from search.core.protocol import Answer, Answers, Source
     from search.core.query import Prediction, Query, correct, correct_many, explanation, predict
     from search.core.sources import load_source, open_source
+    from search.evaluation.closed_loop import evaluate
+    from search.evaluation.compare import Disagreement, disagreement
+    from search.evaluation.files import evaluate_files
+    from search.evaluation.scoring import Confusion, Evaluation
+    from search.evaluation.sharpness import sharpness
+    from search.evaluation.simulator import DataSetSimulator
+    from search.evaluation.tradeoff import (
+        Point,
+        ThresholdChoice,
+        choose,
+        holdout,
+        prediction_scores,
+        tradeoff,
+    )
     from search.paper.batch import TableAnswers, table_answers
     from search.paper.bfs import BFSResult, closest_success, nearest_success_grid
     from search.paper.config import DISCRETIZATIONS, LearnConfig, default_intervals, parse_intervals
@@ -258,22 +285,15 @@ if TYPE_CHECKING:
     from search.paper.prevention import prevent
     from search.paper.selection import (
         LearnerChoice,
-        Point,
         Selected,
         SelectionConfig,
-        ThresholdChoice,
-        choose,
         choose_learner,
         choose_thresholds,
         compare_learners,
         describe,
         final_model,
-        holdout,
-        prediction_scores,
         select,
-        tradeoff,
     )
     from search.paper.space import StateSpace
     from search.paper.table.build import build_table
     from search.paper.table.memory import LookupTable
-    from search.simulator import DataSetSimulator

@@ -16,10 +16,10 @@ from typing import Any
 
 import pandas as pd
 
-from search.closed_loop import Simulator
 from search.core.errors import InputError
 from search.core.options import SearchOptions
-from search.paper.selection import (
+from search.evaluation.closed_loop import Simulator
+from search.evaluation.tradeoff import (
     Point,
     ThresholdChoice,
     _distinct,

@@ -37,7 +37,7 @@ def evaluate(
     simulation: dict,
 ) -> None:
     """Closed loop: predict every test tower, correct, re-simulate the corrections, score."""
-    from search.closed_loop import evaluate_files
+    from search.evaluation.files import evaluate_files
     from search.paper.batch import write_csv
     from stackfix.files import atomic_write_text
 

@@ -252,13 +252,13 @@ def _grid(text: str):
 
 
 def _values(text: str):
-    from search.paper.selection import parse_values
+    from search.evaluation.tradeoff import parse_values
 
     return parse_values(text)
 
 
 def _targets(text: str):
-    from search.paper.selection import parse_values
+    from search.evaluation.tradeoff import parse_values
 
     return parse_values(text, targets=True)
 

@@ -102,7 +102,7 @@ def test_an_unreachable_cluster_is_one_line(tmp_path, monkeypatch):
 
 
 def test_evaluate_simulates_its_corrections_on_ray_with_the_same_result(tmp_path):
-    from search.closed_loop import evaluate_files
+    from search.evaluation.files import evaluate_files
 
     test = tmp_path / "test"
     execute(

@@ -361,7 +361,7 @@ def test_a_full_disk_is_one_line_keeps_the_written_parts_and_a_rerun_completes(
 def test_a_manifest_with_a_wrong_physics_value_is_one_line_in_evaluate(tmp_path, change, needle):
     from mjxstack.config import PhysicsConfig
     from mjxstack.errors import ConfigError
-    from search.closed_loop import evaluate_files
+    from search.evaluation.files import evaluate_files
 
     out = tmp_path / "d"
     _make(out)

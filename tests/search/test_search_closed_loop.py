@@ -15,8 +15,9 @@ import pandas as pd
 import pytest
 
 import search
-from search.closed_loop import Evaluation, evaluate, first_failed_stage
 from search.core.errors import InputError
+from search.evaluation.closed_loop import evaluate
+from search.evaluation.scoring import Evaluation, first_failed_stage
 from search.paper.batch import table_answers
 from stackfix.variables import cube_vars, treatment_names
 
@@ -255,7 +256,7 @@ def test_a_stopped_evaluate_leaves_no_temporary_folders(tmp_path):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     code = (
-        "import sys; from search.closed_loop import evaluate_files; "
+        "import sys; from search.evaluation.files import evaluate_files; "
         "evaluate_files(sys.argv[1], sys.argv[2], backend='mjx', quiet=True)"
     )
     proc = subprocess.Popen(

@@ -5,11 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from search.closed_loop import evaluate
 from search.core.errors import InputError
-from search.paper.config import LearnConfig
-from search.paper.learning import learn
-from search.paper.selection import (
+from search.evaluation.closed_loop import evaluate
+from search.evaluation.tradeoff import (
     MemoSimulator,
     Point,
     choose,
@@ -17,6 +15,8 @@ from search.paper.selection import (
     prediction_scores,
     tradeoff,
 )
+from search.paper.config import LearnConfig
+from search.paper.learning import learn
 from search.paper.table.build import build_table
 from tests.search.test_search_closed_loop import Physics, towers
 

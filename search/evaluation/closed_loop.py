@@ -1,0 +1,264 @@
+"""The closed loop, scored: predict every test tower, correct the flagged plans, re-simulate them.
+
+``evaluate(source, test, simulate)`` answers the question a user of this project asks: *if the
+robot had used this model, how many of these towers would have stood?* It takes a model or a
+lookup table, a test data set (the plans and their simulated outcomes without correction) and a
+simulator for given plans, and returns an :class:`Evaluation`: failure rates before and after,
+failures prevented, false alarms, missed failures, failures the corrections caused, failures by
+stage and the confusion matrix of the prediction.
+
+Three ways to use a model, chosen by ``mode``:
+
+* ``"plan"`` (offline, the paper's): the whole plan of a tower is predicted and, if flagged,
+  corrected at once before the first cube is dropped;
+* ``"online"`` (history-aware): before cube k is dropped, the cubes already placed are fixed at
+  their executed values and their outcomes are evidence (``onTop_j = 1`` for j < k); only cube
+  k's correction is executed, later cubes are re-planned at their own turn. Towers that have
+  fallen are not corrected further;
+* ``"per-cube"``: a one-cube model applied to every cube of a taller tower on its own (cube k's
+  offsets looked up as if they were cube 1's: no history). Chosen automatically when a one-cube
+  model meets taller towers.
+
+Only towers whose plan changed are re-simulated: the others keep their outcome, because a
+simulated outcome is a deterministic function of the plan. ``simulate`` is the one contact with
+the physics (``mjxstack.resimulate`` in practice; any function of the plans in tests), so this
+module is pure: the same inputs give the same :class:`Evaluation`. A non-finite simulation
+(``onTop = <NA>``) counts as a failure.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from search.core.errors import InputError
+from search.evaluation.scoring import (
+    Evaluation,
+    StageDecision,
+    _changed,
+    _on_top,
+    score,
+    test_plans,
+)
+from search.paper.table.memory import LookupTable
+from stackfix.variables import KINDS, cube_vars, treatment_names
+
+__all__ = ["MODES", "Simulator", "evaluate"]
+
+MODES = ("plan", "online", "per-cube")
+
+#: ``simulate(plans)``: plans is a frame of ``xOff_i, yOff_i, dropOff_i`` (i = 1..N) and
+#: ``sample``; the answer holds ``sample`` and ``onTop_1..N`` for exactly those samples.
+Simulator = Callable[[pd.DataFrame], pd.DataFrame]
+
+
+# ----------------------------------------------------------------------------- policies
+class _Tables:
+    """The lookup tables a policy needs, per (fixed variables, evidence); built once each."""
+
+    def __init__(self, source, build: Callable[..., LookupTable] | None) -> None:
+        self.source, self.build = source, build
+        self._cache: dict[tuple, LookupTable] = {}
+
+    @property
+    def space(self):
+        return self.source.space
+
+    def get(self, fixed: Sequence[str] = (), evidence: Mapping[str, str] | None = None):
+        evidence = dict(evidence or {})
+        key = (tuple(fixed), tuple(sorted(evidence.items())))
+        if key not in self._cache:
+            self._cache[key] = self.source.table(fixed=fixed, evidence=evidence, build=self.build)
+        return self._cache[key]
+
+
+def _source_cubes(space) -> int:
+    cubes = {int(n.rsplit("_", 1)[1]) for n in space.names}
+    return max(cubes)
+
+
+# ----------------------------------------------------------------------------- the loop
+def evaluate(
+    source,
+    test: pd.DataFrame,
+    simulate: Simulator,
+    *,
+    mode: str | None = None,
+    build_table: Callable[..., LookupTable] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> Evaluation:
+    """Score a model or lookup table on a test data set in the closed loop.
+
+    Parameters
+    ----------
+    source
+        A :class:`search.LookupTable` or a :class:`search.CorrectionModel`.
+    test
+        The uncorrected test towers: ``xOff_i, yOff_i, dropOff_i, onTop_i`` (i = 1..N) and
+        ``sample`` (a data set read with ``mjxstack.read_dataset``).
+    simulate
+        The simulator for corrected plans (see :data:`Simulator`).
+    mode
+        ``"plan"`` (default for a model of the towers' height), ``"online"`` or ``"per-cube"``
+        (default, and the only mode, for a one-cube model on taller towers).
+    build_table
+        ``build_table(model, fixed=..., evidence=...)`` for the tables a model source needs;
+        default :func:`search.build_table` with the model's stored options.
+    progress
+        Called with a short description before each step.
+
+    Returns
+    -------
+    Evaluation
+        Its ``towers`` frame holds, per test tower, the flag, whether the plan changed, the
+        corrected plan and the outcomes before and after.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from tests.search.models import E1_SIZES, make_model
+    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> test = pd.DataFrame({"xOff_1": [0.0, 0.027], "yOff_1": [0.0, 0.0], "dropOff_1": 0.01})
+    >>> test["onTop_1"], test["sample"] = [1, 0], [0, 1]
+    >>> from tests.search.synth import stacks_and_physics
+    >>> _, physics = stacks_and_physics(10)
+    >>> ev = evaluate(model, test, physics)
+    >>> ev.baseline_failures, ev.failures, ev.changed
+    (1, 1, 1)
+    """
+    step = progress or (lambda _text: None)
+    plans, base, n_cubes = test_plans(test)
+    if build_table is None:
+        from search.paper.table.build import build_table as default_build
+
+        def build_table(model, **kw):
+            return default_build(model, **kw)
+
+    tables = _Tables(source, build_table)
+    src_cubes = _source_cubes(source.space)
+    names = list(source.space.names)
+    if src_cubes == 1 and n_cubes > 1:
+        if mode not in (None, "per-cube"):
+            msg = f"a one-cube model on towers of {n_cubes} cubes is used per cube, not {mode!r}"
+            raise InputError(msg)
+        mode = "per-cube"
+    elif src_cubes != n_cubes:
+        msg = (
+            f"the model covers {src_cubes} cube(s) but the test towers have {n_cubes}; "
+            "use a model of the same height, or a one-cube model per cube"
+        )
+        raise InputError(msg)
+    else:
+        mode = mode or "plan"
+        if mode not in ("plan", "online"):
+            msg = f"unknown mode {mode!r}; known: {list(MODES)}"
+            raise InputError(msg)
+        if sorted(names) != sorted(treatment_names(n_cubes)):
+            msg = f"the model's treatments {names} are not the towers' offsets"
+            raise InputError(msg)
+    plan = {t: plans[t].to_numpy(dtype=np.float64) for t in plans.columns if t != "sample"}
+    samples = plans["sample"].to_numpy()
+    resim = _Resimulator(simulate, samples, n_cubes)
+    if mode == "plan":
+        step("predicting and correcting every plan")
+        ans = tables.get().answers(plan)
+        new_plan, flagged = ans.corrected, ans.needs
+        unreached = int((ans.needs & ~ans.reached).sum())
+        first = ~ans.needs
+        stages: tuple[StageDecision, ...] = ()
+        step("re-simulating the corrected plans")
+        after = resim(new_plan, _changed(plan, new_plan), base)
+    elif mode == "per-cube":
+        new_plan, flagged, first, unreached, stages = _per_cube(tables.get(), plan, n_cubes)
+        step("re-simulating the corrected plans")
+        after = resim(new_plan, _changed(plan, new_plan), base)
+    else:
+        new_plan, after, flagged, first, unreached, stages = _online(
+            tables, plan, base, n_cubes, resim, step
+        )
+    return score(
+        mode, test, samples, base, plan, new_plan, after, flagged, first, unreached, stages
+    )
+
+
+class _Resimulator:
+    """Simulates the towers whose plan changed; the others keep their known outcomes."""
+
+    def __init__(self, simulate: Simulator, samples: np.ndarray, n_cubes: int) -> None:
+        self.simulate, self.samples, self.n_cubes = simulate, samples, n_cubes
+
+    def __call__(
+        self, new: Mapping[str, np.ndarray], rows: np.ndarray, known: np.ndarray
+    ) -> np.ndarray:
+        """Outcomes ``known`` with the towers at ``rows`` (bool mask) simulated under ``new``."""
+        out = known.copy()
+        rows = np.flatnonzero(rows)
+        if len(rows) == 0:
+            return out
+        frame = pd.DataFrame({t: new[t][rows] for t in new})
+        frame["sample"] = self.samples[rows]
+        sim = self.simulate(frame)
+        missing = [f"onTop_{i}" for i in range(1, self.n_cubes + 1) if f"onTop_{i}" not in sim]
+        if missing or "sample" not in sim:
+            msg = f"the simulator's answer lacks column(s) {missing or ['sample']}"
+            raise InputError(msg)
+        pos = pd.Series(np.arange(len(sim)), index=sim["sample"].to_numpy())
+        if pos.index.has_duplicates or not np.isin(frame["sample"], pos.index).all():
+            msg = "the simulator's answer does not hold each re-simulated sample exactly once"
+            raise InputError(msg)
+        order = pos.loc[frame["sample"].to_numpy()].to_numpy()
+        out[rows] = _on_top(sim.iloc[order].reset_index(drop=True), self.n_cubes)
+        return out
+
+
+def _per_cube(table: LookupTable, plan: dict[str, np.ndarray], n_cubes: int):
+    """A one-cube table on every cube of the plan, each cube as if it were cube 1."""
+    new = {t: v.copy() for t, v in plan.items()}
+    flagged = np.zeros(len(plan["xOff_1"]), dtype=bool)
+    stages = []
+    unreached = 0
+    for k in range(1, n_cubes + 1):
+        ans = table.answers({f"{kind}_1": plan[f"{kind}_{k}"] for kind in KINDS})
+        for kind in KINDS:
+            new[f"{kind}_{k}"] = ans.corrected[f"{kind}_1"]
+        flagged |= ans.needs
+        u = int((ans.needs & ~ans.reached).sum())
+        unreached += u
+        stages.append(
+            StageDecision(k, len(flagged), int(ans.needs.sum()), int(ans.any_changed.sum()), u)
+        )
+    return new, flagged, ~flagged, unreached, tuple(stages)
+
+
+def _online(tables: _Tables, plan, base, n_cubes: int, resim: _Resimulator, step):
+    """Cube by cube: correct cube k given the cubes placed and their outcomes, re-simulate."""
+    cur = {t: v.copy() for t, v in plan.items()}
+    on_top = base.copy()
+    flagged = np.zeros(len(base), dtype=bool)
+    first = None
+    unreached = 0
+    stages = []
+    for k in range(1, n_cubes + 1):
+        fixed = [t for j in range(1, k) for t in cube_vars(j)]
+        evidence = {f"onTop_{j}": "1" for j in range(1, k)}
+        step(f"cube {k}: predicting and correcting with the executed history")
+        table = tables.get(fixed, evidence)
+        standing = on_top[:, k - 2] if k > 1 else np.ones(len(base), dtype=bool)
+        ans = table.answers(cur)
+        if first is None:
+            first = ~ans.needs
+        needs = standing & ans.needs
+        flagged |= needs
+        prev = {t: cur[t].copy() for t in cube_vars(k)}
+        for t in cube_vars(k):
+            cur[t] = np.where(standing, ans.corrected[t], cur[t])
+        moved = _changed(prev, {t: cur[t] for t in cube_vars(k)})
+        u = int((needs & ~ans.reached).sum())
+        unreached += u
+        stages.append(StageDecision(k, int(standing.sum()), int(needs.sum()), int(moved.sum()), u))
+        if moved.any():
+            step(f"cube {k}: re-simulating {int(moved.sum())} towers")
+            on_top = resim(cur, moved, on_top)
+    return cur, on_top, flagged, first, unreached, tuple(stages)

@@ -1,0 +1,424 @@
+"""The closed-loop trade-off on held-out *training* towers, shared by every model kind's choice.
+
+The training towers are split by sample index (:func:`holdout`: every ``every``-th one held
+out), so the split is the same for any data set of the same seed. :func:`prediction_scores`
+scores a source's predictions of held-out towers at each flag threshold, and its log loss (no
+simulation needed); :func:`tradeoff` runs the closed loop on held-out towers for a grid of flag
+thresholds, correction targets and least supports, every corrected plan simulated once
+(:class:`MemoSimulator`), one :class:`Point` per setting; :func:`choose` is the paper model's
+rule that picks one (:func:`search.least_alarms` the balance model's), recorded as a
+:class:`ThresholdChoice`. :func:`parse_values` reads a grid from text.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from search.core.errors import InputError
+from search.core.options import SearchOptions
+from search.evaluation.closed_loop import Simulator
+from search.evaluation.scoring import score, test_plans
+
+__all__ = [
+    "MemoSimulator",
+    "Point",
+    "ThresholdChoice",
+    "choose",
+    "holdout",
+    "parse_values",
+    "prediction_scores",
+    "tradeoff",
+]
+
+
+def holdout(frame: pd.DataFrame, every: int = 5) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Split towers by sample index into the rows to learn from and the rows held out.
+
+    Parameters
+    ----------
+    frame
+        Towers with a ``sample`` column.
+    every
+        Every ``every``-th sample (``sample % every == 0``) is held out.
+
+    Returns
+    -------
+    (train, held) : tuple of pandas.DataFrame
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> train, held = holdout(pd.DataFrame({"sample": range(10)}))
+    >>> held["sample"].tolist(), len(train)
+    ([0, 5], 8)
+    """
+    if "sample" not in frame.columns:
+        msg = "holding out by sample index needs a 'sample' column"
+        raise InputError(msg)
+    if isinstance(every, bool) or not isinstance(every, int) or every < 2:
+        msg = f"every must be an integer >= 2, got {every!r}"
+        raise InputError(msg)
+    held = frame["sample"].to_numpy() % every == 0
+    return frame[~held].reset_index(drop=True), frame[held].reset_index(drop=True)
+
+
+def prediction_scores(source, frame: pd.DataFrame, epsilons: Sequence[float]) -> dict:
+    """Prediction quality on towers with known outcomes (no simulation).
+
+    Parameters
+    ----------
+    source
+        A model or a lookup table (:class:`search.core.query.Source`).
+    frame
+        Towers with the source's treatment columns and its goal variable.
+    epsilons
+        Flag thresholds to score at (:meth:`search.SearchOptions.flags`).
+
+    Returns
+    -------
+    dict
+        ``{"log_loss", "n", "by_epsilon": [{"epsilon", "false_alarm_rate",
+        "missed_failure_rate", "flagged"}, ...]}``; a tower stands when its goal variable is 1.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from tests.search.models import E1_SIZES, make_model
+    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> frame = pd.DataFrame({"xOff_1": [0.0, 0.02], "yOff_1": [0.0, 0.0]})
+    >>> frame["dropOff_1"], frame["onTop_1"] = 0.01, [1, 0]
+    >>> prediction_scores(model, frame, [0.6])["by_epsilon"][0]["flagged"]
+    1
+    """
+    goal = source.goal.variable
+    ok = (frame[goal] == 1).fillna(False).to_numpy(dtype=bool)
+    space = source.space
+    p = source.p_of(space.states_of({n: frame[n].to_numpy(dtype=np.float64) for n in space.names}))
+    q = np.clip(np.nan_to_num(p, nan=0.5), 1e-6, 1 - 1e-6)
+    log_loss = float(-np.mean(np.where(ok, np.log(q), np.log1p(-q))))
+    rows = []
+    for eps in epsilons:
+        flag = SearchOptions(epsilon=eps).flags(p)
+        rows.append(
+            {
+                "epsilon": float(eps),
+                "false_alarm_rate": float(flag[ok].mean()) if ok.any() else math.nan,
+                "missed_failure_rate": float((~flag)[~ok].mean()) if (~ok).any() else math.nan,
+                "flagged": int(flag.sum()),
+            }
+        )
+    return {"log_loss": log_loss, "n": len(frame), "by_epsilon": rows}
+
+
+class MemoSimulator:
+    """A simulator that runs each distinct plan once: outcomes are kept by plan.
+
+    :meth:`prefetch` simulates all unseen plans of many settings in one call (one batch for
+    the simulator's worker processes); calls then answer from memory.
+    """
+
+    def __init__(self, simulate: Simulator) -> None:
+        self.simulate = simulate
+        self._known: dict[bytes, np.ndarray] = {}
+        self.simulated = 0
+
+    @staticmethod
+    def _keys(plans: pd.DataFrame, names: Sequence[str]) -> list[bytes]:
+        arr = np.ascontiguousarray(plans[list(names)].to_numpy(dtype=np.float64))
+        return [row.tobytes() for row in arr]
+
+    def prefetch(self, plans: pd.DataFrame) -> None:
+        names = [c for c in plans.columns if c != "sample"]
+        keys = self._keys(plans, names)
+        new, seen = [], set()
+        for i, k in enumerate(keys):
+            if k not in self._known and k not in seen:
+                seen.add(k)
+                new.append(i)
+        if not new:
+            return
+        batch = plans.iloc[new][names].reset_index(drop=True)
+        batch["sample"] = np.arange(len(batch), dtype=np.int64)
+        out = self.simulate(batch).set_index("sample").sort_index()
+        tops = [c for c in out.columns if c.startswith("onTop_")]
+        values = out[tops].to_numpy()
+        for j, i in enumerate(new):
+            self._known[keys[i]] = values[j]
+        self.simulated += len(new)
+        self._tops = tops
+
+    def __call__(self, plans: pd.DataFrame) -> pd.DataFrame:
+        self.prefetch(plans)
+        names = [c for c in plans.columns if c != "sample"]
+        rows = np.stack([self._known[k] for k in self._keys(plans, names)])
+        out = pd.DataFrame(
+            {t: pd.array(rows[:, i], dtype="Int8") for i, t in enumerate(self._tops)}
+        )
+        out["sample"] = plans["sample"].to_numpy()
+        return out
+
+
+@dataclass(frozen=True)
+class Point:
+    """One setting of the trade-off and its closed-loop score on held-out towers."""
+
+    epsilon: float
+    target: float
+    min_support: int
+    prevented: float
+    false_alarm_rate: float
+    missed_failure_rate: float
+    new_failures: int
+    failures: int
+    baseline_failures: int
+    changed: int
+    n: int
+
+    def to_json(self) -> dict:
+        return dict(self.__dict__)
+
+
+def tradeoff(
+    model,
+    frame: pd.DataFrame,
+    simulate: Simulator,
+    *,
+    epsilons: Sequence[float],
+    targets: Sequence[float | None] = (None,),
+    min_supports: Sequence[int] = (0,),
+    build_table: Callable | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> list[Point]:
+    """The closed loop (whole-plan mode) on ``frame`` for every (epsilon, target, support).
+
+    One table is built per (target, support) and serves every epsilon (its corrections do not
+    depend on epsilon); only one table is in memory at a time (tens of millions of states
+    each), and every corrected plan of every setting is simulated together, once.
+
+    Parameters
+    ----------
+    model
+        The correction model.
+    frame
+        Towers with known outcomes (held-out training towers).
+    simulate
+        The simulator of corrected plans.
+    epsilons, targets, min_supports
+        The grid; a target of None is the flag threshold itself (the paper's rule), and
+        settings with target < epsilon are skipped.
+    build_table
+        ``build_table(model, **options)``; default :func:`search.build_table`.
+    progress
+        Called before each table is built and before the simulation.
+
+    Returns
+    -------
+    list of Point
+
+    Examples
+    --------
+    >>> from tests.search.synth import stacks_and_physics
+    >>> train, physics = stacks_and_physics(3000)
+    >>> from search.paper.config import LearnConfig
+    >>> from search.paper.learning import learn
+    >>> model, _ = learn(train, LearnConfig("e1"))
+    >>> points = tradeoff(model, train.head(300), physics, epsilons=[0.5, 0.8])
+    >>> [(p.epsilon, p.target, round(p.prevented, 3)) for p in points]
+    [(0.5, 0.5, 0.987), (0.8, 0.8, 0.987)]
+    """
+    step = progress or (lambda _text: None)
+    plans, base, _ = test_plans(frame)
+    names = list(model.space.names)
+    samples = plans["sample"].to_numpy()
+    values = {n: plans[n].to_numpy(dtype=np.float64) for n in names}
+    keys: dict[tuple[float, int], list[float]] = {}
+    for tau in targets:
+        for m in min_supports:
+            for eps in epsilons:
+                t = float(eps if tau is None else tau)
+                if t >= eps:
+                    keys.setdefault((round(t, 12), int(m)), []).append(float(eps))
+    decisions = []
+    for (t, m), eps_list in keys.items():
+        step(f"corrections for target {t:g}, least support {m}")
+        table = model.table(epsilon=min(eps_list), target=t, min_support=m, build=build_table)
+        for eps in sorted(set(eps_list)):
+            ans = table.with_options(epsilon=eps).answers(values)
+            unreached = int((ans.needs & ~ans.reached).sum())
+            decisions.append((eps, t, m, ans.corrected, ans.needs, unreached))
+        del table
+    memo = MemoSimulator(simulate)
+    wanted = []
+    for *_, corrected, _needs, _u in decisions:
+        rows = np.zeros(len(samples), dtype=bool)
+        for n in names:
+            rows |= corrected[n] != values[n]
+        if rows.any():
+            part = pd.DataFrame({n: corrected[n][rows] for n in names})
+            part["sample"] = samples[rows]
+            wanted.append(part)
+    if wanted:
+        step("simulating every corrected plan once")
+        memo.prefetch(pd.concat(wanted, ignore_index=True))
+    points = []
+    for eps, t, m, corrected, needs, unreached in decisions:
+        rows = np.zeros(len(samples), dtype=bool)
+        for n in names:
+            rows |= corrected[n] != values[n]
+        after = base.copy()
+        if rows.any():
+            part = pd.DataFrame({n: corrected[n][rows] for n in names})
+            part["sample"] = samples[rows]
+            sim = memo(part)
+            tops = [c for c in sim.columns if c.startswith("onTop_")]
+            after[rows] = (sim[tops] == 1).fillna(False).to_numpy(dtype=bool)
+        ev = score("plan", frame, samples, base, values, corrected, after, needs, ~needs, unreached)
+        points.append(
+            Point(
+                eps,
+                t,
+                m,
+                ev.prevented,
+                ev.false_alarm_rate,
+                ev.missed_failure_rate,
+                ev.new_failures,
+                ev.failures,
+                ev.baseline_failures,
+                ev.changed,
+                ev.n,
+            )
+        )
+    return points
+
+
+def choose(
+    points: Sequence[Point], *, epsilon: float | None = None, max_false_alarms: float | None = None
+) -> Point:
+    """The rule that picks a setting of the trade-off.
+
+    The most failures prevented, then the fewest new failures, the fewest changed plans, the
+    lowest target.
+
+    Parameters
+    ----------
+    points
+        The trade-off's points (:func:`tradeoff`).
+    epsilon
+        Choose among the points at this flag threshold only.
+    max_false_alarms
+        Choose among the points with at most this false-alarm rate only.
+
+    Returns
+    -------
+    Point
+
+    Raises
+    ------
+    InputError
+        When no point satisfies the constraints.
+
+    Examples
+    --------
+    >>> setting = ((0.8, 0.9), (0.9, 0.95))  # (target, failures prevented)
+    >>> pts = [Point(0.8, t, 0, p, 0.1, 0.0, 0, 0, 10, 5, 100) for t, p in setting]
+    >>> choose(pts, epsilon=0.8).target
+    0.9
+    """
+    pool = [
+        p
+        for p in points
+        if (epsilon is None or math.isclose(p.epsilon, epsilon))
+        and (max_false_alarms is None or p.false_alarm_rate <= max_false_alarms)
+    ]
+    if not pool:
+        msg = "no trade-off point satisfies the constraints"
+        raise InputError(msg)
+    return max(pool, key=lambda p: (p.prevented, -p.new_failures, -p.changed, -p.target))
+
+
+@dataclass(frozen=True)
+class ThresholdChoice:
+    """Step 2's outcome: the trade-off's points and the setting chosen."""
+
+    rule: str
+    held_out_towers: int
+    points: tuple[Point, ...]
+    chosen: Point
+
+    @property
+    def options(self) -> SearchOptions:
+        """The chosen setting as the search options a model stores."""
+        c = self.chosen
+        return SearchOptions(c.epsilon, c.target, c.min_support)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "rule": self.rule,
+            "held_out_towers": self.held_out_towers,
+            "points": [p.to_json() for p in self.points],
+            "chosen": self.chosen.to_json(),
+        }
+
+    @classmethod
+    def from_json(cls, obj: dict[str, Any]) -> ThresholdChoice:
+        return cls(
+            obj["rule"],
+            obj["held_out_towers"],
+            tuple(Point(**p) for p in obj["points"]),
+            Point(**obj["chosen"]),
+        )
+
+
+def _whole_numbers(config, names: Sequence[str]) -> None:
+    """Each field of ``names`` a whole number: ``tradeoff_n`` at least 1, the others 2."""
+    for name in names:
+        v = getattr(config, name)
+        low = 1 if name == "tradeoff_n" else 2
+        if isinstance(v, bool) or not isinstance(v, int) or v < low:
+            msg = f"{name}={v!r}: expected a whole number >= {low}"
+            raise InputError(msg)
+
+
+def _distinct(name: str, values, option: str, *, allow_none: bool = False) -> tuple:
+    """``values`` checked as the search option ``option`` each, none given twice."""
+    out = []
+    for v in values:
+        x = None if (allow_none and v is None) else SearchOptions.check(option, v)
+        if x in out:
+            msg = f"{name}: {v!r} given twice"
+            raise InputError(msg)
+        out.append(x)
+    if not out:
+        msg = f"{name}: give at least one value"
+        raise InputError(msg)
+    return tuple(out)
+
+
+def parse_values(text: str, *, targets: bool = False) -> tuple:
+    """Numbers from comma-separated text; with ``targets``, ``eps`` is None (follow epsilon).
+
+    Examples
+    --------
+    >>> parse_values("eps,0.9", targets=True)
+    (None, 0.9)
+    """
+    out = []
+    for v in str(text).split(","):
+        v = v.strip()
+        if not v:
+            continue
+        if targets and v == "eps":
+            out.append(None)
+            continue
+        try:
+            out.append(int(v) if v.lstrip("-").isdigit() else float(v))
+        except ValueError:
+            msg = f"{v!r} is not a number" + (" (or 'eps')" if targets else "")
+            raise InputError(msg) from None
+    return tuple(out)
