@@ -3,7 +3,10 @@
 ``learn`` builds one :class:`search.LearnConfig` from its options (the paper's model by
 default) and learns it; ``choose`` runs the held-out choice of ``search.select`` (learner,
 thresholds, final model) with the training data's physics for the trade-off's corrections.
-Both write the model with its search options, the defaults of its tables.
+Both write the model with its search options, the defaults of its tables. ``--kind`` picks the
+model kind (:data:`search.kinds.KINDS`; ``paper`` by default, ``table`` its old name): the
+options a kind does not take are refused by its registry entry, and its configuration, learner
+and held-out choice come from it.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from typing import Annotated
 import typer
 
 from mjxstack.experiments import EXPERIMENTS
+from search import kinds
 from search.cli import _options as o
 from search.cli import _simulation as sim
 from search.cli._output import steps
@@ -25,29 +29,19 @@ __all__ = ["choose_app", "learn_app"]
 
 Experiment = o.choice("Experiment", EXPERIMENTS)
 Discretization = o.choice("Discretization", DISCRETIZATIONS)
-#: The kinds of model: the paper's (a discrete network and its lookup table) and the balance
-#: model (derived geometry nodes, logistic balance causes; no table).
-KINDS = ("table", "balance")
-Kind = o.choice("Kind", KINDS)
+#: The kinds of model (:data:`search.kinds.KINDS`: the paper's, a discrete network and its
+#: lookup table; the balance model, derived geometry nodes and logistic balance causes, no
+#: table), and the paper's old name, ``table``.
+Kind = o.choice("Kind", kinds.CHOICES)
 KIND = Annotated[
     Kind,
     typer.Option(
         "--kind",
-        help="table (a discrete network with interval CPTs and a lookup table, the paper's) "
-        "or balance (derived overhang nodes and logistic balance causes, search.BalanceModel).",
+        help=" or ".join(f"{k.name} ({k.summary})" for k in kinds.KINDS.values())
+        + "".join(f"; {a} is {k.name}" for k in kinds.KINDS.values() for a in k.aliases)
+        + ".",
     ),
 ]
-
-
-def _refuse_for_balance(given: dict) -> None:
-    """The table models' options have no meaning for a balance model: refused if given."""
-    from search.core.errors import InputError
-
-    bad = [name for name, value in given.items() if value]
-    if bad:
-        verb = "belongs" if len(bad) == 1 else "belong"
-        msg = f"{', '.join(bad)} {verb} to --kind table; a balance model does not take them"
-        raise InputError(msg)
 
 
 DATA = o.data_set("DATA", "Data set: mjxstack.rollout directory, .csv(.gz) or .parquet.")
@@ -124,7 +118,7 @@ def learn(
             "--balance", help="onTop_k = onTop_(k-1) AND latent x/y/drop causes, fitted by EM."
         ),
     ] = False,
-    kind: KIND = Kind("table"),
+    kind: KIND = Kind("paper"),
     as_json: o.JSON = False,
     *,
     options: SearchOptions,
@@ -136,33 +130,71 @@ def learn(
     (PC-stable on the derived geometry nodes, logistic balance causes): --alpha, --max-sx
     (default 2), --goal, --epsilon and --target apply to it.
     """
+    exp = Experiment(experiment).value
+    model_kind = kinds.get(Kind(kind).value)
+    model_kind.refuse(
+        "learn",
+        {
+            "--intervals": intervals,
+            "--iss": iss != LearnConfig.iss,
+            "--discretize": Discretization(discretize).value != LearnConfig.discretization,
+            "--candidates": candidates is not None,
+            "--structure-intervals": structure_intervals,
+            "--stage-aware": stage_aware,
+            "--balance": balance,
+            "--min-support": options.min_support,
+            "--tie-break": options.tie_break.value != "first",
+        },
+    )
+    _LEARN[model_kind.name](
+        model_kind,
+        data,
+        out,
+        exp,
+        options,
+        as_json,
+        intervals=intervals,
+        alpha=alpha,
+        iss=iss,
+        goal=goal,
+        discretize=discretize,
+        candidates=candidates,
+        structure_intervals=structure_intervals,
+        max_sx=max_sx,
+        stage_aware=stage_aware,
+        balance=balance,
+    )
+
+
+def _learn_paper(
+    kind,
+    data,
+    out,
+    exp,
+    options,
+    as_json,
+    *,
+    intervals,
+    alpha,
+    iss,
+    goal,
+    discretize,
+    candidates,
+    structure_intervals,
+    max_sx,
+    stage_aware,
+    balance,
+) -> None:
+    """The paper's network: one :class:`search.LearnConfig` of the options, learned."""
     import mjxstack
     from search.core.goal import parse_goal
     from search.paper.config import parse_intervals
-    from search.paper.learning import learn as learn_model
 
-    exp = Experiment(experiment).value
-    if Kind(kind).value == "balance":
-        _refuse_for_balance(
-            {
-                "--intervals": intervals,
-                "--iss": iss != LearnConfig.iss,
-                "--discretize": Discretization(discretize).value != LearnConfig.discretization,
-                "--candidates": candidates is not None,
-                "--structure-intervals": structure_intervals,
-                "--stage-aware": stage_aware,
-                "--balance": balance,
-                "--min-support": options.min_support,
-                "--tie-break": options.tie_break.value != "first",
-            }
-        )
-        _learn_balance(data, out, exp, alpha, max_sx, goal, options, as_json)
-        return
     coarse = None
     if structure_intervals:
         text = "" if structure_intervals == "paper" else structure_intervals
         coarse = parse_intervals(text, exp)
-    config = LearnConfig(
+    config = kind.config(
         exp,
         parse_intervals(intervals, exp),
         discretization=Discretization(discretize).value,
@@ -178,7 +210,7 @@ def learn(
     with steps(5, as_json) as step:
         step("reading data set")
         frame = mjxstack.read_dataset(data)
-        model, report = learn_model(frame, config, options=options, progress=step)
+        model, report = kind.learner(frame, config, options=options, progress=step)
         model.save(out)
     summary = _summary(
         out,
@@ -218,12 +250,12 @@ def _summary(out, exp: str, report, model, **structure) -> dict:
     }
 
 
-def _learn_balance(data, out, exp, alpha, max_sx, goal, options, as_json) -> None:
+def _learn_balance(kind, data, out, exp, options, as_json, *, alpha, max_sx, goal, **_) -> None:
+    """A balance model: one :class:`search.BalanceConfig` of the options, learned."""
     import mjxstack
-    import search
     from search.core.goal import parse_goal
 
-    config = search.BalanceConfig(
+    config = kind.config(
         exp,
         alpha=alpha,
         max_sx=2 if max_sx is None else max_sx,
@@ -232,7 +264,7 @@ def _learn_balance(data, out, exp, alpha, max_sx, goal, options, as_json) -> Non
     with steps(4, as_json) as step:
         step("reading data set")
         frame = mjxstack.read_dataset(data)
-        model, report = search.learn_balance(frame, config, options=options, progress=step)
+        model, report = kind.learner(frame, config, options=options, progress=step)
         model.save(out)
     parents = {o_: list(ps) for o_, ps in report.parents.items()}
     summary = {"kind": "balance", **_summary(out, exp, report, model, parents=parents)}
@@ -243,6 +275,10 @@ def _learn_balance(data, out, exp, alpha, max_sx, goal, options, as_json) -> Non
     for o_, ps in report.parents.items():
         typer.echo(f"  {o_} <- {', '.join(ps) or 'none'}")
     typer.echo(f"goal: {model.goal}; fingerprint {model.fingerprint[:12]}")
+
+
+#: What ``learn`` runs for each kind (:data:`search.kinds.KINDS`).
+_LEARN = {"paper": _learn_paper, "balance": _learn_balance}
 
 
 def _grid(text: str):
@@ -305,7 +341,7 @@ def choose(
         int | None,
         typer.Option("--tradeoff-n", min=1, help="Held-out towers simulated for the trade-off."),
     ] = None,
-    kind: KIND = Kind("table"),
+    kind: KIND = Kind("paper"),
     prevented: Annotated[
         float | None,
         typer.Option(
@@ -329,28 +365,43 @@ def choose(
     and least supports, keeping the setting that prevents the most failures at --epsilon;
     then that learner on every training tower, with those thresholds stored in the model.
     """
-    import search
-
     exp = Experiment(experiment).value
-    if Kind(kind).value == "balance":
-        _refuse_for_balance(
-            {
-                "--grid": grid,
-                "--drop-intervals": drop_intervals,
-                "--epsilon": epsilon is not None,
-                "--min-supports": min_supports,
-            }
-        )
-        _choose_balance(
-            data, out, exp, max_sx, epsilons, targets, tradeoff_n, prevented, as_json, record,
-            simulation,
-        )  # fmt: skip
-        return
-    if prevented is not None:
-        from search.core.errors import InputError
+    model_kind = kinds.get(Kind(kind).value)
+    model_kind.refuse(
+        "choose",
+        {
+            "--grid": grid,
+            "--drop-intervals": drop_intervals,
+            "--epsilon": epsilon is not None,
+            "--min-supports": min_supports,
+            "--prevented": prevented is not None,
+        },
+    )
+    _CHOOSE[model_kind.name](
+        model_kind,
+        data,
+        out,
+        exp,
+        as_json,
+        record,
+        simulation,
+        grid=grid,
+        drop_intervals=drop_intervals,
+        max_sx=max_sx,
+        epsilon=epsilon,
+        epsilons=epsilons,
+        targets=targets,
+        min_supports=min_supports,
+        tradeoff_n=tradeoff_n,
+        prevented=prevented,
+    )
 
-        msg = "--prevented is the goal of --kind balance's choice; the table models' is --epsilon"
-        raise InputError(msg)
+
+def _choose_paper(
+    kind, data, out, exp, as_json, record, simulation, *, grid, drop_intervals, max_sx, epsilon,
+    epsilons, targets, min_supports, tradeoff_n, **_,
+) -> None:  # fmt: skip
+    """The paper's held-out choice (:func:`search.select`): learner, thresholds, model."""
     given = {
         "grid": grid,
         "drop_intervals": drop_intervals,
@@ -361,14 +412,14 @@ def choose(
         "min_supports": min_supports,
         "tradeoff_n": tradeoff_n,
     }
-    selection = search.SelectionConfig.for_experiment(
+    selection = kind.selection.for_experiment(
         exp, **{k: v for k, v in given.items() if v is not None}
     )
     chosen = _held_out(
         data,
         simulation,
         as_json,
-        lambda train, simulate, say: search.select(train, selection, simulate, progress=say),
+        lambda train, simulate, say: kind.select(train, selection, simulate, progress=say),
     )
     if _saved(chosen, out, {"selection": selection.to_json()}, record, as_json):
         return
@@ -386,23 +437,21 @@ def choose(
 
 
 def _choose_balance(
-    data, out, exp, max_sx, epsilons, targets, tradeoff_n, prevented, as_json, record, simulation
-) -> None:
-    import search
-
+    kind, data, out, exp, as_json, record, simulation, *, max_sx, epsilons, targets, tradeoff_n,
+    prevented, **_,
+) -> None:  # fmt: skip
+    """A balance model's held-out choice (:func:`search.select_balance`)."""
     given = {"epsilons": epsilons, "targets": targets, "tradeoff_n": tradeoff_n}
     given["prevented"] = prevented
-    selection = search.BalanceSelection.for_experiment(
+    selection = kind.selection.for_experiment(
         exp, **{k: v for k, v in given.items() if v is not None}
     )
-    config = search.BalanceConfig(exp, max_sx=2 if max_sx is None else max_sx)
+    config = kind.config(exp, max_sx=2 if max_sx is None else max_sx)
     chosen = _held_out(
         data,
         simulation,
         as_json,
-        lambda train, simulate, say: search.select_balance(
-            train, config, selection, simulate, progress=say
-        ),
+        lambda train, simulate, say: kind.select(train, config, selection, simulate, progress=say),
     )
     if _saved(chosen, out, {}, record, as_json):
         return
@@ -413,6 +462,10 @@ def _choose_balance(
         f"alarms on {point.n:,} held-out towers; rule: {chosen.thresholds.rule})"
     )
     typer.echo(f"model -> {out} (fingerprint {chosen.model.fingerprint[:12]})")
+
+
+#: What ``choose`` runs for each kind (:data:`search.kinds.KINDS`).
+_CHOOSE = {"paper": _choose_paper, "balance": _choose_balance}
 
 
 def _held_out(data, simulation: dict, as_json: bool, choose):

@@ -24,12 +24,17 @@ def show(
     as_json: o.JSON = False,
 ) -> None:
     """Variables and intervals, the DAG, and optionally a figure."""
+    from search import kinds
     from search.core.sources import require_model
 
     model = require_model(model_path)
-    if model.kind == "balance":
-        _show_balance(model, plot, counts, as_json)
-        return
+    kind = kinds.of_source(model)
+    kind.refuse("show", {"--counts": counts})
+    _SHOW[kind.name](model, kind, plot, counts, as_json)
+
+
+def _show_paper(model, kind, plot, counts: bool, as_json: bool) -> None:
+    """The paper's network: its variables and intervals, DAG and options, and its figure."""
     net = model.network
     info = {
         "goal": str(model.goal),
@@ -41,9 +46,7 @@ def show(
         "fingerprint": model.fingerprint,
         "meta": model.meta,
     }
-    con = _drawn_or_json(
-        info, plot, lambda: _plots().plot_model(model, plot, counts=counts), as_json
-    )
+    con = _drawn_or_json(info, plot, lambda: kind.figure(model, plot, counts=counts), as_json)
     if con is None:
         return
     from rich.table import Table
@@ -70,18 +73,6 @@ def show(
         con.print(f"figure -> {plot}")
 
 
-def _plots():
-    import search.paper.figure
-
-    return search.paper.figure
-
-
-def _balance_figure():
-    import search.balance.figure
-
-    return search.balance.figure
-
-
 def _drawn_or_json(info: dict, plot, draw, as_json: bool):
     """Draw the figure if one was asked for (recorded in ``info``), then print ``info`` as
     JSON (None returned) or return the console the words go to."""
@@ -96,16 +87,9 @@ def _drawn_or_json(info: dict, plot, draw, as_json: bool):
     return Console(highlight=False, soft_wrap=True, markup=False)
 
 
-def _show_balance(model, plot, counts: bool, as_json: bool) -> None:
-    """A balance model: its structure, causes and options, and its figure."""
-    if counts:
-        from search.core.errors import InputError
-
-        msg = (
-            "--counts shows the training rows behind a table model's cells; a balance model "
-            "has none"
-        )
-        raise InputError(msg)
+def _show_balance(model, kind, plot, counts: bool, as_json: bool) -> None:
+    """A balance model: its structure, causes and options, and its figure (``--counts`` is
+    refused by its kind)."""
     info = {
         "kind": "balance",
         "goal": str(model.goal),
@@ -116,7 +100,7 @@ def _show_balance(model, plot, counts: bool, as_json: bool) -> None:
         "fingerprint": model.fingerprint,
         "meta": model.meta,
     }
-    con = _drawn_or_json(info, plot, lambda: _balance_figure().plot_balance(model, plot), as_json)
+    con = _drawn_or_json(info, plot, lambda: kind.figure(model, plot), as_json)
     if con is None:
         return
     con.print("treatments (range, m): " + ", ".join(
@@ -138,5 +122,8 @@ def _show_balance(model, plot, counts: bool, as_json: bool) -> None:
     if plot is not None:
         con.print(f"figure -> {plot}")
 
+
+#: What ``show`` prints for each kind (:data:`search.kinds.KINDS`).
+_SHOW = {"paper": _show_paper, "balance": _show_balance}
 
 app = o.command(show)

@@ -1,8 +1,9 @@
 """Opening the files a query can be answered from: a model file or a lookup table, by content.
 
 Commands that take "a model or a table" look at the file itself, never at its name: a model is
-a ``bn.DiscreteBN`` JSON file with search metadata, a table is a ``stackfix.table`` file (JSON,
-or binary with its magic bytes).
+a JSON file whose ``format`` is its kind's (:mod:`search.kinds`: ``bn.DiscreteBN`` with search
+metadata for the paper's network, ``stackfix.balance-model`` for a balance model), a table is a
+``stackfix.table`` file (JSON, or binary with its magic bytes: :mod:`search.paper.table`).
 """
 
 from __future__ import annotations
@@ -10,9 +11,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from search import kinds
 from search.core.errors import InputError
-from search.paper.table.formats import MAGIC
-from search.paper.table.memory import LookupTable
 from stackfix.files import read_json
 
 __all__ = ["load_source", "open_source", "require_model"]
@@ -39,6 +39,10 @@ def load_source(path: str | os.PathLike):
     >>> load_source("benchmarks/results/models/e1.json").kind
     'balance'
     """
+    from search.paper.table.formats import FORMAT as TABLE_FORMAT
+    from search.paper.table.formats import MAGIC
+    from search.paper.table.memory import LookupTable
+
     p = Path(path)
     try:
         with open(p, "rb") as fh:
@@ -49,22 +53,11 @@ def load_source(path: str | os.PathLike):
         return LookupTable.load(p)
     d = read_json(p, "file", InputError)
     fmt = d.get("format") if isinstance(d, dict) else None
-    if fmt == "stackfix.table":
+    if fmt == TABLE_FORMAT:
         return LookupTable.from_json(d, repr(str(p)))
-    if fmt == "stackfix.balance-model":
-        from search.balance.io import balance_from_json
-
-        return balance_from_json(d, repr(str(p)))
-    if fmt == "bn.DiscreteBN":
-        import bn
-        from search.core.errors import ModelError
-        from search.paper.model import model_from_network
-
-        try:
-            net = bn.io.model_from_dict(d, repr(str(p)))
-        except bn.BNError as exc:
-            raise ModelError(str(exc)) from None
-        return model_from_network(net, repr(str(p)))
+    kind = kinds.of_format(fmt)
+    if kind is not None:
+        return kind.load(d, repr(str(p)))
     msg = f"{str(p)!r} is neither a model nor a table file (format {fmt!r})"
     raise InputError(msg)
 
@@ -85,6 +78,8 @@ def open_source(path: str | os.PathLike, table: str | os.PathLike | None = None)
     >>> open_source("benchmarks/results/models/e1_paper.json").goal.variable
     'onTop_1'
     """
+    from search.paper.table.memory import LookupTable
+
     src = load_source(path)
     return src if table is None else src.with_table(LookupTable.load(table))
 
@@ -103,9 +98,10 @@ def require_model(path: str | os.PathLike, *, tables: bool = False):
     if src.kind == "table":
         msg = f"{str(path)!r} is a lookup table; this command needs a model file"
         raise InputError(msg)
-    if tables and src.kind == "balance":
+    kind = kinds.of_source(src)
+    if tables and not kind.tables:
         msg = (
-            f"{str(path)!r} is a balance model: it needs no lookup table, it answers from the "
+            f"{str(path)!r} is a {kind.name} model: it needs no lookup table, it answers from the "
             "action itself (stackfix correct MODEL NAME=VALUE ...)"
         )
         raise InputError(msg)

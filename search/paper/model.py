@@ -23,7 +23,7 @@ from search.core.options import SearchOptions
 from search.paper.space import StateSpace
 from stackfix.variables import cube_of
 
-__all__ = ["CorrectionModel", "load_model", "model_from_network"]
+__all__ = ["CorrectionModel", "load_model", "model_from_json", "model_from_network"]
 
 META_KEY = "search"
 META_VERSION = 1
@@ -455,3 +455,23 @@ def model_from_network(net, source: str = "<model>") -> CorrectionModel:
         msg = f"{source}: content does not match its fingerprint (the file was modified)"
         raise ModelError(msg)
     return model
+
+
+def model_from_json(obj, source: str = "<model>") -> CorrectionModel:
+    """The correction model in a parsed model file (a ``bn.DiscreteBN`` JSON object with search
+    metadata); a damaged or foreign one is a :class:`search.ModelError` naming ``source``.
+
+    Examples
+    --------
+    >>> import json
+    >>> with open("benchmarks/results/models/e1_paper.json") as fh:
+    ...     model_from_json(json.load(fh)).goal.variable
+    'onTop_1'
+    """
+    import bn
+
+    try:
+        net = bn.io.model_from_dict(obj, source)
+    except bn.BNError as exc:
+        raise ModelError(str(exc)) from None
+    return model_from_network(net, source)
