@@ -30,6 +30,14 @@ numpy, pandas or bn for a command that does not need them):
   :func:`final_model`, and the tools :func:`holdout`, :func:`prediction_scores`,
   :func:`compare_learners`, :func:`tradeoff`, :func:`choose`
 * errors: :class:`SearchError` and subclasses
+
+The code lives in four packages (``docs/design.md``, "The layout of search/"):
+:mod:`search.core` (what every model kind shares: errors, options, goals, action checks, the
+query engine and its protocols, opening a source file), :mod:`search.paper` (the paper's
+discrete network and its lookup tables), :mod:`search.balance` (the balance model) and
+:mod:`search.evaluation` (the closed loop, the held-out trade-off, comparisons);
+:mod:`search.kinds` is the registry of model kinds, and :mod:`search.cli` the ``stackfix``
+command.
 """
 
 from __future__ import annotations
