@@ -37,7 +37,7 @@ sys.path.insert(0, str(ROOT))  # run as a script: the repository root (and its t
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from search.paper.batch import correct_frame, write_csv  # noqa: E402
+from search.core.frames import correct_frame, write_csv  # noqa: E402
 from search.paper.config import LearnConfig  # noqa: E402
 from search.paper.learning import learn  # noqa: E402
 from search.paper.table.build import build_table  # noqa: E402

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from search.balance.wording import explain
+from search.core.noise import Noise
 
 __all__ = ["BalanceAnswer", "BalanceAnswers"]
 
@@ -55,12 +56,27 @@ class BalanceAnswer:
     changed: tuple[str, ...]
     fixed: tuple[str, ...] = ()
     evidence: dict[str, str] = field(default_factory=dict)
+    noise: Noise = Noise()
     model: Any = field(default=None, repr=False, compare=False)
 
     @cached_property
     def weakest(self) -> dict[str, Any]:
-        """The balance cause most likely to fail (see :meth:`BalanceModel.weakest_cause`)."""
-        return self.model.weakest_cause(self.input, self.model.check_evidence(self.evidence))
+        """The balance cause most likely to fail (see :meth:`BalanceModel.weakest_cause`);
+        under noise, the edge most likely to be crossed
+        (:func:`search.balance.why.weakest_edge`)."""
+        last = self.model.check_evidence(self.evidence)
+        if self.noise.is_zero:
+            return self.model.weakest_cause(self.input, last)
+        from search.balance.why import weakest_edge
+
+        return weakest_edge(self.model, self.input, last, self.noise, self.fixed)
+
+    @cached_property
+    def p_without_noise(self) -> float:
+        """P(goal) of the action executed exactly as planned."""
+        if self.noise.is_zero:
+            return self.p_current
+        return self.model.p(self.input, self.evidence or None)
 
     @cached_property
     def explanation(self) -> list[str]:
@@ -75,6 +91,8 @@ class BalanceAnswer:
             self.p_solution,
             self.needs_correction,
             self.epsilon,
+            self.noise,
+            self.p_without_noise if self.needs_correction else self.p_current,
         )
         if self.needs_correction and not self.reached:
             lines.append(
@@ -107,9 +125,10 @@ class BalanceAnswer:
 
     def summary(self) -> str:
         short = "" if self.reached or not self.needs_correction else ", target not reached"
+        under = "" if self.noise.is_zero else f", under noise {self.noise.label()}"
         return (
             f"current p = {self.p_current:.3f}; expected p = {self.p_solution:.3f} "
-            f"(epsilon {self.epsilon:g}, target {self.target:g}, moved "
+            f"(epsilon {self.epsilon:g}, target {self.target:g}{under}, moved "
             f"{1000 * self.moved_m:.1f} mm{short})"
         )
 
@@ -130,4 +149,8 @@ class BalanceAnswer:
             "explanation": " ".join(self.explanation),
             "fixed": list(self.fixed),
             "evidence": self.evidence,
-        }
+        } | (
+            {}
+            if self.noise.is_zero
+            else {"noise": self.noise.to_json(), "p_without_noise": self.p_without_noise}
+        )

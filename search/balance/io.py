@@ -21,7 +21,7 @@ def to_json(model: BalanceModel) -> dict[str, Any]:
     """The content of ``model``'s file: format, version, causes, options, structure, meta and
     fingerprint."""
     body = model._content()
-    return {
+    out = {
         "format": FORMAT,
         "version": VERSION,
         **body,
@@ -30,6 +30,9 @@ def to_json(model: BalanceModel) -> dict[str, Any]:
         "meta": model.meta,
         "fingerprint": model.fingerprint,
     }
+    if model.noise_options:
+        out["noise_options"] = [o.to_json() for o in model.noise_options]
+    return out
 
 
 def save(model: BalanceModel, path) -> None:
@@ -94,6 +97,7 @@ def balance_from_json(obj, source: str = "<model>") -> BalanceModel:
             SearchOptions.from_json(obj.get("options")),
             obj.get("structure"),
             obj.get("meta"),
+            [SearchOptions.from_json(o) for o in obj.get("noise_options", [])],
         )
     except (KeyError, TypeError, ValueError, IndexError, BNError) as exc:
         msg = f"{source}: malformed balance model ({exc})"

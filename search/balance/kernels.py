@@ -8,11 +8,15 @@ and every balance cause a stage, feature indices and weights. The kernels evalua
 the correction of one plan:
 
 * for each way of lowering the free drops (keep them, at most 20 mm, at most 10 mm, their
-  lowest) the free offsets are projected (Dykstra, as :func:`search.projection.project`) so
+  lowest) the free offsets are projected (Dykstra) so
   that every level's overhang in scope is within a bound ``b``, the largest ``b`` whose plan
   has ``p > target`` found by bisection (the plan moves less as ``b`` grows);
 * the cheapest plan that reaches the target (Euclidean distance in metres over every
   treatment) is the answer; if none does, the likeliest plan found.
+
+Under execution noise every P is the expectation over the executed action
+(:func:`search.balance.noise_kernels.p_noisy`) and the same search finds the least move whose
+plan reaches the target under the noise.
 
 Numba compiles them on first use and caches the machine code next to this file. They run in
 the calling thread (no thread pool to contend with other work, and safe to call from several
@@ -26,7 +30,9 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["correct_rows", "p_one", "p_rows"]
+from search.balance.noise_kernels import clipped_drop, p_noisy
+
+__all__ = ["correct_rows", "p_one", "p_rows", "p_rows_noisy"]
 
 IDENTITY, ABSOLUTE, SIGNED = 0, 1, 2
 DROP_LEVELS = (-1.0, 0.02, 0.01, 0.0)  # keep, at most 20 mm, at most 10 mm, the lowest
@@ -162,29 +168,42 @@ def _plan(base, b, drops_at, axis_idx, axis_rows, axis_n, free, lo, hi, drop_idx
 
 
 @njit(cache=True, nogil=True)
-def _correct(
-    v,
-    free,
-    lo,
-    hi,
-    fmap,
-    ftype,
-    fref,
-    cstage,
-    cfeat,
-    cw,
-    first,
-    last,
-    target,
-    axis_idx,
-    axis_rows,
-    axis_n,
-    drop_idx,
-    bmax,
-    best,
-    levels,
-):
-    feats = np.empty(fmap.shape[0])
+def _prob(v, free, prog, noise, first, last, feats):
+    """P(goal) of the plan ``v``: exact, or under the execution noise of the free treatments
+    when ``noise[0]`` (see :func:`search.balance.noise_kernels.p_noisy`)."""
+    fmap, ftype, fref, cstage, cfeat, cw = prog
+    noisy, sd, isdrop, floor, fa, fg, fstage, mix = noise
+    if not noisy:
+        return _p(v, fmap, ftype, fref, cstage, cfeat, cw, first, last, feats)
+    mu = np.empty(v.shape[0])
+    var = np.empty(v.shape[0])
+    for i in range(v.shape[0]):
+        mu[i] = v[i]
+        var[i] = 0.0
+        if free[i] and sd[i] > 0.0:
+            if isdrop[i]:
+                mu[i], var[i] = clipped_drop(v[i], sd[i], floor)
+            else:
+                var[i] = sd[i] * sd[i]
+    return p_noisy(mu, var, fa, fg, fstage, first, last, mix)
+
+
+@njit(cache=True, nogil=True)
+def p_rows_noisy(values, free, prog, noise, first, last):
+    """P(goal) of each row of ``values`` (n, treatments) under execution noise of its free
+    treatments (``free`` (n, treatments))."""
+    n = values.shape[0]
+    out = np.empty(n)
+    feats = np.empty(prog[0].shape[0])
+    for i in range(n):
+        out[i] = _prob(values[i], free[i], prog, noise, first, last, feats)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _correct(v, free, lo, hi, prog, noise, first, last, target, shape, bmax, best, levels):
+    axis_idx, axis_rows, axis_n, drop_idx = shape
+    feats = np.empty(prog[0].shape[0])
     inc = np.zeros((axis_rows.shape[1] + 1, axis_idx.shape[1]))
     x = np.empty(axis_idx.shape[1])
     plan = np.empty(v.shape[0])
@@ -202,42 +221,28 @@ def _correct(
                 _plan(
                     v, 0.0, lev, axis_idx, axis_rows, axis_n, free, lo, hi, drop_idx, inc, x, plan
                 )
-                # the success rule, p > target (search.SearchOptions.reaches), inline here
-                if not _p(plan, fmap, ftype, fref, cstage, cfeat, cw, first, last, feats) > target:
+                # the success rule, SearchOptions.reaches: p > target
+                if not _prob(plan, free, prog, noise, first, last, feats) > target:
                     b = 0.0
                 else:
                     a, z = 0.0, bmax
                     for _ in range(BISECTIONS):
                         mid = 0.5 * (a + z)
                         _plan(
-                            v,
-                            mid,
-                            lev,
-                            axis_idx,
-                            axis_rows,
-                            axis_n,
-                            free,
-                            lo,
-                            hi,
-                            drop_idx,
-                            inc,
-                            x,
-                            plan,
-                        )
-                        if (
-                            _p(plan, fmap, ftype, fref, cstage, cfeat, cw, first, last, feats)
-                            > target
-                        ):
+                            v, mid, lev, axis_idx, axis_rows, axis_n, free, lo, hi, drop_idx,
+                            inc, x, plan,
+                        )  # fmt: skip
+                        if _prob(plan, free, prog, noise, first, last, feats) > target:
                             a = mid
                         else:
                             z = mid
                     b = a
             _plan(v, b, lev, axis_idx, axis_rows, axis_n, free, lo, hi, drop_idx, inc, x, plan)
-            p = _p(plan, fmap, ftype, fref, cstage, cfeat, cw, first, last, feats)
+            p = _prob(plan, free, prog, noise, first, last, feats)
             cost = 0.0
             for j in range(v.shape[0]):
                 cost += (plan[j] - v[j]) ** 2
-            ok = p > target  # SearchOptions.reaches, inline (numba)
+            ok = p > target
             if (ok and (not reached or cost < best_cost)) or (
                 not ok and not reached and p > best_p
             ):
@@ -250,53 +255,20 @@ def _correct(
 
 
 @njit(cache=True, nogil=True)
-def correct_rows(
-    values,
-    free,
-    lo,
-    hi,
-    fmap,
-    ftype,
-    fref,
-    cstage,
-    cfeat,
-    cw,
-    first,
-    last,
-    target,
-    axis_idx,
-    axis_rows,
-    axis_n,
-    drop_idx,
-    bmax,
-    levels,
-):
-    """The correction of each row: ``(corrected (n, treatments), p (n,), reached (n,))``."""
+def correct_rows(values, free, lo, hi, prog, noise, first, last, target, shape, bmax, levels):
+    """The correction of each row: ``(corrected (n, treatments), p (n,), reached (n,))``.
+
+    ``prog`` is the model (``fmap, ftype, fref, cstage, cfeat, cw``), ``noise`` the execution
+    noise (``noisy, sd, isdrop, floor, fa, fg, fstage, mix``; with ``noisy`` False the other
+    arrays are not read), ``shape`` the correction's projections (``axis_idx, axis_rows,
+    axis_n, drop_idx``)."""
     n = values.shape[0]
     out = np.empty_like(values)
     p = np.empty(n)
     ok = np.empty(n, np.bool_)
     for i in range(n):
         p[i], ok[i] = _correct(
-            values[i],
-            free[i],
-            lo,
-            hi,
-            fmap,
-            ftype,
-            fref,
-            cstage,
-            cfeat,
-            cw,
-            first,
-            last,
-            target,
-            axis_idx,
-            axis_rows,
-            axis_n,
-            drop_idx,
-            bmax,
-            out[i],
+            values[i], free[i], lo, hi, prog, noise, first, last, target, shape, bmax, out[i],
             levels,
-        )
+        )  # fmt: skip
     return out, p, ok

@@ -42,17 +42,22 @@ from typing import Any
 import numpy as np
 
 from search.balance.answers import BalanceAnswer, BalanceAnswers
-from search.balance.derived import AXES, Derived, derived_variables
-from search.balance.features import _abs_name, features, stage_features
+from search.balance.checks import held_names, last_stood
+from search.balance.edges import edge_factors
+from search.balance.features import features, stage_features
 from search.balance.policy import BalancePolicy
 from search.balance.space import ActionSpace
 from search.core.actions import check_actions
 from search.core.errors import InputError, ModelError
 from search.core.goal import Goal
+from search.core.noise import Noise
 from search.core.options import SearchOptions
 from stackfix.variables import SUPPORT, cube_of, kind_of, outcome_names, treatment_names
 
 __all__ = ["BalanceModel"]
+
+#: The kernels' noise argument when there is no noise (its arrays are not read).
+_NO_FACTORS = (np.zeros(1), np.zeros((1, 1)), np.zeros(1, np.int64))
 
 
 class BalanceModel:
@@ -88,6 +93,7 @@ class BalanceModel:
         options: SearchOptions | None = None,
         structure: Mapping[str, Any] | None = None,
         meta: Mapping[str, Any] | None = None,
+        noise_options: Sequence[SearchOptions] = (),
     ) -> None:
         if n_cubes < 1 or len(stages) != n_cubes:
             msg = f"a balance model of {n_cubes} cube(s) needs one set of causes per stage"
@@ -110,11 +116,20 @@ class BalanceModel:
                 msg = f"{t}: range [{lo}, {hi}] is not a finite, increasing pair"
                 raise ModelError(msg)
         self.options = options or SearchOptions()
-        if self.options.min_support or self.options.tie_break.value != "first":
-            msg = (
-                "min_support and tie_break belong to the table models; a balance model "
-                "corrects by the least move, with no CPT cells to count"
-            )
+        self.noise_options = tuple(noise_options)
+        levels = [o.noise for o in self.noise_options]
+        if any(n.is_zero for n in levels) or len(set(levels)) != len(levels):
+            msg = "noise options are one per noise level, each with some noise"
+            raise ModelError(msg)
+        for o in (self.options, *self.noise_options):
+            if o.min_support or o.tie_break.value != "first":
+                msg = (
+                    "min_support and tie_break belong to the table models; a balance model "
+                    "corrects by the least move, with no CPT cells to count"
+                )
+                raise ModelError(msg)
+        if not self.options.noise.is_zero:
+            msg = "a balance model's own options are the noise-free ones; see noise_options"
             raise ModelError(msg)
         self.structure = dict(structure or {})
         self.meta = dict(meta or {})
@@ -150,6 +165,7 @@ class BalanceModel:
         return hashlib.sha256(text.encode()).hexdigest()
 
     def with_options(self, **changes) -> BalanceModel:
+        """The model with its noise-free options changed (its noise options kept)."""
         return BalanceModel(
             self.n_cubes,
             self.stages,
@@ -158,7 +174,55 @@ class BalanceModel:
             self.options.replace(**changes),
             self.structure,
             self.meta,
+            self.noise_options,
         )
+
+    def with_noise_options(self, options: SearchOptions) -> BalanceModel:
+        """The model with the flag threshold and target chosen for ``options.noise`` stored
+        (replacing those of that noise level; noise-free options replace :attr:`options`).
+
+        Examples
+        --------
+        >>> from bn.logistic import LogisticCause
+        >>> c = LogisticCause("xBal_1_1", ("|xOver_1_1|",), (60.0, -2500.0))
+        >>> m = BalanceModel(1, [(c,)]).with_noise_options(
+        ...     SearchOptions(epsilon=0.9, target=0.99, noise="xy=2mm"))
+        >>> m.options_for(Noise(xy=0.002)).epsilon, m.options_for(Noise()).epsilon
+        (0.9, 0.8)
+        """
+        if options.noise.is_zero:
+            return self.with_options(epsilon=options.epsilon, target=options.target)
+        kept = [o for o in self.noise_options if o.noise != options.noise]
+        levels = sorted([*kept, options], key=lambda o: (o.noise.xy, o.noise.drop))
+        return BalanceModel(
+            self.n_cubes, self.stages, self.goal, self.ranges, self.options, self.structure,
+            self.meta, levels,
+        )  # fmt: skip
+
+    def options_for(self, noise: Noise | None) -> SearchOptions:
+        """The options a query under ``noise`` answers with by default: the flag threshold and
+        target chosen for that noise level, else for the nearest level this model was chosen
+        for (the noise-free one included; nearest in ``|xy - xy'| + |drop - drop'|``), with
+        the query's noise.
+
+        Examples
+        --------
+        >>> from bn.logistic import LogisticCause
+        >>> c = LogisticCause("xBal_1_1", ("|xOver_1_1|",), (60.0, -2500.0))
+        >>> m = BalanceModel(1, [(c,)]).with_noise_options(
+        ...     SearchOptions(epsilon=0.9, target=0.99, noise="xy=2mm"))
+        >>> o = m.options_for(Noise(xy=0.0015))
+        >>> o.epsilon, o.noise.label()
+        (0.9, 'xy=1.5mm,drop=0mm')
+        """
+        noise = noise or Noise()
+        if noise.is_zero:
+            return self.options
+        levels = [self.options, *self.noise_options]
+        best = min(
+            levels, key=lambda o: abs(o.noise.xy - noise.xy) + abs(o.noise.drop - noise.drop)
+        )
+        return best.replace(noise=noise)
 
     def save(self, path) -> None:
         """Write the model as JSON, atomically (:func:`search.balance.io.save`)."""
@@ -181,8 +245,14 @@ class BalanceModel:
 
     def table(self, *, fixed=None, evidence=None, build=None, **options) -> BalancePolicy:
         """The policy that answers for these fixed variables, evidence and options (a balance
-        model needs no table: ``build`` is not used)."""
-        opts = self.options.replace(**options)
+        model needs no table: ``build`` is not used). A ``noise`` among the options brings the
+        flag threshold and target chosen for it (:meth:`options_for`) unless they are given."""
+        base = (
+            self.options_for(SearchOptions.check("noise", options["noise"]))
+            if options.get("noise") is not None
+            else self.options
+        )
+        opts = base.replace(**options)
         if opts.min_support or opts.tie_break.value != "first":
             msg = (
                 "a balance model corrects by the least move: --min-support and --tie-break "
@@ -200,21 +270,32 @@ class BalanceModel:
             raise InputError(msg)
         self.table(fixed=query.fixed, evidence=query.evidence, **query.overrides())
 
+    def query_options(self, query) -> SearchOptions:
+        """The options one query answers with: the query's, else those chosen for its noise."""
+        return query.options(self.options_for(query.noise))
+
     def predict(self, state, query) -> dict:
-        """P(goal) of one action (``state`` is the action, :meth:`ActionSpace.state_of`)."""
+        """P(goal) of one action (``state`` is the action, :meth:`ActionSpace.state_of`), under
+        the query's noise (with the noise-free P beside it when there is noise)."""
         values = dict(zip(self.treatments, state, strict=True))
-        return {"p": self.p(values, query.evidence), "evidence": dict(query.evidence or {})}
+        noise = query.noise or Noise()
+        out = {
+            "p": self.p(values, query.evidence, noise=noise, fixed=query.fixed),
+            "evidence": dict(query.evidence or {}),
+        }
+        if not noise.is_zero:
+            out["noise"] = noise.to_json()
+            out["p_without_noise"] = self.p(values, query.evidence)
+        return out
 
     def correct(self, values, query) -> BalanceAnswer:
-        """Predict and prevent one action with the query's options."""
+        """Predict and prevent one action with the query's options (and noise)."""
         self.check(query)
-        opts = query.options(self.options)
         return self.correct_one(
             values,
             fixed=query.fixed,
             evidence=query.evidence,
-            epsilon=opts.epsilon,
-            target=opts.target,
+            options=self.query_options(query),
             clip=query.clip,
         )
 
@@ -230,56 +311,12 @@ class BalanceModel:
         return check_actions(values, self.treatments, ranges, clip)
 
     def check_evidence(self, evidence: Mapping[str, str] | None) -> int:
-        """The last stage known to have stood (0: none); evidence is ``onTop_j = "1"`` for
-        cubes already placed. A fallen tower (``onTop_j = 0`` before the goal) cannot be
-        corrected and is refused, as evidence beyond the goal."""
-        last = 0
-        zeros = []
-        for name, value in (evidence or {}).items():
-            if name in self.ranges:
-                msg = f"{name} is a treatment variable; fix it with --fixed, not as evidence"
-                raise InputError(msg)
-            if name not in self.outcomes:
-                msg = f"unknown evidence variable {name!r}; outcomes: {list(self.outcomes)}"
-                raise InputError(msg)
-            if name == self.goal.variable:
-                msg = f"the goal {name} cannot be evidence"
-                raise InputError(msg)
-            if str(value) not in ("0", "1"):
-                msg = f"{name}={value!r} is not a level of {name}; levels: ['0', '1']"
-                raise InputError(msg)
-            k = cube_of(name)
-            if k > self.goal_stage:
-                msg = f"evidence {name} comes after the goal {self.goal.variable}"
-                raise InputError(msg)
-            if str(value) == "1":
-                last = max(last, k)
-            else:
-                zeros.append(k)
-        if zeros:
-            first = min(zeros)
-            if first <= last:
-                msg = (
-                    f"evidence onTop_{first}=0 and onTop_{last}=1 is impossible: a tower that "
-                    "fell stays fallen"
-                )
-                raise InputError(msg)
-            msg = (
-                f"evidence onTop_{first}=0 rules out the goal {self.goal}: a tower that fell "
-                "stays fallen, and no correction can change that"
-            )
-            raise InputError(msg)
-        return last
+        """The last stage known to have stood (:func:`search.balance.checks.last_stood`)."""
+        return last_stood(self, evidence)
 
     def check_fixed(self, fixed: Sequence[str] | None) -> tuple[str, ...]:
-        out = tuple(fixed or ())
-        unknown = [n for n in out if n not in self.ranges]
-        if unknown:
-            msg = (
-                f"unknown fixed variable(s) {unknown}; treatment variables: {list(self.treatments)}"
-            )
-            raise InputError(msg)
-        return out
+        """The fixed treatments, each known (:func:`search.balance.checks.held_names`)."""
+        return held_names(self, fixed)
 
     # ------------------------------------------------------------------ inference
     def _scope(self, last: int) -> range:
@@ -300,66 +337,67 @@ class BalanceModel:
         return np.stack([and_probability(self.stages[k - 1], feats) for k in stages], -1)
 
     @cached_property
-    def _program(self) -> dict[str, np.ndarray]:
-        """The model as the arrays of :mod:`search.balance.kernels`."""
-        from search.balance.kernels import ABSOLUTE, IDENTITY, SIGNED
+    def _program(self) -> dict[str, Any]:
+        """The model as the arrays of :mod:`search.balance.kernels`
+        (:func:`search.balance.program.program`)."""
+        from search.balance.program import program
 
-        index = {t: j for j, t in enumerate(self.treatments)}
-        names = [f for k in range(1, self.n_cubes + 1) for f in stage_features(self.n_cubes, k)]
-        pos = {f: i for i, f in enumerate(names)}
-        fmap = np.zeros((len(names), len(self.treatments)))
-        ftype = np.zeros(len(names), np.int64)
-        fref = np.zeros(len(names), np.int64)
-        for d in derived_variables(self.n_cubes):
-            f = pos[_abs_name(d) if d.kind == "over" else d.name]
-            for w, t in zip(d.weights, d.offsets, strict=True):
-                fmap[f, index[t]] = w
-            ftype[f] = ABSOLUTE if d.kind == "over" else SIGNED
-            fref[f] = pos[_abs_name(d.overhang)]
-        for k in range(1, self.n_cubes + 1):
-            f = pos[f"dropOff_{k}"]
-            fmap[f, index[f"dropOff_{k}"]] = 1.0
-            ftype[f] = IDENTITY
-        causes = [(k, c) for k, cs in enumerate(self.stages, start=1) for c in cs]
-        width = max([len(c.parents) for _, c in causes] + [1])
-        cstage = np.array([k for k, _ in causes], np.int64)
-        cfeat = np.full((len(causes), width), -1, np.int64)
-        cw = np.zeros((len(causes), width + 1))
-        for i, (_, c) in enumerate(causes):
-            cfeat[i, : len(c.parents)] = [pos[p] for p in c.parents]
-            cw[i, : len(c.weights)] = c.weights
-        lo = np.array([self.ranges[t][0] for t in self.treatments])
-        hi = np.array([self.ranges[t][1] for t in self.treatments])
-        return {
-            "fmap": fmap, "ftype": ftype, "fref": fref, "cstage": cstage, "cfeat": cfeat,
-            "cw": cw, "lo": lo, "hi": hi,
-        }  # fmt: skip
+        return program(self)
+
+    @cached_property
+    def factors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each cause's edges as logistic factors (:func:`search.balance.edges.edge_factors`)."""
+        return edge_factors(self.stages, self.treatments, self.ranges)
+
+    def _noise_args(self, noise: Noise | None) -> tuple:
+        """The ``noise`` argument of the kernels (:func:`search.balance.program.noise_args`)."""
+        from search.balance.program import noise_args
+
+        noise = noise or Noise()
+        cache = self.__dict__.setdefault("_noises", {})
+        if noise not in cache:
+            cache[noise] = noise_args(self, noise)
+        return cache[noise]
+
+    def _free(self, held: Sequence[str]) -> np.ndarray:
+        return np.array([t not in set(held) for t in self.treatments])
 
     def _matrix(self, vals: Mapping[str, np.ndarray]) -> np.ndarray:
         return np.ascontiguousarray(np.stack([vals[t] for t in self.treatments], -1), np.float64)
 
-    def p_values(self, vals: Mapping[str, np.ndarray], last: int = 0) -> np.ndarray:
-        """P(goal | action, stages 1..last stood) for checked values (arrays)."""
-        from search.balance.kernels import p_rows
+    def p_values(
+        self,
+        vals: Mapping[str, np.ndarray],
+        last: int = 0,
+        noise: Noise | None = None,
+        fixed: Sequence[str] = (),
+    ) -> np.ndarray:
+        """P(goal | action, stages 1..last stood) for checked values (arrays), under the
+        execution noise of the treatments not ``fixed`` (placed cubes have none)."""
+        from search.balance.kernels import p_rows, p_rows_noisy
 
-        pr = self._program
         v = self._matrix(vals)
         shape = v.shape[:-1]
-        out = p_rows(
-            v.reshape(-1, v.shape[-1]),
-            pr["fmap"],
-            pr["ftype"],
-            pr["fref"],
-            pr["cstage"],
-            pr["cfeat"],
-            pr["cw"],
-            last + 1,
-            self.goal_stage,
-        )
-        return out.reshape(shape)
+        rows = v.reshape(-1, v.shape[-1])
+        prog = self._program["prog"]
+        if noise is None or noise.is_zero:
+            return p_rows(rows, *prog, last + 1, self.goal_stage).reshape(shape)
+        free = np.broadcast_to(self._free(fixed), rows.shape).copy()
+        args = (prog, self._noise_args(noise), last + 1, self.goal_stage)
+        return p_rows_noisy(rows, free, *args).reshape(shape)
 
-    def p(self, values: Mapping[str, object], evidence=None, clip: bool = False) -> float:
-        """P(goal | one continuous action (metres), evidence).
+    def p(
+        self,
+        values: Mapping[str, object],
+        evidence=None,
+        clip: bool = False,
+        *,
+        noise: Noise | str | None = None,
+        fixed: Sequence[str] | None = None,
+    ) -> float:
+        """P(goal | one continuous action (metres), evidence), exact or, with ``noise``, the
+        expectation over the executed action (the ``fixed`` treatments, cubes already placed,
+        executed as given).
 
         Examples
         --------
@@ -370,15 +408,20 @@ class BalanceModel:
         1.0
         >>> round(model.p({"xOff_1": -0.026, "yOff_1": 0.0, "dropOff_1": 0.01}), 3)
         0.007
+        >>> round(model.p({"xOff_1": 0.02, "yOff_1": 0.0, "dropOff_1": 0.01}, noise="xy=3mm"), 3)
+        0.903
         """
-        from search.balance.kernels import p_one
+        from search.balance.kernels import _prob
 
+        noise = SearchOptions.check("noise", noise)
         given = self.space.parse_values(values, clip)
         last = self.check_evidence(evidence) if evidence else 0
-        pr = self._program
+        held = self.check_fixed(fixed) if fixed else ()
         v = np.fromiter((given[t] for t in self.treatments), np.float64, len(self.treatments))
-        args = (pr["fmap"], pr["ftype"], pr["fref"], pr["cstage"], pr["cfeat"], pr["cw"])
-        return float(p_one(v, *args, last + 1, self.goal_stage))
+        prog = self._program["prog"]
+        feats = np.empty(prog[0].shape[0])
+        args = (prog, self._noise_args(noise), last + 1, self.goal_stage, feats)
+        return float(_prob(v, self._free(held), *args))
 
     # ------------------------------------------------------------------ corrections
     def answers(
@@ -388,11 +431,11 @@ class BalanceModel:
         *,
         fixed: Sequence[str] | None = None,
         evidence: Mapping[str, str] | None = None,
-        epsilon: float | None = None,
-        target: float | None = None,
+        options: SearchOptions | None = None,
     ) -> BalanceAnswers:
-        """Predict many actions and correct the flagged ones (arrays over rows, metres)."""
-        opts = self.options.replace(epsilon=epsilon, target=target)
+        """Predict many actions and correct the flagged ones (arrays over rows, metres), with
+        ``options`` (default: the model's), under their noise."""
+        opts = options or self.options
         vals = self.check_values(values, clip)
         n = len(np.atleast_1d(vals[self.treatments[0]]))
         vals = {
@@ -400,17 +443,17 @@ class BalanceModel:
         }
         last = self.check_evidence(evidence)
         fixed = self.check_fixed(fixed)
-        p = self.p_values(vals, last)
+        p = self.p_values(vals, last, opts.noise, fixed)
         needs = opts.flags(p)
         corrected = {k: v.copy() for k, v in vals.items()}
         p_solution = p.copy()
         reached = ~needs
         rows = np.flatnonzero(needs)
         if len(rows):
-            sub = {k: v[rows] for k, v in vals.items()}
-            new, p_new, ok = self._correct(sub, fixed, last, opts.target)
-            for k in corrected:
-                corrected[k][rows] = new[k]
+            sub = self._matrix({k: v[rows] for k, v in vals.items()})
+            new, p_new, ok = self._correct_matrix(sub, fixed, last, opts)
+            for j, k in enumerate(self.treatments):
+                corrected[k][rows] = new[:, j]
             p_solution[rows] = p_new
             reached[rows] = ok
         changed = np.stack(
@@ -420,60 +463,31 @@ class BalanceModel:
             p, needs, reached, changed, corrected, self.treatments, p_solution, np.full(n, -1)
         )
 
-    def _plan_arrays(self, held: Sequence[str], last: int) -> dict[str, np.ndarray]:
-        """What the correction kernels need for these fixed variables and evidence (cached)."""
-        from search.balance.kernels import DROP_LEVELS
+    def _plan_arrays(self, held: Sequence[str], last: int) -> dict[str, Any]:
+        """What the correction kernels need for these fixed variables and evidence (cached;
+        :func:`search.balance.program.plan_arrays`)."""
+        from search.balance.program import plan_arrays
 
         key = (tuple(held), last)
         cache = self.__dict__.setdefault("_plans", {})
-        if key in cache:
-            return cache[key]
-        scope = self._scope(last)
-        index = {t: j for j, t in enumerate(self.treatments)}
-        goal = self.goal_stage
-        idx, rows, counts = [], [], []
-        for axis, kind in AXES.items():
-            idx.append([index[f"{kind}_{j}"] for j in range(1, goal + 1)])
-            over = [
-                d.weights + (0.0,) * (goal - d.stage)
-                for d in derived_variables(self.n_cubes, scope)
-                if d.kind == "over" and d.axis == axis
-            ]
-            rows.append(over)
-            counts.append(len(over))
-        width = max([*counts, 1])
-        axis_rows = np.zeros((len(AXES), width, goal))
-        for a, r in enumerate(rows):
-            if r:
-                axis_rows[a, : len(r)] = r
-        cache[key] = {
-            "free": np.array([t not in set(held) for t in self.treatments]),
-            "axis_idx": np.array(idx, np.int64),
-            "axis_rows": axis_rows,
-            "axis_n": np.array(counts, np.int64),
-            "drop_idx": np.array([index[f"dropOff_{k}"] for k in scope], np.int64),
-            "levels": np.array(DROP_LEVELS),
-        }
+        if key not in cache:
+            cache[key] = plan_arrays(self, held, last)
         return cache[key]
 
-    def _correct(self, vals, fixed, last, target):
-        """The cheapest plan with p > target per row (or the likeliest one found), computed by
-        :func:`search.balance.kernels.correct_rows`."""
-        v = self._matrix(vals)
-        corrected, p, ok = self._correct_matrix(v, tuple(fixed), last, target)
-        return {t: corrected[:, j] for j, t in enumerate(self.treatments)}, p, ok
-
-    def _correct_matrix(self, v: np.ndarray, held: tuple[str, ...], last: int, target: float):
-        """The kernel's corrections of the rows of ``v`` (plans x treatments), ``held`` kept."""
+    def _correct_matrix(
+        self, v: np.ndarray, held: tuple[str, ...], last: int, options: SearchOptions
+    ):
+        """The kernel's corrections of the rows of ``v`` (plans x treatments), ``held`` kept:
+        the cheapest plan with ``options.reaches(p)`` per row under ``options.noise``, or the
+        likeliest one found (:func:`search.balance.kernels.correct_rows`)."""
         from search.balance.kernels import correct_rows
 
         pr = self._program
         plan = self._plan_arrays(held, last)
         free = np.broadcast_to(plan["free"], v.shape).copy()
         return correct_rows(
-            v, free, pr["lo"], pr["hi"], pr["fmap"], pr["ftype"], pr["fref"], pr["cstage"],
-            pr["cfeat"], pr["cw"], last + 1, self.goal_stage, float(target), plan["axis_idx"],
-            plan["axis_rows"], plan["axis_n"], plan["drop_idx"], 0.05, plan["levels"],
+            v, free, pr["lo"], pr["hi"], pr["prog"], self._noise_args(options.noise), last + 1,
+            self.goal_stage, float(options.target), plan["shape"], 0.05, plan["levels"],
         )  # fmt: skip
 
     def correct_one(
@@ -484,10 +498,26 @@ class BalanceModel:
         evidence: Mapping[str, str] | None = None,
         epsilon: float | None = None,
         target: float | None = None,
+        noise: Noise | str | None = None,
+        options: SearchOptions | None = None,
         clip: bool = False,
     ) -> BalanceAnswer:
         """One action: its prediction and, if flagged, its least-move correction (the robot's
         query; the explanation is worded when first read).
+
+        Parameters
+        ----------
+        values
+            Every treatment (m).
+        fixed, evidence
+            Cubes already placed (executed as given) and their outcomes (``onTop_j = "1"``).
+        epsilon, target, noise
+            Changes to ``options``; a ``noise`` alone brings the flag threshold and target
+            chosen for it (:meth:`options_for`).
+        options
+            The search options (default: the model's, or those chosen for ``noise``).
+        clip
+            Move a value outside its range to the range's nearest end (else refuse it).
 
         Examples
         --------
@@ -497,20 +527,29 @@ class BalanceModel:
         >>> a = model.correct_one({"xOff_1": 0.027, "yOff_1": 0.0, "dropOff_1": 0.01})
         >>> a.needs_correction, a.changed, round(a.corrected["xOff_1"], 4), a.p_solution > 0.95
         (True, ('xOff_1',), 0.0227, True)
+        >>> plan = {"xOff_1": 0.022, "yOff_1": 0.0, "dropOff_1": 0.01}
+        >>> b = model.correct_one(plan, noise="xy=3mm")  # P 0.993 as planned, 0.74 under it
+        >>> b.needs_correction, round(b.corrected["xOff_1"], 4), b.p_solution > 0.95
+        (True, 0.0188, True)
         """
-        from search.balance.kernels import p_one
+        from search.balance.kernels import _prob
 
-        opts = self.options.replace(epsilon=epsilon, target=target)
+        if options is None:
+            options = self.options_for(SearchOptions.check("noise", noise))
+        elif noise is not None:
+            options = options.replace(noise=noise)
+        opts = options.replace(epsilon=epsilon, target=target)
         given = self.space.parse_values(values, clip)
         last = self.check_evidence(evidence) if evidence else 0
         held = self.check_fixed(fixed) if fixed else ()
-        pr = self._program
         v = np.fromiter((given[t] for t in self.treatments), np.float64, len(self.treatments))
-        args = (pr["fmap"], pr["ftype"], pr["fref"], pr["cstage"], pr["cfeat"], pr["cw"])
-        p0 = float(p_one(v, *args, last + 1, self.goal_stage))
+        prog = self._program["prog"]
+        feats = np.empty(prog[0].shape[0])
+        args = (prog, self._noise_args(opts.noise), last + 1, self.goal_stage, feats)
+        p0 = float(_prob(v, self._free(held), *args))
         corrected, p1, reached, changed = given, p0, True, ()
         if opts.flags(p0):
-            best, p1s, ok = self._correct_matrix(v[None, :], held, last, opts.target)
+            best, p1s, ok = self._correct_matrix(v[None, :], held, last, opts)
             corrected = dict(zip(self.treatments, best[0].tolist(), strict=True))
             changed = tuple(t for t in self.treatments if abs(corrected[t] - given[t]) > 1e-12)
             p1, reached = float(p1s[0]), bool(ok[0])
@@ -526,40 +565,12 @@ class BalanceModel:
             changed=changed,
             fixed=held,
             evidence=dict(evidence or {}),
+            noise=opts.noise,
             model=self,
         )
 
     def weakest_cause(self, given: Mapping[str, float], last: int = 0) -> dict[str, Any]:
-        """Why the plan would fail: the stage where the tower most likely falls first and, in
-        it, the balance cause least likely to hold, with its level's geometry."""
-        scope = self._scope(last)
-        vals = {k: np.array([v]) for k, v in given.items()}
-        probs = self.cause_probabilities(vals, scope)
-        if not probs:
-            return {}
-        stood = 1.0
-        first: dict[int, float] = {}
-        for k, s in zip(scope, self.stage_probabilities(vals, scope)[0], strict=True):
-            first[k] = stood * (1.0 - float(s))
-            stood *= float(s)
-        stage = max(first, key=lambda k: first[k])
-        mine = [c.name for c in self.stages[stage - 1] if c.name in probs and c.parents]
-        if not mine:
-            return {}
-        name = min(mine, key=lambda c: float(probs[c][0]))
-        axis, level = name[0], int(name.split("_")[2])
-        feats = features(vals, self.n_cubes, range(stage, stage + 1))
-        over = Derived("over", axis, stage, level)
-        signed = float(feats[f"signed {over.name}"][0])
-        return {
-            "cause": name,
-            "p": float(probs[name][0]),
-            "stage": stage,
-            "p_first_failure": first[stage],
-            "level": level,
-            "axis": axis,
-            "overhang_m": signed,
-            "cubes": over.cubes(),
-            "below": over.below(),
-            "drop_m": float(given[f"dropOff_{stage}"]),
-        }
+        """Why the plan would fail (:func:`search.balance.why.weakest_cause`)."""
+        from search.balance.why import weakest_cause
+
+        return weakest_cause(self, given, last)

@@ -47,10 +47,5 @@ class BalancePolicy:
             msg = "this policy answers for its own fixed variables and evidence only"
             raise InputError(msg)
         return self.model.answers(
-            values,
-            clip,
-            fixed=self.fixed,
-            evidence=self.evidence,
-            epsilon=self.options.epsilon,
-            target=self.options.target,
+            values, clip, fixed=self.fixed, evidence=self.evidence, options=self.options
         )

@@ -9,14 +9,21 @@ from stackfix.variables import cube_of, kind_of
 __all__ = ["explain"]
 
 
-def explain(model, given, corrected, changed, weakest, p0, p1, needs, epsilon) -> list[str]:
-    """Why a plan fails (its weakest level, :meth:`search.BalanceModel.weakest_cause`) and what
-    its correction moves, in sentences; a plan not flagged needs no correction."""
+def explain(
+    model, given, corrected, changed, weakest, p0, p1, needs, epsilon, noise=None, exact=None
+) -> list[str]:
+    """Why a plan fails (its weakest level, :meth:`search.BalanceModel.weakest_cause`; under
+    noise the edge most likely crossed, :func:`search.balance.why.weakest_edge`) and what its
+    correction moves, in sentences; a plan not flagged needs no correction."""
     goal = model.goal.variable
+    noisy = noise is not None and not noise.is_zero
+    under = f" under execution noise {noise.label()}" if noisy else ""
     if not needs:
-        return [f"No correction needed: P({goal}) = {p0:.3g} > {epsilon:g}."]
+        return [f"No correction needed: P({goal}) = {p0:.3g} > {epsilon:g}{under}."]
     lines = []
-    if weakest:
+    if weakest and noisy:
+        lines.append(_noisy_reason(goal, weakest, p0, exact, epsilon, noise))
+    elif weakest:
         sign = "+" if weakest["overhang_m"] >= 0 else "-"
         lines.append(
             f"After cube {weakest['stage']} is dropped, the centre of mass of "
@@ -39,5 +46,28 @@ def explain(model, given, corrected, changed, weakest, p0, p1, needs, epsilon) -
             sign = "+" if delta > 0 else "-"
             moves.append(f"move cube {cube} {abs(delta) * 1000:.1f} mm in {sign}{axis}")
     if moves:
-        lines.append("Correction: " + "; ".join(moves) + f" (P({goal}) = {p1:.3g} after it).")
+        lines.append(
+            "Correction: " + "; ".join(moves) + f" (P({goal}) = {p1:.3g}{under} after it)."
+        )
     return lines
+
+
+def _noisy_reason(goal, weakest, p0, exact, epsilon, noise) -> str:
+    """The sentence of a plan flagged under noise: whether it stands as planned, and which edge
+    the execution error most likely crosses."""
+    over = weakest["overhang_m"]
+    sd = weakest["overhang_sd_m"]
+    side = f"{weakest['direction']}{weakest['axis']}"
+    lean = f"{abs(over) * 1000:.1f} mm in {'+' if over >= 0 else '-'}{weakest['axis']}"
+    head = (
+        f"Stands as planned (P({goal}) = {exact:.3g} with every cube exactly where planned), "
+        f"but not with the robot's error ({noise.label()}): "
+        if exact is not None and exact > epsilon
+        else f"P({goal}) = {exact:.3g} as planned, and with the robot's error ({noise.label()}): "
+    )
+    return (
+        head + f"an error of {sd * 1000:.1f} mm (one standard deviation) at the centre of mass "
+        f"of {weakest['cubes']} over {weakest['below']} (planned {lean}) tips it over the "
+        f"{side} edge with probability {weakest['p_cross']:.2g} after cube {weakest['stage']} "
+        f"is dropped; P({goal}) = {p0:.3g} under the error."
+    )

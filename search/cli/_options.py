@@ -232,6 +232,17 @@ CLIP = Annotated[
         help="Move values outside their variable's range to its nearest end (default: refuse).",
     ),
 ]
+NOISE = Annotated[
+    str | None,
+    typer.Option(
+        "--noise",
+        callback=checked(functools.partial(SearchOptions.check, "noise")),
+        help="The robot's execution noise, e.g. 'xy=2mm,drop=1mm' (standard deviations of "
+        "every executed xOff/yOff and dropOff): P(goal) over the executed action, corrections "
+        "that reach the target under it, with the thresholds the model chose for it (a balance "
+        "model); default: none.",
+    ),
+]
 #: The query options a command may take: name -> (option, default).
 QUERY_OPTIONS: dict[str, tuple[Any, Any]] = {
     "epsilon": (EPSILON, None),
@@ -244,6 +255,7 @@ QUERY_OPTIONS: dict[str, tuple[Any, Any]] = {
     "samples": (SAMPLES, Query.samples),
     "seed": (SEED, Query.seed),
     "clip": (CLIP, False),
+    "noise": (NOISE, None),
 }
 #: ``@with_query(*names)``: a command takes those query options as one :class:`search.Query`,
 #: its keyword ``q``.

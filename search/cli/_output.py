@@ -2,7 +2,7 @@
 
 Query output is a plain box table (greppable, the same at any terminal width); the closed
 loop's and a model's summaries are rich tables. Progress bars go to stderr and only to a
-terminal. CSV files are written by :func:`search.paper.batch.write_csv`, the one CSV writer.
+terminal. CSV files are written by :func:`search.core.frames.write_csv`, the one CSV writer.
 """
 
 from __future__ import annotations

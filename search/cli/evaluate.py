@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 from typing import Annotated
 
@@ -10,6 +11,7 @@ import typer
 from search.cli import _options as o
 from search.cli import _simulation as sim
 from search.cli._output import print_evaluation, stderr_console
+from search.core.options import SearchOptions
 
 __all__ = ["app"]
 
@@ -28,6 +30,22 @@ def evaluate(
             "(needs the model file).",
         ),
     ] = False,
+    noise: o.NOISE = None,
+    execution_noise: Annotated[
+        str | None,
+        typer.Option(
+            "--execution-noise",
+            callback=o.checked(functools.partial(SearchOptions.check, "noise")),
+            help="Execute every plan, corrected or not, with this error of the robot's hand "
+            "(e.g. 'xy=2mm,drop=1mm'; the same draws for a tower whatever its plan): the "
+            "baseline is the uncorrected plans so executed, and --online re-plans from where "
+            "each cube really landed. Default: plans are executed exactly.",
+        ),
+    ] = None,
+    noise_seed: Annotated[
+        int,
+        typer.Option("--noise-seed", min=0, max=2**63 - 1, help="Seed of the hand's error."),
+    ] = 0,
     out: o.output("Write the results as JSON.") = None,
     towers: o.output(
         "Write one row per test tower (flag, corrected plan, outcomes) as CSV.", "--towers"
@@ -37,14 +55,17 @@ def evaluate(
     simulation: dict,
 ) -> None:
     """Closed loop: predict every test tower, correct, re-simulate the corrections, score."""
+    from search.core.frames import write_csv
     from search.evaluation.files import evaluate_files
-    from search.paper.batch import write_csv
     from stackfix.files import atomic_write_text
 
     ev, record = evaluate_files(
         source,
         test_data,
         online=online,
+        noise=noise,
+        execution=execution_noise,
+        noise_seed=noise_seed,
         **simulation,
         console=None if as_json else stderr_console(),
         quiet=as_json,

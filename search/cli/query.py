@@ -23,7 +23,7 @@ from search.core.query import Query
 __all__ = ["correct_app", "explain_app", "predict_app"]
 
 
-@o.with_query("evidence", "method", "samples", "seed", "clip")
+@o.with_query("evidence", "fixed", "method", "samples", "seed", "clip", "noise")
 def predict(
     source: o.SOURCE,
     values: o.VALUES = None,
@@ -49,13 +49,18 @@ def predict(
         if pred.method == "logic"
         else ""
     )
+    if "noise" in pred.sampling:
+        extra += (
+            f" under execution noise {q.noise.label()} (exactly as planned: "
+            f"{fmt_p(pred.sampling['p_without_noise'])})"
+        )
     typer.echo(f"P({pred.goal}) = {fmt_p(out['p'])} [{pred.method}]{extra}")
 
 
 def _correct_csv(src, q: Query, input_csv: Path, out: Path, as_json: bool) -> None:
     """Many actions from a CSV, corrected into a CSV (the input of ``mjxstack.rollout``)."""
     import search
-    from search.paper.batch import write_csv
+    from search.core.frames import write_csv
     from stackfix.csvfile import read_csv
 
     frame = read_csv(input_csv, "input file", InputError)
@@ -111,7 +116,7 @@ def correct(
 ) -> None:
     """Predict and prevent (Algorithm 2): the closest correction that makes the action succeed."""
     import search
-    from search.paper.batch import write_csv
+    from search.core.frames import write_csv
 
     src = search.open_source(source, table)
     if input_csv is not None:
@@ -134,7 +139,7 @@ def correct(
         print_correction(c, f"Correction for {c.goal}")
 
 
-@o.with_query("epsilon", "target", "min_support", "fixed", "evidence", "tie_break", "clip")
+@o.with_query("epsilon", "target", "min_support", "fixed", "evidence", "tie_break", "clip", "noise")
 def explain(
     source: o.SOURCE,
     values: o.VALUES = None,

@@ -20,6 +20,7 @@ from enum import StrEnum
 from typing import Any
 
 from search.core.errors import InputError
+from search.core.noise import Noise, parse_noise
 
 __all__ = ["DEFAULT_EPSILON", "SearchOptions", "TieBreak", "reaches"]
 
@@ -107,6 +108,10 @@ class SearchOptions:
         A correction's CPT cells rest on at least this many training rows.
     tie_break
         Among equally close corrections, the first found or the best.
+    noise
+        The robot's execution noise the answers hold under (:class:`search.Noise`; none by
+        default): P(goal) is the expectation over the executed action, and a correction
+        reaches its target under the noise. Only the balance model answers under noise.
 
     Examples
     --------
@@ -123,6 +128,7 @@ class SearchOptions:
     target: float | None = None  # None: epsilon (the paper's single threshold)
     min_support: int = 0
     tie_break: TieBreak = TieBreak.FIRST
+    noise: Noise = Noise()
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -141,14 +147,14 @@ class SearchOptions:
         Parameters
         ----------
         name
-            ``"epsilon"``, ``"target"``, ``"min_support"`` or ``"tie_break"``.
+            ``"epsilon"``, ``"target"``, ``"min_support"``, ``"tie_break"`` or ``"noise"``.
         value
             Its proposed value.
 
         Returns
         -------
         object
-            The value normalised (a float, an int, a :class:`TieBreak`).
+            The value normalised (a float, an int, a :class:`TieBreak`, a :class:`Noise`).
 
         Raises
         ------
@@ -173,6 +179,8 @@ class SearchOptions:
             return value
         if name == "tie_break":
             return TieBreak.parse(value)
+        if name == "noise":
+            return Noise.from_json(value) if isinstance(value, dict) else parse_noise(value)
         msg = f"unknown search option {name!r}"
         raise InputError(msg)
 
@@ -242,14 +250,21 @@ class SearchOptions:
         return replace(self, **changes)
 
     def to_json(self) -> dict:
-        """Every option, as :func:`dataclasses.asdict` gives it (the tie-break by name).
+        """Every option, as :func:`dataclasses.asdict` gives it (the tie-break by name; the
+        noise only when there is one, so that the records of noise-free options keep their
+        form).
 
         Examples
         --------
         >>> SearchOptions().to_json()
         {'epsilon': 0.8, 'target': 0.8, 'min_support': 0, 'tie_break': 'first'}
+        >>> SearchOptions(noise="xy=2mm").to_json()["noise"]
+        {'xy': 0.002, 'drop': 0.0}
         """
-        return asdict(self) | {"tie_break": self.tie_break.value}
+        out = asdict(self) | {"tie_break": self.tie_break.value, "noise": self.noise.to_json()}
+        if self.noise.is_zero:
+            del out["noise"]
+        return out
 
     @classmethod
     def from_json(cls, obj) -> SearchOptions:

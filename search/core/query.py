@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from search.core.errors import InputError
+from search.core.noise import Noise
 from search.core.options import SearchOptions, TieBreak
 
 if TYPE_CHECKING:
@@ -67,6 +68,10 @@ class Query:
         Logic sampling: forward samples per query and the generator's seed.
     clip
         Move a value outside its variable's range to the range's nearest end (else refuse).
+    noise
+        The robot's execution noise (:class:`search.Noise`, or its text ``"xy=2mm,drop=1mm"``):
+        P(goal) is the expectation over the executed action, and a correction reaches its
+        target under it. None or zero: the action is executed exactly.
 
     Examples
     --------
@@ -88,9 +93,10 @@ class Query:
     samples: int = 100_000
     seed: int = 0
     clip: bool = False
+    noise: Noise | str | None = None
 
     def __post_init__(self) -> None:
-        for name in ("epsilon", "target", "min_support", "tie_break"):
+        for name in ("epsilon", "target", "min_support", "tie_break", "noise"):
             value = getattr(self, name)
             if value is not None:
                 object.__setattr__(self, name, SearchOptions.check(name, value))
@@ -107,11 +113,12 @@ class Query:
             target=self.target,
             min_support=self.min_support,
             tie_break=self.tie_break,
+            noise=self.noise,
         )
 
     def overrides(self) -> dict[str, Any]:
         """The options this query sets (for :func:`search.build_table` and friends)."""
-        names = ("epsilon", "target", "min_support", "tie_break")
+        names = ("epsilon", "target", "min_support", "tie_break", "noise")
         return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
 
 
@@ -136,9 +143,11 @@ class Prediction:
             "goal": self.goal,
             "p": None if math.isnan(self.p) else self.p,
         }
-        if self.sampling:
+        if "n_samples" in self.sampling:
             out |= {"p": self.p, "n_samples": self.sampling["n_samples"]}
             out |= {k: self.sampling[k] for k in ("n_accepted", "standard_error")}
+        if "noise" in self.sampling:  # under execution noise, the exact plan's p beside it
+            out |= {k: self.sampling[k] for k in ("noise", "p_without_noise")}
         return out | {"evidence": self.evidence}
 
 
@@ -261,7 +270,7 @@ def explanation(source, values: Mapping[str, object], query: Query | None = None
 
 
 def correct_many(source, frame, query: Query | None = None):
-    """Correct many actions at once (:func:`search.paper.batch.correct_frame` on the source's
+    """Correct many actions at once (:func:`search.core.frames.correct_frame` on the source's
     table).
 
     A model builds the table of the query's options first; logic sampling takes one action.
@@ -288,7 +297,7 @@ def correct_many(source, frame, query: Query | None = None):
     >>> correct_many(paper, frame)["changed"].tolist()
     ['', 'xOff_1']
     """
-    from search.paper.batch import correct_frame
+    from search.core.frames import correct_frame
 
     query = query or Query()
     if query.method != "exact":

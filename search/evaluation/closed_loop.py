@@ -34,6 +34,7 @@ import numpy as np
 import pandas as pd
 
 from search.core.errors import InputError
+from search.core.noise import Noise, parse_noise
 from search.evaluation.scoring import (
     Evaluation,
     StageDecision,
@@ -58,8 +59,9 @@ Simulator = Callable[[pd.DataFrame], pd.DataFrame]
 class _Tables:
     """The lookup tables a policy needs, per (fixed variables, evidence); built once each."""
 
-    def __init__(self, source, build: Callable[..., LookupTable] | None) -> None:
+    def __init__(self, source, build: Callable[..., LookupTable] | None, noise=None) -> None:
         self.source, self.build = source, build
+        self.options = {} if noise is None or noise.is_zero else {"noise": noise}
         self._cache: dict[tuple, LookupTable] = {}
 
     @property
@@ -70,7 +72,9 @@ class _Tables:
         evidence = dict(evidence or {})
         key = (tuple(fixed), tuple(sorted(evidence.items())))
         if key not in self._cache:
-            self._cache[key] = self.source.table(fixed=fixed, evidence=evidence, build=self.build)
+            self._cache[key] = self.source.table(
+                fixed=fixed, evidence=evidence, build=self.build, **self.options
+            )
         return self._cache[key]
 
 
@@ -88,13 +92,17 @@ def evaluate(
     mode: str | None = None,
     build_table: Callable[..., LookupTable] | None = None,
     progress: Callable[[str], None] | None = None,
+    noise: Noise | str | None = None,
+    execution: Noise | str | None = None,
+    noise_seed: int = 0,
 ) -> Evaluation:
     """Score a model or lookup table on a test data set in the closed loop.
 
     Parameters
     ----------
     source
-        A :class:`search.LookupTable` or a :class:`search.CorrectionModel`.
+        A :class:`search.LookupTable`, a :class:`search.CorrectionModel` or a
+        :class:`search.BalanceModel`.
     test
         The uncorrected test towers: ``xOff_i, yOff_i, dropOff_i, onTop_i`` (i = 1..N) and
         ``sample`` (a data set read with ``mjxstack.read_dataset``).
@@ -108,12 +116,23 @@ def evaluate(
         default :func:`search.build_table` with the model's stored options.
     progress
         Called with a short description before each step.
+    noise
+        The execution noise the policy answers under (:class:`search.Noise`; a balance
+        model's flag threshold and target chosen for it come with it). Default: none.
+    execution
+        The noise the robot's hand executes every plan with, corrected or not, with the same
+        draws for a tower whatever its plan (:func:`search.evaluation.execution.execute`, seeded
+        by ``noise_seed``): the baseline is then the uncorrected plans executed with it (all
+        simulated), and online decisions see the cubes where they really landed.
+    noise_seed
+        The seed of the execution's draws.
 
     Returns
     -------
     Evaluation
         Its ``towers`` frame holds, per test tower, the flag, whether the plan changed, the
-        corrected plan and the outcomes before and after.
+        corrected plan (and, under execution noise, the executed one) and the outcomes before
+        and after.
 
     Examples
     --------
@@ -136,51 +155,89 @@ def evaluate(
         def build_table(model, **kw):
             return default_build(model, **kw)
 
-    tables = _Tables(source, build_table)
+    policy_noise, hand = parse_noise(noise), parse_noise(execution)
+    tables = _Tables(source, build_table, policy_noise)
+    mode = _mode(source, n_cubes, mode)
+    plan = {t: plans[t].to_numpy(dtype=np.float64) for t in plans.columns if t != "sample"}
+    samples = plans["sample"].to_numpy()
+    resim = _Resimulator(simulate, samples, n_cubes)
+    run = _Hand(hand, noise_seed, samples)
+    if not hand.is_zero:
+        step(f"executing every uncorrected plan with the hand's error ({hand.label()})")
+        base = resim(run(plan), np.ones(len(samples), dtype=bool), base)
+    if mode == "online":
+        new_plan, after, flagged, first, unreached, stages = _online(
+            tables, plan, base, n_cubes, resim, step, run
+        )
+    else:
+        if mode == "plan":
+            step("predicting and correcting every plan")
+            ans = tables.get().answers(plan)
+            new_plan, flagged = ans.corrected, ans.needs
+            unreached, first, stages = int((ans.needs & ~ans.reached).sum()), ~ans.needs, ()
+        else:
+            new_plan, flagged, first, unreached, stages = _per_cube(tables.get(), plan, n_cubes)
+        step("re-simulating the corrected plans")
+        after = resim(run(new_plan), _changed(plan, new_plan), base)
+    conditions = {}
+    if not (policy_noise.is_zero and hand.is_zero):
+        conditions = {
+            "noise": policy_noise.to_json(),
+            "execution_noise": hand.to_json(),
+            "noise_seed": int(noise_seed),
+        }
+    ev = score(
+        mode, test, samples, base, plan, new_plan, after, flagged, first, unreached, stages,
+        conditions,
+    )  # fmt: skip
+    if not hand.is_zero and ev.towers is not None:
+        for t, v in run(new_plan).items():
+            ev.towers[f"executed_{t}"] = v
+    return ev
+
+
+def _mode(source, n_cubes: int, mode: str | None) -> str:
+    """The mode a source is used in on towers of ``n_cubes`` (see :func:`evaluate`)."""
     src_cubes = _source_cubes(source.space)
     names = list(source.space.names)
     if src_cubes == 1 and n_cubes > 1:
         if mode not in (None, "per-cube"):
             msg = f"a one-cube model on towers of {n_cubes} cubes is used per cube, not {mode!r}"
             raise InputError(msg)
-        mode = "per-cube"
-    elif src_cubes != n_cubes:
+        return "per-cube"
+    if src_cubes != n_cubes:
         msg = (
             f"the model covers {src_cubes} cube(s) but the test towers have {n_cubes}; "
             "use a model of the same height, or a one-cube model per cube"
         )
         raise InputError(msg)
-    else:
-        mode = mode or "plan"
-        if mode not in ("plan", "online"):
-            msg = f"unknown mode {mode!r}; known: {list(MODES)}"
-            raise InputError(msg)
-        if sorted(names) != sorted(treatment_names(n_cubes)):
-            msg = f"the model's treatments {names} are not the towers' offsets"
-            raise InputError(msg)
-    plan = {t: plans[t].to_numpy(dtype=np.float64) for t in plans.columns if t != "sample"}
-    samples = plans["sample"].to_numpy()
-    resim = _Resimulator(simulate, samples, n_cubes)
-    if mode == "plan":
-        step("predicting and correcting every plan")
-        ans = tables.get().answers(plan)
-        new_plan, flagged = ans.corrected, ans.needs
-        unreached = int((ans.needs & ~ans.reached).sum())
-        first = ~ans.needs
-        stages: tuple[StageDecision, ...] = ()
-        step("re-simulating the corrected plans")
-        after = resim(new_plan, _changed(plan, new_plan), base)
-    elif mode == "per-cube":
-        new_plan, flagged, first, unreached, stages = _per_cube(tables.get(), plan, n_cubes)
-        step("re-simulating the corrected plans")
-        after = resim(new_plan, _changed(plan, new_plan), base)
-    else:
-        new_plan, after, flagged, first, unreached, stages = _online(
-            tables, plan, base, n_cubes, resim, step
-        )
-    return score(
-        mode, test, samples, base, plan, new_plan, after, flagged, first, unreached, stages
-    )
+    mode = mode or "plan"
+    if mode not in ("plan", "online"):
+        msg = f"unknown mode {mode!r}; known: {list(MODES)}"
+        raise InputError(msg)
+    if sorted(names) != sorted(treatment_names(n_cubes)):
+        msg = f"the model's treatments {names} are not the towers' offsets"
+        raise InputError(msg)
+    return mode
+
+
+class _Hand:
+    """Plans as the robot executes them: with the hand's error of each tower (the same draws
+    whatever the plan), or exactly."""
+
+    def __init__(self, noise: Noise, seed: int, samples: np.ndarray) -> None:
+        self.noise, self.seed, self.samples = noise, seed, samples
+        if not noise.is_zero:
+            from search.evaluation.execution import errors
+
+            errors(["xOff_1"], samples[:1], noise, seed)  # the seed and samples checked once
+
+    def __call__(self, plan: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        if self.noise.is_zero:
+            return dict(plan)
+        from search.evaluation.execution import execute
+
+        return execute(plan, self.samples, self.noise, self.seed)
 
 
 class _Resimulator:
@@ -232,33 +289,40 @@ def _per_cube(table: LookupTable, plan: dict[str, np.ndarray], n_cubes: int):
     return new, flagged, ~flagged, unreached, tuple(stages)
 
 
-def _online(tables: _Tables, plan, base, n_cubes: int, resim: _Resimulator, step):
-    """Cube by cube: correct cube k given the cubes placed and their outcomes, re-simulate."""
+def _online(tables: _Tables, plan, base, n_cubes: int, resim: _Resimulator, step, run=None):
+    """Cube by cube: correct cube k given the cubes placed (where they really landed, under
+    the hand's error) and their outcomes, execute cube k, re-simulate the towers it changed."""
+    run = run or dict
     cur = {t: v.copy() for t, v in plan.items()}
+    done = run(cur)  # every cube as executed so far (those not yet placed: as planned)
     on_top = base.copy()
     flagged = np.zeros(len(base), dtype=bool)
     first = None
     unreached = 0
     stages = []
     for k in range(1, n_cubes + 1):
-        fixed = [t for j in range(1, k) for t in cube_vars(j)]
+        placed = [t for j in range(1, k) for t in cube_vars(j)]
         evidence = {f"onTop_{j}": "1" for j in range(1, k)}
         step(f"cube {k}: predicting and correcting with the executed history")
-        table = tables.get(fixed, evidence)
+        table = tables.get(placed, evidence)
         standing = on_top[:, k - 2] if k > 1 else np.ones(len(base), dtype=bool)
-        ans = table.answers(cur)
+        seen = {t: (done[t] if t in placed else cur[t]) for t in cur}
+        ans = table.answers(seen)
         if first is None:
             first = ~ans.needs
         needs = standing & ans.needs
         flagged |= needs
-        prev = {t: cur[t].copy() for t in cube_vars(k)}
         for t in cube_vars(k):
             cur[t] = np.where(standing, ans.corrected[t], cur[t])
-        moved = _changed(prev, {t: cur[t] for t in cube_vars(k)})
+        prev = {t: done[t] for t in cube_vars(k)}
+        done = {t: v for t, v in run(cur).items() if t in cube_vars(k)} | {
+            t: v for t, v in done.items() if t not in cube_vars(k)
+        }
+        moved = _changed(prev, {t: done[t] for t in cube_vars(k)})
         u = int((needs & ~ans.reached).sum())
         unreached += u
         stages.append(StageDecision(k, int(standing.sum()), int(needs.sum()), int(moved.sum()), u))
         if moved.any():
             step(f"cube {k}: re-simulating {int(moved.sum())} towers")
-            on_top = resim(cur, moved, on_top)
+            on_top = resim(done, moved, on_top)
     return cur, on_top, flagged, first, unreached, tuple(stages)

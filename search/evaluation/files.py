@@ -44,6 +44,9 @@ def evaluate_files(
     test_path,
     *,
     online: bool = False,
+    noise=None,
+    execution=None,
+    noise_seed: int = 0,
     backend: str | None = None,
     workers: int = 0,
     batch: int | None = None,
@@ -69,6 +72,9 @@ def evaluate_files(
         The test towers: a ``mjxstack.rollout`` directory, or a CSV or Parquet file.
     online
         Correct cube by cube (needs a model).
+    noise, execution, noise_seed
+        The noise the policy answers under, the hand's error every plan is executed with and
+        its seed (:func:`search.evaluate`).
     backend, workers, batch, cluster
         The simulator of the corrections (``mjxstack.rollout``'s options).
     work
@@ -114,7 +120,16 @@ def evaluate_files(
             if console is not None and not quiet
             else None
         )
-        ev = evaluate(src, frame, simulate, mode="online" if online else None, progress=say)
+        ev = evaluate(
+            src,
+            frame,
+            simulate,
+            mode="online" if online else None,
+            progress=say,
+            noise=noise,
+            execution=execution,
+            noise_seed=noise_seed,
+        )
     identity = simulate.identity
     record = {
         "source": {"path": str(source_path), "kind": src.kind, "fingerprint": src.fingerprint},

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from search.core.errors import InputError
-from search.paper.batch import numeric_columns
+from search.core.frames import numeric_columns
 from stackfix.values import outcomes
 from stackfix.variables import treatment_names
 
@@ -126,6 +126,8 @@ class Evaluation:
     confusion: Confusion  # the first decision (the whole plan, before cube 1) vs the baseline
     stages: tuple[StageDecision, ...] = ()
     towers: pd.DataFrame | None = field(default=None, repr=False, compare=False)
+    untouched_failures: int = 0  # towers left as planned that fell
+    conditions: dict[str, Any] = field(default_factory=dict)  # noise of the policy and the hand
 
     @property
     def baseline_failures(self) -> int:
@@ -187,7 +189,17 @@ class Evaluation:
             "outcome_unknown": self.outcome_unknown,
             "confusion": self.confusion.to_json(),
             "stages": [asdict(s) for s in self.stages],
-        }
+        } | (
+            {
+                "conditions": self.conditions,
+                "failures_by_cause": {
+                    "untouched": self.untouched_failures,
+                    "corrected": self.failures_after_correction,
+                },
+            }
+            if self.conditions
+            else {}
+        )
 
 
 def _nan_none(x: float) -> float | None:
@@ -248,13 +260,26 @@ def first_failed_stage(on_top: np.ndarray) -> np.ndarray:
 
 
 def score(
-    mode, test, samples, base, plan, new_plan, after, flagged, first, unreached, stages=()
+    mode,
+    test,
+    samples,
+    base,
+    plan,
+    new_plan,
+    after,
+    flagged,
+    first,
+    unreached,
+    stages=(),
+    conditions=None,
 ) -> Evaluation:
     """The :class:`Evaluation` of decisions already made and simulated.
 
     ``base`` and ``after`` are (n, N) outcomes without and with the policy; ``plan`` and
     ``new_plan`` the plans (name -> array); ``flagged`` the towers predicted to fail at any
-    decision, ``first`` the first decision's prediction (success = True).
+    decision, ``first`` the first decision's prediction (success = True); ``conditions`` the
+    noise the policy assumed and the hand executed with (recorded, and the failures counted by
+    cause, when given).
     """
     n, n_cubes = len(samples), base.shape[1]
     changed = _changed(plan, new_plan)
@@ -292,6 +317,8 @@ def score(
         confusion=Confusion.of(base_ok, first),
         stages=stages,
         towers=towers,
+        untouched_failures=int((~changed & ~ok).sum()),
+        conditions=dict(conditions or {}),
     )
 
 

@@ -269,6 +269,9 @@ class CorrectionModel:
         >>> make_model(1, E1_SIZES, seed=11).table(epsilon=0.5).n_states
         75
         """
+        from search.core.noise import exact_only
+
+        exact_only(options.pop("noise", None), "the paper's model")
         if build is None:
             from search.paper.table.build import build_table as build
         return build(self, fixed=list(fixed or ()), evidence=dict(evidence or {}), **options)
@@ -287,7 +290,11 @@ class CorrectionModel:
         return self.table(fixed=fixed, evidence=evidence).answers(values, clip)
 
     def check(self, query) -> None:
-        """A model answers any query whose options, variables and evidence are valid."""
+        """A model answers any query whose options, variables and evidence are valid (for the
+        exact action: no execution noise)."""
+        from search.core.noise import exact_only
+
+        exact_only(query.noise, "the paper's model")
         query.options(self.options)
         self.space.axes(query.fixed)
         self.check_evidence(query.evidence)
@@ -311,10 +318,12 @@ class CorrectionModel:
         """Algorithm 2 for one action with the query's options (:func:`search.prevent`)."""
         from search.paper.prevention import prevent
 
+        self.check(query)
+        overrides = {k: v for k, v in query.overrides().items() if k != "noise"}
         return prevent(
             self,
             values,
-            **query.overrides(),
+            **overrides,
             fixed=query.fixed,
             evidence=query.evidence,
             method=query.method,

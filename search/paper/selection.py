@@ -432,8 +432,8 @@ def choose_thresholds(
     >>> counts = {"xOff_1": 8, "yOff_1": 8, "dropOff_1": 3}
     >>> config = LearnConfig("e1", counts, discretization="interval")
     >>> choice = choose_thresholds(train, config, physics, selection)
-    >>> choice.options
-    SearchOptions(epsilon=0.8, target=0.8, min_support=0, tie_break=<TieBreak.FIRST: 'first'>)
+    >>> choice.options.to_json()
+    {'epsilon': 0.8, 'target': 0.8, 'min_support': 0, 'tie_break': 'first'}
     """
     from search.paper.learning import learn
 

@@ -141,7 +141,7 @@ def test_corrections_reach_the_target_with_fixed_cubes_held_and_in_range(tower_m
     model, _ = tower_model
     frame = towers(400, 3, 11)
     vals = {t: frame[t].to_numpy() for t in model.treatments}
-    ans = model.answers(vals, epsilon=0.8, target=0.95)
+    ans = model.answers(vals, options=model.options.replace(epsilon=0.8, target=0.95))
     assert ans.needs.sum() > 100
     assert ans.reached[ans.needs].mean() > 0.99
     assert (ans.p_solution[ans.needs & ans.reached] > 0.95).all()
@@ -155,7 +155,7 @@ def test_corrections_reach_the_target_with_fixed_cubes_held_and_in_range(tower_m
     for i in (1, 2, 3):
         assert (ans.corrected[f"dropOff_{i}"] <= vals[f"dropOff_{i}"] + 1e-15).all()
     held = ("xOff_1", "yOff_1", "dropOff_1")
-    fixed = model.answers(vals, fixed=held, evidence={"onTop_1": "1"}, target=0.95)
+    fixed = model.answers(vals, fixed=held, evidence={"onTop_1": "1"}, options=model.options.replace(target=0.95))
     for t in held:
         np.testing.assert_array_equal(fixed.corrected[t], vals[t])
 
@@ -164,7 +164,7 @@ def test_a_correction_moves_no_more_than_centring_the_tower(tower_model):
     model, _ = tower_model
     frame = towers(300, 3, 12)
     vals = {t: frame[t].to_numpy() for t in model.treatments}
-    ans = model.answers(vals, target=0.9)
+    ans = model.answers(vals, options=model.options.replace(target=0.9))
     centred = {t: (np.zeros_like(v) if t.startswith(("x", "y")) else v) for t, v in vals.items()}
     centred_ok = model.p_values(model.check_values(centred)) > 0.9
     move = np.sqrt(sum((ans.corrected[t] - vals[t]) ** 2 for t in model.treatments))

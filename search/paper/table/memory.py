@@ -343,8 +343,13 @@ class LookupTable(TableFiles, TableExport):
         fixed: Sequence[str] | None = None,
         evidence: Mapping[str, str] | None = None,
         tie_break: TieBreak | str | None = None,
+        noise=None,
     ) -> None:
-        """Refuse a query whose search options differ from those the table was built with."""
+        """Refuse a query whose search options differ from those the table was built with
+        (a table answers for the exact action: no execution noise)."""
+        from search.core.noise import exact_only
+
+        exact_only(noise, "a lookup table")
         diffs = []
         if epsilon is not None and not math.isclose(float(epsilon), self.epsilon, abs_tol=1e-12):
             diffs.append(f"epsilon {epsilon} (table: {self.epsilon})")

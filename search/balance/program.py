@@ -1,0 +1,106 @@
+"""A balance model as the arrays its compiled kernels read (:mod:`search.balance.kernels`).
+
+* :func:`program`: every feature a linear map of the treatment vector with a transform, every
+  cause a stage, feature indices and weights (``prog``), and the treatments' ranges;
+* :func:`noise_args`: the execution noise as the kernels take it, with each cause's edges as
+  logistic factors (:func:`search.balance.edges.edge_factors`);
+* :func:`plan_arrays`: the projections a correction searches over, for given fixed variables
+  and evidence.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from search.balance.derived import AXES, derived_variables
+from search.balance.features import _abs_name, stage_features
+from search.core.noise import DROP_FLOOR, Noise
+from stackfix.variables import kind_of
+
+__all__ = ["noise_args", "plan_arrays", "program"]
+
+#: The kernels' noise argument when there is no noise (its arrays are not read).
+_NO_FACTORS = (np.zeros(1), np.zeros((1, 1)), np.zeros(1, np.int64))
+
+
+def program(model) -> dict[str, Any]:
+    """``{"prog": (fmap, ftype, fref, cstage, cfeat, cw), "lo": ..., "hi": ...}``."""
+    from search.balance.kernels import ABSOLUTE, IDENTITY, SIGNED
+
+    n = model.n_cubes
+    index = {t: j for j, t in enumerate(model.treatments)}
+    names = [f for k in range(1, n + 1) for f in stage_features(n, k)]
+    pos = {f: i for i, f in enumerate(names)}
+    fmap = np.zeros((len(names), len(model.treatments)))
+    ftype = np.zeros(len(names), np.int64)
+    fref = np.zeros(len(names), np.int64)
+    for d in derived_variables(n):
+        f = pos[_abs_name(d) if d.kind == "over" else d.name]
+        for w, t in zip(d.weights, d.offsets, strict=True):
+            fmap[f, index[t]] = w
+        ftype[f] = ABSOLUTE if d.kind == "over" else SIGNED
+        fref[f] = pos[_abs_name(d.overhang)]
+    for k in range(1, n + 1):
+        f = pos[f"dropOff_{k}"]
+        fmap[f, index[f"dropOff_{k}"]] = 1.0
+        ftype[f] = IDENTITY
+    causes = [(k, c) for k, cs in enumerate(model.stages, start=1) for c in cs]
+    width = max([len(c.parents) for _, c in causes] + [1])
+    cstage = np.array([k for k, _ in causes], np.int64)
+    cfeat = np.full((len(causes), width), -1, np.int64)
+    cw = np.zeros((len(causes), width + 1))
+    for i, (_, c) in enumerate(causes):
+        cfeat[i, : len(c.parents)] = [pos[p] for p in c.parents]
+        cw[i, : len(c.weights)] = c.weights
+    lo = np.array([model.ranges[t][0] for t in model.treatments])
+    hi = np.array([model.ranges[t][1] for t in model.treatments])
+    return {"prog": (fmap, ftype, fref, cstage, cfeat, cw), "lo": lo, "hi": hi}
+
+
+def noise_args(model, noise: Noise) -> tuple:
+    """``(noisy, sd, isdrop, floor, fa, fg, fstage, mixture)``: the standard deviation of each
+    treatment, which are drops (clipped at ``floor``), and the model's edge factors (not
+    computed, and not read, without noise)."""
+    from search.balance.noise_kernels import MIXTURE
+
+    fa, fg, fstage = model.factors if not noise.is_zero else _NO_FACTORS
+    sd = np.array([noise.sd_of(t) for t in model.treatments])
+    isdrop = np.array([kind_of(t) == "dropOff" for t in model.treatments])
+    return (not noise.is_zero, sd, isdrop, DROP_FLOOR, fa, fg, fstage, MIXTURE)
+
+
+def plan_arrays(model, held: Sequence[str], last: int) -> dict[str, Any]:
+    """``{"free", "shape": (axis_idx, axis_rows, axis_n, drop_idx), "levels"}``: the free
+    treatments, each axis's overhang rows in scope (stages after ``last`` up to the goal) and
+    the drops that may be lowered."""
+    from search.balance.kernels import DROP_LEVELS
+
+    scope = range(last + 1, model.goal_stage + 1)
+    index = {t: j for j, t in enumerate(model.treatments)}
+    goal = model.goal_stage
+    idx, rows, counts = [], [], []
+    for axis, kind in AXES.items():
+        idx.append([index[f"{kind}_{j}"] for j in range(1, goal + 1)])
+        over = [
+            d.weights + (0.0,) * (goal - d.stage)
+            for d in derived_variables(model.n_cubes, scope)
+            if d.kind == "over" and d.axis == axis
+        ]
+        rows.append(over)
+        counts.append(len(over))
+    width = max([*counts, 1])
+    axis_rows = np.zeros((len(AXES), width, goal))
+    for a, r in enumerate(rows):
+        if r:
+            axis_rows[a, : len(r)] = r
+    shape = (
+        np.array(idx, np.int64),
+        axis_rows,
+        np.array(counts, np.int64),
+        np.array([index[f"dropOff_{k}"] for k in scope], np.int64),
+    )
+    free = np.array([t not in set(held) for t in model.treatments])
+    return {"free": free, "shape": shape, "levels": np.array(DROP_LEVELS)}
