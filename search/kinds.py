@@ -221,6 +221,12 @@ KINDS: dict[str, Kind] = {
                 ("--prevented",),
                 "{options} is the goal of --kind balance's choice; the table models' is --epsilon",
             ),
+            Refusal(
+                "choose",
+                ("--noise", "--noise-seed"),
+                "{options}: the paper's model answers for the exact action; thresholds under "
+                "execution noise are chosen for --kind balance",
+            ),
         ),
     ),
     "balance": Kind(
@@ -235,7 +241,7 @@ KINDS: dict[str, Kind] = {
         selection_path="search.balance.selection:BalanceSelection",
         select_path="search.balance.selection:select_balance",
         figure_path="search.balance.figure:plot_balance",
-        accepts=(("choose", ("--prevented",)),),
+        accepts=(("choose", ("--prevented", "--noise", "--noise-seed")),),
         refuses=(
             Refusal("learn", _PAPER_LEARN, _BALANCE_REFUSES),
             Refusal("choose", _PAPER_CHOOSE, _BALANCE_REFUSES),

@@ -17,6 +17,7 @@ from typing import Any
 import pandas as pd
 
 from search.core.errors import InputError
+from search.core.noise import Noise, parse_noise
 from search.core.options import SearchOptions
 from search.evaluation.closed_loop import Simulator
 from search.evaluation.tradeoff import (
@@ -30,16 +31,25 @@ from search.evaluation.tradeoff import (
 )
 
 __all__ = [
+    "NOISE_EPSILONS",
+    "NOISE_TARGETS",
     "TOWER_TARGETS",
     "BalanceSelected",
     "BalanceSelection",
+    "HeldOut",
     "choose_balance_thresholds",
+    "held_out_model",
     "least_alarms",
     "select_balance",
+    "threshold_choice",
 ]
 
 TOWER_TARGETS = (0.9999, 0.99999, 0.999999)
 """The further correction targets a tower's held-out choice tries."""
+NOISE_EPSILONS = (0.5, 0.7, 0.8, 0.9, 0.95, 0.98, 0.99, 0.995, 0.998, 0.999)
+"""The flag thresholds tried under execution noise."""
+NOISE_TARGETS = (0.99, 0.995, 0.998, 0.999, 0.9995, 0.9999, 0.99999, 0.999999)
+"""The correction targets tried under execution noise."""
 
 
 @dataclass(frozen=True)
@@ -54,6 +64,14 @@ class BalanceSelection:
     epsilons, targets, tradeoff_n, every
         The flag thresholds and correction targets tried, and the held-out towers, as in
         :class:`SelectionConfig` (every target is a number here).
+    noises
+        Noise levels of the robot's hand to choose a flag threshold and target for as well
+        (:class:`search.Noise`), each on the same held-out towers executed with that noise.
+    noise_epsilons, noise_targets
+        The grid tried under noise: under an error of millimetres a plan is answered with less
+        certainty, so the flag thresholds reach higher (to 0.999) and the targets start at 0.99.
+    noise_seed
+        The seed of the hand's draws on the held-out towers.
 
     Examples
     --------
@@ -70,15 +88,33 @@ class BalanceSelection:
     targets: tuple[float, ...] = (0.9, 0.95, 0.98, 0.99, 0.995, 0.999)
     tradeoff_n: int = 10_000
     every: int = 5
+    noises: tuple[Noise, ...] = ()
+    noise_epsilons: tuple[float, ...] = NOISE_EPSILONS
+    noise_targets: tuple[float, ...] = NOISE_TARGETS
+    noise_seed: int = 0
 
     def __post_init__(self) -> None:
         p = self.prevented
         if isinstance(p, bool) or not isinstance(p, int | float) or not 0 < p <= 1:
             msg = f"prevented must be in (0, 1], got {p!r}"
             raise InputError(msg)
-        object.__setattr__(self, "epsilons", _distinct("epsilons", self.epsilons, "epsilon"))
-        object.__setattr__(self, "targets", _distinct("targets", self.targets, "target"))
+        for name, option in (
+            ("epsilons", "epsilon"),
+            ("targets", "target"),
+            ("noise_epsilons", "epsilon"),
+            ("noise_targets", "target"),
+        ):
+            object.__setattr__(self, name, _distinct(name, getattr(self, name), option))
         _whole_numbers(self, ("tradeoff_n", "every"))
+        seed = self.noise_seed
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            msg = f"noise_seed must be an integer >= 0, got {seed!r}"
+            raise InputError(msg)
+        levels = tuple(parse_noise(n) if not isinstance(n, Noise) else n for n in self.noises)
+        if any(n.is_zero for n in levels) or len(set(levels)) != len(levels):
+            msg = "noises are distinct noise levels, each with some noise (none is the default)"
+            raise InputError(msg)
+        object.__setattr__(self, "noises", levels)
 
     @classmethod
     def for_experiment(cls, experiment: str, **changes) -> BalanceSelection:
@@ -99,7 +135,18 @@ class BalanceSelection:
         return cls(**{"prevented": 0.995, "targets": (*cls.targets, *TOWER_TARGETS), **changes})
 
     def to_json(self) -> dict[str, Any]:
-        return asdict(self)
+        """The grid and the goal (the noise levels and their grid only when there are any)."""
+        out = asdict(self)
+        if not self.noises:
+            for name in ("noises", "noise_epsilons", "noise_targets", "noise_seed"):
+                del out[name]
+        return out
+
+    def grid(self, noise: Noise) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """The flag thresholds and targets tried for a hand of this noise."""
+        if noise.is_zero:
+            return self.epsilons, self.targets
+        return self.noise_epsilons, self.noise_targets
 
 
 def least_alarms(points: Sequence[Point], prevented: float) -> Point:
@@ -147,15 +194,119 @@ class BalanceSelected:
     held_out: dict[str, Any]
     thresholds: ThresholdChoice
     model: Any = field(repr=False)
+    noise_thresholds: tuple[ThresholdChoice, ...] = ()  # one per selection.noises
 
     def to_json(self) -> dict[str, Any]:
-        return {
+        out = {
             "config": self.config.to_json(),
             "selection": self.selection.to_json(),
             "held_out": self.held_out,
             "thresholds": self.thresholds.to_json(),
             "fingerprint": self.model.fingerprint,
         }
+        if self.noise_thresholds:
+            out["noise_thresholds"] = [
+                {"noise": n.to_json(), **t.to_json()}
+                for n, t in zip(self.selection.noises, self.noise_thresholds, strict=True)
+            ]
+        return out
+
+
+@dataclass(frozen=True)
+class HeldOut:
+    """The model learned on the training towers not held out, and the held-out towers: those
+    its predictions are scored on (``held``) and those its closed loop runs on (``sample``,
+    the first ``tradeoff_n`` by sample index)."""
+
+    model: Any = field(repr=False)
+    report: Any = field(repr=False)
+    fit: int
+    held: pd.DataFrame = field(repr=False)
+    sample: pd.DataFrame = field(repr=False)
+
+    def record(self, selection: BalanceSelection) -> dict[str, Any]:
+        """Rows learned from and held out, prediction scores, the parents found."""
+        return {
+            "fit": self.fit,
+            "held_out": len(self.held),
+            "scores": prediction_scores(self.model, self.held, selection.epsilons),
+            "parents": {o: list(ps) for o, ps in self.report.parents.items()},
+            "ntests": self.report.ntests,
+        }
+
+
+def held_out_model(
+    train: pd.DataFrame, config, selection: BalanceSelection, progress=None
+) -> HeldOut:
+    """Step 1: learn the balance model on the training towers not held out (:func:`holdout`).
+
+    Examples
+    --------
+    >>> from tests.search.synth import stacks_and_physics
+    >>> from search.balance.config import BalanceConfig
+    >>> train, _ = stacks_and_physics(3000)
+    >>> h = held_out_model(train, BalanceConfig("e1"), BalanceSelection(tradeoff_n=100))
+    >>> h.fit, len(h.held), len(h.sample)
+    (2400, 600, 100)
+    """
+    from search.balance.learning import learn_balance
+
+    step = progress or (lambda _text: None)
+    fit, held = holdout(train, selection.every)
+    step(f"learning the balance model on {len(fit):,} training towers")
+    model, report = learn_balance(fit, config)
+    sample = held.sort_values("sample").head(selection.tradeoff_n)
+    return HeldOut(model, report, len(fit), held, sample)
+
+
+def threshold_choice(
+    model,
+    sample: pd.DataFrame,
+    selection: BalanceSelection,
+    simulate: Simulator,
+    noise: Noise | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> ThresholdChoice:
+    """Step 2: the closed loop on the held-out ``sample`` for the grid of flag thresholds and
+    targets (every correction simulated; under ``noise`` every plan executed with it, the
+    policy answering under it) and the setting :func:`least_alarms` picks.
+
+    Examples
+    --------
+    >>> from tests.search.synth import stacks_and_physics
+    >>> from search.balance.config import BalanceConfig
+    >>> train, physics = stacks_and_physics(3000)
+    >>> grid = BalanceSelection(prevented=0.95, epsilons=(0.5, 0.8), targets=(0.9,),
+    ...                         tradeoff_n=300, noise_epsilons=(0.9,), noise_targets=(0.99,))
+    >>> h = held_out_model(train, BalanceConfig("e1"), grid)
+    >>> threshold_choice(h.model, h.sample, grid, physics).chosen.target
+    0.9
+    >>> under = threshold_choice(h.model, h.sample, grid, physics, noise=Noise(xy=0.002))
+    >>> under.chosen.epsilon, under.chosen.target
+    (0.9, 0.99)
+    """
+    noise = noise or Noise()
+    epsilons, targets = selection.grid(noise)
+    points = tradeoff(
+        model,
+        sample,
+        simulate,
+        epsilons=list(epsilons),
+        targets=list(targets),
+        progress=progress,
+        noise=noise,
+        noise_seed=selection.noise_seed,
+    )
+    chosen = least_alarms(points, selection.prevented)
+    under = "" if noise.is_zero else f", every plan executed with noise {noise.label()}"
+    return ThresholdChoice(
+        f"the fewest false alarms among the settings that prevent at least "
+        f"{100 * selection.prevented:g}% of the held-out failures{under}, then the fewest new "
+        "failures, the lowest target",
+        len(sample),
+        tuple(points),
+        chosen,
+    )
 
 
 def choose_balance_thresholds(
@@ -165,9 +316,8 @@ def choose_balance_thresholds(
     simulate: Simulator,
     progress: Callable[[str], None] | None = None,
 ) -> tuple[dict[str, Any], ThresholdChoice]:
-    """A balance model's steps 1-2: learn it on the training towers not held out, score its
-    predictions on the held-out ones, run the closed loop on them for the grid of flag
-    thresholds and targets (every correction simulated) and pick with :func:`least_alarms`.
+    """A balance model's steps 1-2 without noise: :func:`held_out_model` and
+    :func:`threshold_choice`.
 
     Parameters
     ----------
@@ -198,39 +348,9 @@ def choose_balance_thresholds(
     >>> held["fit"], held["held_out"], choice.chosen.target
     (2400, 600, 0.9)
     """
-    from search.balance.learning import learn_balance
-
-    step = progress or (lambda _text: None)
-    fit, held = holdout(train, selection.every)
-    step(f"learning the balance model on {len(fit):,} training towers")
-    model, report = learn_balance(fit, config)
-    scores = prediction_scores(model, held, selection.epsilons)
-    sample = held.sort_values("sample").head(selection.tradeoff_n)
-    points = tradeoff(
-        model,
-        sample,
-        simulate,
-        epsilons=list(selection.epsilons),
-        targets=list(selection.targets),
-        progress=progress,
-    )
-    chosen = least_alarms(points, selection.prevented)
-    thresholds = ThresholdChoice(
-        f"the fewest false alarms among the settings that prevent at least "
-        f"{100 * selection.prevented:g}% of the held-out failures, then the fewest new "
-        "failures, the lowest target",
-        len(sample),
-        tuple(points),
-        chosen,
-    )
-    record = {
-        "fit": len(fit),
-        "held_out": len(held),
-        "scores": scores,
-        "parents": {o: list(ps) for o, ps in report.parents.items()},
-        "ntests": report.ntests,
-    }
-    return record, thresholds
+    h = held_out_model(train, config, selection, progress)
+    thresholds = threshold_choice(h.model, h.sample, selection, simulate, None, progress)
+    return h.record(selection), thresholds
 
 
 def select_balance(
@@ -265,10 +385,18 @@ def select_balance(
     from search.balance.learning import learn_balance
 
     step = progress or (lambda _text: None)
-    held, thresholds = choose_balance_thresholds(train, config, selection, simulate, progress)
+    h = held_out_model(train, config, selection, progress)
+    thresholds = threshold_choice(h.model, h.sample, selection, simulate, None, progress)
+    under = []
+    for noise in selection.noises:
+        step(f"the held-out closed loop under execution noise {noise.label()}")
+        under.append(threshold_choice(h.model, h.sample, selection, simulate, noise, progress))
     c = thresholds.chosen
     step(f"learning the balance model on every one of {len(train):,} training towers")
     final, _ = learn_balance(
         train, config, options=SearchOptions(epsilon=c.epsilon, target=c.target)
     )
-    return BalanceSelected(config, selection, held, thresholds, final)
+    for noise, choice in zip(selection.noises, under, strict=True):
+        o = choice.chosen
+        final = final.with_noise_options(SearchOptions(o.epsilon, o.target, noise=noise))
+    return BalanceSelected(config, selection, h.record(selection), thresholds, final, tuple(under))

@@ -147,3 +147,14 @@ def print_evaluation(ev, record) -> None:
         f"{ev.missed_failures:,} ({pct(ev.missed_failure_rate)}); new failures "
         f"{ev.new_failures:,}; unreached {ev.unreached:,}"
     )
+    if ev.conditions:
+        from search.core.noise import Noise
+
+        hand = Noise.from_json(ev.conditions["execution_noise"]).label()
+        policy = Noise.from_json(ev.conditions["noise"]).label()
+        con.print(
+            f"every plan executed with noise {hand} (seed {ev.conditions['noise_seed']}), the "
+            f"policy answering under noise {policy}; failures left: "
+            f"{ev.untouched_failures:,} of towers left as planned, "
+            f"{ev.failures_after_correction:,} of corrected ones"
+        )

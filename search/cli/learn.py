@@ -299,6 +299,17 @@ def _targets(text: str):
     return parse_values(text, targets=True)
 
 
+def _noise_levels(texts: list[str]):
+    from search.core.errors import InputError
+    from search.core.options import SearchOptions
+
+    levels = [SearchOptions.check("noise", t) for t in texts]
+    if len(set(levels)) != len(levels):
+        msg = f"--noise names the same noise level twice: {texts}"
+        raise InputError(msg)
+    return levels
+
+
 def _grid_option(flag: str, parse, text: str):
     return Annotated[str | None, typer.Option(flag, callback=o.checked(parse), help=text)]
 
@@ -351,6 +362,26 @@ def choose(
             "alarms that does.",
         ),
     ] = None,
+    noise: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--noise",
+            callback=o.checked(_noise_levels),
+            help="--kind balance: also choose the flag threshold and target for a robot's hand "
+            "of this execution noise (e.g. 'xy=2mm,drop=1mm'; repeat for several levels), each "
+            "on the held-out towers executed with it; stored in the model, and used by a query "
+            "given --noise.",
+        ),
+    ] = None,
+    noise_seed: Annotated[
+        int,
+        typer.Option(
+            "--noise-seed",
+            min=0,
+            max=2**63 - 1,
+            help="Seed of the hand's error on held-out towers.",
+        ),
+    ] = 0,
     as_json: o.JSON = False,
     record: o.output(
         "Write the choices (every candidate's scores, the trade-off) as JSON.", "--record"
@@ -375,6 +406,8 @@ def choose(
             "--epsilon": epsilon is not None,
             "--min-supports": min_supports,
             "--prevented": prevented is not None,
+            "--noise": bool(noise),
+            "--noise-seed": noise_seed != 0,
         },
     )
     _CHOOSE[model_kind.name](
@@ -394,6 +427,8 @@ def choose(
         min_supports=min_supports,
         tradeoff_n=tradeoff_n,
         prevented=prevented,
+        noises=tuple(noise or ()),
+        noise_seed=noise_seed,
     )
 
 
@@ -438,11 +473,11 @@ def _choose_paper(
 
 def _choose_balance(
     kind, data, out, exp, as_json, record, simulation, *, max_sx, epsilons, targets, tradeoff_n,
-    prevented, **_,
+    prevented, noises, noise_seed, **_,
 ) -> None:  # fmt: skip
     """A balance model's held-out choice (:func:`search.select_balance`)."""
     given = {"epsilons": epsilons, "targets": targets, "tradeoff_n": tradeoff_n}
-    given["prevented"] = prevented
+    given |= {"prevented": prevented, "noises": noises or None, "noise_seed": noise_seed}
     selection = kind.selection.for_experiment(
         exp, **{k: v for k, v in given.items() if v is not None}
     )
@@ -455,12 +490,17 @@ def _choose_balance(
     )
     if _saved(chosen, out, {}, record, as_json):
         return
-    point = chosen.thresholds.chosen
-    typer.echo(
-        f"thresholds: epsilon {point.epsilon:g}, target {point.target:g} "
-        f"({100 * point.prevented:.2f}% prevented, {100 * point.false_alarm_rate:.1f}% false "
-        f"alarms on {point.n:,} held-out towers; rule: {chosen.thresholds.rule})"
-    )
+    for noise, choice in (
+        (None, chosen.thresholds),
+        *zip(selection.noises, chosen.noise_thresholds, strict=True),
+    ):
+        point = choice.chosen
+        under = "" if noise is None else f" under noise {noise.label()}"
+        typer.echo(
+            f"thresholds{under}: epsilon {point.epsilon:g}, target {point.target:g} "
+            f"({100 * point.prevented:.2f}% prevented, {100 * point.false_alarm_rate:.1f}% false "
+            f"alarms on {point.n:,} held-out towers; rule: {choice.rule})"
+        )
     typer.echo(f"model -> {out} (fingerprint {chosen.model.fingerprint[:12]})")
 
 

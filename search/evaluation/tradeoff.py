@@ -23,7 +23,7 @@ import pandas as pd
 from search.core.errors import InputError
 from search.core.options import SearchOptions
 from search.evaluation.closed_loop import Simulator
-from search.evaluation.scoring import score, test_plans
+from search.evaluation.scoring import _changed, score, test_plans
 
 __all__ = [
     "MemoSimulator",
@@ -194,6 +194,8 @@ def tradeoff(
     min_supports: Sequence[int] = (0,),
     build_table: Callable | None = None,
     progress: Callable[[str], None] | None = None,
+    noise=None,
+    noise_seed: int = 0,
 ) -> list[Point]:
     """The closed loop (whole-plan mode) on ``frame`` for every (epsilon, target, support).
 
@@ -216,6 +218,10 @@ def tradeoff(
         ``build_table(model, **options)``; default :func:`search.build_table`.
     progress
         Called before each table is built and before the simulation.
+    noise, noise_seed
+        A robot's hand of this execution noise (:class:`search.Noise`): the policy answers
+        under it, and every plan, corrected or not, is executed with it (the same draws for a
+        tower whatever its plan, seeded by ``noise_seed``), the uncorrected baseline included.
 
     Returns
     -------
@@ -232,11 +238,17 @@ def tradeoff(
     >>> [(p.epsilon, p.target, round(p.prevented, 3)) for p in points]
     [(0.5, 0.5, 0.987), (0.8, 0.8, 0.987)]
     """
+    from search.core.noise import parse_noise
+    from search.evaluation.closed_loop import _Hand
+
     step = progress or (lambda _text: None)
     plans, base, _ = test_plans(frame)
     names = list(model.space.names)
     samples = plans["sample"].to_numpy()
     values = {n: plans[n].to_numpy(dtype=np.float64) for n in names}
+    noise = parse_noise(noise)
+    hand = _Hand(noise, noise_seed, samples)
+    under = {} if noise.is_zero else {"noise": noise}
     keys: dict[tuple[float, int], list[float]] = {}
     for tau in targets:
         for m in min_supports:
@@ -247,37 +259,39 @@ def tradeoff(
     decisions = []
     for (t, m), eps_list in keys.items():
         step(f"corrections for target {t:g}, least support {m}")
-        table = model.table(epsilon=min(eps_list), target=t, min_support=m, build=build_table)
+        table = model.table(
+            epsilon=min(eps_list), target=t, min_support=m, build=build_table, **under
+        )
         for eps in sorted(set(eps_list)):
             ans = table.with_options(epsilon=eps).answers(values)
             unreached = int((ans.needs & ~ans.reached).sum())
             decisions.append((eps, t, m, ans.corrected, ans.needs, unreached))
         del table
     memo = MemoSimulator(simulate)
-    wanted = []
+
+    def executed(corrected, rows):
+        done = hand(corrected)
+        part = pd.DataFrame({n: done[n][rows] for n in names})
+        part["sample"] = samples[rows]
+        return part
+
+    everyone = np.ones(len(samples), dtype=bool)
+    wanted = [] if noise.is_zero else [executed(values, everyone)]
     for *_, corrected, _needs, _u in decisions:
-        rows = np.zeros(len(samples), dtype=bool)
-        for n in names:
-            rows |= corrected[n] != values[n]
+        rows = _changed(values, corrected)
         if rows.any():
-            part = pd.DataFrame({n: corrected[n][rows] for n in names})
-            part["sample"] = samples[rows]
-            wanted.append(part)
+            wanted.append(executed(corrected, rows))
     if wanted:
         step("simulating every corrected plan once")
         memo.prefetch(pd.concat(wanted, ignore_index=True))
+    if not noise.is_zero:  # the baseline: the uncorrected plans as the hand executes them
+        base = _outcomes(memo(executed(values, everyone)))
     points = []
     for eps, t, m, corrected, needs, unreached in decisions:
-        rows = np.zeros(len(samples), dtype=bool)
-        for n in names:
-            rows |= corrected[n] != values[n]
+        rows = _changed(values, corrected)
         after = base.copy()
         if rows.any():
-            part = pd.DataFrame({n: corrected[n][rows] for n in names})
-            part["sample"] = samples[rows]
-            sim = memo(part)
-            tops = [c for c in sim.columns if c.startswith("onTop_")]
-            after[rows] = (sim[tops] == 1).fillna(False).to_numpy(dtype=bool)
+            after[rows] = _outcomes(memo(executed(corrected, rows)))
         ev = score("plan", frame, samples, base, values, corrected, after, needs, ~needs, unreached)
         points.append(
             Point(
@@ -295,6 +309,12 @@ def tradeoff(
             )
         )
     return points
+
+
+def _outcomes(sim: pd.DataFrame) -> np.ndarray:
+    """(n, N) whether each stage stood, from a simulator's answer (``<NA>`` is a failure)."""
+    tops = sorted((c for c in sim.columns if c.startswith("onTop_")), key=lambda c: int(c[6:]))
+    return (sim[tops] == 1).fillna(False).to_numpy(dtype=bool)
 
 
 def choose(
