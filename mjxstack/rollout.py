@@ -26,7 +26,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from mjxstack.config import PhysicsConfig
+from mjxstack.config import PhysicsConfig, default_physics, reference_physics
 from mjxstack.dataset import FORMATS
 from mjxstack.errors import ConfigError
 from mjxstack.experiments import EXPERIMENTS
@@ -56,6 +56,9 @@ Experiment = _choice("Experiment", EXPERIMENTS)
 Backend = _choice("Backend", BACKENDS)
 Format = _choice("Format", FORMATS)
 Cluster = _choice("Cluster", CLUSTERS)
+#: The named physics: the measured default and the high-fidelity reference.
+PRESETS = {"default": default_physics, "reference": reference_physics}
+Preset = _choice("Preset", PRESETS)
 
 
 @app.command(cls=OneLineErrorsCommand)
@@ -103,12 +106,26 @@ def main(
             "RAY_ADDRESS or a local Ray instance)."
         ),
     ] = Cluster(JOB["cluster"]),
+    physics_preset: Annotated[
+        Preset,
+        typer.Option(
+            "--physics",
+            help="default (5 ms, Newton 6 iterations: the measured choice) or reference "
+            "(1 ms, Newton 100 iterations: the high-fidelity check).",
+        ),
+    ] = Preset("default"),
+    cube_size: Annotated[
+        float, typer.Option(help="Edge of every cube (m).", min=0.01, max=0.2)
+    ] = PHYSICS["cube_size"],
+    cube_mass: Annotated[
+        float, typer.Option(help="Mass of every cube (kg).", min=0.001, max=100.0)
+    ] = PHYSICS["cube_mass"],
     friction: Annotated[float, typer.Option(help="Cube friction coefficient.")] = PHYSICS[
         "friction"
     ],
-    time_limit: Annotated[float, typer.Option(help="Seconds per stage at most.")] = PHYSICS[
-        "time_limit"
-    ],
+    time_limit: Annotated[
+        float, typer.Option(help="Seconds per stage at most.", min=0.2, max=600.0)
+    ] = PHYSICS["time_limit"],
     free_base: Annotated[
         bool, typer.Option(help="Make CubeDown a free body on the table.")
     ] = PHYSICS["free_base"],
@@ -121,7 +138,13 @@ def main(
     parse_assignments(
         dist, what="distribution", example="xOff=normal(0,0.01)", split=False, error=ConfigError
     )
-    physics = PhysicsConfig(friction=friction, time_limit=time_limit, free_base=free_base)
+    physics = PRESETS[Preset(physics_preset).value]().replace(
+        friction=friction,
+        time_limit=time_limit,
+        free_base=free_base,
+        cube_size=cube_size,
+        cube_mass=cube_mass,
+    )
     job = Job(
         out=str(out),
         experiment=Experiment(experiment).value,

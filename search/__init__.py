@@ -7,6 +7,9 @@ numpy, pandas or bn for a command that does not need them):
 * models: :class:`CorrectionModel`, :func:`learn` with one :class:`LearnConfig`,
   :func:`load_model`, :func:`blacklist`, :func:`default_intervals`, :func:`parse_intervals`,
   :class:`Goal`, :func:`parse_goal`, :class:`StateSpace`
+* the scene (:class:`Scene`: the cubes' size and mass); the robot's execution noise:
+  :class:`Noise`, :func:`parse_noise` (``"xy=2mm,drop=1mm"``), :func:`execute` (plans as a
+  hand of that noise executes them, paired draws)
 * options: :class:`SearchOptions` (its :meth:`~SearchOptions.flags` is the one flag rule),
   :class:`TieBreak`
 * the query interface over models and tables (:class:`Source`, answering one action with an
@@ -75,6 +78,8 @@ __all__ = [
     "LookupTable",
     "ModelError",
     "Point",
+    "Noise",
+    "Scene",
     "Prediction",
     "Query",
     "RangeError",
@@ -121,6 +126,8 @@ __all__ = [
     "open_source",
     "parse_goal",
     "parse_intervals",
+    "parse_noise",
+    "execute",
     "predict",
     "prediction_scores",
     "prevent",
@@ -190,6 +197,10 @@ _WHERE = {
     "table_answers": "search.paper.batch",
     "Query": "search.core.query",
     "Prediction": "search.core.query",
+    "Noise": "search.core.noise",
+    "Scene": "search.core.scene",
+    "parse_noise": "search.core.noise",
+    "execute": "search.evaluation.execution",
     "Source": "search.core.protocol",
     "Answer": "search.core.protocol",
     "Answers": "search.core.protocol",
@@ -264,12 +275,15 @@ if TYPE_CHECKING:
         TableError,
     )
     from search.core.goal import Goal, parse_goal
+    from search.core.noise import Noise, parse_noise
     from search.core.options import DEFAULT_EPSILON, SearchOptions, TieBreak
     from search.core.protocol import Answer, Answers, Source
     from search.core.query import Prediction, Query, correct, correct_many, explanation, predict
+    from search.core.scene import Scene
     from search.core.sources import load_source, open_source
     from search.evaluation.closed_loop import evaluate
     from search.evaluation.compare import Disagreement, disagreement
+    from search.evaluation.execution import execute
     from search.evaluation.files import evaluate_files
     from search.evaluation.scoring import Confusion, Evaluation
     from search.evaluation.sharpness import sharpness

@@ -10,6 +10,7 @@ from search.balance.model import BalanceModel
 from search.core.errors import ModelError
 from search.core.goal import Goal
 from search.core.options import SearchOptions
+from search.core.scene import Scene
 
 __all__ = ["FORMAT", "VERSION", "balance_from_json", "load_balance", "save", "to_json"]
 
@@ -98,6 +99,7 @@ def balance_from_json(obj, source: str = "<model>") -> BalanceModel:
             obj.get("structure"),
             obj.get("meta"),
             [SearchOptions.from_json(o) for o in obj.get("noise_options", [])],
+            Scene.from_json(obj.get("scene")),
         )
     except (KeyError, TypeError, ValueError, IndexError, BNError) as exc:
         msg = f"{source}: malformed balance model ({exc})"

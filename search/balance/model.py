@@ -52,6 +52,7 @@ from search.core.errors import InputError, ModelError
 from search.core.goal import Goal
 from search.core.noise import Noise
 from search.core.options import SearchOptions
+from search.core.scene import Scene
 from stackfix.variables import SUPPORT, cube_of, kind_of, outcome_names, treatment_names
 
 __all__ = ["BalanceModel"]
@@ -94,6 +95,7 @@ class BalanceModel:
         structure: Mapping[str, Any] | None = None,
         meta: Mapping[str, Any] | None = None,
         noise_options: Sequence[SearchOptions] = (),
+        scene: Scene | None = None,
     ) -> None:
         if n_cubes < 1 or len(stages) != n_cubes:
             msg = f"a balance model of {n_cubes} cube(s) needs one set of causes per stage"
@@ -133,6 +135,7 @@ class BalanceModel:
             raise ModelError(msg)
         self.structure = dict(structure or {})
         self.meta = dict(meta or {})
+        self.scene = scene or Scene()
         known = {f for k in range(1, self.n_cubes + 1) for f in stage_features(self.n_cubes, k)}
         for k, causes in enumerate(self.stages, start=1):
             allowed = set(stage_features(self.n_cubes, k))
@@ -151,12 +154,15 @@ class BalanceModel:
         return to_json(self)
 
     def _content(self) -> dict[str, Any]:
-        return {
+        out = {
             "n_cubes": self.n_cubes,
             "goal": self.goal.to_json(),
             "ranges": {t: list(r) for t, r in self.ranges.items()},
             "stages": [[c.to_json() for c in causes] for causes in self.stages],
         }
+        if self.scene != Scene():  # the paper's 5 cm cubes of 100 g: files of old keep their form
+            out["scene"] = self.scene.to_json()
+        return out
 
     @property
     def fingerprint(self) -> str:
@@ -175,7 +181,33 @@ class BalanceModel:
             self.structure,
             self.meta,
             self.noise_options,
+            self.scene,
         )
+
+    def for_height(self, n_cubes: int) -> BalanceModel:
+        """This model for towers of ``n_cubes`` (:func:`search.balance.transfer.for_height`)."""
+        from search.balance.transfer import for_height
+
+        cache = self.__dict__.setdefault("_heights", {})
+        if n_cubes not in cache:
+            cache[n_cubes] = for_height(self, n_cubes)
+        return cache[n_cubes]
+
+    def for_scene(self, scene: Scene | None) -> BalanceModel:
+        """This model for the cubes of ``scene`` (:func:`search.balance.transfer.for_scene`)."""
+        from search.balance.transfer import for_scene
+
+        return for_scene(self, scene)
+
+    def at(self, names=None, scene: Scene | None = None) -> BalanceModel:
+        """This model for the tower whose treatments are ``names`` (its height read from them;
+        its own for names of no tower, which its checks then refuse) and the cubes of
+        ``scene``."""
+        from search.balance.transfer import height_of
+
+        n = height_of(names) if names is not None else 0
+        model = self.for_height(n) if n and n != self.n_cubes else self
+        return model.for_scene(scene) if scene is not None else model
 
     def with_noise_options(self, options: SearchOptions) -> BalanceModel:
         """The model with the flag threshold and target chosen for ``options.noise`` stored
@@ -196,7 +228,7 @@ class BalanceModel:
         levels = sorted([*kept, options], key=lambda o: (o.noise.xy, o.noise.drop))
         return BalanceModel(
             self.n_cubes, self.stages, self.goal, self.ranges, self.options, self.structure,
-            self.meta, levels,
+            self.meta, levels, self.scene,
         )  # fmt: skip
 
     def options_for(self, noise: Noise | None) -> SearchOptions:

@@ -30,6 +30,8 @@ from typing import TYPE_CHECKING, Any
 from search.core.errors import InputError
 from search.core.noise import Noise
 from search.core.options import SearchOptions, TieBreak
+from search.core.scene import Scene
+from stackfix.variables import kind_of
 
 if TYPE_CHECKING:
     from search.core.protocol import Answer
@@ -72,6 +74,10 @@ class Query:
         The robot's execution noise (:class:`search.Noise`, or its text ``"xy=2mm,drop=1mm"``):
         P(goal) is the expectation over the executed action, and a correction reaches its
         target under it. None or zero: the action is executed exactly.
+    scene
+        The cubes of the tower (:class:`search.Scene`; None: the source's own). A balance
+        model answers any cube size in the cube's own units, and any height read from the
+        action's names.
 
     Examples
     --------
@@ -94,6 +100,7 @@ class Query:
     seed: int = 0
     clip: bool = False
     noise: Noise | str | None = None
+    scene: Scene | None = None
 
     def __post_init__(self) -> None:
         for name in ("epsilon", "target", "min_support", "tie_break", "noise"):
@@ -103,6 +110,8 @@ class Query:
         if self.method not in METHODS:
             msg = f"unknown method {self.method!r}; known: {list(METHODS)}"
             raise InputError(msg)
+        if self.scene is not None and not isinstance(self.scene, Scene):
+            object.__setattr__(self, "scene", Scene.from_json(self.scene))
         object.__setattr__(self, "fixed", tuple(self.fixed))
         object.__setattr__(self, "evidence", dict(self.evidence))
 
@@ -151,9 +160,24 @@ class Prediction:
         return out | {"evidence": self.evidence}
 
 
-def _bound(source, query: Query):
+def _bound(source, query: Query, names=None):
+    """The source that answers this query: for the tower the action's names describe and the
+    query's scene (a balance model transfers, :meth:`search.BalanceModel.at`; another source
+    answers for its own, and refuses a scene other than the paper's cubes), checked."""
+    if hasattr(source, "at"):
+        source = source.at(names, query.scene)
+    elif query.scene is not None and query.scene != Scene():
+        msg = (
+            f"a {source.kind} answers for the cubes it was learned with; {query.scene.label()} "
+            "are answered by a balance model"
+        )
+        raise InputError(msg)
     source.check(query)
     return source
+
+
+def _names(values) -> list[str] | None:
+    return list(values) if isinstance(values, Mapping) else None
 
 
 def predict(source, values: Mapping[str, object], query: Query | None = None) -> Prediction:
@@ -179,7 +203,8 @@ def predict(source, values: Mapping[str, object], query: Query | None = None) ->
     ('(-0.00588,0.00606]', 1.0)
     """
     query = query or Query()
-    space = _bound(source, query).space
+    source = _bound(source, query, _names(values))
+    space = source.space
     vals = space.parse_values(values, query.clip)
     state = space.state_of(vals)
     rec = source.predict(state, query)
@@ -223,7 +248,7 @@ def correct(source, values: Mapping[str, object], query: Query | None = None) ->
     (True, ('xOff_1',), 0.564, 1.0)
     """
     query = query or Query()
-    return _bound(source, query).correct(values, query)
+    return _bound(source, query, _names(values)).correct(values, query)
 
 
 def explanation(source, values: Mapping[str, object], query: Query | None = None) -> dict[str, Any]:
@@ -303,7 +328,8 @@ def correct_many(source, frame, query: Query | None = None):
     if query.method != "exact":
         msg = "batch correction reads exact answers; --method logic takes one action"
         raise InputError(msg)
-    table = _bound(source, query).table(
+    names = [c for c in getattr(frame, "columns", ()) if kind_of(str(c))]
+    table = _bound(source, query, names).table(
         fixed=query.fixed, evidence=query.evidence, **query.overrides()
     )
     return correct_frame(table, frame, query.clip)

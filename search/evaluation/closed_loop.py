@@ -35,6 +35,7 @@ import pandas as pd
 
 from search.core.errors import InputError
 from search.core.noise import Noise, parse_noise
+from search.core.scene import Scene
 from search.evaluation.scoring import (
     Evaluation,
     StageDecision,
@@ -95,6 +96,7 @@ def evaluate(
     noise: Noise | str | None = None,
     execution: Noise | str | None = None,
     noise_seed: int = 0,
+    scene: Scene | None = None,
 ) -> Evaluation:
     """Score a model or lookup table on a test data set in the closed loop.
 
@@ -126,6 +128,9 @@ def evaluate(
         simulated), and online decisions see the cubes where they really landed.
     noise_seed
         The seed of the execution's draws.
+    scene
+        The cubes of the test towers (:class:`search.Scene`; None: the source's own). A
+        balance model answers towers of any height and cube (:meth:`search.BalanceModel.at`).
 
     Returns
     -------
@@ -156,6 +161,8 @@ def evaluate(
             return default_build(model, **kw)
 
     policy_noise, hand = parse_noise(noise), parse_noise(execution)
+    if hasattr(source, "at"):  # a balance model: the towers' height and cubes
+        source = source.at(treatment_names(n_cubes), scene)
     tables = _Tables(source, build_table, policy_noise)
     mode = _mode(source, n_cubes, mode)
     plan = {t: plans[t].to_numpy(dtype=np.float64) for t in plans.columns if t != "sample"}

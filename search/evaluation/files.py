@@ -105,6 +105,7 @@ def evaluate_files(
     from pathlib import Path
 
     import mjxstack
+    from search.core.scene import Scene
     from search.core.sources import load_source
     from search.evaluation.simulator import DataSetSimulator
 
@@ -129,6 +130,7 @@ def evaluate_files(
             noise=noise,
             execution=execution,
             noise_seed=noise_seed,
+            scene=Scene.from_json(simulate.physics.to_dict()),
         )
     identity = simulate.identity
     record = {
