@@ -3,19 +3,41 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 from typing import Any
 
 from search.balance.model import BalanceModel
-from search.core.errors import ModelError
+from search.core.errors import ModelError, SearchError
 from search.core.goal import Goal
 from search.core.options import SearchOptions
 from search.core.scene import Scene
 
-__all__ = ["FORMAT", "VERSION", "balance_from_json", "load_balance", "save", "to_json"]
+__all__ = [
+    "FORMAT",
+    "VERSION",
+    "balance_from_json",
+    "decisions_sha256",
+    "load_balance",
+    "save",
+    "to_json",
+]
 
 FORMAT = "stackfix.balance-model"
-VERSION = 1
+VERSION = 2
+"""2: the options (noise-free and per noise level) are inside the file's checksum."""
+
+
+def decisions_sha256(model: BalanceModel) -> str:
+    """SHA-256 of what a query reads beside the causes: the fingerprint (causes, weights,
+    goal, ranges, scene) and the stored options, noise-free and per noise level."""
+    body = {
+        "fingerprint": model.fingerprint,
+        "options": model.options.to_json(),
+        "noise_options": [o.to_json() for o in model.noise_options],
+    }
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def to_json(model: BalanceModel) -> dict[str, Any]:
@@ -33,6 +55,7 @@ def to_json(model: BalanceModel) -> dict[str, Any]:
     }
     if model.noise_options:
         out["noise_options"] = [o.to_json() for o in model.noise_options]
+    out["checksum"] = decisions_sha256(model)
     return out
 
 
@@ -101,10 +124,12 @@ def balance_from_json(obj, source: str = "<model>") -> BalanceModel:
             [SearchOptions.from_json(o) for o in obj.get("noise_options", [])],
             Scene.from_json(obj.get("scene")),
         )
-    except (KeyError, TypeError, ValueError, IndexError, BNError) as exc:
+    except (KeyError, TypeError, ValueError, IndexError, BNError, SearchError) as exc:
         msg = f"{source}: malformed balance model ({exc})"
         raise ModelError(msg) from None
-    if obj.get("fingerprint") != model.fingerprint:
+    if obj.get("fingerprint") != model.fingerprint or obj.get("checksum") != decisions_sha256(
+        model
+    ):
         msg = f"{source}: content does not match its fingerprint (the file was modified)"
         raise ModelError(msg)
     return model

@@ -37,6 +37,7 @@ def learn_balance(
     *,
     options: SearchOptions | None = None,
     progress: Callable[[str], None] | None = None,
+    scene=None,
 ) -> tuple[BalanceModel, BalanceReport]:
     """Learn a balance model from a simulated data set (a pandas DataFrame).
 
@@ -50,6 +51,10 @@ def learn_balance(
         The flag threshold and target stored in the model.
     progress
         Called with a short description before each step.
+    scene
+        The cubes the towers were simulated with (:class:`search.Scene`, from the data set's
+        physics; default the paper's 5 cm cubes): recorded in the model, which answers other
+        cubes in their own units.
 
     Returns
     -------
@@ -201,5 +206,5 @@ def learn_balance(
         "n_dropped": int((~keep).sum()),
         "fits": fits,
     }
-    model = BalanceModel(n_cubes, stages, goal, ranges, options, structure, meta)
+    model = BalanceModel(n_cubes, stages, goal, ranges, options, structure, meta, (), scene)
     return model, BalanceReport(n, int((~keep).sum()), parents, int(pc.ntests), dropped)

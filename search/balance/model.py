@@ -55,10 +55,13 @@ from search.core.options import SearchOptions
 from search.core.scene import Scene
 from stackfix.variables import SUPPORT, cube_of, kind_of, outcome_names, treatment_names
 
-__all__ = ["BalanceModel"]
+__all__ = ["MAX_WEIGHT", "RANGE_BOUNDS", "BalanceModel"]
 
-#: The kernels' noise argument when there is no noise (its arrays are not read).
-_NO_FACTORS = (np.zeros(1), np.zeros((1, 1)), np.zeros(1, np.int64))
+#: The largest weight a cause may have (the committed models' steepest is 2.6e4 per metre).
+MAX_WEIGHT = 1e7
+#: Where a treatment's range may lie (m): ten times the experiments' support.
+RANGE_BOUNDS = {"xOff": (-0.3, 0.3), "yOff": (-0.3, 0.3), "dropOff": (0.0, 1.0)}
+
 
 
 class BalanceModel:
@@ -117,6 +120,13 @@ class BalanceModel:
             if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
                 msg = f"{t}: range [{lo}, {hi}] is not a finite, increasing pair"
                 raise ModelError(msg)
+            bound = RANGE_BOUNDS[kind_of(t)]
+            if lo < bound[0] or hi > bound[1]:
+                msg = (
+                    f"{t}: range [{lo:g}, {hi:g}] m is outside [{bound[0]:g}, {bound[1]:g}] m "
+                    "(ten times the experiments' support)"
+                )
+                raise ModelError(msg)
         self.options = options or SearchOptions()
         self.noise_options = tuple(noise_options)
         levels = [o.noise for o in self.noise_options]
@@ -140,6 +150,13 @@ class BalanceModel:
         for k, causes in enumerate(self.stages, start=1):
             allowed = set(stage_features(self.n_cubes, k))
             for c in causes:
+                big = [w for w in c.weights if not (math.isfinite(w) and abs(w) <= MAX_WEIGHT)]
+                if big:
+                    msg = (
+                        f"cause {c.name}: weight {big[0]:g} is not a finite number of at most "
+                        f"{MAX_WEIGHT:g} (per metre: an edge sharper than 0.1 um)"
+                    )
+                    raise ModelError(msg)
                 bad = [p for p in c.parents if p not in allowed]
                 if bad:
                     where = "" if bad[0] in known else " (not a feature of this tower)"

@@ -19,6 +19,7 @@ import pandas as pd
 from search.core.errors import InputError
 from search.core.noise import Noise, parse_noise
 from search.core.options import SearchOptions
+from search.core.scene import Scene
 from search.evaluation.closed_loop import Simulator
 from search.evaluation.tradeoff import (
     Point,
@@ -393,8 +394,10 @@ def select_balance(
         under.append(threshold_choice(h.model, h.sample, selection, simulate, noise, progress))
     c = thresholds.chosen
     step(f"learning the balance model on every one of {len(train):,} training towers")
+    physics = getattr(simulate, "physics", None)  # a data set's: the cubes it was made with
+    scene = Scene.from_json(physics.to_dict()) if physics is not None else None
     final, _ = learn_balance(
-        train, config, options=SearchOptions(epsilon=c.epsilon, target=c.target)
+        train, config, options=SearchOptions(epsilon=c.epsilon, target=c.target), scene=scene
     )
     for noise, choice in zip(selection.noises, under, strict=True):
         o = choice.chosen

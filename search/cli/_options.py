@@ -115,10 +115,15 @@ def query(
     fixed: list[str] | None = None,
     evidence: list[str] | None = None,
     method: str = Query.method,
+    cube_size: float | None = None,
     **options,
 ) -> Query:
     """The :class:`search.Query` of a command's query options (``options``: the search
-    options, the sampling options and ``clip``)."""
+    options, the sampling options, ``clip`` and ``noise``; ``cube_size`` its scene)."""
+    if cube_size is not None:
+        from search.core.scene import Scene
+
+        options["scene"] = Scene(cube_size=cube_size)
     return Query(
         fixed=tuple(parse_names(fixed, what="fixed variable", error=InputError)),
         evidence=parse_assignments(
@@ -243,6 +248,23 @@ NOISE = Annotated[
         "model); default: none.",
     ),
 ]
+
+
+def _cube_size(value: float) -> float:
+    from search.core.scene import Scene
+
+    return Scene(cube_size=value).cube_size
+
+
+CUBE_SIZE = Annotated[
+    float | None,
+    typer.Option(
+        "--cube-size",
+        callback=checked(_cube_size),
+        help="Edge of the cubes (m) the action is for; default: the model's (5 cm). A balance "
+        "model answers any cube in its own units.",
+    ),
+]
 #: The query options a command may take: name -> (option, default).
 QUERY_OPTIONS: dict[str, tuple[Any, Any]] = {
     "epsilon": (EPSILON, None),
@@ -256,6 +278,7 @@ QUERY_OPTIONS: dict[str, tuple[Any, Any]] = {
     "seed": (SEED, Query.seed),
     "clip": (CLIP, False),
     "noise": (NOISE, None),
+    "cube_size": (CUBE_SIZE, None),
 }
 #: ``@with_query(*names)``: a command takes those query options as one :class:`search.Query`,
 #: its keyword ``q``.

@@ -264,7 +264,9 @@ def _learn_balance(kind, data, out, exp, options, as_json, *, alpha, max_sx, goa
     with steps(4, as_json) as step:
         step("reading data set")
         frame = mjxstack.read_dataset(data)
-        model, report = kind.learner(frame, config, options=options, progress=step)
+        model, report = kind.learner(
+            frame, config, options=options, progress=step, scene=_scene_of(data)
+        )
         model.save(out)
     parents = {o_: list(ps) for o_, ps in report.parents.items()}
     summary = {"kind": "balance", **_summary(out, exp, report, model, parents=parents)}
@@ -275,6 +277,18 @@ def _learn_balance(kind, data, out, exp, options, as_json, *, alpha, max_sx, goa
     for o_, ps in report.parents.items():
         typer.echo(f"  {o_} <- {', '.join(ps) or 'none'}")
     typer.echo(f"goal: {model.goal}; fingerprint {model.fingerprint[:12]}")
+
+
+def _scene_of(data):
+    """The cubes of a data set: its manifest's physics (a CSV or Parquet file: the default)."""
+    import mjxstack
+    from search.core.scene import Scene
+
+    path = Path(data)
+    if not path.is_dir():
+        return Scene()
+    physics = mjxstack.read_manifest(path).get("identity", {}).get("physics")
+    return Scene.from_json(physics)
 
 
 #: What ``learn`` runs for each kind (:data:`search.kinds.KINDS`).

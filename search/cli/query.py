@@ -23,7 +23,7 @@ from search.core.query import Query
 __all__ = ["correct_app", "explain_app", "predict_app"]
 
 
-@o.with_query("evidence", "fixed", "method", "samples", "seed", "clip", "noise")
+@o.with_query("evidence", "fixed", "method", "samples", "seed", "clip", "noise", "cube_size")
 def predict(
     source: o.SOURCE,
     values: o.VALUES = None,

@@ -112,6 +112,21 @@ def parse_noise(text: str | Noise | None) -> Noise:
     ``"xy=2mm,drop=1mm"`` (units mm, cm or m; a bare number is metres, as every value of the
     command line), ``"xy=0.002"`` (drop 0), or ``"0"`` / ``"none"`` for no noise.
 
+    Parameters
+    ----------
+    text
+        The command-line form, a :class:`Noise` (returned as it is) or None (no noise).
+
+    Returns
+    -------
+    Noise
+        Standard deviations in metres.
+
+    Raises
+    ------
+    InputError
+        A malformed form, an unknown key or a deviation outside its bounds, in one line.
+
     Examples
     --------
     >>> parse_noise("xy=2mm,drop=1mm")

@@ -161,8 +161,8 @@ def evaluate(
             return default_build(model, **kw)
 
     policy_noise, hand = parse_noise(noise), parse_noise(execution)
-    if hasattr(source, "at"):  # a balance model: the towers' height and cubes
-        source = source.at(treatment_names(n_cubes), scene)
+    if hasattr(source, "at"):  # a balance model: the towers' height (one cube: per cube)
+        source = source.at(treatment_names(n_cubes if source.n_cubes > 1 else 1), scene)
     tables = _Tables(source, build_table, policy_noise)
     mode = _mode(source, n_cubes, mode)
     plan = {t: plans[t].to_numpy(dtype=np.float64) for t in plans.columns if t != "sample"}

@@ -26,7 +26,8 @@ from stackfix.variables import cube_of
 __all__ = ["CorrectionModel", "load_model", "model_from_json", "model_from_network"]
 
 META_KEY = "search"
-META_VERSION = 1
+META_VERSION = 2
+"""2: the stored search options are inside the file's checksum (``meta.search.checksum``)."""
 
 
 def _support(network, node: str):
@@ -383,6 +384,7 @@ class CorrectionModel:
                 "goal": self.goal.to_json(),
                 "fingerprint": self.fingerprint,
                 "options": self.options.to_json(),
+                "checksum": _options_sha256(self.fingerprint, self.options),
             },
         }
 
@@ -460,10 +462,18 @@ def model_from_network(net, source: str = "<model>") -> CorrectionModel:
         raise ModelError(msg) from None
     meta = {k: v for k, v in net.meta.items() if k != META_KEY}
     model = CorrectionModel(net, net.discretizer, treatments, goal, meta, options)
-    if rec.get("fingerprint") != model.fingerprint:
+    if rec.get("fingerprint") != model.fingerprint or rec.get("checksum") != _options_sha256(
+        model.fingerprint, model.options
+    ):
         msg = f"{source}: content does not match its fingerprint (the file was modified)"
         raise ModelError(msg)
     return model
+
+
+def _options_sha256(fingerprint: str, options: SearchOptions) -> str:
+    """SHA-256 of the fingerprint and the stored options: what a model file decides."""
+    text = json.dumps({"fingerprint": fingerprint, "options": options.to_json()}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def model_from_json(obj, source: str = "<model>") -> CorrectionModel:

@@ -155,7 +155,9 @@ def test_corrections_reach_the_target_with_fixed_cubes_held_and_in_range(tower_m
     for i in (1, 2, 3):
         assert (ans.corrected[f"dropOff_{i}"] <= vals[f"dropOff_{i}"] + 1e-15).all()
     held = ("xOff_1", "yOff_1", "dropOff_1")
-    fixed = model.answers(vals, fixed=held, evidence={"onTop_1": "1"}, options=model.options.replace(target=0.95))
+    fixed = model.answers(
+        vals, fixed=held, evidence={"onTop_1": "1"}, options=model.options.replace(target=0.95)
+    )
     for t in held:
         np.testing.assert_array_equal(fixed.corrected[t], vals[t])
 
