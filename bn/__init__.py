@@ -13,6 +13,7 @@ from bn.citest import CITestResult, ci_test
 from bn.dag import ancestral_nodes, modelstring, parse_modelstring, topological_order
 from bn.data import DiscreteData, read_csv
 from bn.discretize import (
+    MAX_CANDIDATES,
     Discretizer,
     discretize,
     interval_breaks,
@@ -38,6 +39,7 @@ from bn.oracle import dseparation_test
 from bn.pc import PCResult, Sepset, pc_stable
 
 __all__ = [
+    "MAX_CANDIDATES",
     "AndGate",
     "BNError",
     "CITestResult",

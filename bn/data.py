@@ -13,6 +13,7 @@ file's header), as everywhere in the project.
 from __future__ import annotations
 
 import os
+from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
@@ -40,7 +41,7 @@ def _check_levels(name: str, labels: Sequence) -> tuple[str, ...]:
         msg = f"column {name!r} has {len(out)} level(s) {list(out)}; at least 2 are needed"
         raise DataError(msg)
     if len(set(out)) != len(out):
-        dup = sorted({v for v in out if out.count(v) > 1})
+        dup = sorted(v for v, k in Counter(out).items() if k > 1)
         msg = f"column {name!r} has duplicate level labels {dup}"
         raise DataError(msg)
     return out
@@ -75,6 +76,25 @@ def _check_codes(name: str, values: np.ndarray, n_levels: int) -> np.ndarray:
             )
             raise DataError(msg)
     return np.ascontiguousarray(values, dtype=_code_dtype(n_levels))
+
+
+def _levels_mapping(levels) -> dict[str, Sequence[str]]:
+    """Declared levels as column -> labels; anything else a one-line :class:`DataError`."""
+    if levels is None:
+        return {}
+    if not isinstance(levels, Mapping):
+        msg = (
+            "levels must map each column to its labels, e.g. {'A': ['a', 'b']}, got a "
+            f"{type(levels).__name__}"
+        )
+        raise DataError(msg)
+    out = {}
+    for name, labels in levels.items():
+        if isinstance(labels, str) or not isinstance(labels, Sequence | tuple | list):
+            msg = f"levels of {name!r} must be a list of labels, got {labels!r}"
+            raise DataError(msg)
+        out[name] = labels
+    return out
 
 
 class DiscreteData:
@@ -152,7 +172,14 @@ class DiscreteData:
         """
         import pandas as pd
 
-        levels = dict(levels or {})
+        if not isinstance(frame, pd.DataFrame):
+            msg = f"from_frame needs a pandas DataFrame, got {type(frame).__name__}"
+            raise DataError(msg)
+        levels = _levels_mapping(levels)
+        dup = frame.columns[frame.columns.duplicated()]
+        if len(dup):
+            msg = f"the frame names column {str(dup[0])!r} more than once; columns must be unique"
+            raise DataError(msg)
         unknown = [n for n in levels if n not in frame.columns]
         if unknown:
             msg = f"levels given for column(s) {unknown} not in the frame {list(frame.columns)}"
@@ -355,6 +382,7 @@ def read_csv(
     """
     from stackfix.csvfile import read_csv as read_table
 
+    levels = _levels_mapping(levels)
     p = Path(path)
     frame = read_table(p, "data file", DataError, text=True)
     try:

@@ -30,6 +30,7 @@ from bn.data import DiscreteData
 from bn.errors import DataError, DiscretizationError
 
 __all__ = [
+    "MAX_CANDIDATES",
     "METHODS",
     "Discretizer",
     "discretize",
@@ -42,6 +43,23 @@ METHODS = ("quantile", "interval", "supervised")
 
 _FORMAT = "bn.Discretizer"
 _VERSION = 1
+
+#: The most candidate breaks of the supervised method: its search holds a cost for every pair
+#: of candidates (2,000 candidates: about 100 MB for a two-class target).
+MAX_CANDIDATES = 2000
+
+
+def _check_candidates(candidates) -> None:
+    if (
+        isinstance(candidates, bool)
+        or not isinstance(candidates, int | np.integer)
+        or not 2 <= candidates <= MAX_CANDIDATES
+    ):
+        msg = (
+            f"candidates must be an integer in [2, {MAX_CANDIDATES}] (the search holds a cost "
+            f"for every pair of them), got {candidates!r}"
+        )
+        raise DiscretizationError(msg)
 
 
 def quantile_breaks(values: np.ndarray, k: int) -> np.ndarray:
@@ -157,6 +175,7 @@ def supervised_breaks(
         msg = f"target has {y.size} labels for {x.size} values"
         raise DiscretizationError(msg)
     lo, hi = float(x.min()), float(x.max())
+    _check_candidates(candidates)
     cand = np.unique(quantile_breaks(x, candidates)[1:-1])
     cand = cand[(cand > lo) & (cand < hi)]
     m = cand.size + 1  # micro-intervals between consecutive candidate points
@@ -452,16 +471,18 @@ def discretize(
         if target is None:
             msg = "the supervised method needs a target (one discrete label per row)"
             raise DiscretizationError(msg)
-        if isinstance(candidates, bool) or not isinstance(candidates, int) or candidates < 2:
-            msg = f"candidates must be an integer >= 2, got {candidates!r}"
-            raise DiscretizationError(msg)
+        _check_candidates(candidates)
     edges = {}
     for name, v in cols.items():
         k = per[name]
         if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 2:
             msg = f"variable {name!r}: number of intervals must be an integer >= 2, got {k!r}"
             raise DiscretizationError(msg)
-        arr = np.asarray(v, dtype=np.float64)
+        try:
+            arr = np.asarray(v, dtype=np.float64)
+        except (TypeError, ValueError, OverflowError):
+            msg = f"variable {name!r}: holds values that are not numbers; discretize numbers only"
+            raise DiscretizationError(msg) from None
         if arr.ndim != 1 or arr.size == 0:
             msg = f"variable {name!r}: expected a non-empty 1-D array, got shape {arr.shape}"
             raise DiscretizationError(msg)

@@ -20,6 +20,7 @@ import itertools
 import json
 import os
 import re
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -77,7 +78,7 @@ def model_from_dict(d: Any, source: str = "<dict>") -> DiscreteBN:
             raise bad(msg)
     try:
         nodes = [str(n) for n in d["nodes"]]
-        repeated = sorted({n for n in nodes if nodes.count(n) > 1})
+        repeated = sorted(v for v, k in Counter(nodes).items() if k > 1)
         if repeated:
             msg = f"node(s) {repeated} are listed more than once"
             raise bad(msg)
@@ -289,7 +290,7 @@ def read_bif(path: str | os.PathLike) -> DiscreteBN:
         if m.group(1) in levels:
             msg = f"{src}: variable {m.group(1)!r} is defined more than once"
             raise ModelFileError(msg)
-        repeated = sorted({lab for lab in labs if labs.count(lab) > 1})
+        repeated = sorted(v for v, k in Counter(labs).items() if k > 1)
         if repeated:
             msg = f"{src}: variable {m.group(1)!r} lists the level(s) {repeated} more than once"
             raise ModelFileError(msg)

@@ -10,6 +10,7 @@ by :func:`bn.fit`) and a free-form ``meta`` dict; all travel with it through
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -95,7 +96,7 @@ class DiscreteBN:
                 msg = f"node {n!r} has {len(self._levels[n])} level(s); at least 2 are needed"
                 raise StructureError(msg)
             labels = self._levels[n]
-            repeated = sorted({v for v in labels if labels.count(v) > 1})
+            repeated = sorted(v for v, k in Counter(labels).items() if k > 1)
             if repeated:
                 msg = f"node {n!r} lists the level(s) {repeated} more than once"
                 raise StructureError(msg)

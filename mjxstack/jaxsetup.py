@@ -8,6 +8,11 @@ them through the environment the first time it is imported (existing user flags 
 * ``--xla_cpu_multi_thread_eigen=false``: one thread per process; the rollout command runs
   one process per core instead, which measured faster and never hung (pmap over two host
   devices did).
+* ``--xla_cpu_max_isa=AVX2`` (x86-64 only): with AVX-512 code a tower's outcome depended on its
+  lane (the same 160 drops simulated in batches of 16 and 64, or in reverse order, settled 2 of
+  them differently, x_1 = 0.061264 against 0.061272 m); limited to AVX2 every lane computes
+  the same numbers, as on CPUs without AVX-512, so a data set does not depend on ``--batch``,
+  on the order of its towers or on the CPU's generation.
 
 It also turns on JAX's persistent compilation cache (``$STACKFIX_JAX_CACHE`` or
 ``~/.cache/stackfix/jax``) so a compiled MJX step is reused across processes and runs.
@@ -16,12 +21,14 @@ It also turns on JAX's persistent compilation cache (``$STACKFIX_JAX_CACHE`` or
 from __future__ import annotations
 
 import os
+import platform
 import sys
 from pathlib import Path
 
 _FLAGS = (
     "--xla_cpu_enable_concurrency_optimized_scheduler=false",
     "--xla_cpu_multi_thread_eigen=false",
+    *(("--xla_cpu_max_isa=AVX2",) if platform.machine().lower() in ("x86_64", "amd64") else ()),
 )
 _done = False
 

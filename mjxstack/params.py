@@ -124,6 +124,11 @@ def check_params(params, labels=None, source: str = "params") -> tuple[np.ndarra
             "rows"
         )
         raise ParamsError(msg)
+    _, first, counts = np.unique(labels, return_index=True, return_counts=True)
+    if (counts > 1).any():
+        dup = int(labels[first[np.flatnonzero(counts > 1)[0]]])
+        msg = f"{source}: sample {dup} names more than one row; samples must be unique"
+        raise ParamsError(msg)
     return params, labels
 
 

@@ -44,6 +44,10 @@ PART_SIZE = 4096
 #: The most towers one data set holds: 10^8 is 9 days of MJX on this CPU and ~25 GB of Parquet.
 MAX_ROWS = 100_000_000
 
+#: The most lanes simulated together: an MJX lane of a 3-cube tower holds about 5 kB, so
+#: 65,536 lanes are about 350 MB (a million lanes were 5.3 GB); the fastest measured is 256-4096.
+MAX_BATCH = 65_536
+
 
 @dataclass(frozen=True, eq=False)
 class Job:
@@ -90,12 +94,12 @@ class Job:
                 "into data sets of several seeds)"
             )
             raise ConfigError(msg)
-        for name in ("batch", "part_size"):
-            if getattr(self, name) < 1:
-                msg = (
-                    f"--{name.replace('_', '-')}={getattr(self, name)!r}: expected an integer >= 1"
-                )
-                raise ConfigError(msg)
+        if not 1 <= self.batch <= MAX_BATCH:
+            msg = f"--batch={self.batch!r}: expected an integer in [1, {MAX_BATCH:,}]"
+            raise ConfigError(msg)
+        if self.part_size < 1:
+            msg = f"--part-size={self.part_size!r}: expected an integer >= 1"
+            raise ConfigError(msg)
         if self.cluster not in CLUSTERS:
             msg = f"--cluster={self.cluster!r}: expected one of {list(CLUSTERS)}"
             raise ConfigError(msg)

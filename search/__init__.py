@@ -90,6 +90,7 @@ __all__ = [
     "Source",
     "StateSpace",
     "StoreBusyError",
+    "StoreError",
     "TableAnswers",
     "TableError",
     "ThresholdChoice",
@@ -163,6 +164,7 @@ _WHERE = {
     "ModelError": "search.core.errors",
     "RangeError": "search.core.errors",
     "StoreBusyError": "search.core.errors",
+    "StoreError": "search.core.errors",
     "TableError": "search.core.errors",
     "FingerprintError": "search.core.errors",
     "DEFAULT_EPSILON": "search.core.options",
@@ -272,6 +274,7 @@ if TYPE_CHECKING:
         RangeError,
         SearchError,
         StoreBusyError,
+        StoreError,
         TableError,
     )
     from search.core.goal import Goal, parse_goal

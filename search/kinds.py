@@ -174,7 +174,7 @@ class Kind:
         --------
         >>> get("paper").refuse("learn", {"--intervals": "xOff=4"})  # the paper's: taken
         >>> get("balance").refused("show"), get("balance").accepted("choose")
-        (('--counts',), ('--prevented',))
+        (('--counts',), ('--prevented', '--noise', '--noise-seed'))
         >>> get("balance").refuse("show", {"--counts": True})  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...

@@ -27,8 +27,10 @@ imports typer (only the command lines import it), through its public API only.
 from __future__ import annotations
 
 import errno
+import os
 import sys
 from importlib import import_module
+from pathlib import Path
 from typing import Any
 
 import typer
@@ -45,6 +47,10 @@ __all__ = [
     "LazyCommands",
     "OneLineErrorsCommand",
     "OneLineErrorsGroup",
+    "OUTPUTS",
+    "PathClashError",
+    "check_paths",
+    "declare_output",
     "error_line",
     "one_command",
     "typer_app",
@@ -64,6 +70,89 @@ _OS_WORDS = {
     errno.EDQUOT: "disk quota exceeded",
     errno.ENAMETOOLONG: "the name is too long",
 }
+
+
+#: ``ctx.meta`` key of the running command's output paths: parameter name -> paths.
+OUTPUTS = "stackfix.outputs"
+
+
+class PathClashError(StackfixError):
+    """An output path of a command is one of its inputs, or another of its outputs."""
+
+
+def declare_output(ctx, name: str, *paths) -> None:
+    """Record ``paths`` as what the parameter ``name`` of the running command writes (its
+    file and any written beside it), for the check that no output is an input."""
+    ctx.meta.setdefault(OUTPUTS, {}).setdefault(name, []).extend(Path(p) for p in paths)
+
+
+def _flag(command, name: str) -> str:
+    for p in command.params:
+        if p.name == name:
+            option = getattr(p, "param_type_name", "") == "option"
+            return p.opts[0] if option else (getattr(p, "metavar", None) or p.name.upper())
+    return name  # pragma: no cover - every declared name is a parameter
+
+
+def _real(path: Path) -> str:
+    return os.path.realpath(os.path.expanduser(path))
+
+
+def _inputs(ctx, outputs) -> list[tuple[str, Path]]:
+    """The existing files and folders the running command was given, by parameter."""
+    out = []
+    for name, value in ctx.params.items():
+        if name in outputs:
+            continue
+        values = value if isinstance(value, list | tuple) else [value]
+        out += [(name, v) for v in values if isinstance(v, Path) and os.path.exists(v)]
+    return out
+
+
+def check_paths(ctx) -> None:
+    """Refuse, before any work, an output path that is an input of the same command (links
+    followed; inside an input folder too) or another of its outputs: one line naming both.
+
+    Examples
+    --------
+    >>> import click, tempfile
+    >>> d = tempfile.mkdtemp()
+    >>> model = Path(d, "m.json"); _ = model.write_text("{}")
+    >>> cmd = click.Command("evaluate", params=[click.Argument(["model"]),
+    ...                                         click.Option(["--out"])])
+    >>> ctx = click.Context(cmd)
+    >>> ctx.params = {"model": model, "out": model}
+    >>> declare_output(ctx, "out", model)
+    >>> check_paths(ctx)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    stackfix.cli.PathClashError: --out '...m.json' is the input MODEL ...; choose another path
+    """
+    outputs = ctx.meta.get(OUTPUTS, {})
+    seen: dict[str, tuple[str, Path]] = {}
+    inputs = [(n, v, _real(v)) for n, v in _inputs(ctx, outputs)]
+    for name, paths in outputs.items():
+        for p in paths:
+            if str(p) == "-":
+                continue
+            real = _real(p)
+            for in_name, q, rq in inputs:
+                inside = os.path.isdir(rq) and real.startswith(rq.rstrip(os.sep) + os.sep)
+                if real == rq or inside:
+                    where = "is" if real == rq else "is inside"
+                    msg = (
+                        f"{_flag(ctx.command, name)} {str(p)!r} {where} the input "
+                        f"{_flag(ctx.command, in_name)} {str(q)!r}; choose another path"
+                    )
+                    raise PathClashError(msg)
+            if real in seen and seen[real][0] != name:
+                other, q = seen[real]
+                msg = (
+                    f"{_flag(ctx.command, name)} {str(p)!r} and {_flag(ctx.command, other)} "
+                    f"{str(q)!r} are the same file; give each output its own path"
+                )
+                raise PathClashError(msg)
+            seen[real] = (name, p)
 
 
 def usage_line(exc) -> str:
@@ -184,6 +273,7 @@ class OneLineErrorsCommand(_OneLine, TyperCommand):
 
     def invoke(self, ctx):
         try:
+            check_paths(ctx)
             return super().invoke(ctx)
         except (StackfixError, OSError) as exc:
             typer.echo(error_line(exc, {p.name for p in self.params}), err=True)

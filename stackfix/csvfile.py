@@ -18,6 +18,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+from stackfix.files import readable_size
+
 __all__ = ["read_csv"]
 
 _OPENERS = {".gz": gzip.open, ".bz2": bz2.open, ".xz": lzma.open}
@@ -52,6 +54,7 @@ def read_csv(
     if not p.is_file():
         msg = f"{name} does not exist" if not p.exists() else f"{name} is not a file"
         raise error(msg)
+    readable_size(p, what, error)
     try:
         header = _header(p)
     except (OSError, UnicodeDecodeError, EOFError, csv.Error) as exc:

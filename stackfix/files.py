@@ -15,20 +15,77 @@ import errno
 import hashlib
 import json
 import os
+import stat
+import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "MAX_INPUT_BYTES",
+    "STDOUT",
     "DuplicateKeyError",
     "atomic_write",
     "atomic_write_bytes",
     "atomic_write_text",
     "file_sha256",
+    "not_regular",
     "read_json",
+    "readable_size",
     "unique_keys",
 ]
+
+#: The output path that means standard output (where a command's output suits a stream).
+STDOUT = "-"
+#: The largest input file a command reads whole (a JSON model, a CSV of actions).
+MAX_INPUT_BYTES = 2 << 30
+
+
+def not_regular(path: str | os.PathLike) -> str | None:
+    """What ``path`` is when it exists and is not a regular file (after following links):
+    ``"a character device"``, ``"a FIFO"``, ...; None for a regular file or nothing.
+
+    Examples
+    --------
+    >>> not_regular("/dev/null")
+    'a character device'
+    >>> not_regular("/no/such/file") is None
+    True
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return None
+    for test, words in (
+        (stat.S_ISREG, None),
+        (stat.S_ISDIR, "a folder"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return words
+    return "not a regular file"
+
+
+def readable_size(path: str | os.PathLike, what: str, error: type[Exception]) -> int:
+    """The size of the input file ``path``, refused (``error``, one line) when it is not a
+    regular file or larger than :data:`MAX_INPUT_BYTES`; a missing file is left to the reader.
+    """
+    kind = not_regular(path)
+    if kind is not None and kind != "a folder":
+        msg = f"{str(path)!r}: {what} is {kind}, not a regular file"
+        raise error(msg)
+    try:
+        size = os.stat(path).st_size
+    except OSError:
+        return 0
+    if size > MAX_INPUT_BYTES:
+        msg = f"{str(path)!r}: {what} is {size / 2**30:.1f} GiB, more than the 2 GiB read whole"
+        raise error(msg)
+    return size
 
 
 def _umask() -> int:
@@ -45,7 +102,16 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> None:
     The parent folder is created if needed. A file-system failure is an :class:`OSError` that
     names ``path`` (a file where a folder of the path should be: :class:`NotADirectoryError`).
     """
+    if str(path) == STDOUT:
+        _to_stdout(write)
+        return
     p = Path(path)
+    if p.is_symlink() and not_regular(p) is None and p.exists():
+        p = p.resolve()  # a link to a regular file: write its target, keep the link
+    kind = not_regular(p)
+    if kind is not None:
+        msg = f"is {kind}, not a regular file; it is not replaced"
+        raise OSError(None, msg, str(path))
     folder = p.parent if str(p.parent) else Path(".")
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -67,6 +133,21 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> None:
         if isinstance(exc, OSError) and tmp in (exc.filename, exc.filename2):
             raise _naming(exc, p) from None
         raise
+
+
+def _to_stdout(write: Callable[[str], None]) -> None:
+    """``write`` a temporary file, then copy it whole to standard output."""
+    fd, tmp = tempfile.mkstemp(prefix=".stackfix-stdout.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        out = sys.stdout.buffer
+        with open(tmp, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                out.write(block)
+        out.flush()
+    finally:
+        Path(tmp).unlink(missing_ok=True)
 
 
 def _naming(exc: OSError, path: Path) -> OSError:
@@ -124,6 +205,7 @@ def read_json(path: str | os.PathLike, what: str, error: type[Exception]) -> Any
     that names a key twice is damage too (``json.loads`` alone keeps the last value).
     """
     p = Path(path)
+    readable_size(p, what, error)
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+from search.core.actions import as_evidence, as_names
 from search.core.errors import InputError
 from stackfix.variables import cube_of
 
@@ -16,7 +17,7 @@ def last_stood(model, evidence: Mapping[str, str] | None) -> int:
     corrected and is refused, as evidence beyond the goal."""
     last = 0
     zeros = []
-    for name, value in (evidence or {}).items():
+    for name, value in as_evidence(evidence).items():
         if name in model.ranges:
             msg = f"{name} is a treatment variable; fix it with --fixed, not as evidence"
             raise InputError(msg)
@@ -54,7 +55,7 @@ def last_stood(model, evidence: Mapping[str, str] | None) -> int:
 
 
 def held_names(model, fixed: Sequence[str] | None) -> tuple[str, ...]:
-    out = tuple(fixed or ())
+    out = as_names(fixed, "fixed variable")
     unknown = [n for n in out if n not in model.ranges]
     if unknown:
         msg = f"unknown fixed variable(s) {unknown}; treatment variables: {list(model.treatments)}"

@@ -15,6 +15,7 @@ from search.balance.model import BalanceModel
 from search.core.errors import InputError, ModelError
 from search.core.goal import Goal
 from search.core.options import SearchOptions
+from search.core.towers import check_towers
 from stackfix.variables import SUPPORT, kind_of
 
 __all__ = ["BalanceReport", "learn_balance"]
@@ -84,6 +85,7 @@ def learn_balance(
     if missing:
         msg = f"data set lacks column(s) {missing} needed for experiment {experiment!r}"
         raise ModelError(msg)
+    check_towers(frame, n_cubes, "data set", ModelError)
     step("reading")
     import pandas as pd
 

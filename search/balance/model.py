@@ -53,15 +53,15 @@ from search.core.goal import Goal
 from search.core.noise import Noise
 from search.core.options import SearchOptions
 from search.core.scene import Scene
+from search.core.towers import PLAUSIBLE
 from stackfix.variables import SUPPORT, cube_of, kind_of, outcome_names, treatment_names
 
 __all__ = ["MAX_WEIGHT", "RANGE_BOUNDS", "BalanceModel"]
 
 #: The largest weight a cause may have (the committed models' steepest is 2.6e4 per metre).
 MAX_WEIGHT = 1e7
-#: Where a treatment's range may lie (m): ten times the experiments' support.
-RANGE_BOUNDS = {"xOff": (-0.3, 0.3), "yOff": (-0.3, 0.3), "dropOff": (0.0, 1.0)}
-
+#: Where a treatment's range may lie (m): where a tower's offsets may (ten times the support).
+RANGE_BOUNDS = PLAUSIBLE
 
 
 class BalanceModel:

@@ -28,6 +28,7 @@ from search.evaluation.tradeoff import (
     _whole_numbers,
     holdout,
     prediction_scores,
+    some_failure,
     tradeoff,
 )
 
@@ -64,7 +65,8 @@ class BalanceSelection:
         0.999 for single stacks).
     epsilons, targets, tradeoff_n, every
         The flag thresholds and correction targets tried, and the held-out towers, as in
-        :class:`SelectionConfig` (every target is a number here).
+        :class:`SelectionConfig` (a target of None, the command line's ``eps``, is the flag
+        threshold itself).
     noises
         Noise levels of the robot's hand to choose a flag threshold and target for as well
         (:class:`search.Noise`), each on the same held-out towers executed with that noise.
@@ -105,7 +107,8 @@ class BalanceSelection:
             ("noise_epsilons", "epsilon"),
             ("noise_targets", "target"),
         ):
-            object.__setattr__(self, name, _distinct(name, getattr(self, name), option))
+            values = _distinct(name, getattr(self, name), option, allow_none=option == "target")
+            object.__setattr__(self, name, values)
         _whole_numbers(self, ("tradeoff_n", "every"))
         seed = self.noise_seed
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
@@ -177,9 +180,7 @@ def least_alarms(points: Sequence[Point], prevented: float) -> Point:
     >>> least_alarms(pts, 0.999).epsilon  # none reaches it: the most prevented
     0.9
     """
-    if not points:
-        msg = "no trade-off point to choose from"
-        raise InputError(msg)
+    some_failure(points)
     good = [p for p in points if p.prevented >= prevented]
     if good:
         return min(good, key=lambda p: (p.false_alarm_rate, p.new_failures, p.target))
@@ -300,10 +301,16 @@ def threshold_choice(
     )
     chosen = least_alarms(points, selection.prevented)
     under = "" if noise.is_zero else f", every plan executed with noise {noise.label()}"
+    goal = f"{100 * selection.prevented:g}% of the held-out failures{under}"
+    rule = (
+        f"the fewest false alarms among the settings that prevent at least {goal}, then the "
+        "fewest new failures, the lowest target"
+        if chosen.prevented >= selection.prevented
+        else f"no setting prevents {goal}: the one that prevents the most, then the fewest "
+        "false alarms"
+    )
     return ThresholdChoice(
-        f"the fewest false alarms among the settings that prevent at least "
-        f"{100 * selection.prevented:g}% of the held-out failures{under}, then the fewest new "
-        "failures, the lowest target",
+        rule,
         len(sample),
         tuple(points),
         chosen,

@@ -23,8 +23,9 @@ from search.core.errors import InputError
 from search.core.options import SearchOptions, TieBreak
 from search.core.query import METHODS, Query
 from stackfix.assignments import parse_assignments, parse_names
-from stackfix.cli import one_command
+from stackfix.cli import declare_output, one_command
 from stackfix.errors import StackfixError
+from stackfix.files import STDOUT, not_regular
 
 __all__ = [
     "bundle",
@@ -68,10 +69,24 @@ def checked(check: Callable[[Any], Any]):
     return callback
 
 
-def _writable(path: Path) -> Path:
-    """A path a command can write a file to, or an :class:`InputError` saying why not."""
-    if path.is_dir():
+def _writable(path: Path, stream: bool = False) -> Path:
+    """A path a command can write a file to, or an :class:`InputError` saying why not
+    (``-``, standard output, where ``stream``)."""
+    if str(path) == STDOUT:
+        if stream:
+            return path
+        msg = "this output cannot be standard output ('-'); give a file path"
+        raise InputError(msg)
+    kind = not_regular(path)
+    if kind == "a folder":
         msg = f"{str(path)!r} is a folder, not a file"
+        raise InputError(msg)
+    if kind is not None:
+        dash = " (or - for standard output)" if stream else ""
+        msg = f"{str(path)!r} is {kind}, not a regular file; give a file path{dash}"
+        raise InputError(msg)
+    if len(os.fsencode(path.name)) > 255:
+        msg = f"{str(path)!r}: the file name is longer than 255 bytes"
         raise InputError(msg)
     folder = path.parent
     while not folder.exists() and folder != folder.parent:
@@ -85,15 +100,41 @@ def _writable(path: Path) -> Path:
     return path
 
 
-#: The callback of every output path: refused before any work when it cannot be written.
-writable = checked(_writable)
+def _output_callback(stream: bool, beside: Callable[[Path], list[Path]] | None):
+    def callback(ctx: typer.Context, param: typer.CallbackParam, value):
+        if value is None:
+            return None
+        try:
+            path = _writable(value, stream)
+        except StackfixError as exc:
+            raise typer.BadParameter(str(exc), ctx=ctx, param=param) from None
+        declare_output(ctx, param.name, path, *(beside(path) if beside else ()))
+        return path
+
+    return callback
 
 
-def output(text: str, *names: str, required: bool = False):
-    """An output file option (``--out``/``-o`` unless ``names``), checked to be writable."""
+#: The callback of every output path: refused before any work when it cannot be written, and
+#: recorded for the check that no output is an input (:func:`stackfix.cli.check_paths`).
+writable = _output_callback(False, None)
+
+
+def output(
+    text: str,
+    *names: str,
+    required: bool = False,
+    stream: bool = False,
+    beside: Callable[[Path], list[Path]] | None = None,
+):
+    """An output file option (``--out``/``-o`` unless ``names``), checked to be writable and
+    not to be an input; ``stream``: ``-`` writes standard output; ``beside``: the files
+    written next to it."""
     kind = Path if required else Path | None
     flags = names or ("--out", "-o")
-    return Annotated[kind, typer.Option(*flags, callback=writable, help=text)]
+    if stream:
+        text += " '-': standard output."
+    callback = _output_callback(stream, beside)
+    return Annotated[kind, typer.Option(*flags, callback=callback, help=text)]
 
 
 def data_set(metavar: str, text: str):
@@ -287,10 +328,16 @@ with_query = bundle(QUERY_OPTIONS, "q", query)
 #: :class:`search.SearchOptions` (the defaults and any given), its keyword ``options``.
 with_options = bundle(QUERY_OPTIONS, "options", lambda **kw: SearchOptions().replace(**kw))
 
+
+def _png_beside(path: Path) -> list[Path]:
+    return [] if path.suffix.lower() == ".png" else [path.with_suffix(".png")]
+
+
 RENDER = output(
     "Simulate (native MuJoCo) and render the action and its correction side by side: a GIF, "
     "with a PNG of their final states beside it.",
     "--render",
+    beside=_png_beside,
 )
 JSON = Annotated[bool, typer.Option("--json", help="Print one JSON object instead of a table.")]
 VALUES = Annotated[

@@ -91,12 +91,13 @@ def text_table(
     return "\n".join([title, rule, line(headers), rule, *(line(r) for r in rows), rule])
 
 
-def print_correction(c, title: str) -> None:
-    """The paper's Table 6 row of one correction, its p and its explanation."""
+def print_correction(c, title: str, err: bool = False) -> None:
+    """The paper's Table 6 row of one correction, its p and its explanation (on stderr with
+    ``err``: when standard output carries a file)."""
     headers, rows = c.table_rows()
-    typer.echo(text_table(title, headers, rows, frozenset({1, len(headers) - 1})))
-    typer.echo(c.summary())
-    typer.echo("Explanation: " + " ".join(c.explanation))
+    typer.echo(text_table(title, headers, rows, frozenset({1, len(headers) - 1})), err=err)
+    typer.echo(c.summary(), err=err)
+    typer.echo("Explanation: " + " ".join(c.explanation), err=err)
 
 
 def render_correction(c, path: Path) -> None:

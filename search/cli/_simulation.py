@@ -13,7 +13,7 @@ from typing import Annotated, Any
 
 import typer
 
-from mjxstack.run import CLUSTERS, Job
+from mjxstack.run import CLUSTERS, MAX_BATCH, Job
 from mjxstack.simulate import BACKENDS
 from search.cli._options import bundle, choice
 
@@ -38,7 +38,9 @@ SIMULATION_OPTIONS: dict[str, tuple[Any, Any]] = {
         Job.workers,
     ),
     "batch": (
-        Annotated[int, typer.Option("--batch", min=1, help="Lanes simulated together.")],
+        Annotated[
+            int, typer.Option("--batch", min=1, max=MAX_BATCH, help="Lanes simulated together.")
+        ],
         Job.batch,
     ),
     "cluster": (

@@ -19,6 +19,7 @@ from search.cli import _options as o
 from search.cli._output import fmt_p, print_correction, render_correction, text_table
 from search.core.errors import InputError
 from search.core.query import Query
+from stackfix.files import STDOUT
 
 __all__ = ["correct_app", "explain_app", "predict_app"]
 
@@ -80,7 +81,8 @@ def _correct_csv(src, q: Query, input_csv: Path, out: Path, as_json: bool) -> No
         json.dumps(summary)
         if as_json
         else f"{summary['rows']} actions, {summary['corrected']} corrected, "
-        f"{summary['unreached']} cannot reach the target -> {out}"
+        f"{summary['unreached']} cannot reach the target -> {out}",
+        err=str(out) == STDOUT,  # the CSV is standard output
     )
 
 
@@ -108,7 +110,9 @@ def correct(
         Path | None,
         typer.Option("--input", help="CSV of many actions (xOff_i, yOff_i, dropOff_i[, sample])."),
     ] = None,
-    out: o.output("Write corrected actions as a CSV for `mjxstack.rollout --params`.") = None,
+    out: o.output(
+        "Write corrected actions as a CSV for `mjxstack.rollout --params`.", stream=True
+    ) = None,
     render: o.RENDER = None,
     as_json: o.JSON = False,
     *,
@@ -134,9 +138,9 @@ def correct(
     if out is not None:
         write_csv(_one_row(c), out)
     if as_json:
-        typer.echo(json.dumps(c.to_json()))
-    else:
-        print_correction(c, f"Correction for {c.goal}")
+        typer.echo(json.dumps(c.to_json()), err=str(out) == STDOUT)
+    else:  # when the CSV is standard output, the words go to stderr
+        print_correction(c, f"Correction for {c.goal}", err=str(out) == STDOUT)
 
 
 @o.with_query("epsilon", "target", "min_support", "fixed", "evidence", "tie_break", "clip", "noise")

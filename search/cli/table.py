@@ -85,13 +85,18 @@ def table_export(
     fmt: Annotated[
         ExportFormat, typer.Option("--format", "-f", help="csv or json (one object per state).")
     ] = ExportFormat(EXPORT_FORMATS[0]),
-    out: o.output("Output file; default: TABLE with .csv / .rows.json.") = None,
+    out: o.output("Output file; default: TABLE with .csv / .rows.json.", stream=True) = None,
 ) -> None:
     """Export a table as CSV or row-wise JSON."""
     from search.paper.table.memory import LookupTable
+    from stackfix.cli import PathClashError
+    from stackfix.files import STDOUT
 
-    tab = LookupTable.load(table_path)
     kind = ExportFormat(fmt).value
     dest = out or table_path.with_suffix(".csv" if kind == "csv" else ".rows.json")
+    if out is None and dest.resolve() == table_path.resolve():
+        msg = f"the default output {str(dest)!r} is the table itself; give --out"
+        raise PathClashError(msg)
+    tab = LookupTable.load(table_path)
     tab.export(dest, kind)
-    typer.echo(f"{tab.n_states} states -> {dest}")
+    typer.echo(f"{tab.n_states} states -> {dest}", err=str(dest) == STDOUT)

@@ -16,10 +16,106 @@ from typing import Any
 
 from search.core.errors import InputError, RangeError
 
-__all__ = ["Treatments", "check_action", "check_actions"]
+__all__ = [
+    "Treatments",
+    "as_evidence",
+    "as_mapping",
+    "as_names",
+    "check_action",
+    "check_actions",
+]
+
+
+def as_mapping(values: Any, what: str = "the action") -> Mapping[str, Any]:
+    """``values`` as name -> value: a mapping as it is, a pandas Series by its index, a
+    DataFrame by its columns; anything else an :class:`InputError` naming what it is.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> dict(as_mapping(pd.Series({"xOff_1": 0.01})))
+    {'xOff_1': 0.01}
+    >>> as_mapping([0.01, 0.0])  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    search.core.errors.InputError: the action must map each variable to its value (...), got a list
+    """
+    if isinstance(values, Mapping):
+        return values
+    kind = type(values).__name__
+    if kind == "Series" and hasattr(values, "to_dict"):
+        return values.to_dict()
+    if kind == "DataFrame" and hasattr(values, "columns"):
+        return {str(c): values[c].to_numpy() for c in values.columns}
+    msg = (
+        f"{what} must map each variable to its value (a dict, a pandas Series or DataFrame), "
+        f"got a {kind}"
+    )
+    raise InputError(msg)
+
+
+def as_names(names: Any, what: str) -> tuple[str, ...]:
+    """Variable names: one name, or an iterable of them (never a name's characters).
+
+    Examples
+    --------
+    >>> as_names("xOff_1", "fixed variable"), as_names(None, "fixed variable")
+    (('xOff_1',), ())
+    >>> as_names([1], "fixed variable")
+    Traceback (most recent call last):
+    ...
+    search.core.errors.InputError: fixed variable 1 is not a name (text such as 'xOff_1')
+    """
+    if names is None:
+        return ()
+    if isinstance(names, str):
+        return (names,)
+    if isinstance(names, Mapping) or not isinstance(names, Iterable):
+        msg = f"{what}s must be a name or a list of names, got a {type(names).__name__}"
+        raise InputError(msg)
+    out = tuple(names)
+    bad = [n for n in out if not isinstance(n, str)]
+    if bad:
+        msg = f"{what} {bad[0]!r} is not a name (text such as 'xOff_1')"
+        raise InputError(msg)
+    return out
+
+
+def as_evidence(evidence: Any) -> dict[str, str]:
+    """Evidence as outcome -> level text: a mapping, or ``"onTop_1=1"`` assignments.
+
+    Examples
+    --------
+    >>> as_evidence({"onTop_1": 1}), as_evidence(["onTop_1=1"])
+    ({'onTop_1': '1'}, {'onTop_1': '1'})
+    >>> as_evidence(["onTop_1"])  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    search.core.errors.InputError: evidence 'onTop_1' has no value: give ... or 'onTop_1=1'
+    """
+    if evidence is None:
+        return {}
+    if isinstance(evidence, Mapping):
+        return {str(k): str(v) for k, v in evidence.items()}
+    out: dict[str, str] = {}
+    for item in as_names(evidence, "evidence"):
+        name, eq, value = item.partition("=")
+        if not eq:
+            msg = f"evidence {item!r} has no value: give {{{item!r}: '1'}} or '{item}=1'"
+            raise InputError(msg)
+        out[name.strip()] = value.strip()
+    return out
+
+
+def _shown(raw: Any) -> str:
+    """A value as a message shows it: its repr, cut to 40 characters."""
+    text = repr(raw)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _names(values: Mapping[str, Any], names: Sequence[str]) -> None:
+    if not isinstance(values, Mapping):
+        as_mapping(values)  # the one-line refusal of what is not a mapping
     known = set(names)
     unknown = [n for n in values if n not in known]
     if unknown:
@@ -62,14 +158,15 @@ def check_action(
     ...
     search.core.errors.RangeError: x=0.04 is outside its range [-0.03, 0.03] m
     """
+    values = as_mapping(values)
     _names(values, names)
     out = {}
     for name, (lo, hi) in zip(names, ranges, strict=True):
         raw = values[name]
         try:
             x = float(raw)
-        except (TypeError, ValueError):
-            msg = f"{name}={raw!r} is not a number"
+        except (TypeError, ValueError, OverflowError):
+            msg = f"{name}={_shown(raw)} is not a number"
             raise InputError(msg) from None
         if not math.isfinite(x):
             msg = f"{name}={raw!r} is not a finite number"
@@ -120,15 +217,25 @@ def check_actions(
     """
     import numpy as np
 
+    values = as_mapping(values, "the actions")
     _names(values, names)
     out = {}
+    shape = None
     for name, (lo, hi) in zip(names, ranges, strict=True):
         raw = values[name]
         try:
             v = np.asarray(raw, dtype=np.float64)
-        except (TypeError, ValueError):
-            msg = f"{name}={raw!r} is not a number"
+        except (TypeError, ValueError, OverflowError):
+            msg = f"{name}={_shown(raw)} is not a number"
             raise InputError(msg) from None
+        if v.ndim and shape is not None and v.shape != shape[1]:
+            msg = (
+                f"{name} has {v.shape[0] if v.ndim == 1 else v.shape} values but {shape[0]} has "
+                f"{shape[1][0] if len(shape[1]) == 1 else shape[1]}; give every variable as many"
+            )
+            raise InputError(msg)
+        if v.ndim and shape is None:
+            shape = (name, v.shape)
         for bad, what, error in (
             (~np.isfinite(v), "is not a finite number", InputError),
             (((v < lo) | (v > hi)) if not clip else None, None, RangeError),

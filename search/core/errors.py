@@ -13,6 +13,7 @@ __all__ = [
     "RangeError",
     "SearchError",
     "StoreBusyError",
+    "StoreError",
     "TableError",
 ]
 
@@ -43,6 +44,14 @@ class StoreBusyError(SearchError):
 
     option = "work"
     remedy = "or keep this run's re-simulations in another --work folder"
+
+
+class StoreError(SearchError):
+    """The folder that keeps re-simulations holds something this run cannot use (a damaged
+    or foreign data set)."""
+
+    option = "work"
+    remedy = "it only keeps re-simulations: remove it, or give another --work folder"
 
 
 class ModelError(SearchError, ValueError):

@@ -58,6 +58,11 @@ def correct_frame(table, frame, clip: bool = False):
     values = numeric_columns(frame, names)
     if "sample" in frame.columns:
         sample = whole_numbers(frame["sample"], "sample", "the actions", InputError)
+        _, first, counts = np.unique(sample, return_index=True, return_counts=True)
+        if (counts > 1).any():
+            dup = int(sample[first[np.flatnonzero(counts > 1)[0]]])
+            msg = f"the actions hold sample {dup} more than once; samples must be unique"
+            raise InputError(msg)
     else:
         sample = np.arange(len(frame), dtype=np.int64)
     ans = table.answers(values, clip)

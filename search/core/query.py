@@ -27,6 +27,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from search.core.actions import as_evidence, as_names
 from search.core.errors import InputError
 from search.core.noise import Noise
 from search.core.options import SearchOptions, TieBreak
@@ -112,8 +113,8 @@ class Query:
             raise InputError(msg)
         if self.scene is not None and not isinstance(self.scene, Scene):
             object.__setattr__(self, "scene", Scene.from_json(self.scene))
-        object.__setattr__(self, "fixed", tuple(self.fixed))
-        object.__setattr__(self, "evidence", dict(self.evidence))
+        object.__setattr__(self, "fixed", as_names(self.fixed, "fixed variable"))
+        object.__setattr__(self, "evidence", as_evidence(self.evidence))
 
     def options(self, base: SearchOptions) -> SearchOptions:
         """``base`` with this query's options in place of its own."""

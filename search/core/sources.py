@@ -13,7 +13,7 @@ from pathlib import Path
 
 from search import kinds
 from search.core.errors import InputError
-from stackfix.files import read_json
+from stackfix.files import read_json, readable_size
 
 __all__ = ["load_source", "open_source", "require_model"]
 
@@ -44,6 +44,7 @@ def load_source(path: str | os.PathLike):
     from search.paper.table.memory import LookupTable
 
     p = Path(path)
+    readable_size(p, "file", InputError)  # a regular file of at most 2 GiB
     try:
         with open(p, "rb") as fh:
             binary = fh.read(len(MAGIC)) == MAGIC

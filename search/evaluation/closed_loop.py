@@ -264,6 +264,12 @@ class _Resimulator:
         frame = pd.DataFrame({t: new[t][rows] for t in new})
         frame["sample"] = self.samples[rows]
         sim = self.simulate(frame)
+        if not isinstance(sim, pd.DataFrame):
+            msg = (
+                "the simulator must answer a pandas DataFrame (sample, onTop_1..), got "
+                f"{type(sim).__name__}"
+            )
+            raise InputError(msg)
         missing = [f"onTop_{i}" for i in range(1, self.n_cubes + 1) if f"onTop_{i}" not in sim]
         if missing or "sample" not in sim:
             msg = f"the simulator's answer lacks column(s) {missing or ['sample']}"
@@ -273,7 +279,7 @@ class _Resimulator:
             msg = "the simulator's answer does not hold each re-simulated sample exactly once"
             raise InputError(msg)
         order = pos.loc[frame["sample"].to_numpy()].to_numpy()
-        out[rows] = _on_top(sim.iloc[order].reset_index(drop=True), self.n_cubes)
+        out[rows] = _on_top(sim.iloc[order].reset_index(drop=True), self.n_cubes, "the simulator")
         return out
 
 

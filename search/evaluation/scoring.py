@@ -17,6 +17,7 @@ import pandas as pd
 
 from search.core.errors import InputError
 from search.core.frames import numeric_columns
+from search.core.towers import check_towers
 from stackfix.values import outcomes
 from stackfix.variables import treatment_names
 
@@ -227,6 +228,7 @@ def test_plans(frame: pd.DataFrame) -> tuple[pd.DataFrame, np.ndarray, int]:
     need = list(treatment_names(n_cubes))
     numeric_columns(frame, need, "the test data set")
     _on_top(frame, n_cubes)  # outcomes checked in the rows as given, before sorting
+    check_towers(frame, n_cubes, "the test data set", InputError)
     frame = frame.copy()
     if "sample" not in frame.columns:
         frame["sample"] = np.arange(len(frame), dtype=np.int64)
@@ -241,12 +243,12 @@ def test_plans(frame: pd.DataFrame) -> tuple[pd.DataFrame, np.ndarray, int]:
     return plans, _on_top(frame, n_cubes), n_cubes
 
 
-def _on_top(frame: pd.DataFrame, n_cubes: int) -> np.ndarray:
+def _on_top(frame: pd.DataFrame, n_cubes: int, what: str = "the test data set") -> np.ndarray:
     """(n, N) whether each stage stood: an outcome is 0, 1 or missing (a failure), any other
-    value is refused (:func:`stackfix.values.outcomes`)."""
+    value is refused (:func:`stackfix.values.outcomes`), naming ``what`` answered it."""
     return np.stack(
         [
-            outcomes(frame[f"onTop_{i}"], f"onTop_{i}", "the test data set", InputError) == 1
+            outcomes(frame[f"onTop_{i}"], f"onTop_{i}", what, InputError) == 1
             for i in range(1, n_cubes + 1)
         ],
         axis=1,

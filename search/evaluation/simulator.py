@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from search.core.errors import StoreBusyError
+from search.core.errors import StoreBusyError, StoreError
 
 __all__ = ["DataSetSimulator"]
 
@@ -113,6 +113,9 @@ class DataSetSimulator:
             msg = f"{exc.path!r} is being written by another run ({exc.holder})"
             msg += "; wait for it to finish"
             raise StoreBusyError(msg) from None
+        except mjxstack.DatasetError as exc:
+            # its advice names the rollout command's options (--out, --force); the store is ours
+            raise StoreError(str(exc).split("; ")[0]) from None
         wall = round(time.perf_counter() - t0, 3)
         self.calls.append({"label": self.label, "rows": len(plans), "wall_s": wall})
         return frame

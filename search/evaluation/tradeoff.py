@@ -24,6 +24,7 @@ from search.core.errors import InputError
 from search.core.options import SearchOptions
 from search.evaluation.closed_loop import Simulator
 from search.evaluation.scoring import _changed, score, test_plans
+from stackfix.values import whole_numbers
 
 __all__ = [
     "MemoSimulator",
@@ -33,6 +34,7 @@ __all__ = [
     "holdout",
     "parse_values",
     "prediction_scores",
+    "some_failure",
     "tradeoff",
 ]
 
@@ -64,7 +66,7 @@ def holdout(frame: pd.DataFrame, every: int = 5) -> tuple[pd.DataFrame, pd.DataF
     if isinstance(every, bool) or not isinstance(every, int) or every < 2:
         msg = f"every must be an integer >= 2, got {every!r}"
         raise InputError(msg)
-    held = frame["sample"].to_numpy() % every == 0
+    held = whole_numbers(frame["sample"], "sample", "the training towers", InputError) % every == 0
     return frame[~held].reset_index(drop=True), frame[held].reset_index(drop=True)
 
 
@@ -350,6 +352,7 @@ def choose(
     >>> choose(pts, epsilon=0.8).target
     0.9
     """
+    some_failure(points)
     pool = [
         p
         for p in points
@@ -360,6 +363,28 @@ def choose(
         msg = "no trade-off point satisfies the constraints"
         raise InputError(msg)
     return max(pool, key=lambda p: (p.prevented, -p.new_failures, -p.changed, -p.target))
+
+
+def some_failure(points: Sequence[Point]) -> None:
+    """Refuse a trade-off with nothing to prevent: no point, or held-out towers that all stood.
+
+    Examples
+    --------
+    >>> some_failure([Point(0.8, 0.9, 0, math.nan, 0.1, math.nan, 0, 0, 0, 5, 100)])
+    ... # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    search.core.errors.InputError: none of the 100 held-out towers failed: the trade-off has no...
+    """
+    if not points:
+        msg = "no trade-off point to choose from"
+        raise InputError(msg)
+    if all(p.baseline_failures == 0 for p in points):
+        msg = (
+            f"none of the {points[0].n:,} held-out towers failed: the trade-off has no failure "
+            "to prevent; hold out more towers (--tradeoff-n) or use towers that fail"
+        )
+        raise InputError(msg)
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
+from bn import MAX_CANDIDATES
 from search.core.errors import InputError
 from search.core.goal import Goal
 from stackfix.assignments import parse_assignments
@@ -54,6 +55,9 @@ __all__ = [
 DISCRETIZATIONS = ("quantile", "interval", "supervised")
 #: Candidate breaks per variable of the supervised discretization unless told otherwise.
 SUPERVISED_CANDIDATES = 100
+#: The most intervals of one treatment: a model's table holds every combination of them, and
+#: the experiments' choices use 3 to 20.
+MAX_INTERVALS = 1000
 
 
 def _experiment(name: str):
@@ -126,8 +130,11 @@ def parse_intervals(text: str | None, experiment: str) -> dict[str, int]:
             k = int(value)
         except ValueError:
             k = None
-        if k is None or k < 2:
-            msg = f"interval count '{name}={value}' must look like NAME=K with K >= 2, e.g. xOff=5"
+        if k is None or not 2 <= k <= MAX_INTERVALS:
+            msg = (
+                f"interval count '{name}={value}' must look like NAME=K with K in "
+                f"[2, {MAX_INTERVALS}], e.g. xOff=5"
+            )
             raise InputError(msg)
         if name in KINDS:
             by_kind[name] = k
@@ -214,8 +221,8 @@ class LearnConfig:
             object.__setattr__(self, "structure_intervals", coarse)
         if self.discretization == "supervised":
             k = SUPERVISED_CANDIDATES if self.candidates is None else self.candidates
-            if isinstance(k, bool) or not isinstance(k, int) or k < 2:
-                msg = f"candidates={k!r}: expected a whole number >= 2"
+            if isinstance(k, bool) or not isinstance(k, int) or not 2 <= k <= MAX_CANDIDATES:
+                msg = f"candidates={k!r}: expected a whole number in [2, {MAX_CANDIDATES}]"
                 raise InputError(msg)
             object.__setattr__(self, "candidates", k)
         elif self.candidates is not None:
@@ -373,8 +380,10 @@ def _counts(name: str, counts, treatments) -> dict[str, int]:
     out = {}
     for t in treatments:
         k = counts[t]
-        if isinstance(k, bool) or not isinstance(k, int) or k < 2:
-            msg = f"{name}[{t!r}]={k!r}: expected a whole number of intervals >= 2"
+        if isinstance(k, bool) or not isinstance(k, int) or not 2 <= k <= MAX_INTERVALS:
+            msg = (
+                f"{name}[{t!r}]={k!r}: expected a whole number of intervals in [2, {MAX_INTERVALS}]"
+            )
             raise InputError(msg)
         out[t] = k
     return out

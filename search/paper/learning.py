@@ -19,6 +19,7 @@ import numpy as np
 
 from search.core.errors import InputError, ModelError
 from search.core.options import SearchOptions
+from search.core.towers import check_towers
 from search.paper.config import LearnConfig, _experiment
 from search.paper.model import CorrectionModel
 from stackfix.values import outcomes as outcome_values
@@ -214,14 +215,7 @@ def learn(
     if missing:
         msg = f"data set lacks column(s) {missing} needed for experiment {experiment!r}"
         raise ModelError(msg)
-    taller = [str(c) for c in frame.columns if cube_of(str(c)) > exp.n_cubes]
-    if taller:
-        msg = (
-            f"data set has columns of cubes beyond experiment {experiment!r}'s {exp.n_cubes} "
-            f"({', '.join(taller[:3])}{', ...' if len(taller) > 3 else ''}): learn it with the "
-            "experiment of its towers, or select cube 1's columns for a one-cube model"
-        )
-        raise ModelError(msg)
+    check_towers(frame, exp.n_cubes, "data set", ModelError)
     step("reading")
     cols = {c: _numbers(frame, c) for c in treatments}
     cols |= {o: outcome_values(frame[o], o, "data set", ModelError) for o in outcomes}

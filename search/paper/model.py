@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from search.core.actions import as_evidence, as_names
 from search.core.errors import InputError, ModelError
 from search.core.goal import Goal
 from search.core.options import SearchOptions
@@ -137,7 +138,7 @@ class CorrectionModel:
     def check_evidence(self, evidence: Mapping[str, str] | None) -> dict[str, str]:
         """Evidence are observed outcomes (labels); treatments and the goal are refused."""
         out = {}
-        for name, value in (evidence or {}).items():
+        for name, value in as_evidence(evidence).items():
             if name in self.treatments:
                 msg = f"{name} is a treatment variable; fix it with --fixed, not as evidence"
                 raise InputError(msg)
@@ -249,7 +250,28 @@ class CorrectionModel:
         [0.976, 0.55]
         """
         grid = self.success_grid(evidence)
-        return grid[tuple(np.asarray(states, dtype=np.int64).reshape(-1, grid.ndim).T)]
+        try:
+            raw = np.asarray(states, dtype=np.float64)
+        except (TypeError, ValueError, OverflowError):
+            msg = f"states must be (n, {grid.ndim}) interval indices, got {type(states).__name__}"
+            raise InputError(msg) from None
+        if raw.ndim == 1 and raw.size == grid.ndim:
+            raw = raw.reshape(1, -1)
+        if raw.ndim != 2 or raw.shape[1] != grid.ndim:
+            msg = (
+                f"states of shape {raw.shape}: expected (n, {grid.ndim}), one interval index "
+                f"per treatment {list(self.treatments)}"
+            )
+            raise InputError(msg)
+        bad = ~np.isfinite(raw) | (raw != np.round(raw)) | (raw < 0) | (raw >= grid.shape)
+        if bad.any():
+            row, col = (int(v) for v in np.argwhere(bad)[0])
+            msg = (
+                f"state row {row + 1}: {self.treatments[col]} index {raw[row, col]:g} is not an "
+                f"interval index in 0..{grid.shape[col] - 1}"
+            )
+            raise InputError(msg)
+        return grid[tuple(raw.astype(np.int64).T)]
 
     def table(self, *, fixed=None, evidence=None, build=None, **options):
         """The lookup table that answers for these fixed variables, evidence and options.
@@ -275,7 +297,8 @@ class CorrectionModel:
         exact_only(options.pop("noise", None), "the paper's model")
         if build is None:
             from search.paper.table.build import build_table as build
-        return build(self, fixed=list(fixed or ()), evidence=dict(evidence or {}), **options)
+        fixed, evidence = as_names(fixed, "fixed variable"), as_evidence(evidence)
+        return build(self, fixed=list(fixed), evidence=evidence, **options)
 
     def answers(self, values, clip: bool = False, *, fixed=None, evidence=None):
         """:meth:`search.LookupTable.lookup` for many actions (the table is built first).

@@ -89,7 +89,8 @@ def golden(name: str) -> dict[str, Any]:
 
 
 def differences(got, want, where: str = "") -> list[str]:
-    """Where two JSON values differ (paths), for an assertion message."""
+    """Where two JSON values differ (paths), for an assertion message; floats agree to nine
+    significant digits."""
     if isinstance(want, dict) and isinstance(got, dict):
         diffs = [f"{where}/{k}: missing" for k in want if k not in got]
         diffs += [f"{where}/{k}: unexpected" for k in got if k not in want]
@@ -112,4 +113,14 @@ def differences(got, want, where: str = "") -> list[str]:
         if lines or got != want:
             return lines or [f"{where}: differs in length"]
         return []
+    if isinstance(want, float) and isinstance(got, float) and _close(got, want):
+        return []
     return [] if got == want else [f"{where}: {str(got)[:300]!r} != {str(want)[:300]!r}"]
+
+
+def _close(a: float, b: float) -> bool:
+    """Equal to the last few bits: the same run on another CPU may round a sum or a
+    logarithm differently (numpy's vector kernels differ between instruction sets)."""
+    import math
+
+    return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-300) or (math.isnan(a) and math.isnan(b))

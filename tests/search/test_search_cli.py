@@ -483,8 +483,11 @@ def test_learning_refuses_data_that_cannot_make_a_model(tmp_path):
     tower = stack_frame(2_000, 3, rng)
     tower.to_csv(tmp_path / "tower.csv", index=False)
     # a one-cube experiment on towers: refused, with the way out
-    r = run("learn", tmp_path / "tower.csv", "--experiment", "e1", "--out", tmp_path / "m.json")
-    assert_one_line_error(r, "cubes beyond experiment 'e1'", "select cube 1's columns")
+    for kind in ("paper", "balance"):  # both kinds decide it alike
+        args = ("--experiment", "e1", "--kind", kind, "--out", tmp_path / "m.json")
+        r = run("learn", tmp_path / "tower.csv", *args)
+        assert_one_line_error(r, "beyond the experiment's 1 cube(s)", "select cube 1's columns")
+    assert not (tmp_path / "m.json").exists()
     one = stack_frame(2_000, 1, rng)
     # only successes: every prediction would be 1
     good = one[one["onTop_1"] == 1]

@@ -217,7 +217,7 @@ def test_bad_inputs_are_one_line_errors(tower_models):
         evaluate(table3, test.drop(columns=["onTop_1", "onTop_2", "onTop_3"]), Physics())
     dup = test.copy()
     dup.loc[dup.index[1], "sample"] = dup["sample"].iloc[0]
-    with pytest.raises(InputError, match="twice"):
+    with pytest.raises(InputError, match="holds sample .* more than once"):
         evaluate(table3, dup, Physics())
 
     def lossy(plans):
