@@ -116,6 +116,31 @@ def and_probability(causes: Sequence[LogisticCause], values: Mapping[str, np.nda
     return np.exp(total)
 
 
+def _penalty(d: np.ndarray, split, prior_sd: float) -> float:
+    """The prior's penalty, summed cause by cause."""
+    return sum(0.5 * float(q @ q) / prior_sd**2 for q in np.split(d, split))
+
+
+def _prior_center(prior, names, parents, means, sds) -> np.ndarray:
+    """The prior's mean in the fit's standardized parameters (zeros without a prior)."""
+    if prior is None:
+        return np.concatenate([np.zeros(1 + len(ps)) for ps in parents])
+    by_name = {c.name: c for c in prior}
+    out = []
+    for f, ps, mu, sd in zip(names, parents, means, sds, strict=True):
+        c = by_name.get(f)
+        if c is None or list(c.parents) != list(ps):
+            got = None if c is None else list(c.parents)
+            msg = f"prior: cause {f!r} needs parents {list(ps)}, the prior has {got}"
+            raise DataError(msg)
+        slopes = np.asarray(c.weights[1:], dtype=np.float64)
+        if not np.isfinite(c.weights).all():
+            msg = f"prior: cause {f!r} has weights that are not finite"
+            raise DataError(msg)
+        out.append(np.concatenate([[c.weights[0] + float(slopes @ mu)], slopes * sd]))
+    return np.concatenate(out)
+
+
 def fit_logistic_and(
     causes: Mapping[str, Mapping[str, np.ndarray]],
     child: np.ndarray,
@@ -123,6 +148,7 @@ def fit_logistic_and(
     prior_sd: float = 10.0,
     max_iter: int = 5000,
     tol: float = 1e-9,
+    prior: Sequence[LogisticCause] | None = None,
 ) -> LogisticAnd:
     """Fit ``child = AND(causes)`` with logistic CPDs by maximum a posteriori.
 
@@ -138,6 +164,12 @@ def fit_logistic_and(
         challenge finite).
     max_iter, tol
         L-BFGS limits (on the relative change of the objective).
+    prior
+        Causes learned elsewhere (the same names and parents, e.g. another task's): the
+        prior's mean is their weights instead of zero slopes, and their intercepts are held to
+        it too, each parameter with ``prior_sd`` (in units of its parent's standard deviation
+        here): a few rows then move the weights only as far as they show. None: the weak
+        prior above.
 
     Returns
     -------
@@ -150,6 +182,15 @@ def fit_logistic_and(
     >>> child = (np.abs(a) < 0.8) & (np.abs(b) < 0.5)
     >>> fit = fit_logistic_and({"fa": {"|a|": np.abs(a)}, "fb": {"|b|": np.abs(b)}}, child)
     >>> [round(-c.weights[0] / c.weights[1], 2) for c in fit.causes]  # the thresholds
+    [0.8, 0.5]
+
+    Twenty rows alone place a threshold poorly; held to an earlier task's causes, they move it
+    only as far as they show:
+
+    >>> few = {f: {p: v[:20] for p, v in ps.items()} for f, ps in
+    ...        {"fa": {"|a|": np.abs(a)}, "fb": {"|b|": np.abs(b)}}.items()}
+    >>> near = fit_logistic_and(few, child[:20], prior=fit.causes, prior_sd=0.5)
+    >>> [round(-c.weights[0] / c.weights[1], 1) for c in near.causes]
     [0.8, 0.5]
     """
     from scipy.optimize import minimize
@@ -183,6 +224,7 @@ def fit_logistic_and(
         sds.append(sd)
     sizes = [1 + m.shape[1] for m in mats]
     split = np.cumsum(sizes)[:-1]
+    center = _prior_center(prior, names, parents, means, sds)
     yf = y.astype(np.float64)
     ok = yf == 1
 
@@ -197,15 +239,22 @@ def fit_logistic_and(
         s = -np.expm1(ls)  # 1 - sigmoid = d log sigmoid / dt
         odds = np.where(ok, 0.0, p1 / np.maximum(-np.expm1(l1), 1e-300))
         g = np.where(ok[:, None], s, -odds[:, None] * s)
-        grads = []
-        prior = 0.0
-        for j, (p, m) in enumerate(zip(parts, mats, strict=True)):
-            slope = p[1:]
-            prior += 0.5 * float(slope @ slope) / prior_sd**2
-            grads.append(np.concatenate([[g[:, j].sum()], g[:, j] @ m - slope / prior_sd**2]))
-        return -(ll - prior), -np.concatenate(grads)
+        d = (w - center) * held
+        grads = np.concatenate(
+            [np.concatenate([[g[:, j].sum()], g[:, j] @ m]) for j, m in enumerate(mats)]
+        )
+        pen = _penalty(d, split, prior_sd)
+        return -(ll - pen), -(grads - d / prior_sd**2)
 
-    w0 = np.concatenate([np.concatenate([[4.0], np.zeros(s - 1)]) for s in sizes])
+    # the parameters the prior holds: every slope; the intercepts too when it has a centre
+    held = np.concatenate(
+        [np.concatenate([[float(prior is not None)], np.ones(s - 1)]) for s in sizes]
+    )
+    w0 = (
+        center.copy()
+        if prior is not None
+        else np.concatenate([np.concatenate([[4.0], np.zeros(s - 1)]) for s in sizes])
+    )
     res = minimize(
         objective,
         w0,
@@ -219,12 +268,12 @@ def fit_logistic_and(
         slopes = p[1:] / sd
         intercept = p[0] - float(slopes @ mu)
         fitted.append(LogisticCause(f, tuple(ps), (float(intercept), *map(float, slopes))))
-    prior = sum(0.5 * float(p[1:] @ p[1:]) / prior_sd**2 for p in parts)
+    pen = _penalty((res.x - center) * held, split, prior_sd)
     return LogisticAnd(
         causes=tuple(fitted),
         n=int(n),
         failures=int((~ok).sum()),
-        log_likelihood=float(-res.fun + prior),
+        log_likelihood=float(-res.fun + pen),
         iterations=int(res.nit),
         converged=bool(res.success),
     )

@@ -222,6 +222,12 @@ KINDS: dict[str, Kind] = {
                 "{options} is the goal of --kind balance's choice; the table models' is --epsilon",
             ),
             Refusal(
+                "learn",
+                ("--cubes",),
+                "--cubes: the paper's network is learned for its experiment's height (e1: 1 "
+                "cube, e2: 3); towers of another height are learned with --kind balance",
+            ),
+            Refusal(
                 "choose",
                 ("--noise", "--noise-seed"),
                 "{options}: the paper's model answers for the exact action; thresholds under "
@@ -241,7 +247,7 @@ KINDS: dict[str, Kind] = {
         selection_path="search.balance.selection:BalanceSelection",
         select_path="search.balance.selection:select_balance",
         figure_path="search.balance.figure:plot_balance",
-        accepts=(("choose", ("--prevented", "--noise", "--noise-seed")),),
+        accepts=(("learn", ("--cubes",)), ("choose", ("--prevented", "--noise", "--noise-seed"))),
         refuses=(
             Refusal("learn", _PAPER_LEARN, _BALANCE_REFUSES),
             Refusal("choose", _PAPER_CHOOSE, _BALANCE_REFUSES),

@@ -13,12 +13,15 @@ from search.core.goal import Goal
 __all__ = ["BalanceConfig"]
 
 
-def _experiment(name: str):
+def _experiment(name: str, cubes: int | None = None):
     from mjxstack.errors import ConfigError
     from mjxstack.experiments import experiment
 
+    if cubes is not None and (isinstance(cubes, bool) or not isinstance(cubes, int)):
+        msg = f"cubes must be a whole number of cubes or None, got {cubes!r}"
+        raise InputError(msg)
     try:
-        return experiment(name)
+        return experiment(name, cubes)
     except ConfigError as exc:
         raise InputError(str(exc)) from None
 
@@ -31,6 +34,9 @@ class BalanceConfig:
     ----------
     experiment
         ``"e1"`` or ``"e2"`` (the tower height and the support of the offsets).
+    cubes
+        The tower's height when it is not the experiment's (``BalanceConfig("e2", cubes=4)``
+        learns 4-cube towers of E2's offsets); None: the experiment's.
     alpha, max_sx
         PC-stable's significance level and largest conditioning set (None: no limit).
     bins
@@ -64,9 +70,10 @@ class BalanceConfig:
     prior_sd: float = 10.0
     goal: Goal | None = None
     drops: bool = True
+    cubes: int | None = None
 
     def __post_init__(self) -> None:
-        _experiment(self.experiment)
+        _experiment(self.experiment, self.cubes)
         a = self.alpha
         if isinstance(a, bool) or not isinstance(a, int | float) or not 0 < a < 1:
             msg = f"alpha must be in (0, 1), got {a!r}"
@@ -97,4 +104,11 @@ class BalanceConfig:
 
         out = asdict(self)
         out["goal"] = None if self.goal is None else self.goal.to_json()
+        if self.cubes is None:  # the experiment's height: recorded as before
+            del out["cubes"]
         return out
+
+    @property
+    def n_cubes(self) -> int:
+        """The height of the towers learned."""
+        return _experiment(self.experiment, self.cubes).n_cubes

@@ -9,14 +9,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from search.balance.config import BalanceConfig, _experiment
+from search.balance.data import Towers, prepare
 from search.balance.derived import AXES, Derived
 from search.balance.features import _abs_name, features, stage_features
 from search.balance.model import BalanceModel
 from search.core.errors import InputError, ModelError
-from search.core.goal import Goal
 from search.core.options import SearchOptions
-from search.core.towers import check_towers
-from stackfix.variables import SUPPORT, kind_of
 
 __all__ = ["BalanceReport", "learn_balance"]
 
@@ -63,68 +61,64 @@ def learn_balance(
 
     Examples
     --------
-    >>> from tests.search.test_balance import towers
+    >>> from search.balance.synthetic import towers
     >>> model, report = learn_balance(towers(3000, 1, 0), BalanceConfig("e1"))
     >>> report.parents["onTop_1"]
     ('|xOver_1_1|', '|yOver_1_1|', 'dropOff_1')
     """
-    import bn
-    from search.paper.learning import StageAwareTest
-
     config = config or BalanceConfig()
     if not isinstance(config, BalanceConfig):
         msg = f"config must be a search.BalanceConfig, got {type(config).__name__}"
         raise InputError(msg)
     step = progress or (lambda _s: None)
-    experiment, alpha, max_sx, bins = config.experiment, config.alpha, config.max_sx, config.bins
-    prior_sd, goal = config.prior_sd, config.goal
-    exp = _experiment(experiment)
-    n_cubes = exp.n_cubes
-    treatments, outcomes = exp.treatments, exp.outcomes
-    missing = [c for c in (*treatments, *outcomes) if c not in frame.columns]
-    if missing:
-        msg = f"data set lacks column(s) {missing} needed for experiment {experiment!r}"
-        raise ModelError(msg)
-    check_towers(frame, n_cubes, "data set", ModelError)
+    exp = _experiment(config.experiment, config.cubes)
+    n_cubes, outcomes = exp.n_cubes, exp.outcomes
     step("reading")
-    import pandas as pd
+    towers = prepare(frame, exp, config.goal)
+    feats = features(towers.values, n_cubes, range(1, n_cubes + 1))
+    step("learning structure (PC-stable)")
+    parents, ntests = _structure(feats, towers.outcomes, n_cubes, config)
+    step("fitting the balance causes")
+    stages, fits = [], []
+    for k, o in enumerate(outcomes, start=1):
+        causes = _stage_causes(k, parents[o])
+        fit = fit_stage(k, causes, feats, towers, config.prior_sd)
+        stages.append(fit.causes)
+        fits.append(fit_record(k, fit))
+    structure = {
+        "alpha": float(config.alpha),
+        "max_sx": config.max_sx,
+        "bins": config.bins,
+        "ntests": ntests,
+        "parents": {o: list(ps) for o, ps in parents.items()},
+    }
+    meta = {
+        "experiment": config.experiment,
+        "config": config.to_json(),
+        "n_rows": towers.n,
+        "n_dropped": towers.n_dropped,
+        "fits": fits,
+    }
+    model = BalanceModel(
+        n_cubes, stages, towers.goal, towers.ranges, options, structure, meta, (), scene
+    )
+    report = BalanceReport(towers.n, towers.n_dropped, parents, ntests, towers.dropped)
+    return model, report
 
-    cols = {}
-    for c in (*treatments, *outcomes):
-        raw = frame[c]
-        v = pd.to_numeric(raw, errors="coerce")
-        text = v.isna() & raw.notna()
-        if text.any():
-            row = int(np.flatnonzero(text.to_numpy())[0])
-            msg = f"column {c} in row {row + 1} is {raw.iloc[row]!r}; expected a number"
-            raise ModelError(msg)
-        cols[c] = v.to_numpy(dtype=np.float64, na_value=np.nan)
-    ok_t = np.logical_and.reduce([np.isfinite(cols[t]) for t in treatments])
-    ok_o = np.logical_and.reduce([~np.isnan(cols[o]) for o in outcomes])
-    keep = ok_t & ok_o
-    dropped = {"outcomes": int((~ok_o).sum()), "treatments": int((ok_o & ~ok_t).sum())}
-    for o in outcomes:
-        bad = keep & (cols[o] != 0) & (cols[o] != 1)
-        if bad.any():
-            msg = f"column {o} must hold 0/1, found {cols[o][bad][0]!r}"
-            raise ModelError(msg)
-    n = int(keep.sum())
-    goal = goal or Goal(outcomes[-1], ("1",))
-    if n < 2 or len(np.unique(cols[goal.variable][keep])) < 2:
-        msg = (
-            f"{n} usable row(s), and a model needs towers that stood and towers that fell "
-            f"({goal.variable})"
-        )
-        raise ModelError(msg)
-    vals = {t: cols[t][keep] for t in treatments}
-    top = {o: cols[o][keep].astype(np.int8) for o in outcomes}
-    feats = features(vals, n_cubes, range(1, n_cubes + 1))
+
+def _structure(feats, top, n_cubes: int, config: BalanceConfig):
+    """PC-stable on the derived nodes of every stage and the outcomes, the physics as
+    background knowledge: the parents each outcome keeps, and the tests run."""
+    import bn
+    from search.paper.learning import StageAwareTest
+
+    outcomes = list(top)
     per_stage = {k: stage_features(n_cubes, k) for k in range(1, n_cubes + 1)}
     names = [f for k in per_stage for f in per_stage[k]]
-
-    step("learning structure (PC-stable)")
     try:
-        disc = bn.discretize({f: feats[f] for f in names}, dict.fromkeys(names, bins), "quantile")
+        disc = bn.discretize(
+            {f: feats[f] for f in names}, dict.fromkeys(names, config.bins), "quantile"
+        )
     except bn.BNError as exc:
         msg = f"learning failed: {exc}"
         raise ModelError(msg) from None
@@ -141,9 +135,9 @@ def learn_balance(
     black = [a for a in black if a not in white]
     pc = bn.pc_stable(
         data,
-        alpha=alpha,
+        alpha=config.alpha,
         test=StageAwareTest(data) if n_cubes > 1 else "x2",
-        max_sx=max_sx,
+        max_sx=config.max_sx,
         blacklist=black,
         whitelist=white,
     )
@@ -152,61 +146,55 @@ def learn_balance(
         o: tuple(f for f in per_stage[k] if frozenset((f, o)) in adjacent)
         for k, o in enumerate(outcomes, start=1)
     }
+    return parents, int(pc.ntests)
 
-    step("fitting the balance causes")
-    stages = []
-    fits = []
-    for k, o in enumerate(outcomes, start=1):
-        reach = np.ones(n, bool) if k == 1 else top[outcomes[k - 2]] == 1
-        causes: dict[str, dict[str, np.ndarray]] = {}
-        drop = f"dropOff_{k}"
-        for lev in range(1, k + 1):
-            for axis in AXES:
-                over = Derived("over", axis, k, lev)
-                geometry = [_abs_name(over)]
-                if lev < k:
-                    geometry.append(Derived("land", axis, k, lev).name)
-                mine = [f for f in geometry if f in parents[o]]
-                if not mine:
-                    continue
-                if drop in parents[o]:
-                    mine.append(drop)
-                causes[f"{axis}Bal_{k}_{lev}"] = {f: feats[f][reach] for f in mine}
-        if not causes:
-            causes[f"ok_{k}"] = {}
-        try:
-            fit = bn.fit_logistic_and(causes, top[o][reach], prior_sd=prior_sd)
-        except bn.BNError as exc:
-            msg = f"fitting stage {k} failed: {exc}"
-            raise ModelError(msg) from None
-        stages.append(fit.causes)
-        fits.append(
-            {
-                "stage": k,
-                "rows": fit.n,
-                "failures": fit.failures,
-                "log_likelihood": fit.log_likelihood,
-                "iterations": fit.iterations,
-                "converged": fit.converged,
-            }
-        )
-    ranges = {}
-    for t in treatments:
-        lo, hi = SUPPORT[kind_of(t)]
-        ranges[t] = (min(lo, float(vals[t].min())), max(hi, float(vals[t].max())))
-    structure = {
-        "alpha": float(alpha),
-        "max_sx": max_sx,
-        "bins": bins,
-        "ntests": int(pc.ntests),
-        "parents": {o: list(ps) for o, ps in parents.items()},
+
+def _stage_causes(k: int, parents: tuple[str, ...]) -> dict[str, list[str]]:
+    """Stage ``k``'s balance causes from the parents PC-stable kept: one per level and axis
+    whose overhang or landing is a parent, with the drop when it is one."""
+    causes: dict[str, list[str]] = {}
+    drop = f"dropOff_{k}"
+    for lev in range(1, k + 1):
+        for axis in AXES:
+            geometry = [_abs_name(Derived("over", axis, k, lev))]
+            if lev < k:
+                geometry.append(Derived("land", axis, k, lev).name)
+            mine = [f for f in geometry if f in parents]
+            if not mine:
+                continue
+            if drop in parents:
+                mine.append(drop)
+            causes[f"{axis}Bal_{k}_{lev}"] = mine
+    return causes
+
+
+def fit_stage(k: int, causes: dict[str, list[str]], feats, towers: Towers, prior_sd: float,
+              prior=None):  # fmt: skip
+    """Fit stage ``k``'s AND of ``causes`` (name -> parent features) on the towers that
+    reached it; ``prior``: causes whose weights are the prior's mean
+    (:func:`bn.fit_logistic_and`)."""
+    import bn
+
+    outcomes = list(towers.outcomes)
+    y = towers.outcomes[outcomes[k - 1]]
+    reach = np.ones(towers.n, bool) if k == 1 else towers.outcomes[outcomes[k - 2]] == 1
+    values = {c: {f: feats[f][reach] for f in ps} for c, ps in causes.items()}
+    if not values:
+        values = {f"ok_{k}": {}}
+    try:
+        return bn.fit_logistic_and(values, y[reach], prior_sd=prior_sd, prior=prior)
+    except bn.BNError as exc:
+        msg = f"fitting stage {k} failed: {exc}"
+        raise ModelError(msg) from None
+
+
+def fit_record(k: int, fit) -> dict:
+    """What a model records of a stage's fit."""
+    return {
+        "stage": k,
+        "rows": fit.n,
+        "failures": fit.failures,
+        "log_likelihood": fit.log_likelihood,
+        "iterations": fit.iterations,
+        "converged": fit.converged,
     }
-    meta = {
-        "experiment": experiment,
-        "config": config.to_json(),
-        "n_rows": n,
-        "n_dropped": int((~keep).sum()),
-        "fits": fits,
-    }
-    model = BalanceModel(n_cubes, stages, goal, ranges, options, structure, meta, (), scene)
-    return model, BalanceReport(n, int((~keep).sum()), parents, int(pc.ntests), dropped)

@@ -1,8 +1,8 @@
 """``stackfix``: learn, choose, predict, correct, explain and evaluate cube-stacking actions.
 
 One module per command group, each a thin typer layer over the library: ``learn`` (learn,
-choose), ``show``, ``query`` (predict, correct, explain), ``table`` (build, export) and
-``evaluate``; the option vocabulary is ``_options`` and what is printed ``_output``. A
+choose), ``adapt``, ``show``, ``query`` (predict, correct, explain), ``table`` (build, export)
+and ``evaluate``; the option vocabulary is ``_options`` and what is printed ``_output``. A
 command's module is imported only when it runs (:class:`stackfix.cli.LazyCommands`), so a
 table query loads neither JAX, MuJoCo nor pandas. The command-line contract (one ``error:``
 line with exit code 2 for every refusal, domain and file-system errors included) is
@@ -26,6 +26,7 @@ class _Commands(LazyCommands):
         "explain": "search.cli.query:explain_app",
         "table": "search.cli.table:app",
         "evaluate": "search.cli.evaluate:app",
+        "adapt": "search.cli.adapt:app",
     }
 
 

@@ -119,6 +119,16 @@ def learn(
         ),
     ] = False,
     kind: KIND = Kind("paper"),
+    cubes: Annotated[
+        int | None,
+        typer.Option(
+            "--cubes",
+            min=1,
+            max=10,
+            help="--kind balance: the towers' height when it is not the experiment's (e.g. "
+            "--experiment e2 --cubes 4).",
+        ),
+    ] = None,
     as_json: o.JSON = False,
     *,
     options: SearchOptions,
@@ -144,6 +154,7 @@ def learn(
             "--balance": balance,
             "--min-support": options.min_support,
             "--tie-break": options.tie_break.value != "first",
+            "--cubes": cubes is not None,
         },
     )
     _LEARN[model_kind.name](
@@ -163,6 +174,7 @@ def learn(
         max_sx=max_sx,
         stage_aware=stage_aware,
         balance=balance,
+        cubes=cubes,
     )
 
 
@@ -184,6 +196,7 @@ def _learn_paper(
     max_sx,
     stage_aware,
     balance,
+    **_,
 ) -> None:
     """The paper's network: one :class:`search.LearnConfig` of the options, learned."""
     import mjxstack
@@ -250,7 +263,9 @@ def _summary(out, exp: str, report, model, **structure) -> dict:
     }
 
 
-def _learn_balance(kind, data, out, exp, options, as_json, *, alpha, max_sx, goal, **_) -> None:
+def _learn_balance(
+    kind, data, out, exp, options, as_json, *, alpha, max_sx, goal, cubes, **_
+) -> None:
     """A balance model: one :class:`search.BalanceConfig` of the options, learned."""
     import mjxstack
     from search.core.goal import parse_goal
@@ -260,6 +275,7 @@ def _learn_balance(kind, data, out, exp, options, as_json, *, alpha, max_sx, goa
         alpha=alpha,
         max_sx=2 if max_sx is None else max_sx,
         goal=parse_goal(goal) if goal else None,
+        cubes=cubes,
     )
     with steps(4, as_json) as step:
         step("reading data set")
@@ -273,7 +289,8 @@ def _learn_balance(kind, data, out, exp, options, as_json, *, alpha, max_sx, goa
     if as_json:
         typer.echo(json.dumps(summary))
         return
-    typer.echo(f"learned {exp} balance model from {report.n_rows} rows -> {out}")
+    height = f" ({model.n_cubes} cubes)" if cubes is not None else ""
+    typer.echo(f"learned {exp}{height} balance model from {report.n_rows} rows -> {out}")
     for o_, ps in report.parents.items():
         typer.echo(f"  {o_} <- {', '.join(ps) or 'none'}")
     typer.echo(f"goal: {model.goal}; fingerprint {model.fingerprint[:12]}")

@@ -1,14 +1,12 @@
 """The balance model: derived geometry, logistic AND causes, queries and least-move corrections.
 
-Synthetic towers follow the model's own physics (a level tips when its centre of mass passes a
-threshold that shrinks with the drop height, with a logistic edge), so what is learned can be
-checked against what generated the data.
+Synthetic towers follow the model's own physics (:mod:`search.balance.synthetic`), so what is
+learned can be checked against what generated the data.
 """
 
 import json
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from bn.logistic import LogisticCause, and_probability, fit_logistic_and
@@ -18,34 +16,8 @@ from search.balance.features import features
 from search.balance.io import load_balance
 from search.balance.learning import learn_balance
 from search.balance.model import BalanceModel
+from search.balance.synthetic import THRESHOLD, towers
 from search.core.errors import InputError, ModelError
-
-THRESHOLD = 0.024  # m: where a level tips at the lowest drop
-SLOPE = 0.03  # m of threshold lost per m of drop height
-EDGE = 0.0005  # m: width of the logistic edge
-
-
-def towers(n, n_cubes, seed):
-    """Offsets as the paper's E2 (truncated normal), outcomes from the balance physics."""
-    rng = np.random.default_rng(seed)
-    cols = {}
-    for i in range(1, n_cubes + 1):
-        cols[f"xOff_{i}"] = np.clip(rng.normal(0, 0.02, n), -0.03, 0.03)
-        cols[f"yOff_{i}"] = np.clip(rng.normal(0, 0.02, n), -0.03, 0.03)
-        cols[f"dropOff_{i}"] = rng.uniform(0.005, 0.1, n)
-    standing = np.ones(n, bool)
-    for k in range(1, n_cubes + 1):
-        der = compute(cols, derived_variables(n_cubes, range(k, k + 1)))
-        limit = THRESHOLD - SLOPE * (cols[f"dropOff_{k}"] - 0.005)
-        p = np.ones(n)
-        for d in derived_variables(n_cubes, range(k, k + 1)):
-            if d.kind == "over":
-                p *= 1 / (1 + np.exp((np.abs(der[d.name]) - limit) / EDGE))
-        standing &= rng.random(n) < p
-        cols[f"onTop_{k}"] = standing.astype(np.int8)
-    frame = pd.DataFrame(cols)
-    frame["sample"] = np.arange(n)
-    return frame
 
 
 @pytest.fixture(scope="module")

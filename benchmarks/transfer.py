@@ -1,0 +1,315 @@
+"""One model for other towers: the committed 3-cube model on taller towers and other cubes.
+
+The tower model ``benchmarks/results/models/e2_3stack.json`` (learned on 3-cube towers of 5 cm
+cubes, every choice made on its held-out training towers) is applied, unchanged and without a
+single tower of the new kind, to test towers of an unused seed per scene:
+
+* 4 and 5 cubes of 5 cm (each level's cause from the learned cause of its type,
+  ``search.balance.transfer.for_height``);
+* 3 cubes of 4 cm and of 6 cm (the learned edges in the cube's own units, ``for_scene``);
+* 3 cubes of 5 cm, the scene it was learned for, as the reference.
+
+Every plan is corrected (whole plan, and online re-planning from each cube's outcome), every
+corrected plan simulated, at the test data's physics. Then the curve of adaptation: the 3-cube
+model adapted with 500 to 80,000 new 4-cube towers (``search.balance.adapt``), against a
+4-cube model learned from scratch on 80,000. Each data set, model and evaluation is cached by
+its inputs, so a rerun only redoes what changed.
+
+    python benchmarks/transfer.py                       # 40,000 towers per scene, native
+    python benchmarks/transfer.py --n 2000              # a quick look
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+if __package__ in (None, ""):  # run as a script: make the repository root importable
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.experiment_common import cached, dataset, identity_hash, pct, versions  # noqa: E402
+from stackfix.files import atomic_write_text  # noqa: E402
+
+#: (name, cubes, cube edge in m, test seed): seeds no other experiment uses.
+SCENES = (
+    ("3 cubes, 5 cm (learned)", 3, 0.05, 61),
+    ("4 cubes, 5 cm", 4, 0.05, 62),
+    ("5 cubes, 5 cm", 5, 0.05, 63),
+    ("3 cubes, 4 cm", 3, 0.04, 64),
+    ("3 cubes, 6 cm", 3, 0.06, 65),
+)
+MODES = ("plan", "online")
+#: New 4-cube towers the 3-cube model is adapted with (the prior), and the seed they come from;
+#: the largest set also learns a 4-cube model from scratch.
+CURVE = (0, 500, 2_000, 10_000, 80_000)
+CURVE_SEED = 72
+#: The goals the issue set for a model learned on 3-cube towers (prevented, false alarms).
+GOALS = {4: (0.99, 0.30), 5: (0.985, 0.30)}
+SIZE_GOAL = 0.99  # prevented, zero-shot, on 4 and 6 cm cubes
+
+
+def _args(argv: list[str] | None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--n", type=int, default=40_000, help="test towers per scene")
+    ap.add_argument("--backend", default="native", help="native (default) or mjx")
+    ap.add_argument("--batch", type=int, default=None)
+    ap.add_argument("--workers", type=int, default=0)
+    ap.add_argument("--model", type=Path, default=Path("benchmarks/results/models/e2_3stack.json"))
+    ap.add_argument("--out-dir", type=Path, default=Path("data/transfer"))
+    ap.add_argument("--results", type=Path, default=Path("benchmarks/results"))
+    ap.add_argument("--no-curve", action="store_true", help="skip the adaptation curve")
+    ap.add_argument(
+        "--curve",
+        default=",".join(map(str, CURVE)),
+        help="new 4-cube towers per point of the curve (the largest also learns from scratch)",
+    )
+    args = ap.parse_args(argv)
+    if args.n < 1:
+        ap.error(f"--n={args.n}: expected a positive number of towers")
+    try:
+        args.curve = tuple(sorted({int(v) for v in args.curve.split(",") if v.strip()}))
+    except ValueError:
+        ap.error(f"--curve={args.curve!r}: expected whole numbers, e.g. 0,500,2000")
+    if not args.curve or args.curve[0] < 0 or args.curve[-1] < 50:
+        ap.error("--curve: numbers >= 0, the largest at least 50")
+    if args.batch is None:
+        from mjxstack.run import Job
+
+        args.batch = Job.batch
+    return args
+
+
+def _save(obj, path: Path) -> None:
+    atomic_write_text(path, json.dumps(obj, indent=1) + "\n")
+
+
+def _load(path: Path):
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def scene_record(args, console, model, name: str, cubes: int, size: float, seed: int) -> dict:
+    """One scene: its test data set (simulated or found) and both modes' evaluations."""
+    import mjxstack
+    import search
+    from mjxstack.run import Job
+
+    physics = mjxstack.default_physics().replace(cube_size=size)
+    out = args.out_dir / f"test-c{cubes}-s{round(size * 1000)}mm-seed{seed}-n{args.n}"
+    sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
+    job = Job(out=str(out), experiment="e2", n=args.n, seed=seed, cubes=cubes,
+              physics=physics, **sim)  # fmt: skip
+    data = dataset(job, f"{name}: test rollouts", console)
+    test = mjxstack.read_dataset(out).sort_values("sample", kind="stable")
+    evaluations = {}
+    for mode in MODES:
+        inputs = {"test": data["identity_sha256"], "model": model.fingerprint, "mode": mode,
+                  "options": model.options.to_json(), "backend": args.backend}  # fmt: skip
+
+        def build(mode=mode):
+            simulate = search.DataSetSimulator(
+                out, args.out_dir / "resim", **sim, label=f"{name}, {mode}", console=console
+            )
+            scene = search.Scene.from_json(physics.to_dict())  # as stackfix evaluate reads it
+            return search.evaluate(model, test, simulate, mode=mode, scene=scene).to_json()
+
+        path = args.out_dir / "eval" / f"{identity_hash(inputs)[:16]}.json"
+        evaluations[mode], _ = cached(path, inputs, build, _save, _load)
+    return {"name": name, "cubes": cubes, "cube_size": size, "seed": seed, "data": data,
+            "evaluations": evaluations}  # fmt: skip
+
+
+def _evaluation(args, console, model, label: str, test_dir: Path, data: dict, physics) -> dict:
+    """The whole-plan closed loop of ``model`` on a scene's test towers (cached)."""
+    import mjxstack
+    import search
+
+    sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
+    inputs = {"test": data["identity_sha256"], "model": model.fingerprint, "mode": "plan",
+              "options": model.options.to_json(), "backend": args.backend}  # fmt: skip
+
+    def build():
+        test = mjxstack.read_dataset(test_dir).sort_values("sample", kind="stable")
+        simulate = search.DataSetSimulator(
+            test_dir, args.out_dir / "resim", **sim, label=label, console=console
+        )
+        scene = search.Scene.from_json(physics.to_dict())
+        return search.evaluate(model, test, simulate, mode="plan", scene=scene).to_json()
+
+    path = args.out_dir / "eval" / f"{identity_hash(inputs)[:16]}.json"
+    return cached(path, inputs, build, _save, _load)[0]
+
+
+def _model_file(path: Path, inputs: dict, build):
+    """A model made by ``build()``, kept at ``path`` for reruns."""
+    import search
+
+    def save(model, p):
+        model.save(p)
+
+    return cached(path, inputs, build, save, search.load_balance)[0]
+
+
+def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
+    """The 3-cube model adapted with more and more 4-cube towers, against a 4-cube model
+    learned from scratch on the most of them; every model flags and corrects with the 3-cube
+    model's thresholds, on the 4-cube scene's test towers."""
+    import mjxstack
+    import search
+    from mjxstack.run import Job
+    from search.balance.adapt import choose_prior_sd
+
+    physics = mjxstack.default_physics()
+    n_new = max(args.curve)
+    out = args.out_dir / f"train-c4-seed{CURVE_SEED}-n{n_new}"
+    sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
+    job = Job(out=str(out), experiment="e2", n=n_new, seed=CURVE_SEED, cubes=4, **sim)
+    data = dataset(job, "new 4-cube towers", console)
+    train = mjxstack.read_dataset(out).sort_values("sample", kind="stable")
+    test_dir = Path(scene["data"]["path"])
+    points = []
+    for k in args.curve:
+        inputs = {"model": model.fingerprint, "train": data["identity_sha256"], "rows": k}
+        if k == 0:
+            adapted, chosen = model.for_height(4), None
+        else:
+
+            def build(k=k):
+                return choose_prior_sd(model, train.head(k).reset_index(drop=True))[0]
+
+            adapted = _model_file(args.out_dir / "models" / f"adapted-{k}.json", inputs, build)
+            chosen = adapted.meta["adapted"]["prior_sd"]
+        ev = _evaluation(args, console, adapted, f"adapted with {k:,}", test_dir,
+                         scene["data"], physics)  # fmt: skip
+        points.append({"new_towers": k, "prior_sd": chosen, "evaluation": ev})
+    inputs = {"train": data["identity_sha256"], "rows": n_new, "options": model.options.to_json()}
+
+    def scratch_build():
+        config = search.BalanceConfig("e2", cubes=4)
+        return search.learn_balance(train, config, options=model.options)[0]
+
+    scratch = _model_file(args.out_dir / "models" / f"scratch-{n_new}.json", inputs, scratch_build)
+    ev = _evaluation(args, console, scratch, "learned from scratch", test_dir, scene["data"],
+                     physics)  # fmt: skip
+    return {"seed": CURVE_SEED, "points": points,
+            "scratch": {"new_towers": n_new, "evaluation": ev}}  # fmt: skip
+
+
+def _goal(scene: dict[str, Any]) -> str:
+    ev = scene["evaluations"]["plan"]
+    if scene["cubes"] in GOALS:
+        want, alarms = GOALS[scene["cubes"]]
+        met = ev["prevented"] >= want and ev["false_alarm_rate"] <= alarms
+        return f">= {pct(want)} at <= {pct(alarms, 0)}: {'met' if met else '**not met**'}"
+    if scene["cube_size"] != 0.05:
+        met = ev["prevented"] >= SIZE_GOAL
+        return f">= {pct(SIZE_GOAL, 0)}: {'met' if met else '**not met**'}"
+    return "the reference"
+
+
+def render(record: dict[str, Any]) -> str:
+    """The results page: one row per scene and mode."""
+    lines = [
+        "# One model for other towers: the 3-cube model, zero-shot",
+        "",
+        f"Model: `{record['model']}` (fingerprint {record['fingerprint'][:12]}), learned on "
+        "3-cube towers of 5 cm cubes; not a tower of any scene below was seen by it or by any "
+        f"of its choices. {record['n']:,} test towers per scene (an unused seed each), every "
+        f"corrected plan simulated ({record['backend']} MuJoCo, the default physics with the "
+        "scene's cube).",
+        "",
+        "| scene | mode | failures uncorrected | after | prevented | false alarms | new failures "
+        "| goal |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for s in record["scenes"]:
+        for mode in MODES:
+            ev = s["evaluations"][mode]
+            goal = _goal(s) if mode == "plan" else ""
+            lines.append(
+                f"| {s['name']} | {mode} | {ev['baseline']['failures']:,} "
+                f"({pct(ev['baseline']['failure_rate'])}) | {ev['failures']:,} | "
+                f"{pct(ev['prevented'], 2)} | {pct(ev['false_alarm_rate'])} | "
+                f"{ev['new_failures']} | {goal} |"
+            )
+    c = record.get("curve")
+    if c:
+        ref = c["scratch"]["evaluation"]
+        lines += [
+            "",
+            "## With a few towers of the new height: the 3-cube model as the prior",
+            "",
+            f"The 3-cube model adapted with the first N new 4-cube towers (seed {c['seed']}; "
+            "`stackfix adapt`: every cause fitted again with the transferred weights as the "
+            "prior's mean, its strength chosen on a held-out fifth of the N by log loss, the "
+            "transferred model itself kept when no strength predicts better), against a 4-cube "
+            f"model learned from scratch on {c['scratch']['new_towers']:,} of them; every "
+            "model flags and corrects with the 3-cube model's thresholds, on the 4-cube test "
+            "towers above (whole plan).",
+            "",
+            "| new 4-cube towers | prior sd chosen | prevented | false alarms | new failures "
+            "| prevented minus scratch |",
+            "|---|---|---|---|---|---|",
+        ]
+        for pt in c["points"]:
+            ev = pt["evaluation"]
+            sd = (
+                "-"
+                if pt["prior_sd"] is None
+                else ("kept" if pt["prior_sd"] == 0 else f"{pt['prior_sd']:g}")
+            )
+            gap = 100 * (ev["prevented"] - ref["prevented"])
+            lines.append(
+                f"| {pt['new_towers']:,} | {sd} | {pct(ev['prevented'], 2)} | "
+                f"{pct(ev['false_alarm_rate'])} | {ev['new_failures']} | {gap:+.2f} points |"
+            )
+        lines.append(
+            f"| {c['scratch']['new_towers']:,}, from scratch | - | {pct(ref['prevented'], 2)} | "
+            f"{pct(ref['false_alarm_rate'])} | {ref['new_failures']} | 0 |"
+        )
+    lines += [
+        "",
+        f"Command: `{record['command']}`; wall time {record['wall_s']:.0f} s.",
+        f"Package versions: {', '.join(f'{k} {v}' for k, v in record['versions'].items())}.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    from rich.console import Console
+
+    import search
+
+    t0 = time.perf_counter()
+    args = _args(argv)
+    console = Console(stderr=True)
+    model = search.load_balance(args.model)
+    scenes = [scene_record(args, console, model, *scene) for scene in SCENES]
+    four = next(s for s in scenes if s["cubes"] == 4)
+    curve_record = None if args.no_curve else curve(args, console, model, four)
+    record = {
+        "command": "python benchmarks/transfer.py "
+        + " ".join(argv if argv is not None else sys.argv[1:]),
+        "model": str(args.model),
+        "fingerprint": model.fingerprint,
+        "n": args.n,
+        "backend": args.backend,
+        "scenes": scenes,
+        "curve": curve_record,
+        "versions": versions(),
+        "wall_s": time.perf_counter() - t0,
+    }
+    args.results.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(args.results / "transfer.json", json.dumps(record, indent=1) + "\n")
+    page = render(record)
+    atomic_write_text(args.results / "transfer.md", page)
+    print(page)
+    return record
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,215 @@
+"""A balance model adapted to towers of another kind with a few of them: the transferred model
+as the prior, its weights moved only as far as the new towers show.
+
+:func:`adapt_balance` takes a learned model to the new towers' height and cube
+(:func:`search.balance.transfer.for_height`, :func:`~search.balance.transfer.for_scene`) and
+fits every cause again on the new towers, by maximum a posteriori with a Gaussian prior centred
+on the transferred weights (:func:`bn.fit_logistic_and` with ``prior``): the causes and their
+parents stay the transferred ones (no structure is learned from a few towers), their weights
+follow the data where the data are many and stay where they are not. How strongly the prior
+holds (``prior_sd``, in units of each parent's spread) is chosen on held-out new towers by
+:func:`choose_prior_sd` (held-out log loss, no simulation). The flag threshold and target are
+the model's own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from search.balance.config import _experiment
+from search.balance.data import prepare
+from search.balance.features import features
+from search.balance.learning import fit_record, fit_stage
+from search.balance.model import BalanceModel
+from search.core.errors import InputError, ModelError
+from search.core.scene import Scene
+from stackfix.variables import cube_of
+
+__all__ = ["PRIOR_SDS", "Adapted", "adapt_balance", "choose_prior_sd", "height_of_frame"]
+
+#: The prior strengths :func:`choose_prior_sd` tries (standard deviations per parameter, in
+#: units of the parent's spread): from holding the weights close to letting the data decide.
+PRIOR_SDS = (0.1, 0.3, 1.0, 3.0, 10.0)
+
+
+@dataclass(frozen=True)
+class Adapted:
+    """What :func:`adapt_balance` did."""
+
+    n_rows: int
+    n_dropped: int
+    prior_sd: float
+    from_cubes: int
+    n_cubes: int
+    held_out: dict[str, Any] | None = None  # the choice of prior_sd, when it was made
+
+
+def height_of_frame(frame) -> int:
+    """The height of the towers in ``frame``: the highest cube with an offset and an outcome.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> height_of_frame(pd.DataFrame(columns=["xOff_1", "onTop_1", "xOff_2", "onTop_2"]))
+    2
+    """
+    cols = {str(c) for c in frame.columns}
+    n = max((cube_of(c) for c in cols if c.startswith("onTop_")), default=0)
+    if n < 1 or f"xOff_{n}" not in cols:
+        msg = "the new towers need xOff_i, yOff_i, dropOff_i and onTop_i columns for every cube"
+        raise ModelError(msg)
+    return n
+
+
+def adapt_balance(
+    model: BalanceModel,
+    frame,
+    *,
+    scene: Scene | None = None,
+    prior_sd: float = 1.0,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[BalanceModel, Adapted]:
+    """``model`` adapted to the towers of ``frame`` (their height, and the cubes of ``scene``).
+
+    Parameters
+    ----------
+    model
+        A learned balance model.
+    frame
+        New towers (a pandas DataFrame of ``xOff_i, yOff_i, dropOff_i, onTop_i``).
+    scene
+        The cubes the new towers were simulated with (default: the paper's 5 cm cubes).
+    prior_sd
+        How far the new towers may move each weight (standard deviation of the prior around
+        the transferred weight, in units of the parent's spread).
+    progress
+        Called with a short description before each step.
+
+    Returns
+    -------
+    (BalanceModel, Adapted)
+
+    Examples
+    --------
+    >>> from search.balance.io import load_balance
+    >>> from search.balance.synthetic import towers
+    >>> three = load_balance("benchmarks/results/models/e2_3stack.json")
+    >>> four, done = adapt_balance(three, towers(400, 4, seed=1))
+    >>> four.n_cubes, four.goal.variable, done.n_rows, four.meta["adapted"]["from_cubes"]
+    (4, 'onTop_4', 400, 3)
+    """
+    if not isinstance(model, BalanceModel):
+        msg = f"adapting needs a balance model, got {type(model).__name__}"
+        raise InputError(msg)
+    sd = prior_sd
+    if isinstance(sd, bool) or not isinstance(sd, int | float) or not 0 < sd < float("inf"):
+        msg = f"prior_sd must be a positive number, got {sd!r}"
+        raise InputError(msg)
+    step = progress or (lambda _s: None)
+    n_cubes = height_of_frame(frame)
+    base = model.for_height(n_cubes).for_scene(scene or Scene())
+    exp = _experiment(model.meta.get("experiment", "e2"), n_cubes)
+    step("reading")
+    towers = prepare(frame, exp)
+    feats = features(towers.values, n_cubes, range(1, n_cubes + 1))
+    step("fitting every cause again, the transferred weights as the prior")
+    stages, fits = [], []
+    for k, causes in enumerate(base.stages, start=1):
+        named = {c.name: list(c.parents) for c in causes}
+        fit = fit_stage(k, named, feats, towers, float(sd), prior=causes)
+        stages.append(fit.causes)
+        fits.append(fit_record(k, fit))
+    ranges = {
+        t: (min(lo, base.ranges[t][0]), max(hi, base.ranges[t][1]))
+        for t, (lo, hi) in towers.ranges.items()
+    }
+    parents = {
+        f"onTop_{k}": sorted({p for c in causes for p in c.parents})
+        for k, causes in enumerate(stages, start=1)
+    }
+    meta = {
+        "experiment": exp.name,
+        "config": dict(model.meta.get("config", {})),
+        "n_rows": towers.n,
+        "n_dropped": towers.n_dropped,
+        "fits": fits,
+        "adapted": {
+            "from_fingerprint": model.fingerprint,
+            "from_cubes": model.n_cubes,
+            "from_scene": model.scene.to_json(),
+            "prior_sd": float(sd),
+        },
+    }
+    structure = {**base.structure, "parents": parents}
+    adapted = BalanceModel(
+        n_cubes, stages, None, ranges, base.options, structure, meta, base.noise_options,
+        base.scene,
+    )  # fmt: skip
+    return adapted, Adapted(towers.n, towers.n_dropped, float(sd), model.n_cubes, n_cubes)
+
+
+def choose_prior_sd(
+    model: BalanceModel,
+    frame,
+    *,
+    scene: Scene | None = None,
+    grid: Sequence[float] = PRIOR_SDS,
+    every: int = 5,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[BalanceModel, Adapted]:
+    """:func:`adapt_balance` with the prior strength of the lowest held-out log loss.
+
+    The new towers are split by sample index (every ``every``-th held out,
+    :func:`search.evaluation.tradeoff.holdout`); each strength of ``grid`` adapts on the rest
+    and predicts the held-out towers' goal; the chosen one adapts on every new tower. The
+    transferred model itself is scored too (``"none"``): when no strength predicts the
+    held-out towers better, it is the answer, unchanged (``prior_sd`` 0 in the record).
+
+    Examples
+    --------
+    >>> from search.balance.io import load_balance
+    >>> from search.balance.synthetic import towers
+    >>> three = load_balance("benchmarks/results/models/e2_3stack.json")
+    >>> four, done = choose_prior_sd(three, towers(500, 4, seed=2), grid=(0.3, 3.0))
+    >>> done.prior_sd in (0.0, 0.3, 3.0), sorted(done.held_out["log_loss"])
+    (True, ['0.3', '3', 'none'])
+    """
+    from search.evaluation.tradeoff import holdout, prediction_scores
+
+    if "sample" not in frame.columns:
+        frame = frame.assign(sample=np.arange(len(frame)))
+    fit, held = holdout(frame, every)
+    if len(held) < 2 or len(fit) < 2:
+        msg = f"{len(frame)} new tower(s) are too few to hold out a fifth and adapt on the rest"
+        raise ModelError(msg)
+    n_cubes = height_of_frame(frame)
+    losses: dict[str, float] = {}
+    base = model.for_height(n_cubes).for_scene(scene or Scene())
+    losses["none"] = prediction_scores(base, held, [base.options.epsilon])["log_loss"]
+    for sd in grid:
+        (progress or (lambda _s: None))(f"prior_sd {sd:g}: adapting on {len(fit):,} towers")
+        m, _ = adapt_balance(model, fit, scene=scene, prior_sd=sd)
+        losses[f"{sd:g}"] = prediction_scores(m, held, [m.options.epsilon])["log_loss"]
+    best = min(grid, key=lambda sd: (losses[f"{sd:g}"], -sd))
+    record = {"log_loss": losses, "held_out": len(held), "fit": len(fit), "grid": list(grid)}
+    if losses["none"] <= losses[f"{best:g}"]:  # the new towers do not improve on the prior
+        towers = prepare(frame, _experiment(model.meta.get("experiment", "e2"), n_cubes))
+        adapted = base
+        done = Adapted(towers.n, towers.n_dropped, 0.0, model.n_cubes, n_cubes)
+        unchanged = {"from_fingerprint": model.fingerprint, "from_cubes": model.n_cubes,
+                     "from_scene": model.scene.to_json(), "prior_sd": 0.0}  # fmt: skip
+        meta = {**base.meta, "adapted": {**unchanged, "choice": record}}
+    else:
+        adapted, done = adapt_balance(model, frame, scene=scene, prior_sd=best, progress=progress)
+        meta = {**adapted.meta, "adapted": {**adapted.meta["adapted"], "choice": record}}
+    adapted = BalanceModel(
+        adapted.n_cubes, adapted.stages, None, adapted.ranges, adapted.options,
+        adapted.structure, meta, adapted.noise_options, adapted.scene,
+    )  # fmt: skip
+    return adapted, Adapted(
+        done.n_rows, done.n_dropped, done.prior_sd, done.from_cubes, done.n_cubes, held_out=record
+    )
