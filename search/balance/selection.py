@@ -244,7 +244,7 @@ def held_out_model(
 
     Examples
     --------
-    >>> from tests.search.synth import stacks_and_physics
+    >>> from search.evaluation.synthetic import stacks_and_physics
     >>> from search.balance.config import BalanceConfig
     >>> train, _ = stacks_and_physics(3000)
     >>> h = held_out_model(train, BalanceConfig("e1"), BalanceSelection(tradeoff_n=100))
@@ -275,7 +275,7 @@ def threshold_choice(
 
     Examples
     --------
-    >>> from tests.search.synth import stacks_and_physics
+    >>> from search.evaluation.synthetic import stacks_and_physics
     >>> from search.balance.config import BalanceConfig
     >>> train, physics = stacks_and_physics(3000)
     >>> grid = BalanceSelection(prevented=0.95, epsilons=(0.5, 0.8), targets=(0.9,),
@@ -348,7 +348,7 @@ def choose_balance_thresholds(
 
     Examples
     --------
-    >>> from tests.search.synth import stacks_and_physics
+    >>> from search.evaluation.synthetic import stacks_and_physics
     >>> from search.balance.config import BalanceConfig
     >>> train, physics = stacks_and_physics(3000)
     >>> grid = BalanceSelection(prevented=0.95, epsilons=(0.5, 0.8), targets=(0.9,))
@@ -382,7 +382,7 @@ def select_balance(
 
     Examples
     --------
-    >>> from tests.search.synth import stacks_and_physics
+    >>> from search.evaluation.synthetic import stacks_and_physics
     >>> from search.balance.config import BalanceConfig
     >>> train, physics = stacks_and_physics(3000)
     >>> grid = BalanceSelection(prevented=0.95, epsilons=(0.5, 0.8), targets=(0.9,))

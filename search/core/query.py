@@ -270,8 +270,8 @@ def explanation(source, values: Mapping[str, object], query: Query | None = None
 
     Examples
     --------
-    >>> from tests.search.models import E1_SIZES, make_model
-    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> from search.paper.synthetic import E1_SIZES, random_model
+    >>> model = random_model(1, E1_SIZES, seed=11)
     >>> explanation(model, {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01})["explanation"][:38]
     'The first cube was stacked too far to '
     """

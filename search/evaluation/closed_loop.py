@@ -142,11 +142,11 @@ def evaluate(
     Examples
     --------
     >>> import pandas as pd
-    >>> from tests.search.models import E1_SIZES, make_model
-    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> from search.paper.synthetic import E1_SIZES, random_model
+    >>> model = random_model(1, E1_SIZES, seed=11)
     >>> test = pd.DataFrame({"xOff_1": [0.0, 0.027], "yOff_1": [0.0, 0.0], "dropOff_1": 0.01})
     >>> test["onTop_1"], test["sample"] = [1, 0], [0, 1]
-    >>> from tests.search.synth import stacks_and_physics
+    >>> from search.evaluation.synthetic import stacks_and_physics
     >>> _, physics = stacks_and_physics(10)
     >>> ev = evaluate(model, test, physics)
     >>> ev.baseline_failures, ev.failures, ev.changed

@@ -92,9 +92,9 @@ def evaluate_files(
     --------
     >>> import tempfile
     >>> import numpy as np
-    >>> from tests.search.synth import stack_frame
+    >>> from search.evaluation.synthetic import rule_towers
     >>> with tempfile.TemporaryDirectory() as tmp:
-    ...     stack_frame(20, 1, np.random.default_rng(2)).to_csv(tmp + "/test.csv", index=False)
+    ...     rule_towers(20, 1, np.random.default_rng(2)).to_csv(tmp + "/test.csv", index=False)
     ...     ev, record = evaluate_files(
     ...         "benchmarks/results/models/e1_paper.json", tmp + "/test.csv",
     ...         backend="native", work=tmp, quiet=True)

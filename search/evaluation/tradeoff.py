@@ -91,8 +91,8 @@ def prediction_scores(source, frame: pd.DataFrame, epsilons: Sequence[float]) ->
     Examples
     --------
     >>> import pandas as pd
-    >>> from tests.search.models import E1_SIZES, make_model
-    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> from search.paper.synthetic import E1_SIZES, random_model
+    >>> model = random_model(1, E1_SIZES, seed=11)
     >>> frame = pd.DataFrame({"xOff_1": [0.0, 0.02], "yOff_1": [0.0, 0.0]})
     >>> frame["dropOff_1"], frame["onTop_1"] = 0.01, [1, 0]
     >>> prediction_scores(model, frame, [0.6])["by_epsilon"][0]["flagged"]
@@ -231,7 +231,7 @@ def tradeoff(
 
     Examples
     --------
-    >>> from tests.search.synth import stacks_and_physics
+    >>> from search.evaluation.synthetic import stacks_and_physics
     >>> train, physics = stacks_and_physics(3000)
     >>> from search.paper.config import LearnConfig
     >>> from search.paper.learning import learn

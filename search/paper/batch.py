@@ -57,8 +57,8 @@ def table_answers(table, values: dict[str, Any], clip: bool = False) -> TableAns
     Examples
     --------
     >>> from search.paper.table.build import build_table
-    >>> from tests.search.models import E1_SIZES, make_model
-    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> from search.paper.synthetic import E1_SIZES, random_model
+    >>> model = random_model(1, E1_SIZES, seed=11)
     >>> values = {"xOff_1": [0.0, 0.02], "yOff_1": [0.0, 0.0], "dropOff_1": [0.01, 0.01]}
     >>> ans = table_answers(build_table(model), values)
     >>> ans.needs.tolist(), ans.changed.sum(axis=1).tolist()

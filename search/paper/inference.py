@@ -82,8 +82,8 @@ def success_grid(
 
     Examples
     --------
-    >>> from tests.search.models import E1_SIZES, make_model
-    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> from search.paper.synthetic import E1_SIZES, random_model
+    >>> model = random_model(1, E1_SIZES, seed=11)
     >>> grid = success_grid(model.network, model.goal, model.treatments)
     >>> grid.shape, round(float(grid[2, 2, 0]), 3)
     ((5, 5, 3), 0.55)
@@ -159,8 +159,8 @@ def sampled_probability(
     Examples
     --------
     >>> import numpy as np
-    >>> from tests.search.models import E1_SIZES, make_model
-    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> from search.paper.synthetic import E1_SIZES, random_model
+    >>> model = random_model(1, E1_SIZES, seed=11)
     >>> state = model.assignment((2, 2, 0))
     >>> rng = np.random.default_rng(0)
     >>> res = sampled_probability(model.network, model.goal, state, n=20000, rng=rng)

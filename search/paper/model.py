@@ -244,8 +244,8 @@ class CorrectionModel:
 
         Examples
         --------
-        >>> from tests.search.models import E1_SIZES, make_model
-        >>> model = make_model(1, E1_SIZES, seed=11)
+        >>> from search.paper.synthetic import E1_SIZES, random_model
+        >>> model = random_model(1, E1_SIZES, seed=11)
         >>> model.p_of([[0, 0, 0], [2, 2, 0]]).round(3).tolist()
         [0.976, 0.55]
         """
@@ -288,8 +288,8 @@ class CorrectionModel:
 
         Examples
         --------
-        >>> from tests.search.models import E1_SIZES, make_model
-        >>> make_model(1, E1_SIZES, seed=11).table(epsilon=0.5).n_states
+        >>> from search.paper.synthetic import E1_SIZES, random_model
+        >>> random_model(1, E1_SIZES, seed=11).table(epsilon=0.5).n_states
         75
         """
         from search.core.noise import exact_only
@@ -305,8 +305,8 @@ class CorrectionModel:
 
         Examples
         --------
-        >>> from tests.search.models import E1_SIZES, make_model
-        >>> model = make_model(1, E1_SIZES, seed=11)
+        >>> from search.paper.synthetic import E1_SIZES, random_model
+        >>> model = random_model(1, E1_SIZES, seed=11)
         >>> values = {"xOff_1": [0.0, 0.02], "yOff_1": [0.0, 0.0], "dropOff_1": [0.01, 0.01]}
         >>> model.answers(values).needs
         array([ True, False])

@@ -76,8 +76,8 @@ def prevent(
 
     Examples
     --------
-    >>> from tests.search.models import E1_SIZES, make_model
-    >>> model = make_model(1, E1_SIZES, seed=11)
+    >>> from search.paper.synthetic import E1_SIZES, random_model
+    >>> model = random_model(1, E1_SIZES, seed=11)
     >>> c = prevent(model, {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01}, epsilon=0.6)
     >>> c.needs_correction, c.changed, round(c.p_solution, 3)
     (True, ('xOff_1',), 0.916)

@@ -90,7 +90,7 @@ def compare_learners(
 
     Examples
     --------
-    >>> from tests.search.synth import stacks_and_physics
+    >>> from search.evaluation.synthetic import stacks_and_physics
     >>> train, physics = stacks_and_physics(3000)
     >>> fit, held = holdout(train)
     >>> [round(r["log_loss"], 3) for r in compare_learners(fit, held, [LearnConfig("e1")])]
@@ -371,7 +371,7 @@ def choose_learner(
 
     Examples
     --------
-    >>> from tests.search.synth import stacks_and_physics
+    >>> from search.evaluation.synthetic import stacks_and_physics
     >>> train, physics = stacks_and_physics(3000)
     >>> selection = SelectionConfig.for_experiment("e1", grid=parse_grid("interval:4,8"))
     >>> choose_learner(train, selection).chosen_name
@@ -426,7 +426,7 @@ def choose_thresholds(
 
     Examples
     --------
-    >>> from tests.search.synth import stacks_and_physics
+    >>> from search.evaluation.synthetic import stacks_and_physics
     >>> train, physics = stacks_and_physics(3000)
     >>> selection = SelectionConfig.for_experiment("e1", grid=parse_grid("interval:8"))
     >>> counts = {"xOff_1": 8, "yOff_1": 8, "dropOff_1": 3}
@@ -477,7 +477,7 @@ def final_model(train: pd.DataFrame, config: LearnConfig, options: SearchOptions
 
     Examples
     --------
-    >>> from tests.search.synth import stacks_and_physics
+    >>> from search.evaluation.synthetic import stacks_and_physics
     >>> train, physics = stacks_and_physics(3000)
     >>> model = final_model(train, LearnConfig("e1"), SearchOptions(epsilon=0.8, target=0.9))
     >>> model.options.target, model.meta["n_rows"]
@@ -533,7 +533,7 @@ def select(
 
     Examples
     --------
-    >>> from tests.search.synth import stacks_and_physics
+    >>> from search.evaluation.synthetic import stacks_and_physics
     >>> train, physics = stacks_and_physics(3000)
     >>> grid = dict(grid=parse_grid("interval:8"), targets=(None, 0.9), tradeoff_n=300)
     >>> chosen = select(train, SelectionConfig.for_experiment("e1", **grid), physics)

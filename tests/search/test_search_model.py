@@ -85,7 +85,7 @@ def test_intervals():
     assert got["xOff_1"] == got["xOff_3"] == 4 and got["dropOff_2"] == 4 and got["dropOff_1"] == 3
     with pytest.raises(InputError, match="unknown variable"):
         parse_intervals("zOff=3", "e1")
-    with pytest.raises(InputError, match="K >= 2"):
+    with pytest.raises(InputError, match=r"K in \[2, 1000\]"):
         parse_intervals("xOff=1", "e1")
     with pytest.raises(InputError, match="unknown experiment"):
         default_intervals("e3")

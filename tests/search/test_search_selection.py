@@ -96,7 +96,7 @@ def test_memo_simulator_answers_from_memory():
 
 def test_choose_follows_the_rule():
     def pt(eps, tau, prevented, fa, new=0, changed=10):
-        return Point(eps, tau, 0, prevented, fa, 0.0, new, 0, 0, changed, 100)
+        return Point(eps, tau, 0, prevented, fa, 0.0, new, 0, 20, changed, 100)
 
     points = [
         pt(0.8, 0.8, 0.95, 0.3),
