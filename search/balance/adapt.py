@@ -27,7 +27,8 @@ from search.balance.learning import fit_record, fit_stage
 from search.balance.model import BalanceModel
 from search.core.errors import InputError, ModelError
 from search.core.scene import Scene
-from stackfix.variables import cube_of
+from search.core.towers import check_towers
+from stackfix.variables import KINDS, cube_of, kind_of
 
 __all__ = ["PRIOR_SDS", "Adapted", "adapt_balance", "choose_prior_sd", "height_of_frame"]
 
@@ -54,13 +55,19 @@ def height_of_frame(frame) -> int:
     Examples
     --------
     >>> import pandas as pd
-    >>> height_of_frame(pd.DataFrame(columns=["xOff_1", "onTop_1", "xOff_2", "onTop_2"]))
+    >>> cols = [f"{k}_{i}" for i in (1, 2) for k in ("xOff", "yOff", "dropOff", "onTop")]
+    >>> height_of_frame(pd.DataFrame(columns=cols))
     2
     """
     cols = {str(c) for c in frame.columns}
-    n = max((cube_of(c) for c in cols if c.startswith("onTop_")), default=0)
-    if n < 1 or f"xOff_{n}" not in cols:
-        msg = "the new towers need xOff_i, yOff_i, dropOff_i and onTop_i columns for every cube"
+    n = max((cube_of(c) for c in cols if kind_of(c) is not None or c.startswith("onTop_")),
+            default=0)  # fmt: skip
+    need = [f"{k}_{i}" for i in range(1, n + 1) for k in (*KINDS, "onTop")]
+    missing = [c for c in need if c not in cols]
+    if n < 1 or missing:
+        msg = "the new towers need xOff_i, yOff_i, dropOff_i and onTop_i for every cube" + (
+            f"; missing {missing[:4]}" if missing else ""
+        )
         raise ModelError(msg)
     return n
 
@@ -180,13 +187,14 @@ def choose_prior_sd(
     """
     from search.evaluation.tradeoff import holdout, prediction_scores
 
+    n_cubes = height_of_frame(frame)
+    check_towers(frame, n_cubes, "the new towers", ModelError)
     if "sample" not in frame.columns:
         frame = frame.assign(sample=np.arange(len(frame)))
     fit, held = holdout(frame, every)
     if len(held) < 2 or len(fit) < 2:
         msg = f"{len(frame)} new tower(s) are too few to hold out a fifth and adapt on the rest"
         raise ModelError(msg)
-    n_cubes = height_of_frame(frame)
     losses: dict[str, float] = {}
     base = model.for_height(n_cubes).for_scene(scene or Scene())
     losses["none"] = prediction_scores(base, held, [base.options.epsilon])["log_loss"]

@@ -143,6 +143,16 @@ def test_stackfix_adapt_refuses_in_one_line(three, tmp_path):
                  tmp_path / "o.json", "--prior-sd", "-1"), "--prior-sd -1.0")  # fmt: skip
     one_line(run("adapt", tmp_path / "three.json", tmp_path / "new.csv", "--out",
                  tmp_path / "three.json"), "is the input")  # fmt: skip
+    new = towers(500, 4, seed=9)
+    for name, frame, words in (
+        ("no-outcome", new.drop(columns=["onTop_4"]), "missing ['onTop_4']"),
+        ("mm", new.assign(xOff_1=new["xOff_1"] * 1000), "look like millimetres"),
+        ("few", new.head(3), "too few to hold out"),
+        ("impossible", new.assign(onTop_4=1), "onTop_4 = 1 after onTop_3 = 0"),
+    ):
+        frame.to_csv(tmp_path / f"{name}.csv", index=False)
+        one_line(run("adapt", tmp_path / "three.json", tmp_path / f"{name}.csv", "--out",
+                     tmp_path / "o.json"), words)  # fmt: skip
     assert not (tmp_path / "o.json").exists()
     assert search.load_balance(tmp_path / "three.json").fingerprint == three.fingerprint
 
