@@ -1,14 +1,59 @@
-"""The balance model's checks of a query's evidence and fixed variables (cubes placed)."""
+"""The balance model's checks: of its own causes and ranges when it is made (a file changed or
+made by hand), and of a query's evidence and fixed variables (cubes placed)."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 
+from search.balance.features import stage_features
 from search.core.actions import as_evidence, as_names
-from search.core.errors import InputError
-from stackfix.variables import cube_of
+from search.core.errors import InputError, ModelError
+from search.core.towers import PLAUSIBLE
+from stackfix.variables import cube_of, kind_of
 
-__all__ = ["held_names", "last_stood"]
+__all__ = ["MAX_WEIGHT", "RANGE_BOUNDS", "check_causes", "check_ranges", "held_names", "last_stood"]
+
+#: The largest weight a cause may have (the committed models' steepest is 2.6e4 per metre).
+MAX_WEIGHT = 1e7
+#: Where a treatment's range may lie (m): where a tower's offsets may (ten times the support).
+RANGE_BOUNDS = PLAUSIBLE
+
+
+def check_ranges(ranges: Mapping[str, tuple[float, float]]) -> None:
+    """Every range a finite, increasing pair inside :data:`RANGE_BOUNDS`; else a ModelError."""
+    for t, (lo, hi) in ranges.items():
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            msg = f"{t}: range [{lo}, {hi}] is not a finite, increasing pair"
+            raise ModelError(msg)
+        bound = RANGE_BOUNDS[kind_of(t)]
+        if lo < bound[0] or hi > bound[1]:
+            msg = (
+                f"{t}: range [{lo:g}, {hi:g}] m is outside [{bound[0]:g}, {bound[1]:g}] m "
+                "(ten times the experiments' support)"
+            )
+            raise ModelError(msg)
+
+
+def check_causes(n_cubes: int, stages) -> None:
+    """Every cause's weights finite and at most :data:`MAX_WEIGHT`, its parents features of its
+    stage; else a ModelError naming the cause."""
+    known = {f for k in range(1, n_cubes + 1) for f in stage_features(n_cubes, k)}
+    for k, causes in enumerate(stages, start=1):
+        allowed = set(stage_features(n_cubes, k))
+        for c in causes:
+            big = [w for w in c.weights if not (math.isfinite(w) and abs(w) <= MAX_WEIGHT)]
+            if big:
+                msg = (
+                    f"cause {c.name}: weight {big[0]:g} is not a finite number of at most "
+                    f"{MAX_WEIGHT:g} (per metre: an edge sharper than 0.1 um)"
+                )
+                raise ModelError(msg)
+            bad = [p for p in c.parents if p not in allowed]
+            if bad:
+                where = "" if bad[0] in known else " (not a feature of this tower)"
+                msg = f"cause {c.name} of stage {k} has parent(s) {bad}{where}"
+                raise ModelError(msg)
 
 
 def last_stood(model, evidence: Mapping[str, str] | None) -> int:

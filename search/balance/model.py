@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from collections.abc import Mapping, Sequence
 from functools import cached_property
 from typing import Any
@@ -42,9 +41,16 @@ from typing import Any
 import numpy as np
 
 from search.balance.answers import BalanceAnswer, BalanceAnswers
-from search.balance.checks import held_names, last_stood
+from search.balance.checks import (
+    MAX_WEIGHT,
+    RANGE_BOUNDS,
+    check_causes,
+    check_ranges,
+    held_names,
+    last_stood,
+)
 from search.balance.edges import edge_factors
-from search.balance.features import features, stage_features
+from search.balance.features import features
 from search.balance.policy import BalancePolicy
 from search.balance.space import ActionSpace
 from search.core.actions import check_actions
@@ -53,15 +59,9 @@ from search.core.goal import Goal
 from search.core.noise import Noise
 from search.core.options import SearchOptions
 from search.core.scene import Scene
-from search.core.towers import PLAUSIBLE
 from stackfix.variables import SUPPORT, cube_of, kind_of, outcome_names, treatment_names
 
 __all__ = ["MAX_WEIGHT", "RANGE_BOUNDS", "BalanceModel"]
-
-#: The largest weight a cause may have (the committed models' steepest is 2.6e4 per metre).
-MAX_WEIGHT = 1e7
-#: Where a treatment's range may lie (m): where a tower's offsets may (ten times the support).
-RANGE_BOUNDS = PLAUSIBLE
 
 
 class BalanceModel:
@@ -116,17 +116,7 @@ class BalanceModel:
             t: tuple(map(float, (ranges or {}).get(t, SUPPORT[kind_of(t)])))
             for t in self.treatments
         }
-        for t, (lo, hi) in self.ranges.items():
-            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-                msg = f"{t}: range [{lo}, {hi}] is not a finite, increasing pair"
-                raise ModelError(msg)
-            bound = RANGE_BOUNDS[kind_of(t)]
-            if lo < bound[0] or hi > bound[1]:
-                msg = (
-                    f"{t}: range [{lo:g}, {hi:g}] m is outside [{bound[0]:g}, {bound[1]:g}] m "
-                    "(ten times the experiments' support)"
-                )
-                raise ModelError(msg)
+        check_ranges(self.ranges)
         self.options = options or SearchOptions()
         self.noise_options = tuple(noise_options)
         levels = [o.noise for o in self.noise_options]
@@ -146,22 +136,7 @@ class BalanceModel:
         self.structure = dict(structure or {})
         self.meta = dict(meta or {})
         self.scene = scene or Scene()
-        known = {f for k in range(1, self.n_cubes + 1) for f in stage_features(self.n_cubes, k)}
-        for k, causes in enumerate(self.stages, start=1):
-            allowed = set(stage_features(self.n_cubes, k))
-            for c in causes:
-                big = [w for w in c.weights if not (math.isfinite(w) and abs(w) <= MAX_WEIGHT)]
-                if big:
-                    msg = (
-                        f"cause {c.name}: weight {big[0]:g} is not a finite number of at most "
-                        f"{MAX_WEIGHT:g} (per metre: an edge sharper than 0.1 um)"
-                    )
-                    raise ModelError(msg)
-                bad = [p for p in c.parents if p not in allowed]
-                if bad:
-                    where = "" if bad[0] in known else " (not a feature of this tower)"
-                    msg = f"cause {c.name} of stage {k} has parent(s) {bad}{where}"
-                    raise ModelError(msg)
+        check_causes(self.n_cubes, self.stages)
 
     # ------------------------------------------------------------------ identity
     def to_json(self) -> dict[str, Any]:
