@@ -9,7 +9,7 @@ import numpy as np
 
 from search.core.errors import ModelError
 from search.core.goal import Goal
-from search.core.towers import check_towers
+from search.core.towers import check_data_set, numbers
 from stackfix.variables import SUPPORT, kind_of
 
 __all__ = ["Towers", "prepare"]
@@ -56,24 +56,9 @@ def prepare(frame, exp, goal: Goal | None = None) -> Towers:
     >>> t.n, t.dropped, t.goal.variable
     (2, {'outcomes': 0, 'treatments': 1}, 'onTop_1')
     """
-    import pandas as pd
-
     treatments, outcomes = exp.treatments, exp.outcomes
-    missing = [c for c in (*treatments, *outcomes) if c not in frame.columns]
-    if missing:
-        msg = f"data set lacks column(s) {missing} needed for experiment {exp.name!r}"
-        raise ModelError(msg)
-    check_towers(frame, exp.n_cubes, "data set", ModelError)
-    cols = {}
-    for c in (*treatments, *outcomes):
-        raw = frame[c]
-        v = pd.to_numeric(raw, errors="coerce")
-        text = v.isna() & raw.notna()
-        if text.any():
-            row = int(np.flatnonzero(text.to_numpy())[0])
-            msg = f"column {c} in row {row + 1} is {raw.iloc[row]!r}; expected a number"
-            raise ModelError(msg)
-        cols[c] = v.to_numpy(dtype=np.float64, na_value=np.nan)
+    check_data_set(frame, exp, ModelError)
+    cols = {c: numbers(frame, c, ModelError) for c in (*treatments, *outcomes)}
     ok_t = np.logical_and.reduce([np.isfinite(cols[t]) for t in treatments])
     ok_o = np.logical_and.reduce([~np.isnan(cols[o]) for o in outcomes])
     keep = ok_t & ok_o

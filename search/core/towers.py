@@ -24,7 +24,7 @@ import pandas as pd
 from stackfix.values import whole_numbers
 from stackfix.variables import SUPPORT, cube_of, kind_of
 
-__all__ = ["PLAUSIBLE", "check_towers"]
+__all__ = ["PLAUSIBLE", "check_data_set", "check_towers", "numbers"]
 
 #: Where an offset may lie (m): ten times the experiments' support (a drop is never negative).
 PLAUSIBLE = {"xOff": (-0.3, 0.3), "yOff": (-0.3, 0.3), "dropOff": (0.0, 1.0)}
@@ -117,3 +117,33 @@ def check_towers(frame: pd.DataFrame, n_cubes: int, what: str, error: type[Excep
             first = frame["sample"].iloc[np.flatnonzero(dup)[0]]
             msg = f"{what} holds sample {first} more than once; samples must be unique"
             raise error(msg)
+
+
+def numbers(frame, column: str, error: type[Exception]) -> np.ndarray:
+    """A column as float64 (missing values NaN); text that is not a number is ``error`` naming
+    its row.
+
+    Examples
+    --------
+    >>> from search.core.errors import ModelError
+    >>> numbers(pd.DataFrame({"x": ["0.1", None]}), "x", ModelError)
+    array([0.1, nan])
+    """
+    raw = frame[column]
+    values = pd.to_numeric(raw, errors="coerce")
+    text = values.isna() & raw.notna()
+    if text.any():
+        row = int(np.flatnonzero(text.to_numpy())[0])
+        msg = f"column {column} in row {row + 1} is {raw.iloc[row]!r}; expected a number"
+        raise error(msg)
+    return values.to_numpy(dtype=np.float64, na_value=np.nan)
+
+
+def check_data_set(frame, exp, error: type[Exception]) -> None:
+    """A training data set of experiment ``exp`` (``mjxstack.experiments.experiment``): every
+    column it needs, then :func:`check_towers`."""
+    missing = [c for c in (*exp.treatments, *exp.outcomes) if c not in frame.columns]
+    if missing:
+        msg = f"data set lacks column(s) {missing} needed for experiment {exp.name!r}"
+        raise error(msg)
+    check_towers(frame, exp.n_cubes, "data set", error)

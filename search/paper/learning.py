@@ -19,7 +19,7 @@ import numpy as np
 
 from search.core.errors import InputError, ModelError
 from search.core.options import SearchOptions
-from search.core.towers import check_towers
+from search.core.towers import check_data_set, numbers
 from search.paper.config import LearnConfig, _experiment
 from search.paper.model import CorrectionModel
 from stackfix.values import outcomes as outcome_values
@@ -132,16 +132,7 @@ class LearnReport:
 
 def _numbers(frame, column: str) -> np.ndarray:
     """A column as float64 (missing values NaN); text that is not a number is an error."""
-    import pandas as pd
-
-    raw = frame[column]
-    values = pd.to_numeric(raw, errors="coerce")
-    text = values.isna() & raw.notna()
-    if text.any():
-        row = int(np.flatnonzero(text.to_numpy())[0])
-        msg = f"column {column} in row {row + 1} is {raw.iloc[row]!r}; expected a number"
-        raise ModelError(msg)
-    return values.to_numpy(dtype=np.float64, na_value=np.nan)
+    return numbers(frame, column, ModelError)
 
 
 def _first_failed_stage(cols: Mapping[str, np.ndarray], outcomes: Sequence[str]) -> np.ndarray:
@@ -211,11 +202,7 @@ def learn(
     exp = _experiment(experiment)
     per = dict(config.intervals)
     treatments, outcomes = exp.treatments, exp.outcomes
-    missing = [c for c in (*treatments, *outcomes) if c not in frame.columns]
-    if missing:
-        msg = f"data set lacks column(s) {missing} needed for experiment {experiment!r}"
-        raise ModelError(msg)
-    check_towers(frame, exp.n_cubes, "data set", ModelError)
+    check_data_set(frame, exp, ModelError)
     step("reading")
     cols = {c: _numbers(frame, c) for c in treatments}
     cols |= {o: outcome_values(frame[o], o, "data set", ModelError) for o in outcomes}
