@@ -32,6 +32,7 @@ if __package__ in (None, ""):  # run as a script: make the repository root impor
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.experiment_common import cached, dataset, identity_hash, pct, versions  # noqa: E402
+from benchmarks.recipe import sharpness_of, source_p  # noqa: E402
 from stackfix.files import atomic_write_text  # noqa: E402
 
 #: (name, cubes, cube edge in m, test seed): seeds no other experiment uses.
@@ -170,6 +171,7 @@ def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
     data = dataset(job, "new 4-cube towers", console)
     train = mjxstack.read_dataset(out).sort_values("sample", kind="stable")
     test_dir = Path(scene["data"]["path"])
+    test = mjxstack.read_dataset(test_dir).sort_values("sample", kind="stable")
     points = []
     for k in args.curve:
         inputs = {"model": model.fingerprint, "train": data["identity_sha256"], "rows": k}
@@ -184,7 +186,9 @@ def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
             chosen = adapted.meta["adapted"]["prior_sd"]
         ev = _evaluation(args, console, adapted, f"adapted with {k:,}", test_dir,
                          scene["data"], physics)  # fmt: skip
-        points.append({"new_towers": k, "prior_sd": chosen, "evaluation": ev})
+        sharp = {"ours": sharpness_of(source_p(adapted, test), test, "onTop_4"),
+                 "reference": _reference(args, console, train.head(k), test, data, k)}  # fmt: skip
+        points.append({"new_towers": k, "prior_sd": chosen, "evaluation": ev, "sharpness": sharp})
     inputs = {"train": data["identity_sha256"], "rows": n_new, "options": model.options.to_json()}
 
     def scratch_build():
@@ -194,8 +198,31 @@ def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
     scratch = _model_file(args.out_dir / "models" / f"scratch-{n_new}.json", inputs, scratch_build)
     ev = _evaluation(args, console, scratch, "learned from scratch", test_dir, scene["data"],
                      physics)  # fmt: skip
+    sharp = {"ours": sharpness_of(source_p(scratch, test), test, "onTop_4")}
     return {"seed": CURVE_SEED, "points": points,
-            "scratch": {"new_towers": n_new, "evaluation": ev}}  # fmt: skip
+            "scratch": {"new_towers": n_new, "evaluation": ev, "sharpness": sharp}}  # fmt: skip
+
+
+def _reference(args, console, train, test, data: dict, k: int):
+    """The gradient-boosted reference trained on the first ``k`` new towers: its sharpness on
+    the test towers (None with no towers, or without scikit-learn)."""
+    from benchmarks import reference
+
+    if k == 0 or not reference.available():
+        return None
+    inputs = {"train": data["identity_sha256"], "rows": k, "test": len(test), "step": "gbm"}
+
+    def build():
+        console.print(f"reference ({reference.NAME}) on {k:,} new towers...")
+        clf = reference.fit(train, 4, "onTop_4")
+        return sharpness_of(reference.predict(clf, test, 4), test, "onTop_4")
+
+    path = args.out_dir / "eval" / f"gbm-{identity_hash(inputs)[:16]}.json"
+    return cached(path, inputs, build, _save, _load)[0]
+
+
+def _sharp(rec) -> str:
+    return "n/a" if rec is None else pct(rec.get("false_alarms_at_99%"))
 
 
 def _goal(scene: dict[str, Any]) -> str:
@@ -251,8 +278,8 @@ def render(record: dict[str, Any]) -> str:
             "towers above (whole plan).",
             "",
             "| new 4-cube towers | prior sd chosen | prevented | false alarms | new failures "
-            "| prevented minus scratch |",
-            "|---|---|---|---|---|---|",
+            "| prevented minus scratch | false alarms at 99% caught: ours / gradient boosting |",
+            "|---|---|---|---|---|---|---|",
         ]
         for pt in c["points"]:
             ev = pt["evaluation"]
@@ -264,12 +291,21 @@ def render(record: dict[str, Any]) -> str:
             gap = 100 * (ev["prevented"] - ref["prevented"])
             lines.append(
                 f"| {pt['new_towers']:,} | {sd} | {pct(ev['prevented'], 2)} | "
-                f"{pct(ev['false_alarm_rate'])} | {ev['new_failures']} | {gap:+.2f} points |"
+                f"{pct(ev['false_alarm_rate'])} | {ev['new_failures']} | {gap:+.2f} points | "
+                f"{_sharp(pt['sharpness']['ours'])} / {_sharp(pt['sharpness']['reference'])} |"
             )
         lines.append(
             f"| {c['scratch']['new_towers']:,}, from scratch | - | {pct(ref['prevented'], 2)} | "
-            f"{pct(ref['false_alarm_rate'])} | {ref['new_failures']} | 0 |"
+            f"{pct(ref['false_alarm_rate'])} | {ref['new_failures']} | 0 | "
+            f"{_sharp(c['scratch']['sharpness']['ours'])} / - |"
         )
+        lines += [
+            "",
+            "The gradient-boosted reference (scikit-learn's `HistGradientBoostingClassifier` on "
+            "the offsets and overhangs, nothing tuned) needs towers of the new height to exist at "
+            "all; it predicts, it does not correct, so it is compared by its false alarms at 99% "
+            "of the failures caught.",
+        ]
     lines += [
         "",
         f"Command: `{record['command']}`; wall time {record['wall_s']:.0f} s.",
