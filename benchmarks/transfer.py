@@ -188,7 +188,11 @@ def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
                          scene["data"], physics)  # fmt: skip
         sharp = {"ours": sharpness_of(source_p(adapted, test), test, "onTop_4"),
                  "reference": _reference(args, console, train.head(k), test, data, k)}  # fmt: skip
-        points.append({"new_towers": k, "prior_sd": chosen, "evaluation": ev, "sharpness": sharp})
+        point = {"new_towers": k, "prior_sd": chosen, "evaluation": ev, "sharpness": sharp}
+        if k > 0:
+            point["rechosen"] = _rechosen(args, console, model, train.head(k), out, data, k,
+                                          test_dir, scene["data"], physics)  # fmt: skip
+        points.append(point)
     inputs = {"train": data["identity_sha256"], "rows": n_new, "options": model.options.to_json()}
 
     def scratch_build():
@@ -199,8 +203,51 @@ def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
     ev = _evaluation(args, console, scratch, "learned from scratch", test_dir, scene["data"],
                      physics)  # fmt: skip
     sharp = {"ours": sharpness_of(source_p(scratch, test), test, "onTop_4")}
+    inputs = {"train": data["identity_sha256"], "rows": n_new, "step": "select_balance"}
+
+    def chosen_build():
+        selection = search.BalanceSelection.for_experiment("e2")
+        return search.select_balance(train, search.BalanceConfig("e2", cubes=4), selection,
+                                     _simulator(args, console, out, "scratch")).model  # fmt: skip
+
+    own = _model_file(args.out_dir / "models" / f"scratch-{n_new}-chosen.json", inputs,
+                      chosen_build)  # fmt: skip
+    own_ev = _evaluation(args, console, own, "from scratch, own thresholds", test_dir,
+                         scene["data"], physics)  # fmt: skip
+    rechosen = {"options": own.options.to_json(), "evaluation": own_ev}
     return {"seed": CURVE_SEED, "points": points,
-            "scratch": {"new_towers": n_new, "evaluation": ev, "sharpness": sharp}}  # fmt: skip
+            "scratch": {"new_towers": n_new, "evaluation": ev, "sharpness": sharp,
+                        "rechosen": rechosen}}  # fmt: skip
+
+
+def _simulator(args, console, data_dir: Path, label: str):
+    import search
+
+    sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
+    return search.DataSetSimulator(
+        data_dir, args.out_dir / "resim", **sim, label=f"held-out ({label})", console=console
+    )
+
+
+def _rechosen(args, console, model, frame, data_dir, data, k, test_dir, test_data, physics):
+    """The model adapted with ``frame`` and its thresholds chosen again on its held-out fifth
+    (:func:`search.balance.adapt.adapt_and_choose`), scored on the test towers."""
+    import search
+    from search.balance.adapt import adapt_and_choose
+
+    inputs = {"model": model.fingerprint, "train": data["identity_sha256"], "rows": k,
+              "step": "adapt_and_choose"}  # fmt: skip
+
+    def build():
+        selection = search.BalanceSelection.for_experiment("e2")
+        simulate = _simulator(args, console, data_dir, f"{k:,}")
+        return adapt_and_choose(model, frame.reset_index(drop=True), simulate,
+                                selection=selection)[0]  # fmt: skip
+
+    m = _model_file(args.out_dir / "models" / f"adapted-{k}-chosen.json", inputs, build)
+    ev = _evaluation(args, console, m, f"adapted with {k:,}, thresholds re-chosen", test_dir,
+                     test_data, physics)  # fmt: skip
+    return {"options": m.options.to_json(), "evaluation": ev}
 
 
 def _reference(args, console, train, test, data: dict, k: int):
@@ -219,6 +266,16 @@ def _reference(args, console, train, test, data: dict, k: int):
 
     path = args.out_dir / "eval" / f"gbm-{identity_hash(inputs)[:16]}.json"
     return cached(path, inputs, build, _save, _load)[0]
+
+
+def _rechosen_cell(rec) -> str:
+    if not rec:
+        return "-"
+    o, ev = rec["options"], rec["evaluation"]
+    return (
+        f"{o['epsilon']:g}, {o['target']:g}; {pct(ev['prevented'], 2)}, "
+        f"{pct(ev['false_alarm_rate'])}"
+    )
 
 
 def _sharp(rec) -> str:
@@ -275,11 +332,14 @@ def render(record: dict[str, Any]) -> str:
             "transferred model itself kept when no strength predicts better), against a 4-cube "
             f"model learned from scratch on {c['scratch']['new_towers']:,} of them; every "
             "model flags and corrects with the 3-cube model's thresholds, on the 4-cube test "
-            "towers above (whole plan).",
+            "towers above (whole plan); the last column chooses them again on the held-out fifth "
+            "of the N (`stackfix adapt --thresholds`; from scratch: `stackfix choose --kind "
+            "balance`), every correction simulated, the rule of the 3-cube model's choice.",
             "",
             "| new 4-cube towers | prior sd chosen | prevented | false alarms | new failures "
-            "| prevented minus scratch | false alarms at 99% caught: ours / gradient boosting |",
-            "|---|---|---|---|---|---|---|",
+            "| prevented minus scratch | false alarms at 99% caught: ours / gradient boosting "
+            "| thresholds re-chosen on the new towers: epsilon, target; prevented, false alarms |",
+            "|---|---|---|---|---|---|---|---|",
         ]
         for pt in c["points"]:
             ev = pt["evaluation"]
@@ -292,12 +352,14 @@ def render(record: dict[str, Any]) -> str:
             lines.append(
                 f"| {pt['new_towers']:,} | {sd} | {pct(ev['prevented'], 2)} | "
                 f"{pct(ev['false_alarm_rate'])} | {ev['new_failures']} | {gap:+.2f} points | "
-                f"{_sharp(pt['sharpness']['ours'])} / {_sharp(pt['sharpness']['reference'])} |"
+                f"{_sharp(pt['sharpness']['ours'])} / {_sharp(pt['sharpness']['reference'])} | "
+                f"{_rechosen_cell(pt.get('rechosen'))} |"
             )
         lines.append(
             f"| {c['scratch']['new_towers']:,}, from scratch | - | {pct(ref['prevented'], 2)} | "
             f"{pct(ref['false_alarm_rate'])} | {ref['new_failures']} | 0 | "
-            f"{_sharp(c['scratch']['sharpness']['ours'])} / - |"
+            f"{_sharp(c['scratch']['sharpness']['ours'])} / - | "
+            f"{_rechosen_cell(c['scratch'].get('rechosen'))} |"
         )
         lines += [
             "",

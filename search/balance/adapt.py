@@ -9,7 +9,8 @@ parents stay the transferred ones (no structure is learned from a few towers), t
 follow the data where the data are many and stay where they are not. How strongly the prior
 holds (``prior_sd``, in units of each parent's spread) is chosen on held-out new towers by
 :func:`choose_prior_sd` (held-out log loss, no simulation). The flag threshold and target are
-the model's own.
+the model's own, or chosen again on the held-out new towers in the closed loop
+(:func:`adapt_and_choose`, every correction simulated, the rule of the model's own choice).
 """
 
 from __future__ import annotations
@@ -30,7 +31,14 @@ from search.core.scene import Scene
 from search.core.towers import check_towers
 from stackfix.variables import KINDS, cube_of, kind_of
 
-__all__ = ["PRIOR_SDS", "Adapted", "adapt_balance", "choose_prior_sd", "height_of_frame"]
+__all__ = [
+    "PRIOR_SDS",
+    "Adapted",
+    "adapt_and_choose",
+    "adapt_balance",
+    "choose_prior_sd",
+    "height_of_frame",
+]
 
 #: The prior strengths :func:`choose_prior_sd` tries (standard deviations per parameter, in
 #: units of the parent's spread): from holding the weights close to letting the data decide.
@@ -221,3 +229,61 @@ def choose_prior_sd(
     return adapted, Adapted(
         done.n_rows, done.n_dropped, done.prior_sd, done.from_cubes, done.n_cubes, held_out=record
     )
+
+
+def adapt_and_choose(
+    model: BalanceModel,
+    frame,
+    simulate,
+    *,
+    scene: Scene | None = None,
+    selection=None,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[BalanceModel, Adapted, Any]:
+    """:func:`choose_prior_sd`, then the flag threshold and target chosen again on the new
+    towers: the model adapted on four fifths of them runs the closed loop on the held-out
+    fifth (:func:`search.balance.selection.threshold_choice`, every correction simulated by
+    ``simulate``), and the setting :func:`search.least_alarms` picks is stored in the model
+    adapted on every new tower.
+
+    Returns
+    -------
+    (BalanceModel, Adapted, ThresholdChoice)
+
+    Examples
+    --------
+    >>> from search.balance.io import load_balance
+    >>> from search.balance.selection import BalanceSelection
+    >>> from search.evaluation.synthetic import stacks_and_physics
+    >>> one = load_balance("benchmarks/results/models/e1.json")
+    >>> new, physics = stacks_and_physics(1000, seed=3)
+    >>> grid = BalanceSelection(prevented=0.99, epsilons=(0.5, 0.9), targets=(0.95,))
+    >>> m, done, choice = adapt_and_choose(one, new, physics, selection=grid)
+    >>> (m.options.epsilon, m.options.target) == (choice.chosen.epsilon, choice.chosen.target)
+    True
+    """
+    from search.balance.selection import BalanceSelection, threshold_choice
+    from search.evaluation.tradeoff import holdout
+
+    selection = selection or BalanceSelection.for_experiment("e2")
+    step = progress or (lambda _s: None)
+    adapted, done = choose_prior_sd(model, frame, scene=scene, progress=progress)
+    if "sample" not in frame.columns:
+        frame = frame.assign(sample=np.arange(len(frame)))
+    fit, held = holdout(frame, selection.every)
+    if done.prior_sd == 0:
+        on_fit = model.for_height(done.n_cubes).for_scene(scene or Scene())
+    else:
+        on_fit, _ = adapt_balance(model, fit, scene=scene, prior_sd=done.prior_sd)
+    sample = held.sort_values("sample").head(selection.tradeoff_n)
+    step(f"the closed loop on {len(sample):,} held-out new towers")
+    choice = threshold_choice(on_fit, sample, selection, simulate, None, progress)
+    c = choice.chosen
+    adapted = adapted.with_options(epsilon=c.epsilon, target=c.target)
+    meta = {**adapted.meta, "adapted": {**adapted.meta["adapted"],
+                                        "thresholds": choice.to_json()}}  # fmt: skip
+    adapted = BalanceModel(
+        adapted.n_cubes, adapted.stages, None, adapted.ranges, adapted.options,
+        adapted.structure, meta, adapted.noise_options, adapted.scene,
+    )  # fmt: skip
+    return adapted, done, choice

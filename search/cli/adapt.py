@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from search.cli import _options as o
+from search.cli import _simulation as sim
 
 __all__ = ["app"]
 
@@ -24,6 +25,7 @@ def _prior_sd(value: float | None) -> float | None:
     return value
 
 
+@sim.with_simulation(*sim.SIMULATION_OPTIONS)
 def adapt(
     model_path: o.MODEL,
     data: o.data_set(
@@ -40,13 +42,24 @@ def adapt(
             "spread); default: chosen on a held-out fifth of them (0.1, 0.3, 1, 3, 10).",
         ),
     ] = None,
+    thresholds: Annotated[
+        bool,
+        typer.Option(
+            "--thresholds",
+            help="Choose the flag threshold and target again on the held-out fifth of the new "
+            "towers (the closed loop, every correction simulated with NEW_DATA's physics).",
+        ),
+    ] = False,
     as_json: o.JSON = False,
+    *,
+    simulation: dict,
 ) -> None:
     """Adapt a balance model to new towers: their height and cubes, the model as the prior.
 
     The model is taken to the new towers' height and cube size, then every cause is fitted
     again on them with a Gaussian prior centred on its weights: a few towers move the weights
-    only as far as they show. The flag threshold and target are the model's.
+    only as far as they show. The flag threshold and target are the model's, or with
+    --thresholds chosen again on the held-out new towers.
     """
     import mjxstack
     from search.balance.adapt import PRIOR_SDS, adapt_balance, choose_prior_sd
@@ -62,11 +75,19 @@ def adapt(
             "(stackfix learn --kind balance)"
         )
         raise InputError(msg)
+    if thresholds and prior_sd is not None:
+        msg = (
+            "--thresholds chooses the prior's strength on the held-out towers too; omit --prior-sd"
+        )
+        raise InputError(msg)
     scene = _scene_of(data)
-    with steps(3 if prior_sd is not None else 3 + len(PRIOR_SDS), as_json) as step:
+    choice = None
+    with steps(3 if prior_sd is not None else 5 + len(PRIOR_SDS), as_json) as step:
         step("reading the new towers")
         frame = mjxstack.read_dataset(data)
-        if prior_sd is None:
+        if thresholds:
+            adapted, done, choice = _with_thresholds(model, frame, data, scene, simulation, step)
+        elif prior_sd is None:
             adapted, done = choose_prior_sd(model, frame, scene=scene, progress=step)
         else:
             adapted, done = adapt_balance(
@@ -83,6 +104,8 @@ def adapt(
         "dropped_rows": done.n_dropped,
         "prior_sd": done.prior_sd,
         "held_out": done.held_out,
+        "options": adapted.options.to_json(),
+        "thresholds": None if choice is None else choice.to_json(),
         "fingerprint": adapted.fingerprint,
     }
     if as_json:
@@ -94,7 +117,7 @@ def adapt(
     if done.prior_sd == 0:
         typer.echo(
             f"the {done.from_cubes}-cube model, transferred to {done.n_cubes}-cube towers of "
-            f"{scene.label()}, predicts the held-out new towers best: kept unchanged -> {out}"
+            f"{scene.label()}, predicts the held-out new towers best: its causes kept -> {out}"
         )
     else:
         typer.echo(
@@ -105,7 +128,35 @@ def adapt(
     if done.held_out:
         losses = ", ".join(f"{k} {v:.4f}" for k, v in done.held_out["log_loss"].items())
         typer.echo(f"held-out log loss by prior sd: {losses}")
+    if choice is not None:
+        c = choice.chosen
+        typer.echo(
+            f"thresholds: epsilon {c.epsilon:g}, target {c.target:g} ({100 * c.prevented:.2f}% "
+            f"prevented, {100 * c.false_alarm_rate:.1f}% false alarms on {c.n:,} held-out new "
+            f"towers; rule: {choice.rule})"
+        )
     typer.echo(f"goal: {adapted.goal}; fingerprint {adapted.fingerprint[:12]}")
+
+
+def _with_thresholds(model, frame, data, scene, simulation: dict, step):
+    """:func:`search.balance.adapt.adapt_and_choose`, corrections simulated in ``--work``
+    (or a temporary folder) with the new data's physics."""
+    import tempfile
+    from pathlib import Path
+
+    import search
+    from search.balance.adapt import adapt_and_choose
+
+    work = simulation.pop("work")
+    with tempfile.TemporaryDirectory(prefix="stackfix-adapt-") as tmp:
+        simulate = search.DataSetSimulator(
+            data, Path(work) if work is not None else Path(tmp), **simulation,
+            label="held-out new towers", quiet=True,
+        )  # fmt: skip
+        selection = search.BalanceSelection.for_experiment("e2" if model.n_cubes > 1 else "e1")
+        return adapt_and_choose(
+            model, frame, simulate, scene=scene, selection=selection, progress=step
+        )
 
 
 app = o.command(adapt)

@@ -24,6 +24,9 @@ def test_the_driver_scores_every_scene_and_the_curve_and_a_rerun_reuses_it(tmp_p
     assert points[0]["sharpness"]["reference"] is None  # no towers: no black box
     assert points[1]["sharpness"]["reference"]["n"] == 120
     assert r["curve"]["scratch"]["new_towers"] == 240
+    for chosen in (points[1]["rechosen"], points[2]["rechosen"], r["curve"]["scratch"]["rechosen"]):
+        assert 0 < chosen["options"]["epsilon"] <= chosen["options"]["target"] < 1
+        assert chosen["evaluation"]["n"] == 120
     page = (tmp_path / "results" / "transfer.md").read_text()
     assert page.count("| plan |") == 5 and "240, from scratch" in page
     saved = json.loads((tmp_path / "results" / "transfer.json").read_text())

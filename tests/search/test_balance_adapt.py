@@ -167,3 +167,28 @@ def test_learn_cubes_for_the_balance_kind_and_refused_for_the_paper(tmp_path):
             "--out", tmp_path / "p.json")  # fmt: skip
     one_line(r, "--cubes: the paper's network is learned for its experiment's height")
     assert not (tmp_path / "p.json").exists()
+
+
+def test_adapt_thresholds_chooses_them_again_in_the_closed_loop_on_held_out_towers(tmp_path):
+    from mjxstack.rollout import app as rollout
+
+    args = ["--experiment", "e1", "--n", "600", "--seed", "41", "--backend", "native"]
+    r = runner.invoke(rollout, [*args, "--cube-size", "0.045", "--out", str(tmp_path / "new")])
+    assert r.exit_code == 0, r.output
+    model = "benchmarks/results/models/e1.json"
+    r = run("adapt", model, tmp_path / "new", "--out", tmp_path / "a.json", "--thresholds",
+            "--backend", "native", "--json")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    chosen = summary["thresholds"]["chosen"]
+    assert summary["thresholds"]["held_out_towers"] == 120
+    assert summary["scene"]["cube_size"] == 0.045
+    adapted = search.load_balance(tmp_path / "a.json")
+    assert (adapted.options.epsilon, adapted.options.target) == (
+        chosen["epsilon"],
+        chosen["target"],
+    )
+    assert adapted.scene.cube_size == 0.045
+    r = run("adapt", model, tmp_path / "new", "--out", tmp_path / "b.json", "--thresholds",
+            "--prior-sd", "1")  # fmt: skip
+    one_line(r, "--thresholds chooses the prior's strength")
