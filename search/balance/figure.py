@@ -62,7 +62,6 @@ def plot_balance(model, path: str | os.PathLike) -> ModelFigure:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
 
     edges, pos = balance_network(model)
     width = max(9.0, 0.55 * len({x for x, _ in pos.values()}) + 2.0)
@@ -106,6 +105,20 @@ def plot_balance(model, path: str | os.PathLike) -> ModelFigure:
         fontsize=8,
     )
     record = ModelFigure(fig, pos, edges)
+    _probability_panels(model, fig, grid, record)
+    fig.suptitle(f"Balance model and P({model.goal} | action)", fontsize=10)
+    try:
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
+    finally:
+        plt.close(fig)
+    return record
+
+
+def _probability_panels(model, fig, grid, record) -> None:
+    """P(goal) over pairs of offsets in the figure's second row (the drops 10 mm)."""
+    import numpy as np
+
+    goal = model.goal.variable
     grid_mm = np.linspace(-30, 30, 121)
     base = dict.fromkeys(model.treatments, 0.0)
     base |= {t: 0.01 for t in model.treatments if t.startswith("dropOff")}
@@ -136,9 +149,3 @@ def plot_balance(model, path: str | os.PathLike) -> ModelFigure:
         record.panels.append(f"{xv},{yv}")
     if im is not None:
         fig.colorbar(im, ax=fig.axes[1:], shrink=0.85, label=f"P({model.goal})")
-    fig.suptitle(f"Balance model and P({model.goal} | action)", fontsize=10)
-    try:
-        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
-    finally:
-        plt.close(fig)
-    return record

@@ -135,6 +135,37 @@ def _numbers(frame, column: str) -> np.ndarray:
     return numbers(frame, column, ModelError)
 
 
+def _usable(frame, treatments, outcomes, goal):
+    """The rows a model learns from: numbers, rows with a missing value dropped and counted,
+    both outcomes of the goal present. Returns ``(columns of the kept rows, dropped by reason,
+    rows dropped, rows kept)``."""
+    cols = {c: _numbers(frame, c) for c in treatments}
+    cols |= {o: outcome_values(frame[o], o, "data set", ModelError) for o in outcomes}
+    ok_t = np.logical_and.reduce([np.isfinite(cols[t]) for t in treatments])
+    ok_o = np.logical_and.reduce([~np.isnan(cols[o]) for o in outcomes])
+    keep = ok_t & ok_o
+    dropped = {"outcomes": int((~ok_o).sum()), "treatments": int((ok_o & ~ok_t).sum())}
+    n_dropped = int((~keep).sum())
+    n_rows = int(keep.sum())
+    if n_rows < 2:
+        msg = (
+            f"only {n_rows} usable row(s) after dropping {dropped['outcomes']} with missing "
+            f"outcomes and {dropped['treatments']} with missing offsets"
+        )
+        raise ModelError(msg)
+    if goal.variable in cols:
+        seen = np.unique(cols[goal.variable][keep])
+        if len(seen) < 2:
+            msg = (
+                f"all {n_rows} usable rows have {goal.variable} = {int(seen[0])}: a model of "
+                "them would predict the same everywhere; learn from data with both successes "
+                "and failures"
+            )
+            raise ModelError(msg)
+    kept = {c: v[keep] for c, v in cols.items()}
+    return kept, dropped, n_dropped, n_rows
+
+
 def _first_failed_stage(cols: Mapping[str, np.ndarray], outcomes: Sequence[str]) -> np.ndarray:
     out = np.zeros(len(cols[outcomes[0]]), dtype=np.int64)
     for k in range(len(outcomes), 0, -1):
@@ -204,30 +235,7 @@ def learn(
     treatments, outcomes = exp.treatments, exp.outcomes
     check_data_set(frame, exp, ModelError)
     step("reading")
-    cols = {c: _numbers(frame, c) for c in treatments}
-    cols |= {o: outcome_values(frame[o], o, "data set", ModelError) for o in outcomes}
-    ok_t = np.logical_and.reduce([np.isfinite(cols[t]) for t in treatments])
-    ok_o = np.logical_and.reduce([~np.isnan(cols[o]) for o in outcomes])
-    keep = ok_t & ok_o
-    dropped = {"outcomes": int((~ok_o).sum()), "treatments": int((ok_o & ~ok_t).sum())}
-    n_dropped = int((~keep).sum())
-    n_rows = int(keep.sum())
-    if n_rows < 2:
-        msg = (
-            f"only {n_rows} usable row(s) after dropping {dropped['outcomes']} with missing "
-            f"outcomes and {dropped['treatments']} with missing offsets"
-        )
-        raise ModelError(msg)
-    if goal.variable in cols:
-        seen = np.unique(cols[goal.variable][keep])
-        if len(seen) < 2:
-            msg = (
-                f"all {n_rows} usable rows have {goal.variable} = {int(seen[0])}: a model of "
-                "them would predict the same everywhere; learn from data with both successes "
-                "and failures"
-            )
-            raise ModelError(msg)
-    kept = {c: v[keep] for c, v in cols.items()}
+    kept, dropped, n_dropped, n_rows = _usable(frame, treatments, outcomes, goal)
     target = _first_failed_stage(kept, outcomes) if discretization == "supervised" else None
     try:
         step("discretizing")
