@@ -39,6 +39,15 @@ def _set_array(d, name, index, value, dtype):
     d["arrays"][name] = {"data": text, "sha256": hashlib.sha256(text.encode()).hexdigest()}
 
 
+def _solution_is_itself(d):
+    """A flagged state said to be 'reached' whose solution is the state itself (p <= epsilon)."""
+    arrays = {k: base64.b64decode(d["arrays"][k]["data"]) for k in ("p", "reached")}
+    p = np.frombuffer(arrays["p"], dtype="<f8")
+    reached = np.frombuffer(arrays["reached"], dtype=np.uint8)
+    i = int(np.flatnonzero((p <= d["options"]["epsilon"]) & (reached == 1))[0])
+    _set_array(d, "solution", i, i, "<i4")
+
+
 def _edges(d, i, values):
     d["space"]["edges"][i] = values
 
@@ -65,6 +74,11 @@ CHANGES = {
         "not finite and increasing",
     ),
     "p = 7": (lambda d: _set_array(d, "p", 0, 7.0, "<f8"), "['p'] hold impossible values"),
+    "p NaN without evidence": (
+        lambda d: _set_array(d, "p", 0, math.nan, "<f8"),
+        "['p'] hold impossible values",
+    ),
+    "a flagged state reached by itself": (_solution_is_itself, "['reached'] hold impossible"),
     "solution 10^6": (
         lambda d: _set_array(d, "solution", 3, 10**6, "<i4"),
         "['solution'] hold impossible values",

@@ -122,11 +122,19 @@ class LookupTable(TableFiles, TableExport):
         """Refuse array values no table can hold (one pass over every array)."""
         n = self.n_states
         p = np.asarray(self.p)
+        solution = np.asarray(self.solution)
+        bad_solution = bool(np.any((solution < 0) | (solution >= n)))
+        reached = np.asarray(self.reached) == 1
+        if not bad_solution:  # a reached correction reaches the target: its solution's p does
+            flagged = self.options.flags(p) & reached
+            reached_ok = self.options.reaches(p[solution[flagged]])
         problems = {
-            "p": bool(np.any((p < 0) | (p > 1))),  # NaN (undefined) compares False: allowed
-            "solution": bool(np.any((np.asarray(self.solution) < 0) | (self.solution >= n))),
+            # NaN (undefined) only where evidence can have probability zero
+            "p": bool(np.any((p < 0) | (p > 1) | (np.isnan(p) & (not self.evidence)))),
+            "solution": bad_solution,
             "distance": bool(np.any(np.asarray(self.distance) < 0)),
-            "reached": bool(np.any(np.asarray(self.reached) > 1)),
+            "reached": bool(np.any(np.asarray(self.reached) > 1))
+            or (not bad_solution and not bool(np.all(reached_ok))),
             "support": bool(np.any(np.asarray(self.support) < -1)),
         }
         wrong = [k for k, v in problems.items() if v]
@@ -202,6 +210,8 @@ class LookupTable(TableFiles, TableExport):
         sup = int(self._read("support", j if self.options.flags(p_i) else i))  # what will run
         if distance < 0 or reached > 1 or sup < -1:
             self._damaged(i, f"distance {distance}, reached {reached}, support {sup}")
+        if reached and self.options.flags(p_i) and not self.options.reaches(p_j):
+            self._damaged(i, f"solution {j}, 'reached' at p {p_j!r}, not above the target")
         return make_correction(
             space,
             vals,
@@ -228,7 +238,7 @@ class LookupTable(TableFiles, TableExport):
 
     def _p(self, i: int) -> float:
         p = float(self._read("p", i))
-        if not (0.0 <= p <= 1.0 or math.isnan(p)):
+        if not (0.0 <= p <= 1.0 or (math.isnan(p) and self.evidence)):
             self._damaged(i, f"p {p!r}")
         return p
 
@@ -268,7 +278,7 @@ class LookupTable(TableFiles, TableExport):
                     self._check_block(int(b))
         out = self._view[name][index]
         if name == "p":
-            bad = (out < 0) | (out > 1)
+            bad = (out < 0) | (out > 1) | (np.isnan(out) & (not self.evidence))
             if np.any(bad):
                 i = int(np.asarray(index)[bad].ravel()[0])
                 self._damaged(i, f"p {float(self._view['p'][i])!r}")
