@@ -14,7 +14,7 @@ import ray  # the dev extra installs it: CI runs these tests, a missing Ray is a
 
 from mjxstack import read_dataset, read_manifest
 from mjxstack.run import Job, execute, prepare
-from tests.mjxstack.test_rollout_cli import assert_one_line_error, invoke
+from tests.mjxstack.helpers import assert_one_line_error, invoke
 
 ARGS = {"experiment": "e2", "n": 60, "seed": 21, "part_size": 10, "backend": "native"}
 

@@ -18,7 +18,7 @@ from mjxstack import read_dataset, read_manifest
 from mjxstack.dataset import DatasetWriter, verify_dataset
 from mjxstack.errors import DatasetError
 from mjxstack.lock import DatasetLock
-from tests.mjxstack.test_rollout_cli import assert_one_line_error, invoke
+from tests.mjxstack.helpers import assert_one_line_error, invoke
 
 ARGS = ["--n", 40, "--seed", 5, "--part-size", 10, "--backend", "native"]
 

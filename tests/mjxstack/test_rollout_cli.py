@@ -10,22 +10,9 @@ from typer.testing import CliRunner
 
 import mjxstack.run as run_mod
 from mjxstack import read_dataset, read_manifest
-from mjxstack.rollout import app
+from tests.mjxstack.helpers import assert_one_line_error, invoke
 
 runner = CliRunner()
-
-
-def invoke(*args):
-    return runner.invoke(app, [str(a) for a in args])
-
-
-def assert_one_line_error(result, *needles):
-    assert result.exit_code == 2, result.output
-    assert "Traceback" not in result.output
-    lines = [ln for ln in result.output.strip().splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error:"), result.output
-    for needle in needles:
-        assert needle in result.output, result.output
 
 
 def test_native_csv_data_set_reads_in_pandas(tmp_path):

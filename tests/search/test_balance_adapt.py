@@ -15,7 +15,7 @@ import search
 from search.balance.adapt import adapt_balance, choose_prior_sd
 from search.balance.synthetic import THRESHOLD, towers
 from search.cli import app
-from tests.stackfix.test_cli import one_line
+from tests.helpers import one_line
 
 runner = CliRunner()
 

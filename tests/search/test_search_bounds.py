@@ -18,8 +18,8 @@ from search.balance.config import BalanceConfig
 from search.balance.selection import BalanceSelection, held_out_model, threshold_choice
 from search.cli import app
 from search.evaluation.tradeoff import holdout, parse_values
+from tests.helpers import one_line
 from tests.search.synth import stack_frame, stacks_and_physics
-from tests.stackfix.test_cli import one_line
 
 runner = CliRunner()
 

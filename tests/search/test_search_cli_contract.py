@@ -17,8 +17,8 @@ from typer.testing import CliRunner
 
 import search
 from search.cli import app
+from tests.helpers import one_line
 from tests.search.synth import stack_frame
-from tests.stackfix.test_cli import one_line
 
 runner = CliRunner()
 ACTION = ["xOff_1=0.025", "yOff_1=0", "dropOff_1=0.01"]

@@ -10,8 +10,8 @@ from typer.testing import CliRunner
 
 import search
 from search.cli import app
+from tests.helpers import one_line
 from tests.search.synth import stack_frame
-from tests.stackfix.test_cli import one_line
 
 runner = CliRunner()
 KINDS = ("paper", "balance")

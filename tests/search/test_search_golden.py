@@ -25,8 +25,8 @@ import search
 from benchmarks.e2_three_stack import EXAMPLES
 from search.cli import app
 from tests.benchmarks.golden import differences
+from tests.search.helpers import Physics, towers
 from tests.search.synth import stack_frame
-from tests.search.test_search_closed_loop import Physics, towers
 
 ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "benchmarks" / "results" / "models"

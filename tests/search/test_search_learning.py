@@ -11,7 +11,7 @@ from search.core.errors import InputError
 from search.paper.config import LearnConfig
 from search.paper.learning import StageAwareTest, learn
 from search.paper.model import load_model
-from tests.search.test_search_closed_loop import towers
+from tests.search.helpers import towers
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,7 @@ from search.evaluation.tradeoff import (
 from search.paper.config import LearnConfig
 from search.paper.learning import learn
 from search.paper.table.build import build_table
-from tests.search.test_search_closed_loop import Physics, towers
+from tests.search.helpers import Physics, towers
 
 
 @pytest.fixture(scope="module")

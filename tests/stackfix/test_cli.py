@@ -18,19 +18,10 @@ from typer.testing import CliRunner
 
 from stackfix.cli import OneLineErrorsCommand, error_line
 from stackfix.errors import StackfixError
+from tests.helpers import one_line
 
 ROOT = Path(__file__).resolve().parents[2]
 runner = CliRunner()
-
-
-def one_line(r, *words):
-    assert r.exit_code == 2, r.output
-    lines = [ln for ln in r.output.strip().splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error: "), r.output
-    assert "Traceback" not in r.output
-    for w in words:
-        assert w in lines[0], lines[0]
-    return lines[0]
 
 
 def _app(fn):
