@@ -304,7 +304,11 @@ def _per_cube(table: LookupTable, plan: dict[str, np.ndarray], n_cubes: int):
 
 def _online(tables: _Tables, plan, base, n_cubes: int, resim: _Resimulator, step, run=None):
     """Cube by cube: correct cube k given the cubes placed (where they really landed, under
-    the hand's error) and their outcomes, execute cube k, re-simulate the towers it changed."""
+    the hand's error) and their outcomes, execute cube k, re-simulate the towers it changed.
+
+    Under the hand's error a placed cube can have landed past the end of a range the model
+    answers for (a drop of 100.5 mm against 100): the query reads it at the nearest end."""
+    executed = run is not None and not run.noise.is_zero
     run = run or dict
     cur = {t: v.copy() for t, v in plan.items()}
     done = run(cur)  # every cube as executed so far (those not yet placed: as planned)
@@ -320,7 +324,7 @@ def _online(tables: _Tables, plan, base, n_cubes: int, resim: _Resimulator, step
         table = tables.get(placed, evidence)
         standing = on_top[:, k - 2] if k > 1 else np.ones(len(base), dtype=bool)
         seen = {t: (done[t] if t in placed else cur[t]) for t in cur}
-        ans = table.answers(seen)
+        ans = table.answers(seen, clip=executed)
         if first is None:
             first = ~ans.needs
         needs = standing & ans.needs

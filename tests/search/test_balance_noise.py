@@ -251,3 +251,23 @@ def test_the_closed_loop_executes_every_plan_with_the_same_error(model):
     assert "executed_xOff_1" in aware.towers.columns
     quiet = evaluate(model, test, simulate)  # no noise: the record keeps its form
     assert "conditions" not in quiet.to_json()
+
+
+def test_online_reads_a_cube_that_landed_past_the_range_at_its_end(model):
+    # a drop planned at the top of its range lands above it under the hand's error: the
+    # online loop queries the placed cube at the range's end instead of refusing the tower
+    rng = np.random.default_rng(9)
+    n = 200
+    test = pd.DataFrame(
+        {t: np.clip(rng.normal(0, 0.012, n), -0.03, 0.03) for t in model.treatments}
+    )
+    test["dropOff_1"], test["dropOff_2"] = model.ranges["dropOff_1"][1], 0.01
+    test["onTop_1"], test["onTop_2"], test["sample"] = 1, 1, np.arange(n)
+    hand = execute({"dropOff_1": test["dropOff_1"].to_numpy()}, test["sample"].to_numpy(),
+                   NOISE, 4)  # fmt: skip
+    assert (hand["dropOff_1"] > model.ranges["dropOff_1"][1]).any()
+    simulate, _ = _physics(model)
+    online = evaluate(
+        model, test, simulate, noise=NOISE, execution=NOISE, noise_seed=4, mode="online"
+    )
+    assert online.n == n
