@@ -106,7 +106,7 @@ def render_section(r: dict[str, Any]) -> str:
         lines.append("")
     nf = r["noise_free"]
     lines += [
-        "### Without noise (the same test towers, from the page above)",
+        f"### Without noise (the page above: its {nf['ours']['n']:,} test towers of the same seed)",
         "",
         "| policy | failure % | prevented | false alarms | new failures | left: as planned / "
         "corrected | changed |",
