@@ -83,3 +83,20 @@ def test_the_committed_tower_model_explains_the_e2_worked_examples():
         assert model.p(example["values"]) == pytest.approx(example["p_current"], abs=1e-12)
         assert model.p(example["corrected"]) == pytest.approx(example["p_solution"], abs=1e-12)
         assert example["p_current"] <= model.options.epsilon < example["p_solution"]
+
+
+@pytest.mark.parametrize(("name", "results"), [("e1.json", "noise_e1.json"),
+                                               ("e2_3stack.json", "noise_e2.json")])  # fmt: skip
+def test_our_models_store_the_thresholds_the_noise_study_chose(name, results):
+    import json
+
+    record = json.loads((MODELS.parent / results).read_text())
+    model = _balance(name)
+    choices = record["choice"]["choices"]
+    assert len(model.noise_options) == len(choices) >= 2
+    for rec in choices.values():
+        noise = search.Noise(**rec["noise"])
+        options = model.options_for(noise)
+        assert (options.epsilon, options.target) == (rec["chosen"]["epsilon"],
+                                                     rec["chosen"]["target"])  # fmt: skip
+    assert model.options_for(None) == model.options  # noise-free answers keep their options
