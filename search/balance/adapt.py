@@ -36,6 +36,7 @@ __all__ = [
     "Adapted",
     "adapt_and_choose",
     "adapt_balance",
+    "check_prior_sd",
     "choose_prior_sd",
     "height_of_frame",
 ]
@@ -80,6 +81,100 @@ def height_of_frame(frame) -> int:
     return n
 
 
+def check_prior_sd(prior_sd) -> float:
+    """``prior_sd`` as a float, or an InputError: a positive, finite number.
+
+    Examples
+    --------
+    >>> check_prior_sd(0)
+    Traceback (most recent call last):
+    ...
+    search.core.errors.InputError: prior_sd must be a positive number, got 0
+    """
+    sd = prior_sd
+    if isinstance(sd, bool) or not isinstance(sd, int | float) or not 0 < sd < float("inf"):
+        msg = f"prior_sd must be a positive number, got {sd!r}"
+        raise InputError(msg)
+    return float(sd)
+
+
+@dataclass(frozen=True)
+class _Prepared:
+    """New towers read once: the model transferred to them, their rows and features."""
+
+    model: BalanceModel  # the model adapted from
+    base: BalanceModel  # transferred to the towers' height and cube
+    exp: Any
+    towers: Any
+    feats: dict
+
+
+def _prepare(model, frame, scene: Scene | None) -> _Prepared:
+    if not isinstance(model, BalanceModel):
+        msg = f"adapting needs a balance model, got {type(model).__name__}"
+        raise InputError(msg)
+    n_cubes = height_of_frame(frame)
+    base = model.for_height(n_cubes).for_scene(scene or Scene())
+    exp = _experiment(model.meta.get("experiment", "e2"), n_cubes)
+    towers = prepare(frame, exp)
+    return _Prepared(
+        model, base, exp, towers, features(towers.values, n_cubes, range(1, n_cubes + 1))
+    )
+
+
+def _provenance(model: BalanceModel, sd: float) -> dict[str, Any]:
+    return {
+        "from_fingerprint": model.fingerprint,
+        "from_cubes": model.n_cubes,
+        "from_scene": model.scene.to_json(),
+        "prior_sd": sd,
+    }
+
+
+def _with_meta(m: BalanceModel, meta: dict[str, Any]) -> BalanceModel:
+    return BalanceModel(
+        m.n_cubes, m.stages, None, m.ranges, m.options, m.structure, meta, m.noise_options,
+        m.scene,
+    )  # fmt: skip
+
+
+def _refit(p: _Prepared, sd: float) -> BalanceModel:
+    """Every cause of the transferred model fitted again on the towers, its weights the
+    prior's mean."""
+    base, towers = p.base, p.towers
+    stages, fits = [], []
+    for k, causes in enumerate(base.stages, start=1):
+        named = {c.name: list(c.parents) for c in causes}
+        fit = fit_stage(k, named, p.feats, towers, sd, prior=causes)
+        stages.append(fit.causes)
+        fits.append(fit_record(k, fit))
+    ranges = {
+        t: (min(lo, base.ranges[t][0]), max(hi, base.ranges[t][1]))
+        for t, (lo, hi) in towers.ranges.items()
+    }
+    parents = {
+        f"onTop_{k}": sorted({q for c in causes for q in c.parents})
+        for k, causes in enumerate(stages, start=1)
+    }
+    meta = {
+        "experiment": p.exp.name,
+        "config": dict(p.model.meta.get("config", {})),
+        "n_rows": towers.n,
+        "n_dropped": towers.n_dropped,
+        "fits": fits,
+        "adapted": _provenance(p.model, sd),
+    }
+    structure = {**base.structure, "parents": parents}
+    return BalanceModel(
+        base.n_cubes, stages, None, ranges, base.options, structure, meta, base.noise_options,
+        base.scene,
+    )  # fmt: skip
+
+
+def _done(p: _Prepared, sd: float, held_out=None) -> Adapted:
+    return Adapted(p.towers.n, p.towers.n_dropped, sd, p.model.n_cubes, p.base.n_cubes, held_out)
+
+
 def adapt_balance(
     model: BalanceModel,
     frame,
@@ -117,54 +212,52 @@ def adapt_balance(
     >>> four.n_cubes, four.goal.variable, done.n_rows, four.meta["adapted"]["from_cubes"]
     (4, 'onTop_4', 400, 3)
     """
-    if not isinstance(model, BalanceModel):
-        msg = f"adapting needs a balance model, got {type(model).__name__}"
-        raise InputError(msg)
-    sd = prior_sd
-    if isinstance(sd, bool) or not isinstance(sd, int | float) or not 0 < sd < float("inf"):
-        msg = f"prior_sd must be a positive number, got {sd!r}"
-        raise InputError(msg)
+    sd = check_prior_sd(prior_sd)
     step = progress or (lambda _s: None)
-    n_cubes = height_of_frame(frame)
-    base = model.for_height(n_cubes).for_scene(scene or Scene())
-    exp = _experiment(model.meta.get("experiment", "e2"), n_cubes)
     step("reading")
-    towers = prepare(frame, exp)
-    feats = features(towers.values, n_cubes, range(1, n_cubes + 1))
+    p = _prepare(model, frame, scene)
     step("fitting every cause again, the transferred weights as the prior")
-    stages, fits = [], []
-    for k, causes in enumerate(base.stages, start=1):
-        named = {c.name: list(c.parents) for c in causes}
-        fit = fit_stage(k, named, feats, towers, float(sd), prior=causes)
-        stages.append(fit.causes)
-        fits.append(fit_record(k, fit))
-    ranges = {
-        t: (min(lo, base.ranges[t][0]), max(hi, base.ranges[t][1]))
-        for t, (lo, hi) in towers.ranges.items()
-    }
-    parents = {
-        f"onTop_{k}": sorted({p for c in causes for p in c.parents})
-        for k, causes in enumerate(stages, start=1)
-    }
-    meta = {
-        "experiment": exp.name,
-        "config": dict(model.meta.get("config", {})),
-        "n_rows": towers.n,
-        "n_dropped": towers.n_dropped,
-        "fits": fits,
-        "adapted": {
-            "from_fingerprint": model.fingerprint,
-            "from_cubes": model.n_cubes,
-            "from_scene": model.scene.to_json(),
-            "prior_sd": float(sd),
-        },
-    }
-    structure = {**base.structure, "parents": parents}
-    adapted = BalanceModel(
-        n_cubes, stages, None, ranges, base.options, structure, meta, base.noise_options,
-        base.scene,
-    )  # fmt: skip
-    return adapted, Adapted(towers.n, towers.n_dropped, float(sd), model.n_cubes, n_cubes)
+    return _refit(p, sd), _done(p, sd)
+
+
+def _held_out_choice(model, frame, scene, grid, every: int, progress):
+    """The prior strength of the lowest held-out log loss (0: the transferred model), the
+    record of the choice, and the model as adapted on the rows not held out."""
+    from search.evaluation.tradeoff import holdout, prediction_scores
+
+    n_cubes = height_of_frame(frame)
+    check_towers(frame, n_cubes, "the new towers", ModelError)
+    if "sample" not in frame.columns:
+        frame = frame.assign(sample=np.arange(len(frame)))
+    fit, held = holdout(frame, every)
+    if len(held) < 2 or len(fit) < 2:
+        msg = f"{len(frame)} new tower(s) are too few to hold out a fifth and adapt on the rest"
+        raise ModelError(msg)
+    p = _prepare(model, fit, scene)
+    losses = {"none": prediction_scores(p.base, held, [p.base.options.epsilon])["log_loss"]}
+    models = {0.0: p.base}
+    for sd in grid:
+        (progress or (lambda _s: None))(f"prior_sd {sd:g}: adapting on {len(fit):,} towers")
+        models[float(sd)] = m = _refit(p, check_prior_sd(sd))
+        losses[f"{sd:g}"] = prediction_scores(m, held, [m.options.epsilon])["log_loss"]
+    best = min(grid, key=lambda sd: (losses[f"{sd:g}"], -sd))
+    if losses["none"] <= losses[f"{best:g}"]:  # the new towers do not improve on the prior
+        best = 0.0
+    record = {"log_loss": losses, "held_out": len(held), "fit": len(fit), "grid": list(grid)}
+    return float(best), record, models[float(best)], held
+
+
+def _on_every_tower(
+    model, frame, scene, sd: float, record, progress
+) -> tuple[BalanceModel, Adapted]:
+    """The chosen strength on every new tower (0: the transferred model), the choice recorded."""
+    step = progress or (lambda _s: None)
+    step("adapting on every new tower")
+    p = _prepare(model, frame, scene)
+    adapted = _refit(p, sd) if sd else p.base
+    adapted_meta = adapted.meta["adapted"] if sd else _provenance(model, 0.0)
+    meta = {**adapted.meta, "adapted": {**adapted_meta, "choice": record}}
+    return _with_meta(adapted, meta), _done(p, sd, record)
 
 
 def choose_prior_sd(
@@ -193,42 +286,8 @@ def choose_prior_sd(
     >>> done.prior_sd in (0.0, 0.3, 3.0), sorted(done.held_out["log_loss"])
     (True, ['0.3', '3', 'none'])
     """
-    from search.evaluation.tradeoff import holdout, prediction_scores
-
-    n_cubes = height_of_frame(frame)
-    check_towers(frame, n_cubes, "the new towers", ModelError)
-    if "sample" not in frame.columns:
-        frame = frame.assign(sample=np.arange(len(frame)))
-    fit, held = holdout(frame, every)
-    if len(held) < 2 or len(fit) < 2:
-        msg = f"{len(frame)} new tower(s) are too few to hold out a fifth and adapt on the rest"
-        raise ModelError(msg)
-    losses: dict[str, float] = {}
-    base = model.for_height(n_cubes).for_scene(scene or Scene())
-    losses["none"] = prediction_scores(base, held, [base.options.epsilon])["log_loss"]
-    for sd in grid:
-        (progress or (lambda _s: None))(f"prior_sd {sd:g}: adapting on {len(fit):,} towers")
-        m, _ = adapt_balance(model, fit, scene=scene, prior_sd=sd)
-        losses[f"{sd:g}"] = prediction_scores(m, held, [m.options.epsilon])["log_loss"]
-    best = min(grid, key=lambda sd: (losses[f"{sd:g}"], -sd))
-    record = {"log_loss": losses, "held_out": len(held), "fit": len(fit), "grid": list(grid)}
-    if losses["none"] <= losses[f"{best:g}"]:  # the new towers do not improve on the prior
-        towers = prepare(frame, _experiment(model.meta.get("experiment", "e2"), n_cubes))
-        adapted = base
-        done = Adapted(towers.n, towers.n_dropped, 0.0, model.n_cubes, n_cubes)
-        unchanged = {"from_fingerprint": model.fingerprint, "from_cubes": model.n_cubes,
-                     "from_scene": model.scene.to_json(), "prior_sd": 0.0}  # fmt: skip
-        meta = {**base.meta, "adapted": {**unchanged, "choice": record}}
-    else:
-        adapted, done = adapt_balance(model, frame, scene=scene, prior_sd=best, progress=progress)
-        meta = {**adapted.meta, "adapted": {**adapted.meta["adapted"], "choice": record}}
-    adapted = BalanceModel(
-        adapted.n_cubes, adapted.stages, None, adapted.ranges, adapted.options,
-        adapted.structure, meta, adapted.noise_options, adapted.scene,
-    )  # fmt: skip
-    return adapted, Adapted(
-        done.n_rows, done.n_dropped, done.prior_sd, done.from_cubes, done.n_cubes, held_out=record
-    )
+    sd, record, _, _ = _held_out_choice(model, frame, scene, grid, every, progress)
+    return _on_every_tower(model, frame, scene, sd, record, progress)
 
 
 def adapt_and_choose(
@@ -263,27 +322,17 @@ def adapt_and_choose(
     True
     """
     from search.balance.selection import BalanceSelection, threshold_choice
-    from search.evaluation.tradeoff import holdout
 
     selection = selection or BalanceSelection.for_experiment("e2")
     step = progress or (lambda _s: None)
-    adapted, done = choose_prior_sd(model, frame, scene=scene, progress=progress)
-    if "sample" not in frame.columns:
-        frame = frame.assign(sample=np.arange(len(frame)))
-    fit, held = holdout(frame, selection.every)
-    if done.prior_sd == 0:
-        on_fit = model.for_height(done.n_cubes).for_scene(scene or Scene())
-    else:
-        on_fit, _ = adapt_balance(model, fit, scene=scene, prior_sd=done.prior_sd)
+    sd, record, on_fit, held = _held_out_choice(
+        model, frame, scene, PRIOR_SDS, selection.every, progress
+    )
     sample = held.sort_values("sample").head(selection.tradeoff_n)
     step(f"the closed loop on {len(sample):,} held-out new towers")
     choice = threshold_choice(on_fit, sample, selection, simulate, None, progress)
+    adapted, done = _on_every_tower(model, frame, scene, sd, record, progress)
     c = choice.chosen
     adapted = adapted.with_options(epsilon=c.epsilon, target=c.target)
-    meta = {**adapted.meta, "adapted": {**adapted.meta["adapted"],
-                                        "thresholds": choice.to_json()}}  # fmt: skip
-    adapted = BalanceModel(
-        adapted.n_cubes, adapted.stages, None, adapted.ranges, adapted.options,
-        adapted.structure, meta, adapted.noise_options, adapted.scene,
-    )  # fmt: skip
-    return adapted, done, choice
+    meta = {**adapted.meta, "adapted": {**adapted.meta["adapted"], "thresholds": choice.to_json()}}
+    return _with_meta(adapted, meta), done, choice

@@ -15,14 +15,9 @@ __all__ = ["app"]
 
 
 def _prior_sd(value: float | None) -> float | None:
-    import math
+    from search.balance.adapt import check_prior_sd
 
-    from search.core.errors import InputError
-
-    if value is not None and not (math.isfinite(value) and value > 0):
-        msg = f"--prior-sd {value!r}: expected a positive number"
-        raise InputError(msg)
-    return value
+    return None if value is None else check_prior_sd(value)
 
 
 @sim.with_simulation(*sim.SIMULATION_OPTIONS)

@@ -139,8 +139,9 @@ def test_stackfix_adapt_refuses_in_one_line(three, tmp_path):
     paper = "benchmarks/results/models/e1_paper.json"
     one_line(run("adapt", paper, tmp_path / "new.csv", "--out", tmp_path / "o.json"),
              "is the paper's model; adapt takes a balance model")  # fmt: skip
-    one_line(run("adapt", tmp_path / "three.json", tmp_path / "new.csv", "--out",
-                 tmp_path / "o.json", "--prior-sd", "-1"), "--prior-sd -1.0")  # fmt: skip
+    r = run("adapt", tmp_path / "three.json", tmp_path / "new.csv", "--out", tmp_path / "o.json",
+            "--prior-sd", "-1")  # fmt: skip
+    one_line(r, "'--prior-sd'", "positive number, got -1.0")
     one_line(run("adapt", tmp_path / "three.json", tmp_path / "new.csv", "--out",
                  tmp_path / "three.json"), "is the input")  # fmt: skip
     new = towers(500, 4, seed=9)
