@@ -174,7 +174,7 @@ class Kind:
         --------
         >>> get("paper").refuse("learn", {"--intervals": "xOff=4"})  # the paper's: taken
         >>> get("balance").refused("show"), get("balance").accepted("choose")
-        (('--counts',), ('--prevented', '--noise', '--noise-seed'))
+        (('--counts',), ('--prevented', '--noise', '--noise-seed', '--cubes'))
         >>> get("balance").refuse("show", {"--counts": True})  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
@@ -221,11 +221,14 @@ KINDS: dict[str, Kind] = {
                 ("--prevented",),
                 "{options} is the goal of --kind balance's choice; the table models' is --epsilon",
             ),
-            Refusal(
-                "learn",
-                ("--cubes",),
-                "--cubes: the paper's network is learned for its experiment's height (e1: 1 "
-                "cube, e2: 3); towers of another height are learned with --kind balance",
+            *(
+                Refusal(
+                    command,
+                    ("--cubes",),
+                    "--cubes: the paper's network is learned for its experiment's height (e1: 1 "
+                    "cube, e2: 3); towers of another height are learned with --kind balance",
+                )
+                for command in ("learn", "choose")
             ),
             Refusal(
                 "choose",
@@ -247,7 +250,10 @@ KINDS: dict[str, Kind] = {
         selection_path="search.balance.selection:BalanceSelection",
         select_path="search.balance.selection:select_balance",
         figure_path="search.balance.figure:plot_balance",
-        accepts=(("learn", ("--cubes",)), ("choose", ("--prevented", "--noise", "--noise-seed"))),
+        accepts=(
+            ("learn", ("--cubes",)),
+            ("choose", ("--prevented", "--noise", "--noise-seed", "--cubes")),
+        ),
         refuses=(
             Refusal("learn", _PAPER_LEARN, _BALANCE_REFUSES),
             Refusal("choose", _PAPER_CHOOSE, _BALANCE_REFUSES),

@@ -51,6 +51,18 @@ EXPERIMENT = Annotated[
 ]
 
 
+CUBES = Annotated[
+    int | None,
+    typer.Option(
+        "--cubes",
+        min=1,
+        max=10,
+        help="--kind balance: the towers' height when it is not the experiment's (e.g. "
+        "--experiment e2 --cubes 4).",
+    ),
+]
+
+
 def _learn_check(name: str):
     return o.checked(lambda v: LearnConfig.check(name, v))
 
@@ -119,16 +131,7 @@ def learn(
         ),
     ] = False,
     kind: KIND = Kind("paper"),
-    cubes: Annotated[
-        int | None,
-        typer.Option(
-            "--cubes",
-            min=1,
-            max=10,
-            help="--kind balance: the towers' height when it is not the experiment's (e.g. "
-            "--experiment e2 --cubes 4).",
-        ),
-    ] = None,
+    cubes: CUBES = None,
     as_json: o.JSON = False,
     *,
     options: SearchOptions,
@@ -413,6 +416,7 @@ def choose(
             help="Seed of the hand's error on held-out towers.",
         ),
     ] = 0,
+    cubes: CUBES = None,
     as_json: o.JSON = False,
     record: o.output(
         "Write the choices (every candidate's scores, the trade-off) as JSON.", "--record"
@@ -439,6 +443,7 @@ def choose(
             "--prevented": prevented is not None,
             "--noise": bool(noise),
             "--noise-seed": noise_seed != 0,
+            "--cubes": cubes is not None,
         },
     )
     _CHOOSE[model_kind.name](
@@ -460,6 +465,7 @@ def choose(
         prevented=prevented,
         noises=tuple(noise or ()),
         noise_seed=noise_seed,
+        cubes=cubes,
     )
 
 
@@ -504,7 +510,7 @@ def _choose_paper(
 
 def _choose_balance(
     kind, data, out, exp, as_json, record, simulation, *, max_sx, epsilons, targets, tradeoff_n,
-    prevented, noises, noise_seed, **_,
+    prevented, noises, noise_seed, cubes, **_,
 ) -> None:  # fmt: skip
     """A balance model's held-out choice (:func:`search.select_balance`)."""
     given = {"epsilons": epsilons, "targets": targets, "tradeoff_n": tradeoff_n}
@@ -512,7 +518,7 @@ def _choose_balance(
     selection = kind.selection.for_experiment(
         exp, **{k: v for k, v in given.items() if v is not None}
     )
-    config = kind.config(exp, max_sx=2 if max_sx is None else max_sx)
+    config = kind.config(exp, max_sx=2 if max_sx is None else max_sx, cubes=cubes)
     chosen = _held_out(
         data,
         simulation,

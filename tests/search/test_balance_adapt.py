@@ -193,3 +193,18 @@ def test_adapt_thresholds_chooses_them_again_in_the_closed_loop_on_held_out_towe
     r = run("adapt", model, tmp_path / "new", "--out", tmp_path / "b.json", "--thresholds",
             "--prior-sd", "1")  # fmt: skip
     one_line(r, "--thresholds chooses the prior's strength")
+
+
+def test_choose_cubes_chooses_a_balance_model_of_that_height(tmp_path):
+    towers(2000, 4, seed=11).to_csv(tmp_path / "four.csv", index=False)
+    r = run("choose", tmp_path / "four.csv", "--kind", "balance", "--experiment", "e2",
+            "--cubes", "4", "--tradeoff-n", "100", "--epsilons", "0.5,0.9", "--targets", "0.99",
+            "--backend", "native", "--out", tmp_path / "m.json")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    chosen = search.load_balance(tmp_path / "m.json")
+    assert chosen.n_cubes == 4 and chosen.meta["config"]["cubes"] == 4
+    assert chosen.options.epsilon in (0.5, 0.9) and chosen.options.target == 0.99
+    r = run("choose", tmp_path / "four.csv", "--experiment", "e2", "--cubes", "4",
+            "--out", tmp_path / "p.json")  # fmt: skip
+    one_line(r, "--cubes: the paper's network is learned for its experiment's height")
+    assert not (tmp_path / "p.json").exists()
