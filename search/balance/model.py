@@ -276,7 +276,9 @@ class BalanceModel:
             if options.get("noise") is not None
             else self.options
         )
-        opts = base.replace(**options)
+        return self._policy(base.replace(**options), fixed, evidence)
+
+    def _policy(self, opts: SearchOptions, fixed, evidence) -> BalancePolicy:
         if opts.min_support or opts.tie_break.value != "first":
             msg = (
                 "a balance model corrects by the least move: --min-support and --tie-break "
@@ -292,7 +294,7 @@ class BalanceModel:
         if query.method != "exact":
             msg = "a balance model computes exact answers; --method logic is for table models"
             raise InputError(msg)
-        self.table(fixed=query.fixed, evidence=query.evidence, **query.overrides())
+        self._policy(self.query_options(query), query.fixed, query.evidence)
 
     def query_options(self, query) -> SearchOptions:
         """The options one query answers with: the query's, else those chosen for its noise."""
@@ -558,11 +560,8 @@ class BalanceModel:
         """
         from search.balance.kernels import _prob
 
-        if options is None:
-            options = self.options_for(SearchOptions.check("noise", noise))
-        elif noise is not None:
-            options = options.replace(noise=noise)
-        opts = options.replace(epsilon=epsilon, target=target)
+        base = options or self.options_for(SearchOptions.check("noise", noise))
+        opts = base.replace(epsilon=epsilon, target=target, noise=noise if options else None)
         given = self.space.parse_values(values, clip)
         last = self.check_evidence(evidence) if evidence else 0
         held = self.check_fixed(fixed) if fixed else ()

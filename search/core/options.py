@@ -15,7 +15,7 @@ the results.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields
 from enum import StrEnum
 from typing import Any
 
@@ -237,17 +237,51 @@ class SearchOptions:
     def replace(self, **changes) -> SearchOptions:
         """A copy with some options changed (``None`` values keep the current one).
 
-        A target that followed epsilon keeps following it when epsilon changes.
+        Only the changed values are checked (this record's own were checked when it was
+        made); a target that followed epsilon keeps following it when epsilon changes.
 
         Examples
         --------
         >>> SearchOptions().replace(epsilon=0.6, min_support=None).target
         0.6
+        >>> SearchOptions().replace(epsilon=2)
+        Traceback (most recent call last):
+        ...
+        search.core.errors.InputError: epsilon=2 is not in the open interval (0, 1)
         """
-        changes = {k: v for k, v in changes.items() if v is not None}
-        if "epsilon" in changes and "target" not in changes and self.target == self.epsilon:
-            changes["target"] = None  # a target that followed epsilon keeps following it
-        return replace(self, **changes)
+        return self.merged({k: self.check(k, v) for k, v in changes.items() if v is not None})
+
+    def merged(self, checked: dict[str, Any]) -> SearchOptions:
+        """A copy with the values ``checked`` in place of this record's: values already
+        normalised by :meth:`check` (a :class:`search.Query`'s), so that one option given
+        once is checked once on its way from the command line to the kernel. Only the bound
+        of the target by epsilon is checked again.
+
+        Examples
+        --------
+        >>> SearchOptions(epsilon=0.5, target=0.9).merged({"epsilon": 0.7}).target
+        0.9
+        >>> SearchOptions(epsilon=0.5, target=0.9).merged({"epsilon": 0.95})
+        Traceback (most recent call last):
+        ...
+        search.core.errors.InputError: target must be in [epsilon, 1) = [0.95, 1), got 0.9
+        """
+        if not checked:
+            return self
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        if "epsilon" in checked and "target" not in checked and self.target == self.epsilon:
+            values["target"] = checked["epsilon"]  # a target that followed epsilon follows it
+        values |= checked
+        if not values["epsilon"] <= values["target"]:
+            msg = (
+                f"target must be in [epsilon, 1) = [{values['epsilon']:g}, 1), "
+                f"got {values['target']!r}"
+            )
+            raise InputError(msg)
+        out = object.__new__(SearchOptions)
+        for name, value in values.items():
+            object.__setattr__(out, name, value)
+        return out
 
     def to_json(self) -> dict:
         """Every option, as :func:`dataclasses.asdict` gives it (the tie-break by name; the

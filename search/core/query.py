@@ -117,14 +117,9 @@ class Query:
         object.__setattr__(self, "evidence", as_evidence(self.evidence))
 
     def options(self, base: SearchOptions) -> SearchOptions:
-        """``base`` with this query's options in place of its own."""
-        return base.replace(
-            epsilon=self.epsilon,
-            target=self.target,
-            min_support=self.min_support,
-            tie_break=self.tie_break,
-            noise=self.noise,
-        )
+        """``base`` with this query's options in place of its own (checked when the query was
+        made, not again)."""
+        return base.merged(self.overrides())
 
     def overrides(self) -> dict[str, Any]:
         """The options this query sets (for :func:`search.build_table` and friends)."""

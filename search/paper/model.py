@@ -343,11 +343,10 @@ class CorrectionModel:
         from search.paper.prevention import prevent
 
         self.check(query)
-        overrides = {k: v for k, v in query.overrides().items() if k != "noise"}
         return prevent(
             self,
             values,
-            **overrides,
+            options=query.options(self.options),
             fixed=query.fixed,
             evidence=query.evidence,
             method=query.method,

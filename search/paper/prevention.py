@@ -19,7 +19,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from search.core.errors import InputError
-from search.core.options import TieBreak
+from search.core.options import SearchOptions, TieBreak
 from search.core.query import METHODS
 from search.paper.bfs import closest_success
 from search.paper.correction import Correction, make_correction
@@ -41,6 +41,7 @@ def prevent(
     n_samples: int = 100_000,
     rng: np.random.Generator | None = None,
     clip: bool = False,
+    options: SearchOptions | None = None,
 ) -> Correction:
     """Predict and prevent the failure of one parametrization with a :class:`CorrectionModel`.
 
@@ -55,7 +56,7 @@ def prevent(
     values
         Every treatment variable -> metres (strings are parsed).
     epsilon, target, min_support, tie_break
-        Search options; those left at None are the model's.
+        Changes to ``options``, for a call by hand; those left at None are kept.
     fixed
         Treatment variables that may not change (cubes already placed).
     evidence
@@ -69,6 +70,8 @@ def prevent(
     clip
         Move a value outside its variable's range to the nearest end of the range (else an
         :class:`InputError`).
+    options
+        The search options as one value (default: the model's).
 
     Returns
     -------
@@ -82,7 +85,7 @@ def prevent(
     >>> c.needs_correction, c.changed, round(c.p_solution, 3)
     (True, ('xOff_1',), 0.916)
     """
-    options = model.options.replace(
+    options = (options or model.options).replace(
         epsilon=epsilon, target=target, min_support=min_support, tie_break=tie_break
     )
     space = model.space

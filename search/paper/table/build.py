@@ -7,7 +7,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
-from search.core.options import TieBreak
+from search.core.options import SearchOptions, TieBreak
 from search.paper.table.memory import LookupTable
 
 __all__ = ["build_table"]
@@ -23,6 +23,7 @@ def build_table(
     fixed: Sequence[str] = (),
     evidence: Mapping[str, str] | None = None,
     progress: Callable[[str], None] | None = None,
+    options: SearchOptions | None = None,
 ) -> LookupTable:
     """Build the lookup table of a :class:`CorrectionModel` for every treatment state.
 
@@ -34,13 +35,15 @@ def build_table(
     model
         The correction model.
     epsilon, target, min_support, tie_break
-        Search options; those left at None are the model's (the ones chosen for it).
+        Changes to ``options``; those left at None are kept.
     fixed
         Treatment variables that may not change.
     evidence
         Observed outcomes.
     progress
         Called with a short description before each step.
+    options
+        The search options as one value (default: the model's, the ones chosen for it).
 
     Returns
     -------
@@ -57,7 +60,7 @@ def build_table(
     from search.paper.bfs import nearest_success_grid
 
     step = progress or (lambda _name: None)
-    options = model.options.replace(
+    options = (options or model.options).replace(
         epsilon=epsilon, target=target, min_support=min_support, tie_break=tie_break
     )
     space = model.space

@@ -1,0 +1,63 @@
+"""Search options as one value: a flag threshold given once is checked once per layer a user
+calls (the command line names the flag, :class:`search.Query` normalises it) and travels as one
+:class:`search.SearchOptions` down to the kernel, never checked again on the way."""
+
+from __future__ import annotations
+
+import pytest
+from typer.testing import CliRunner
+
+import search
+import search.core.options as options_module
+from search.cli import app
+
+MODELS = "benchmarks/results/models"
+E1 = ["xOff_1=0.028", "yOff_1=0", "dropOff_1=0.01"]
+TOWER = [f"{v}_{i}=0.006" for i in (1, 2, 3) for v in ("xOff", "yOff", "dropOff")]
+
+
+@pytest.fixture
+def checks(monkeypatch):
+    """How many times the flag threshold 0.7 was checked."""
+    seen = []
+    original = options_module._open_unit
+
+    def counted(name, value):
+        if name == "epsilon" and float(value) == 0.7:
+            seen.append(value)
+        return original(name, value)
+
+    monkeypatch.setattr(options_module, "_open_unit", counted)
+    return seen
+
+
+@pytest.mark.parametrize(
+    ("model", "action"),
+    [("e1_paper.json", E1), ("e2_3stack.json", TOWER)],
+    ids=["paper", "balance"],
+)
+def test_an_option_from_the_command_line_is_checked_once_per_layer(checks, model, action):
+    r = CliRunner().invoke(app, ["correct", f"{MODELS}/{model}", *action, "--epsilon", "0.7"])
+    assert r.exit_code == 0, r.output
+    assert "epsilon 0.7" in r.output  # the option reached the answer
+    assert len(checks) == 2  # the flag's callback and the Query; nothing below
+
+
+@pytest.mark.parametrize("model", ["e1_paper.json", "e2_3stack.json"], ids=["paper", "balance"])
+def test_an_option_from_python_is_checked_once(checks, model):
+    source = search.load_source(f"{MODELS}/{model}")
+    action = dict(a.split("=") for a in (E1 if model.startswith("e1") else TOWER))
+    answer = search.correct(source, action, search.Query(epsilon=0.7))
+    assert answer.epsilon == 0.7
+    assert len(checks) == 1
+
+
+def test_merged_values_keep_the_bound_of_the_target():
+    base = search.SearchOptions(epsilon=0.5, target=0.9)
+    assert base.merged({}) is base
+    assert base.merged({"epsilon": 0.6}).target == 0.9
+    assert search.SearchOptions(epsilon=0.5).merged({"epsilon": 0.6}).target == 0.6
+    with pytest.raises(search.InputError, match=r"\[0.95, 1\), got 0.9"):
+        base.merged({"epsilon": 0.95})
+    with pytest.raises(search.InputError, match="epsilon=2"):
+        base.replace(epsilon=2)
