@@ -21,12 +21,12 @@ from typing import Any
 
 import numpy as np
 
-from search.balance.config import _experiment
 from search.balance.data import prepare
 from search.balance.features import features
 from search.balance.learning import fit_record, fit_stage
 from search.balance.model import BalanceModel
 from search.core.errors import InputError, ModelError
+from search.core.experiments import experiment_of
 from search.core.scene import Scene
 from search.core.towers import check_towers
 from stackfix.variables import KINDS, cube_of, kind_of
@@ -109,13 +109,19 @@ class _Prepared:
     feats: dict
 
 
+def _experiment_name(model: BalanceModel) -> str:
+    """The experiment a balance model was learned for (its record; a model file without one:
+    E2's for a tower, E1's for one cube), whose sampling design and selection rule apply."""
+    return model.meta.get("experiment") or ("e2" if model.n_cubes > 1 else "e1")
+
+
 def _prepare(model, frame, scene: Scene | None) -> _Prepared:
     if not isinstance(model, BalanceModel):
         msg = f"adapting needs a balance model, got {type(model).__name__}"
         raise InputError(msg)
     n_cubes = height_of_frame(frame)
     base = model.for_height(n_cubes).for_scene(scene or Scene())
-    exp = _experiment(model.meta.get("experiment", "e2"), n_cubes)
+    exp = experiment_of(_experiment_name(model), n_cubes)
     towers = prepare(frame, exp)
     return _Prepared(
         model, base, exp, towers, features(towers.values, n_cubes, range(1, n_cubes + 1))
@@ -323,7 +329,7 @@ def adapt_and_choose(
     """
     from search.balance.selection import BalanceSelection, threshold_choice
 
-    selection = selection or BalanceSelection.for_experiment("e2")
+    selection = selection or BalanceSelection.for_experiment(_experiment_name(model))
     step = progress or (lambda _s: None)
     sd, record, on_fit, held = _held_out_choice(
         model, frame, scene, PRIOR_SDS, selection.every, progress

@@ -8,22 +8,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from search.core.errors import InputError
+from search.core.experiments import DEFAULT_EXPERIMENT, experiment_of
 from search.core.goal import Goal
 
 __all__ = ["BalanceConfig"]
-
-
-def _experiment(name: str, cubes: int | None = None):
-    from mjxstack.errors import ConfigError
-    from mjxstack.experiments import experiment
-
-    if cubes is not None and (isinstance(cubes, bool) or not isinstance(cubes, int)):
-        msg = f"cubes must be a whole number of cubes or None, got {cubes!r}"
-        raise InputError(msg)
-    try:
-        return experiment(name, cubes)
-    except ConfigError as exc:
-        raise InputError(str(exc)) from None
 
 
 @dataclass(frozen=True)
@@ -63,7 +51,7 @@ class BalanceConfig:
     search.core.errors.InputError: bins must be an integer >= 2, got 1
     """
 
-    experiment: str = "e2"
+    experiment: str = DEFAULT_EXPERIMENT
     alpha: float = 0.05
     max_sx: int | None = 2
     bins: int = 5
@@ -73,7 +61,7 @@ class BalanceConfig:
     cubes: int | None = None
 
     def __post_init__(self) -> None:
-        _experiment(self.experiment, self.cubes)
+        experiment_of(self.experiment, self.cubes)
         a = self.alpha
         if isinstance(a, bool) or not isinstance(a, int | float) or not 0 < a < 1:
             msg = f"alpha must be in (0, 1), got {a!r}"
@@ -111,4 +99,4 @@ class BalanceConfig:
     @property
     def n_cubes(self) -> int:
         """The height of the towers learned."""
-        return _experiment(self.experiment, self.cubes).n_cubes
+        return experiment_of(self.experiment, self.cubes).n_cubes

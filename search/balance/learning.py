@@ -8,12 +8,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from search.balance.config import BalanceConfig, _experiment
+from search.balance.config import BalanceConfig
 from search.balance.data import Towers, prepare
 from search.balance.derived import AXES, Derived
 from search.balance.features import _abs_name, features, stage_features
 from search.balance.model import BalanceModel
 from search.core.errors import InputError, ModelError
+from search.core.experiments import experiment_of
 from search.core.options import SearchOptions
 
 __all__ = ["BalanceReport", "learn_balance"]
@@ -71,7 +72,7 @@ def learn_balance(
         msg = f"config must be a search.BalanceConfig, got {type(config).__name__}"
         raise InputError(msg)
     step = progress or (lambda _s: None)
-    exp = _experiment(config.experiment, config.cubes)
+    exp = experiment_of(config.experiment, config.cubes)
     n_cubes, outcomes = exp.n_cubes, exp.outcomes
     step("reading")
     towers = prepare(frame, exp, config.goal)

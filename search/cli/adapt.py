@@ -148,10 +148,7 @@ def _with_thresholds(model, frame, data, scene, simulation: dict, step):
             data, Path(work) if work is not None else Path(tmp), **simulation,
             label="held-out new towers", quiet=True,
         )  # fmt: skip
-        selection = search.BalanceSelection.for_experiment("e2" if model.n_cubes > 1 else "e1")
-        return adapt_and_choose(
-            model, frame, simulate, scene=scene, selection=selection, progress=step
-        )
+        return adapt_and_choose(model, frame, simulate, scene=scene, progress=step)
 
 
 app = o.command(adapt)

@@ -39,6 +39,7 @@ from typing import Any
 
 from bn import MAX_CANDIDATES
 from search.core.errors import InputError
+from search.core.experiments import DEFAULT_EXPERIMENT, experiment_of
 from search.core.goal import Goal
 from stackfix.assignments import parse_assignments
 from stackfix.variables import KINDS
@@ -60,17 +61,6 @@ SUPERVISED_CANDIDATES = 100
 MAX_INTERVALS = 1000
 
 
-def _experiment(name: str):
-    """The experiment of :mod:`mjxstack.experiments` (one registry for simulation and models)."""
-    from mjxstack.errors import ConfigError
-    from mjxstack.experiments import experiment
-
-    try:
-        return experiment(name)
-    except ConfigError as exc:
-        raise InputError(str(exc)) from None
-
-
 def default_intervals(experiment: str) -> dict[str, int]:
     """The paper's interval count of every treatment variable of an experiment.
 
@@ -90,7 +80,7 @@ def default_intervals(experiment: str) -> dict[str, int]:
     >>> default_intervals("e1")
     {'xOff_1': 5, 'yOff_1': 5, 'dropOff_1': 3}
     """
-    return dict(_experiment(experiment).intervals)
+    return dict(experiment_of(experiment).intervals)
 
 
 def parse_intervals(text: str | None, experiment: str) -> dict[str, int]:
@@ -196,7 +186,7 @@ class LearnConfig:
     search.core.errors.InputError: candidates=50 applies to the supervised discretization only
     """
 
-    experiment: str = "e1"
+    experiment: str = DEFAULT_EXPERIMENT
     intervals: Mapping[str, int] | None = None
     discretization: str = "quantile"
     candidates: int | None = None
@@ -212,7 +202,7 @@ class LearnConfig:
         for f in fields(self):
             if f.name not in ("intervals", "structure_intervals", "goal", "candidates"):
                 object.__setattr__(self, f.name, self.check(f.name, getattr(self, f.name)))
-        exp = _experiment(self.experiment)
+        exp = experiment_of(self.experiment)
         treatments, outcomes = exp.treatments, exp.outcomes
         intervals = exp.intervals if self.intervals is None else self.intervals
         object.__setattr__(self, "intervals", _counts("intervals", intervals, treatments))
@@ -274,7 +264,7 @@ class LearnConfig:
             if not isinstance(value, str):
                 msg = f"experiment={value!r}: expected a name such as 'e1'"
                 raise InputError(msg)
-            _experiment(value)
+            experiment_of(value)
             return value
         if name == "discretization":
             if value not in DISCRETIZATIONS:

@@ -18,9 +18,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from search.core.errors import InputError, ModelError
+from search.core.experiments import experiment_of
 from search.core.options import SearchOptions
 from search.core.towers import check_data_set, numbers
-from search.paper.config import LearnConfig, _experiment
+from search.paper.config import LearnConfig
 from search.paper.model import CorrectionModel
 from stackfix.values import outcomes as outcome_values
 from stackfix.variables import cube_of
@@ -230,7 +231,7 @@ def learn(
     experiment, goal, discretization = config.experiment, config.goal, config.discretization
     candidates, structure_intervals = config.candidates, config.structure_intervals
     step = progress or (lambda _name: None)
-    exp = _experiment(experiment)
+    exp = experiment_of(experiment)
     per = dict(config.intervals)
     treatments, outcomes = exp.treatments, exp.outcomes
     check_data_set(frame, exp, ModelError)

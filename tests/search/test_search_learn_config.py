@@ -14,6 +14,7 @@ from dataclasses import fields
 import numpy as np
 import pytest
 
+import search
 from search import Goal, InputError, LearnConfig, learn, load_model
 from tests.search.synth import stack_frame
 
@@ -108,3 +109,11 @@ def test_impossible_configurations_are_refused(make, words):
     with pytest.raises(InputError) as err:
         make()
     assert words in str(err.value)
+
+
+def test_both_kinds_mean_the_same_experiment_when_none_is_named():
+    from search.core.experiments import DEFAULT_EXPERIMENT
+
+    assert search.LearnConfig().experiment == DEFAULT_EXPERIMENT
+    assert search.BalanceConfig().experiment == DEFAULT_EXPERIMENT
+    assert search.BalanceConfig().n_cubes == 1
