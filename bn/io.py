@@ -160,8 +160,13 @@ def load(path: str | os.PathLike) -> DiscreteBN:
 
     Examples
     --------
-    >>> load("benchmarks/results/models/e1_paper.json").nodes
-    ('xOff_1', 'yOff_1', 'dropOff_1', 'onTop_1')
+    >>> import pathlib, tempfile
+    >>> net = DiscreteBN({"a": (), "b": ("a",)}, {"a": ("0", "1"), "b": ("0", "1")},
+    ...                  {"a": [0.5, 0.5], "b": [[0.9, 0.1], [0.2, 0.8]]})
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "net.json"
+    >>> save(net, path)
+    >>> load(path).nodes
+    ('a', 'b')
     """
     p = Path(path)
     return model_from_dict(read_json(p, "model file", ModelFileError), repr(str(p)))

@@ -339,8 +339,8 @@ def of_source(source) -> Kind:
 
     Examples
     --------
-    >>> from search.core.sources import load_source
-    >>> of_source(load_source("benchmarks/results/models/e1.json")).name
+    >>> from search.balance.synthetic import physics_model
+    >>> of_source(physics_model(1)).name
     'balance'
     """
     for kind in KINDS.values():

@@ -211,9 +211,8 @@ def adapt_balance(
 
     Examples
     --------
-    >>> from search.balance.io import load_balance
-    >>> from search.balance.synthetic import towers
-    >>> three = load_balance("benchmarks/results/models/e2_3stack.json")
+    >>> from search.balance.synthetic import physics_model, towers
+    >>> three = physics_model(3)
     >>> four, done = adapt_balance(three, towers(400, 4, seed=1))
     >>> four.n_cubes, four.goal.variable, done.n_rows, four.meta["adapted"]["from_cubes"]
     (4, 'onTop_4', 400, 3)
@@ -285,9 +284,8 @@ def choose_prior_sd(
 
     Examples
     --------
-    >>> from search.balance.io import load_balance
-    >>> from search.balance.synthetic import towers
-    >>> three = load_balance("benchmarks/results/models/e2_3stack.json")
+    >>> from search.balance.synthetic import physics_model, towers
+    >>> three = physics_model(3)
     >>> four, done = choose_prior_sd(three, towers(500, 4, seed=2), grid=(0.3, 3.0))
     >>> done.prior_sd in (0.0, 0.3, 3.0), sorted(done.held_out["log_loss"])
     (True, ['0.3', '3', 'none'])
@@ -317,10 +315,10 @@ def adapt_and_choose(
 
     Examples
     --------
-    >>> from search.balance.io import load_balance
     >>> from search.balance.selection import BalanceSelection
+    >>> from search.balance.synthetic import physics_model
     >>> from search.evaluation.synthetic import stacks_and_physics
-    >>> one = load_balance("benchmarks/results/models/e1.json")
+    >>> one = physics_model(1)
     >>> new, physics = stacks_and_physics(1000, seed=3)
     >>> grid = BalanceSelection(prevented=0.99, epsilons=(0.5, 0.9), targets=(0.95,))
     >>> m, done, choice = adapt_and_choose(one, new, physics, selection=grid)

@@ -11,7 +11,7 @@ import numpy as np
 
 from search.balance.derived import compute, derived_variables
 
-__all__ = ["EDGE", "SLOPE", "THRESHOLD", "towers"]
+__all__ = ["EDGE", "SLOPE", "THRESHOLD", "physics_model", "towers"]
 
 THRESHOLD = 0.024  # m: where a level tips at the lowest drop
 SLOPE = 0.03  # m of threshold lost per m of drop height
@@ -54,3 +54,45 @@ def towers(n: int, n_cubes: int, seed: int = 0):
     frame = pd.DataFrame(cols)
     frame["sample"] = np.arange(n)
     return frame
+
+
+def physics_model(n_cubes: int, options=None):
+    """The balance model of the physics :func:`towers` draws from, written down instead of
+    learned: each level of each stage balances along x and along y with the logistic edge
+    above (the examples' model, without data, learning or a file).
+
+    Parameters
+    ----------
+    n_cubes
+        The tower's height.
+    options
+        Its search options (:class:`search.SearchOptions`; default: the defaults).
+
+    Returns
+    -------
+    search.BalanceModel
+
+    Examples
+    --------
+    >>> m = physics_model(2)
+    >>> [c.name for c in m.stages[1]]
+    ['xBal_2_1', 'yBal_2_1', 'xBal_2_2', 'yBal_2_2']
+    >>> plan = {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.005}
+    >>> round(physics_model(1).p(plan | {"xOff_1": 0.024}), 2)  # at the edge: one in two
+    0.5
+    """
+    from bn.logistic import LogisticCause
+    from search.balance.model import BalanceModel
+
+    intercept = (THRESHOLD + SLOPE * 0.005) / EDGE
+    stages = []
+    for k in range(1, n_cubes + 1):
+        causes = []
+        for d in derived_variables(n_cubes, range(k, k + 1)):
+            if d.kind == "over":
+                axis, level = d.name[0], d.name.rsplit("_", 1)[1]
+                parents = (f"|{d.name}|", f"dropOff_{k}")
+                weights = (intercept, -1.0 / EDGE, -SLOPE / EDGE)
+                causes.append(LogisticCause(f"{axis}Bal_{k}_{level}", parents, weights))
+        stages.append(tuple(causes))
+    return BalanceModel(n_cubes, stages, options=options)

@@ -123,8 +123,8 @@ def for_height(model, n_cubes: int):
 
     Examples
     --------
-    >>> from search.balance.io import load_balance
-    >>> m = load_balance("benchmarks/results/models/e2_3stack.json")
+    >>> from search.balance.synthetic import physics_model
+    >>> m = physics_model(3)
     >>> four = for_height(m, 4)
     >>> four.goal.variable, [c.name for c in four.stages[3]][:3]
     ('onTop_4', ['xBal_4_1', 'yBal_4_1', 'xBal_4_2'])
@@ -171,12 +171,12 @@ def for_scene(model, scene: Scene | None):
 
     Examples
     --------
-    >>> from search.balance.io import load_balance
-    >>> m = load_balance("benchmarks/results/models/e1.json")
-    >>> small = for_scene(m, Scene(cube_size=0.045))
-    >>> plan = {"xOff_1": 0.0235, "yOff_1": 0.0, "dropOff_1": 0.01}
+    >>> from search.balance.synthetic import physics_model
+    >>> m = physics_model(1)  # tips at 23.85 mm from a 1 cm drop
+    >>> small = for_scene(m, Scene(cube_size=0.045))  # there: at 90% of that
+    >>> plan = {"xOff_1": 0.0225, "yOff_1": 0.0, "dropOff_1": 0.01}
     >>> round(m.p(plan), 3), round(small.p(plan), 3)  # past the edge of a 4.5 cm cube
-    (1.0, 0.0)
+    (0.937, 0.091)
     """
     from bn.logistic import LogisticCause
     from search.balance.model import BalanceModel

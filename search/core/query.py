@@ -192,11 +192,11 @@ def predict(source, values: Mapping[str, object], query: Query | None = None) ->
 
     Examples
     --------
-    >>> from search.core.sources import load_source
-    >>> table_or_model = load_source("benchmarks/results/models/e1_paper.json")
-    >>> pred = predict(table_or_model, {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01})
+    >>> from search.paper.synthetic import E1_SIZES, random_model
+    >>> model = random_model(1, E1_SIZES, seed=11)  # or a table, or a balance model
+    >>> pred = predict(model, {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01})
     >>> pred.input_intervals["xOff_1"], round(pred.p, 3)
-    ('(-0.00588,0.00606]', 1.0)
+    ('(-0.006,0.006]', 0.55)
     """
     query = query or Query()
     source = _bound(source, query, _names(values))
@@ -237,11 +237,11 @@ def correct(source, values: Mapping[str, object], query: Query | None = None) ->
 
     Examples
     --------
-    >>> from search.paper.model import load_model
-    >>> paper = load_model("benchmarks/results/models/e1_paper.json")
-    >>> c = correct(paper, {"xOff_1": 0.025, "yOff_1": 0.0, "dropOff_1": 0.01})
+    >>> from search.paper.synthetic import E1_SIZES, random_model
+    >>> paper = random_model(1, E1_SIZES, seed=11)
+    >>> c = correct(paper, {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01})
     >>> c.needs_correction, c.changed, round(c.p_current, 3), round(c.p_solution, 3)
-    (True, ('xOff_1',), 0.564, 1.0)
+    (True, ('xOff_1',), 0.55, 0.916)
     """
     query = query or Query()
     return _bound(source, query, _names(values)).correct(values, query)
@@ -312,11 +312,11 @@ def correct_many(source, frame, query: Query | None = None):
     Examples
     --------
     >>> import pandas as pd
-    >>> from search.core.sources import open_source
+    >>> from search.paper.synthetic import E1_SIZES, random_model
     >>> frame = pd.DataFrame({"xOff_1": [0.0, 0.025], "yOff_1": [0.0, 0.0], "dropOff_1": 0.01})
-    >>> paper = open_source("benchmarks/results/models/e1_paper.json")
+    >>> paper = random_model(1, E1_SIZES, seed=11)
     >>> correct_many(paper, frame)["changed"].tolist()
-    ['', 'xOff_1']
+    ['xOff_1', '']
     """
     from search.core.frames import correct_frame
 

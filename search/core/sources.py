@@ -34,10 +34,14 @@ def load_source(path: str | os.PathLike):
 
     Examples
     --------
-    >>> load_source("benchmarks/results/models/e1_paper.json").kind
-    'model'
-    >>> load_source("benchmarks/results/models/e1.json").kind
-    'balance'
+    >>> import pathlib, tempfile
+    >>> from search.paper.synthetic import E1_SIZES, random_model
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> random_model(1, E1_SIZES, seed=11).save(folder / "paper.json")
+    >>> from search.balance.synthetic import physics_model
+    >>> physics_model(1).save(folder / "ours.json")
+    >>> load_source(folder / "paper.json").kind, load_source(folder / "ours.json").kind
+    ('model', 'balance')
     """
     from search.paper.table.formats import FORMAT as TABLE_FORMAT
     from search.paper.table.formats import MAGIC
@@ -76,7 +80,11 @@ def open_source(path: str | os.PathLike, table: str | os.PathLike | None = None)
 
     Examples
     --------
-    >>> open_source("benchmarks/results/models/e1_paper.json").goal.variable
+    >>> import pathlib, tempfile
+    >>> from search.paper.synthetic import E1_SIZES, random_model
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> random_model(1, E1_SIZES, seed=11).save(folder / "paper.json")
+    >>> open_source(folder / "paper.json").goal.variable
     'onTop_1'
     """
     from search.paper.table.memory import LookupTable
@@ -92,7 +100,11 @@ def require_model(path: str | os.PathLike, *, tables: bool = False):
 
     Examples
     --------
-    >>> require_model("benchmarks/results/models/e1_paper.json").space.size
+    >>> import pathlib, tempfile
+    >>> from search.paper.synthetic import E1_SIZES, random_model
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> random_model(1, E1_SIZES, seed=11).save(folder / "paper.json")
+    >>> require_model(folder / "paper.json").space.size
     75
     """
     src = load_source(path)

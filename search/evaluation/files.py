@@ -93,11 +93,12 @@ def evaluate_files(
     >>> import tempfile
     >>> import numpy as np
     >>> from search.evaluation.synthetic import rule_towers
+    >>> from search.paper.synthetic import E1_SIZES, random_model
     >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     random_model(1, E1_SIZES, seed=11).save(tmp + "/model.json")
     ...     rule_towers(20, 1, np.random.default_rng(2)).to_csv(tmp + "/test.csv", index=False)
     ...     ev, record = evaluate_files(
-    ...         "benchmarks/results/models/e1_paper.json", tmp + "/test.csv",
-    ...         backend="native", work=tmp, quiet=True)
+    ...         tmp + "/model.json", tmp + "/test.csv", backend="native", work=tmp, quiet=True)
     >>> ev.n, record["source"]["kind"], record["simulator"]["backend"]
     (20, 'model', 'native')
     """

@@ -198,11 +198,13 @@ def support_grid(
 
     Examples
     --------
-    >>> from search.paper.model import load_model
-    >>> model = load_model("benchmarks/results/models/e2_paper_1stack.json")
+    >>> from search.evaluation.synthetic import stacks_and_physics
+    >>> from search.paper.config import LearnConfig
+    >>> from search.paper.learning import learn
+    >>> model, _ = learn(stacks_and_physics(300, seed=0)[0], LearnConfig("e1"))  # 300 drops
     >>> grid = support_grid(model.network, model.goal, model.treatments)
     >>> grid.shape, int(grid.min()), int(grid.max())
-    ((5, 5, 3), 1533, 1646)
+    ((5, 5, 3), 7, 19)
     """
     evidence = dict(evidence or {})
     over = list(over)

@@ -447,7 +447,11 @@ def load_model(path) -> CorrectionModel:
 
     Examples
     --------
-    >>> model = load_model("benchmarks/results/models/e1_paper.json")
+    >>> import pathlib, tempfile
+    >>> from search.paper.synthetic import E1_SIZES, random_model
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> random_model(1, E1_SIZES, seed=11).save(folder / "paper.json")
+    >>> model = load_model(folder / "paper.json")
     >>> model.goal
     Goal(variable='onTop_1', levels=('1',))
     """
@@ -505,8 +509,11 @@ def model_from_json(obj, source: str = "<model>") -> CorrectionModel:
     Examples
     --------
     >>> import json
-    >>> with open("benchmarks/results/models/e1_paper.json") as fh:
-    ...     model_from_json(json.load(fh)).goal.variable
+    >>> import pathlib, tempfile
+    >>> from search.paper.synthetic import E1_SIZES, random_model
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> random_model(1, E1_SIZES, seed=11).save(folder / "paper.json")
+    >>> model_from_json(json.loads((folder / "paper.json").read_text())).goal.variable
     'onTop_1'
     """
     import bn

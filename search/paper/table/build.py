@@ -52,8 +52,8 @@ def build_table(
 
     Examples
     --------
-    >>> from search.paper.model import load_model
-    >>> table = build_table(load_model("benchmarks/results/models/e1_paper.json"), epsilon=0.5)
+    >>> from search.paper.synthetic import E1_SIZES, random_model
+    >>> table = build_table(random_model(1, E1_SIZES, seed=11), epsilon=0.5)
     >>> table.n_states, table.epsilon
     (75, 0.5)
     """
