@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 from typer.testing import CliRunner
 
 import search
@@ -236,22 +237,35 @@ def _balance() -> dict:
     }
 
 
+#: The areas of the record, each its own test (a failure names the area that changed).
+AREAS = {
+    "tables": lambda tmp: _tables(),
+    "balance": lambda tmp: _balance(),
+    "commands": _commands,
+    "closed_loop": lambda tmp: _closed_loop(),
+    "selection": lambda tmp: _selection(),
+    "learned": lambda tmp: _learned(),
+}
+
+
 def compute(tmp: Path) -> dict:
-    return {
-        "tables": _tables(),
-        "balance": _balance(),
-        "commands": _commands(tmp),
-        "closed_loop": _closed_loop(),
-        "selection": _selection(),
-        "learned": _learned(),
-    }
+    return {area: make(tmp) for area, make in AREAS.items()}
 
 
-def test_results_equal_the_recorded_ones(tmp_path):
-    want = json.loads(GOLDEN.read_text())
-    got = json.loads(json.dumps(compute(tmp_path)))
-    diffs = differences(got, want)
-    assert not diffs, "\n".join(diffs[:20])
+@pytest.fixture(scope="module")
+def recorded() -> dict:
+    return json.loads(GOLDEN.read_text())
+
+
+@pytest.mark.parametrize("area", AREAS)
+def test_results_equal_the_recorded_ones(area, recorded, tmp_path):
+    got = json.loads(json.dumps(AREAS[area](tmp_path)))
+    diffs = differences(got, recorded[area])
+    assert not diffs, f"{area}:\n" + "\n".join(diffs[:20])
+
+
+def test_the_record_holds_every_area_and_nothing_else(recorded):
+    assert sorted(recorded) == sorted(AREAS)
 
 
 if __name__ == "__main__" and "--write" in sys.argv:
