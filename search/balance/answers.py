@@ -13,6 +13,7 @@ import numpy as np
 
 from search.balance.wording import explain
 from search.core.noise import Noise
+from search.core.options import SearchOptions
 
 __all__ = ["BalanceAnswer", "BalanceAnswers"]
 
@@ -46,8 +47,7 @@ class BalanceAnswer:
     """
 
     goal: str
-    epsilon: float
-    target: float
+    options: SearchOptions
     input: dict[str, float]
     p_current: float
     p_solution: float
@@ -56,8 +56,22 @@ class BalanceAnswer:
     changed: tuple[str, ...]
     fixed: tuple[str, ...] = ()
     evidence: dict[str, str] = field(default_factory=dict)
-    noise: Noise = Noise()
     model: Any = field(default=None, repr=False, compare=False)
+
+    @property
+    def epsilon(self) -> float:
+        """The flag threshold the answer was given with."""
+        return self.options.epsilon
+
+    @property
+    def target(self) -> float:
+        """The correction target the answer was given with."""
+        return self.options.target
+
+    @property
+    def noise(self) -> Noise:
+        """The execution noise the answer holds under."""
+        return self.options.noise
 
     @cached_property
     def weakest(self) -> dict[str, Any]:
@@ -103,7 +117,8 @@ class BalanceAnswer:
 
     @property
     def needs_correction(self) -> bool:
-        return not self.p_current > self.epsilon
+        """Whether the plan is flagged (:meth:`search.SearchOptions.flags`)."""
+        return bool(self.options.flags(self.p_current))
 
     @property
     def moved_m(self) -> float:

@@ -578,8 +578,7 @@ class BalanceModel:
             p1, reached = float(p1s[0]), bool(ok[0])
         return BalanceAnswer(
             goal=str(self.goal),
-            epsilon=opts.epsilon,
-            target=opts.target,
+            options=opts,
             input=given,
             p_current=p0,
             p_solution=p1,
@@ -588,7 +587,6 @@ class BalanceModel:
             changed=changed,
             fixed=held,
             evidence=dict(evidence or {}),
-            noise=opts.noise,
             model=self,
         )
 
