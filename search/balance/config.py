@@ -10,6 +10,7 @@ from typing import Any
 from search.core.errors import InputError
 from search.core.experiments import DEFAULT_EXPERIMENT, experiment_of
 from search.core.goal import Goal
+from search.core.structure import check_alpha, check_max_sx
 
 __all__ = ["BalanceConfig"]
 
@@ -62,14 +63,8 @@ class BalanceConfig:
 
     def __post_init__(self) -> None:
         experiment_of(self.experiment, self.cubes)
-        a = self.alpha
-        if isinstance(a, bool) or not isinstance(a, int | float) or not 0 < a < 1:
-            msg = f"alpha must be in (0, 1), got {a!r}"
-            raise InputError(msg)
-        m = self.max_sx
-        if m is not None and (isinstance(m, bool) or not isinstance(m, int) or m < 0):
-            msg = f"max_sx must be None or an integer >= 0, got {m!r}"
-            raise InputError(msg)
+        check_alpha(self.alpha)
+        check_max_sx(self.max_sx)
         b = self.bins
         if isinstance(b, bool) or not isinstance(b, int) or b < 2:
             msg = f"bins must be an integer >= 2, got {b!r}"

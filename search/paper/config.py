@@ -41,6 +41,7 @@ from bn import MAX_CANDIDATES
 from search.core.errors import InputError
 from search.core.experiments import DEFAULT_EXPERIMENT, experiment_of
 from search.core.goal import Goal
+from search.core.structure import check_alpha, check_max_sx
 from stackfix.assignments import parse_assignments
 from stackfix.variables import KINDS
 
@@ -272,22 +273,14 @@ class LearnConfig:
                 raise InputError(msg)
             return value
         if name == "alpha":
-            if not _number(value) or not 0 < value < 1:
-                msg = f"alpha={value!r} is not in the open interval (0, 1)"
-                raise InputError(msg)
-            return float(value)
+            return check_alpha(value)
         if name == "iss":
             if not _number(value) or not value > 0:
                 msg = f"iss={value!r}: expected a positive number"
                 raise InputError(msg)
             return float(value)
         if name == "max_sx":
-            if value is not None and (
-                isinstance(value, bool) or not isinstance(value, int) or value < 0
-            ):
-                msg = f"max_sx={value!r}: expected a whole number >= 0 or None (no limit)"
-                raise InputError(msg)
-            return value
+            return check_max_sx(value)
         if name in ("stage_aware", "balance") and not isinstance(value, bool):
             msg = f"{name}={value!r}: expected True or False"
             raise InputError(msg)

@@ -117,3 +117,18 @@ def test_both_kinds_mean_the_same_experiment_when_none_is_named():
     assert search.LearnConfig().experiment == DEFAULT_EXPERIMENT
     assert search.BalanceConfig().experiment == DEFAULT_EXPERIMENT
     assert search.BalanceConfig().n_cubes == 1
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "words"),
+    [
+        ("alpha", 1.5, "alpha=1.5 is not in the open interval (0, 1)"),
+        ("alpha", True, "alpha=True is not in the open interval (0, 1)"),
+        ("max_sx", -1, "max_sx=-1: expected a whole number >= 0 or None (no limit)"),
+    ],
+)
+def test_both_kinds_refuse_a_structure_setting_in_the_same_words(field, value, words):
+    for make in (search.LearnConfig, search.BalanceConfig):
+        with pytest.raises(InputError) as err:
+            make("e1", **{field: value})
+        assert str(err.value) == words
