@@ -22,6 +22,7 @@ its inputs, so a rerun only redoes what changed.
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import sys
 import time
@@ -48,6 +49,12 @@ MODES = ("plan", "online")
 #: the largest set also learns a 4-cube model from scratch.
 CURVE = (0, 500, 2_000, 10_000, 80_000)
 CURVE_SEED = 72
+#: The sweep over tower heights (5 cm cubes): height -> test seed (3, 4, 5: the scenes above);
+#: the gradient-boosted reference learns each height from its own training towers.
+HEIGHTS = {1: 66, 2: 67, 3: 61, 4: 62, 5: 63, 6: 68}
+HEIGHT_TRAIN_SEED = 74
+HEIGHT_TRAIN_N = 2_000
+PAPER_1STACK = Path("benchmarks/results/models/e2_paper_1stack.json")
 #: The goals the issue set for a model learned on 3-cube towers (prevented, false alarms).
 GOALS = {4: (0.99, 0.30), 5: (0.985, 0.30)}
 SIZE_GOAL = 0.99  # prevented, zero-shot, on 4 and 6 cm cubes
@@ -63,6 +70,7 @@ def _args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--out-dir", type=Path, default=Path("data/transfer"))
     ap.add_argument("--results", type=Path, default=Path("benchmarks/results"))
     ap.add_argument("--no-curve", action="store_true", help="skip the adaptation curve")
+    ap.add_argument("--no-heights", action="store_true", help="skip the sweep over heights 1-6")
     ap.add_argument(
         "--curve",
         default=",".join(map(str, CURVE)),
@@ -188,10 +196,14 @@ def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
                          scene["data"], physics)  # fmt: skip
         sharp = {"ours": sharpness_of(source_p(adapted, test), test, "onTop_4"),
                  "reference": _reference(args, console, train.head(k), test, data, k)}  # fmt: skip
-        point = {"new_towers": k, "prior_sd": chosen, "evaluation": ev, "sharpness": sharp}
+        point = {"new_towers": k, "prior_sd": chosen, "evaluation": ev, "sharpness": sharp,
+                 "log_loss": _log_loss(source_p(adapted, test), test)}  # fmt: skip
         if k > 0:
             point["rechosen"] = _rechosen(args, console, model, train.head(k), out, data, k,
                                           test_dir, scene["data"], physics)  # fmt: skip
+        if 0 < k < n_new:
+            point["scratch"] = _scratch(args, console, model, train.head(k), data, k, test,
+                                        test_dir, scene["data"], physics)  # fmt: skip
         points.append(point)
     inputs = {"train": data["identity_sha256"], "rows": n_new, "options": model.options.to_json()}
 
@@ -203,6 +215,7 @@ def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
     ev = _evaluation(args, console, scratch, "learned from scratch", test_dir, scene["data"],
                      physics)  # fmt: skip
     sharp = {"ours": sharpness_of(source_p(scratch, test), test, "onTop_4")}
+    scratch_loss = _log_loss(source_p(scratch, test), test)
     inputs = {"train": data["identity_sha256"], "rows": n_new, "step": "select_balance"}
 
     def chosen_build():
@@ -217,7 +230,155 @@ def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
     rechosen = {"options": own.options.to_json(), "evaluation": own_ev}
     return {"seed": CURVE_SEED, "points": points,
             "scratch": {"new_towers": n_new, "evaluation": ev, "sharpness": sharp,
+                        "log_loss": scratch_loss,
                         "rechosen": rechosen}}  # fmt: skip
+
+
+def _height_data(args, console, cubes: int, seed: int, n: int, role: str):
+    """A data set of ``n`` towers of ``cubes`` 5 cm cubes (simulated once, then found)."""
+    import mjxstack
+    from mjxstack.run import Job
+
+    name = "test" if role == "test" else "train"
+    out = args.out_dir / f"{name}-c{cubes}-s50mm-seed{seed}-n{n}"
+    sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
+    job = Job(out=str(out), experiment="e2", n=n, seed=seed, cubes=cubes,
+              physics=mjxstack.default_physics(), **sim)  # fmt: skip
+    data = dataset(job, f"{cubes} cube(s): {role} rollouts", console)
+    return out, data, mjxstack.read_dataset(out).sort_values("sample", kind="stable")
+
+
+def _paper_p(paper, test, cubes: int):
+    """P(tower stands) under the paper's one-cube model used per cube: the product of every
+    cube's P(onTop) with its offsets read as cube 1's (no history)."""
+    import numpy as np
+    import pandas as pd
+
+    p = np.ones(len(test))
+    for k in range(1, cubes + 1):
+        cube = pd.DataFrame({f"{v}_1": test[f"{v}_{k}"] for v in ("xOff", "yOff", "dropOff")})
+        p *= source_p(paper, cube)
+    return p
+
+
+def height_record(args, console, model, paper, cubes: int) -> dict[str, Any]:
+    """One height of the sweep: ours zero-shot, the paper's one-cube model per cube (the only
+    way the paper's models answer another height) and the gradient-boosted reference learned
+    on ``HEIGHT_TRAIN_N`` towers of that height."""
+    import mjxstack
+    import search
+    from benchmarks import reference
+
+    physics = mjxstack.default_physics()
+    test_dir, data, test = _height_data(args, console, cubes, HEIGHTS[cubes], args.n, "test")
+    goal = f"onTop_{cubes}"
+    ours = _evaluation(args, console, model, f"{cubes} cube(s), ours", test_dir, data, physics)
+    sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
+    inputs = {"test": data["identity_sha256"], "model": paper.fingerprint, "mode": "per-cube",
+              "backend": args.backend}  # fmt: skip
+
+    def paper_build():
+        simulate = search.DataSetSimulator(
+            test_dir,
+            args.out_dir / "resim",
+            **sim,
+            label=f"{cubes} cube(s), paper",
+            console=console,
+        )
+        return search.evaluate(paper, test, simulate).to_json()
+
+    path = args.out_dir / "eval" / f"{identity_hash(inputs)[:16]}.json"
+    paper_ev = cached(path, inputs, paper_build, _save, _load)[0]
+    sharp = {
+        "ours": sharpness_of(source_p(model.for_height(cubes), test), test, goal),
+        "paper": sharpness_of(_paper_p(paper, test, cubes), test, goal),
+        "reference": None,
+    }
+    if reference.available():
+        _, tdata, train = _height_data(args, console, cubes, HEIGHT_TRAIN_SEED, HEIGHT_TRAIN_N,
+                                       "training")  # fmt: skip
+        inputs = {"train": tdata["identity_sha256"], "test": data["identity_sha256"],
+                  "step": "gbm-height"}  # fmt: skip
+
+        def gbm():
+            clf = reference.fit(train, cubes, goal)
+            return sharpness_of(reference.predict(clf, test, cubes), test, goal)
+
+        path = args.out_dir / "eval" / f"gbm-{identity_hash(inputs)[:16]}.json"
+        sharp["reference"] = cached(path, inputs, gbm, _save, _load)[0]
+    return {"cubes": cubes, "seed": HEIGHTS[cubes], "data": data, "ours": ours,
+            "paper": paper_ev, "sharpness": sharp}  # fmt: skip
+
+
+def height_figure(rows: list[dict[str, Any]], path: Path) -> None:
+    """Prevented, false alarms at the chosen thresholds and false alarms at 99% of the
+    failures caught, against tower height, for ours, the paper's and the reference."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from stackfix.files import atomic_write_bytes
+
+    h = [r["cubes"] for r in rows]
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), constrained_layout=True)
+    styles = {"ours": ("C0", "o", "ours (3-cube model, zero-shot)"),
+              "paper": ("C3", "s", "paper's 1-cube model, per cube")}  # fmt: skip
+    for key, (color, marker, label) in styles.items():
+        axes[0].plot(h, [100 * r[key]["prevented"] for r in rows], marker=marker, color=color,
+                     label=label)  # fmt: skip
+        axes[1].plot(h, [100 * r[key]["false_alarm_rate"] for r in rows], marker=marker,
+                     color=color, label=label)  # fmt: skip
+        axes[2].plot(h, [100 * r["sharpness"][key]["false_alarms_at_99%"] for r in rows],
+                     marker=marker, color=color, label=label)  # fmt: skip
+    ref = [(r["cubes"], r["sharpness"]["reference"]) for r in rows if r["sharpness"]["reference"]]
+    if ref:
+        axes[2].plot(
+            [c for c, _ in ref],
+            [100 * s["false_alarms_at_99%"] for _, s in ref],
+            marker="^",
+            color="C2",
+            label=f"gradient boosting ({HEIGHT_TRAIN_N:,} towers of each height)",
+        )
+    titles = ("failures prevented (%)", "false alarms at the chosen thresholds (%)",
+              "false alarms at 99% of failures caught (%)")  # fmt: skip
+    for ax, title in zip(axes, titles, strict=True):
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("cubes in the tower")
+        ax.set_xticks(h)
+        ax.grid(alpha=0.3)
+    axes[2].legend(fontsize=8)
+    axes[0].legend(fontsize=8)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def _scratch(args, console, model, frame, data, k, test, test_dir, test_data, physics):
+    """A 4-cube model learned from scratch on the first ``k`` new towers (no prior), with the
+    3-cube model's thresholds: what the prior is worth at ``k`` towers."""
+    import search
+
+    inputs = {"train": data["identity_sha256"], "rows": k, "options": model.options.to_json()}
+
+    def build():
+        config = search.BalanceConfig("e2", cubes=4)
+        return search.learn_balance(frame, config, options=model.options)[0]
+
+    m = _model_file(args.out_dir / "models" / f"scratch-{k}.json", inputs, build)
+    ev = _evaluation(args, console, m, f"from scratch on {k:,}", test_dir, test_data, physics)
+    return {"evaluation": ev, "sharpness": sharpness_of(source_p(m, test), test, "onTop_4"),
+            "log_loss": _log_loss(source_p(m, test), test)}  # fmt: skip
+
+
+def _log_loss(p, test) -> float:
+    """Mean log loss of P(onTop_4) on the test towers (a missing outcome is a failure)."""
+    import numpy as np
+
+    stood = (test["onTop_4"] == 1).fillna(False).to_numpy(dtype=bool)
+    q = np.clip(np.where(stood, p, 1 - p), 1e-12, 1)
+    return float(-np.log(q).mean())
 
 
 def _simulator(args, console, data_dir: Path, label: str):
@@ -294,6 +455,76 @@ def _goal(scene: dict[str, Any]) -> str:
     return "the reference"
 
 
+def _left(ev) -> int:
+    return ev["failures"]
+
+
+def _prior_lines(c) -> list[str]:
+    """What the 3-cube model is worth as a prior: with and without it at each number of new
+    towers (every model with the 3-cube model's thresholds)."""
+    rows = [(pt, pt.get("scratch")) for pt in c["points"] if pt.get("scratch")]
+    last = c["scratch"]
+    if not rows or "log_loss" not in last:
+        return []
+    lines = [
+        "",
+        "What the prior is worth: the same number of new 4-cube towers with the 3-cube model as "
+        "the prior (`stackfix adapt`) and without it (a 4-cube model learned from scratch on "
+        "them alone, `stackfix learn --kind balance --cubes 4`), both with the 3-cube model's "
+        "thresholds; log loss of P(onTop_4) on the test towers, and the failures left after "
+        "correction. The paper's authors report, for their transferred priors, up to 50% better "
+        "prediction and prevention with few new experiments.",
+        "",
+        "| new 4-cube towers | with the prior: prevented, false alarms, log loss | from "
+        "scratch: prevented, false alarms, log loss | failures left: with / without the prior "
+        "| fewer failures left with the prior |",
+        "|---|---|---|---|---|",
+    ]
+    for pt, sc in [*rows, ({**c["points"][-1]}, last)]:
+        a, b = pt["evaluation"], sc["evaluation"]
+        gain = 1 - _left(a) / _left(b) if _left(b) else 0.0
+        lines.append(
+            f"| {pt['new_towers']:,} | {pct(a['prevented'], 2)}, {pct(a['false_alarm_rate'])}, "
+            f"{pt['log_loss']:.4f} | {pct(b['prevented'], 2)}, {pct(b['false_alarm_rate'])}, "
+            f"{sc['log_loss']:.4f} | {_left(a):,} / {_left(b):,} | {pct(gain, 0)} |"
+        )
+    return lines
+
+
+def _height_lines(rows) -> list[str]:
+    if not rows:
+        return []
+    lines = [
+        "",
+        "## Any height: 1 to 6 cubes",
+        "",
+        "Test towers of each height (5 cm cubes, an unused seed each; 3, 4 and 5 are the scenes "
+        "above), whole plan. Ours: the committed 3-cube model, zero-shot, its own thresholds. "
+        "The paper's: its one-cube model (`e2_paper_1stack.json`) on every cube as if it were "
+        "the first, the only way its models answer another height. The gradient-boosted "
+        f"reference is learned from {HEIGHT_TRAIN_N:,} training towers of each height (seed "
+        f"{HEIGHT_TRAIN_SEED}); it predicts and does not correct, so it is compared by its false "
+        "alarms at 99% of the failures caught (the paper's P: the product of its per-cube P).",
+        "",
+        "![prevented against height](transfer_height.png)",
+        "",
+        "| cubes | failures uncorrected | ours: prevented, false alarms | paper's per cube: "
+        "prevented, false alarms | false alarms at 99% caught: ours / paper's / gradient "
+        "boosting |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        o, q, sh = r["ours"], r["paper"], r["sharpness"]
+        lines.append(
+            f"| {r['cubes']} | {o['baseline']['failures']:,} "
+            f"({pct(o['baseline']['failure_rate'])}) | {pct(o['prevented'], 2)}, "
+            f"{pct(o['false_alarm_rate'])} | {pct(q['prevented'], 2)}, "
+            f"{pct(q['false_alarm_rate'])} | {_sharp(sh['ours'])} / {_sharp(sh['paper'])} / "
+            f"{_sharp(sh['reference'])} |"
+        )
+    return lines
+
+
 def render(record: dict[str, Any]) -> str:
     """The results page: one row per scene and mode."""
     lines = [
@@ -361,6 +592,7 @@ def render(record: dict[str, Any]) -> str:
             f"{_sharp(c['scratch']['sharpness']['ours'])} / - | "
             f"{_rechosen_cell(c['scratch'].get('rechosen'))} |"
         )
+        lines += _prior_lines(c)
         lines += [
             "",
             "The gradient-boosted reference (scikit-learn's `HistGradientBoostingClassifier` on "
@@ -368,6 +600,7 @@ def render(record: dict[str, Any]) -> str:
             "all; it predicts, it does not correct, so it is compared by its false alarms at 99% "
             "of the failures caught.",
         ]
+    lines += _height_lines(record.get("heights"))
     lines += [
         "",
         f"Command: `{record['command']}`; wall time {record['wall_s']:.0f} s.",
@@ -389,6 +622,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     scenes = [scene_record(args, console, model, *scene) for scene in SCENES]
     four = next(s for s in scenes if s["cubes"] == 4)
     curve_record = None if args.no_curve else curve(args, console, model, four)
+    heights = None
+    if not args.no_heights:
+        paper = search.load_model(PAPER_1STACK)
+        heights = [height_record(args, console, model, paper, h) for h in sorted(HEIGHTS)]
+        height_figure(heights, args.results / "transfer_height.png")
     record = {
         "command": "python benchmarks/transfer.py "
         + " ".join(argv if argv is not None else sys.argv[1:]),
@@ -398,6 +636,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "backend": args.backend,
         "scenes": scenes,
         "curve": curve_record,
+        "heights": heights,
         "versions": versions(),
         "wall_s": time.perf_counter() - t0,
     }
