@@ -1,7 +1,7 @@
 """Physics and stage options of the stacking scene, as frozen dataclasses.
 
 The defaults are the settings measured to reproduce native MuJoCo at 1 ms (default solver) on
-the onTop outcome while being cheap in MJX: a 5 ms step, Newton with 4 iterations and 4
+the onTop outcome while being cheap in MJX: a 5 ms step, Newton with 6 iterations and 4
 line-search iterations, pyramidal friction cone, condim 3.  See the README ("Physics") for the
 agreement figures behind each choice.
 """
@@ -25,28 +25,40 @@ class PhysicsConfig:
 
     Lengths in metres, times in seconds, masses in kilograms.
 
-    Attributes:
-        cube_size: edge length of every cube (the paper's 5 cm).
-        cube_mass: mass of every cube.
-        friction: sliding friction of cube-cube (and table-cube) contacts.  0.6 is the
-            static and dynamic friction of Unity/PhysX's default material, the paper's engine.
-        timestep: integration step.
-        solver, iterations, ls_iterations, cone, condim, integrator: MuJoCo solver options.
-        free_base: if False, ``CubeDown`` is a static world geom resting on the table (the paper
-            never moves it); if True it is a free body in contact with the table plane.
-        time_limit: the longest a stage may run before its outcome is read (the paper drops the
-            next cube every 3 s).
-        settle_lin, settle_ang: the cubes are at rest when, over the settle window, none has
-            moved faster than ``settle_lin`` (m/s) nor turned faster than ``settle_ang``
-            (rad/s) on average: within ``settle_lin * settle_window`` (0.5 mm) and
-            ``settle_ang * settle_window`` (0.005 rad) of its pose when the window began
-            (:func:`mjxstack.tower.step_status`).
-        settle_window: all cubes must be at rest for this long for the stage to count as settled.
-        chunk_steps: steps simulated between two host-side checks (finished lanes are harvested
-            and refilled at these boundaries; results do not depend on it for MJX).
-        on_top_tol: tolerated deviation (fraction of a cube) of the vertical centre distance
-            from one cube height for ``onTop``.
-        upright_deg: largest tilt (degrees) of a cube's nearest-to-vertical axis for ``onTop``.
+    Attributes
+    ----------
+    cube_size : float
+        Edge length of every cube (the paper's 5 cm).
+    cube_mass : float
+        Mass of every cube.
+    friction : float
+        Sliding friction of cube-cube (and table-cube) contacts.  0.6 is the static and
+        dynamic friction of Unity/PhysX's default material, the paper's engine.
+    timestep : float
+        Integration step.
+    solver, iterations, ls_iterations, cone, condim, integrator
+        MuJoCo solver options.
+    free_base : bool
+        If False, ``CubeDown`` is a static world geom resting on the table (the paper never
+        moves it); if True it is a free body in contact with the table plane.
+    time_limit : float
+        The longest a stage may run before its outcome is read (the paper drops the next cube
+        every 3 s).
+    settle_lin, settle_ang : float
+        The cubes are at rest when, over the settle window, none has moved faster than
+        ``settle_lin`` (m/s) nor turned faster than ``settle_ang`` (rad/s) on average: within
+        ``settle_lin * settle_window`` (0.5 mm) and ``settle_ang * settle_window`` (0.005 rad)
+        of its pose when the window began (:func:`mjxstack.tower.step_status`).
+    settle_window : float
+        All cubes must be at rest for this long for the stage to count as settled.
+    chunk_steps : int
+        Steps simulated between two host-side checks (finished lanes are harvested and
+        refilled at these boundaries; results do not depend on it for MJX).
+    on_top_tol : float
+        Tolerated deviation (fraction of a cube) of the vertical centre distance from one cube
+        height for ``onTop``.
+    upright_deg : float
+        Largest tilt (degrees) of a cube's nearest-to-vertical axis for ``onTop``.
     """
 
     cube_size: float = 0.05
@@ -158,11 +170,51 @@ def _is_number(value: object) -> bool:
 
 
 def default_physics() -> PhysicsConfig:
-    """The documented default physics (see :class:`PhysicsConfig`)."""
+    """The documented default physics (see :class:`PhysicsConfig`).
+
+    A 0.05 m cube of 0.1 kg, friction 0.6, a 5 ms step of Newton's solver with 6 iterations
+    and 4 line-search iterations, pyramidal cone, condim 3, a static base cube and a 3 s stage:
+    the settings measured to agree with :func:`reference_physics` on the ``onTop`` outcome
+    while staying cheap in MJX.
+
+    Returns
+    -------
+    PhysicsConfig
+        ``PhysicsConfig()``; change fields with :meth:`PhysicsConfig.replace`.
+
+    Examples
+    --------
+    >>> physics = default_physics()
+    >>> physics.cube_size, physics.timestep, physics.solver, physics.iterations
+    (0.05, 0.005, 'newton', 6)
+    >>> physics.max_steps  # 3 s of 5 ms steps per stage at most
+    600
+    >>> physics.replace(friction=0.4).friction
+    0.4
+    """
     return PhysicsConfig()
 
 
 def reference_physics() -> PhysicsConfig:
     """High-fidelity settings used only to check the defaults: 1 ms, MuJoCo's default solver
-    (Newton, 100 iterations, 50 line-search iterations), pyramidal cone, condim 3."""
+    (Newton, 100 iterations, 50 line-search iterations), pyramidal cone, condim 3.
+
+    Every other field is the default's (:func:`default_physics`), except ``chunk_steps``: 64
+    steps between two host-side checks instead of 16.
+
+    Returns
+    -------
+    PhysicsConfig
+
+    Examples
+    --------
+    >>> ref = reference_physics()
+    >>> ref.timestep, ref.iterations, ref.ls_iterations, ref.chunk_steps
+    (0.001, 100, 50, 64)
+    >>> ref.max_steps  # 3 s of 1 ms steps
+    3000
+    >>> fast = ref.replace(timestep=0.005, iterations=6, ls_iterations=4, chunk_steps=16)
+    >>> fast == default_physics()
+    True
+    """
     return PhysicsConfig(timestep=0.001, iterations=100, ls_iterations=50, chunk_steps=64)

@@ -104,12 +104,54 @@ def _write_error(path: Path, exc: OSError) -> DatasetError:
 
 
 def identity_sha256(identity: dict[str, Any]) -> str:
-    """SHA-256 of a data set identity's canonical JSON (what determines its rows)."""
+    """SHA-256 of a data set identity's canonical JSON (what determines its rows).
+
+    The JSON has sorted keys and no spaces, and values it cannot hold are written as their
+    ``str``, so equal identities hash alike whatever the order of their keys.
+
+    Parameters
+    ----------
+    identity : dict
+        A JSON-able description of everything that determines a data set's rows (as a
+        :class:`DatasetWriter` is given).
+
+    Returns
+    -------
+    str
+        64 lowercase hexadecimal digits.
+
+    Examples
+    --------
+    >>> digest = identity_sha256({"experiment": "e1", "n": 1000, "seed": 0})
+    >>> len(digest), digest == identity_sha256({"seed": 0, "n": 1000, "experiment": "e1"})
+    (64, True)
+    >>> digest == identity_sha256({"experiment": "e1", "n": 1000, "seed": 1})
+    False
+    """
     text = json.dumps(identity, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
 def package_versions() -> dict[str, str]:
+    """The installed versions of the packages a data set's rows depend on.
+
+    Recorded in every manifest (its ``"packages"``), so a data set says which stackfix,
+    MuJoCo, MJX, JAX, numpy, pandas and pyarrow made it.
+
+    Returns
+    -------
+    dict of str to str
+        Distribution name -> version, ``"not installed"`` for one that is missing.
+
+    Examples
+    --------
+    >>> versions = package_versions()
+    >>> sorted(versions)
+    ['jax', 'jaxlib', 'mujoco', 'mujoco-mjx', 'numpy', 'pandas', 'pyarrow', 'stackfix']
+    >>> import numpy
+    >>> versions["numpy"] == numpy.__version__
+    True
+    """
     out = {}
     for name in ("stackfix", "mujoco", "mujoco-mjx", "jax", "jaxlib", "numpy", "pandas", "pyarrow"):
         try:
@@ -126,10 +168,18 @@ def n_parts(n: int, part_size: int) -> int:
 class DatasetWriter:
     """Writes (or resumes) the data set of one command into ``out``.
 
-    Args:
-        out: the data set directory.
-        identity: JSON-able description of everything that determines the rows.
-        force: replace an existing data set of a different command.
+    Parameters
+    ----------
+    out : path-like
+        The data set directory.
+    identity : dict
+        JSON-able description of everything that determines the rows; it holds at least
+        ``"format"`` (``"parquet"`` or ``"csv"``), ``"n"`` (rows) and ``"part_size"``.
+    force : bool
+        Replace an existing data set of a different command.
+    lock : bool
+        Take the data set's write lock (:class:`mjxstack.lock.DatasetLock`); False for a
+        worker process of a run that holds it already.
     """
 
     def __init__(
@@ -489,7 +539,44 @@ def _identity_or_none(path: Path) -> dict[str, Any] | None:
 
 
 def read_manifest(path: str | Path) -> dict[str, Any]:
-    """The manifest of a data set directory."""
+    """The manifest of a data set directory.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A data set directory (one with a ``manifest.json``).
+
+    Returns
+    -------
+    dict
+        The manifest: ``"schema"``, ``"identity"`` (what determines the rows),
+        ``"packages"`` (:func:`package_versions`), ``"status"`` (``"running"``,
+        ``"repairing"`` or ``"complete"``), ``"rows"``, and once complete ``"columns"``, the
+        checksums of the parts (or of the merged CSV) and the run's statistics.
+
+    Raises
+    ------
+    DatasetError
+        For a directory without a manifest, or a damaged or foreign one.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import pandas as pd
+    >>> from mjxstack import DatasetWriter
+    >>> out = tempfile.mkdtemp() + "/demo"
+    >>> identity = {"experiment": "demo", "n": 2, "part_size": 2, "format": "parquet"}
+    >>> with DatasetWriter(out, identity) as writer:
+    ...     writer.write_part(0, pd.DataFrame({"onTop_1": pd.array([1, 0], dtype="Int8")}))
+    ...     writer.finalize()
+    >>> manifest = read_manifest(out)
+    >>> manifest["status"], manifest["rows"], manifest["columns"], manifest["identity"]["n"]
+    ('complete', 2, ['onTop_1'], 2)
+    >>> read_manifest(tempfile.mkdtemp())  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    mjxstack.errors.DatasetError: '...' is not a data set: no manifest.json
+    """
     mpath = Path(path) / "manifest.json"
     try:
         body = json.loads(mpath.read_text(), object_pairs_hook=unique_keys)
@@ -525,7 +612,48 @@ def _read_csv(path: Path) -> pd.DataFrame:
 def read_dataset(path: str | Path) -> pd.DataFrame:
     """Read a data set: a ``mjxstack.rollout`` directory, or one ``.csv``/``.csv.gz``/``.parquet``.
 
-    Incomplete directories are refused (their rows are not all there yet).
+    Incomplete directories are refused (their rows are not all there yet), and a complete one
+    is first verified against the checksums in its manifest.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A data set directory (written by ``mjxstack.rollout``, :func:`mjxstack.resimulate`
+        or a :class:`DatasetWriter`), or a single ``.csv``, ``.csv.gz`` or ``.parquet`` file.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Every row, in order (the parts concatenated); ``onTop_i`` columns read from CSV are
+        nullable ``Int8``.
+
+    Raises
+    ------
+    DatasetError
+        For a missing path, an incomplete or damaged data set, an unreadable file or an
+        unknown suffix.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import pandas as pd
+    >>> from mjxstack import DatasetWriter
+    >>> out = tempfile.mkdtemp() + "/demo"
+    >>> identity = {"experiment": "demo", "n": 3, "part_size": 2, "format": "parquet"}
+    >>> on_top = pd.array([1, 0, 1], dtype="Int8")
+    >>> rows = pd.DataFrame({"sample": [0, 1, 2], "onTop_1": on_top})
+    >>> with DatasetWriter(out, identity) as writer:
+    ...     writer.write_part(0, rows[:2])
+    ...     writer.write_part(1, rows[2:].reset_index(drop=True))
+    ...     writer.finalize()
+    >>> read_dataset(out)
+       sample  onTop_1
+    0       0        1
+    1       1        0
+    2       2        1
+    >>> rows.to_csv(out + ".csv", index=False)
+    >>> read_dataset(out + ".csv").dtypes["onTop_1"]
+    Int8Dtype()
     """
     path = Path(path)
     if not path.exists():

@@ -113,7 +113,53 @@ EXPERIMENTS: dict[
 
 
 def experiment(name: str, n_cubes: int | None = None, dists: list[str] | None = None) -> Experiment:
-    """The named experiment, optionally with another tower height and user distributions."""
+    """The named experiment, optionally with another tower height and user distributions.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`EXPERIMENTS`: ``"e1"`` (one cube, uniform offsets) or ``"e2"`` (three
+        cubes, truncated normal offsets).
+    n_cubes : int, optional
+        Upper cubes per tower, 1 to :data:`MAX_CUBES`; default: the experiment's own (1 for
+        ``e1``, 3 for ``e2``). The experiment's distributions and interval rule carry over.
+    dists : list of str, optional
+        Distributions replacing the experiment's, each as :func:`mjxstack.parse_dist` reads
+        it (``"xOff=uniform(-0.01,0.01)"`` for every cube, ``"dropOff_2=..."`` for one; the
+        one-cube form wins). Offsets in metres.
+
+    Returns
+    -------
+    Experiment
+        Its ``treatments`` (``xOff_1, yOff_1, dropOff_1, ...``), ``outcomes`` (``onTop_i``),
+        ``intervals`` per treatment variable, and :meth:`Experiment.sample`, which draws an
+        (n, n_cubes, 3) array of offsets (m) that depends only on the seed and sample indices.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown name, a tower height outside [1, :data:`MAX_CUBES`], a malformed
+        distribution or one for a cube above ``n_cubes``.
+
+    Examples
+    --------
+    >>> exp = experiment("e2", n_cubes=4, dists=["dropOff_4=uniform(0.005, 0.02)"])
+    >>> exp.n_cubes, exp.outcomes
+    (4, ('onTop_1', 'onTop_2', 'onTop_3', 'onTop_4'))
+    >>> exp.intervals["xOff_1"], exp.intervals["xOff_3"], exp.intervals["dropOff_4"]
+    (5, 3, 3)
+    >>> exp.describe()["dropOff_4"], exp.describe()["dropOff_1"]
+    ('uniform(0.005, 0.02)', 'normal(0.01, 0.03, 0.005, 0.1)')
+    >>> params = exp.sample(seed=0, start=0, stop=5)
+    >>> params.shape
+    (5, 4, 3)
+    >>> bool((params[1:3] == exp.sample(seed=0, start=1, stop=3)).all())
+    True
+    >>> experiment("e1", n_cubes=11)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    mjxstack.errors.ConfigError: cubes=11: expected an integer in [1, 10] (taller towers ...
+    """
     if name not in EXPERIMENTS:
         msg = f"unknown experiment {name!r}; known: {sorted(EXPERIMENTS)}"
         raise ConfigError(msg)

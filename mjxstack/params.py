@@ -28,8 +28,45 @@ __all__ = ["check_params", "params_from_frame", "params_sha256", "read_params"]
 def read_params(path: str | Path, n_cubes: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Read and validate a parameter table (CSV, or Parquet by its ``.parquet`` suffix).
 
-    Returns:
-        ``(params, sample)``: (n, N, 3) offsets in metres and (n,) int64 row labels.
+    The table is checked as by :func:`params_from_frame`; an unreadable file is an error
+    naming it.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A CSV file, or a Parquet file (by its ``.parquet`` suffix), of ``xOff_i, yOff_i,
+        dropOff_i`` columns (i = 1..N, metres) and optionally ``sample``.
+    n_cubes : int, optional
+        Read the towers' first ``n_cubes`` cubes; default: as many as the columns name.
+
+    Returns
+    -------
+    (params, sample) : tuple of numpy.ndarray
+        (n, N, 3) float64 offsets ``xOff, yOff, dropOff`` in metres, and the (n,) int64 row
+        labels: the ``sample`` column, else ``0..n-1``.
+
+    Raises
+    ------
+    ParamsError
+        For a missing or unreadable file, or a table :func:`params_from_frame` refuses.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> path = Path(tempfile.mkdtemp()) / "plans.csv"
+    >>> _ = path.write_text(
+    ...     "sample,xOff_1,yOff_1,dropOff_1,xOff_2,yOff_2,dropOff_2\\n"
+    ...     "4,0.0,0.0,0.01,0.002,-0.001,0.02\\n"
+    ...     "9,0.01,-0.01,0.02,0.0,0.0,0.005\\n"
+    ... )
+    >>> params, sample = read_params(path)
+    >>> params.shape, sample.tolist()
+    ((2, 2, 3), [4, 9])
+    >>> params[0].tolist()  # tower 0: cube 1, then cube 2
+    [[0.0, 0.0, 0.01], [0.002, -0.001, 0.02]]
+    >>> read_params(path, n_cubes=1)[0].shape
+    (2, 1, 3)
     """
     path = Path(path)
     if path.suffix != ".parquet":
@@ -49,7 +86,56 @@ def read_params(path: str | Path, n_cubes: int | None = None) -> tuple[np.ndarra
 def params_from_frame(
     frame: pd.DataFrame, n_cubes: int | None = None, source: str = "params"
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``(params, sample)`` of a frame of ``xOff_i, yOff_i, dropOff_i`` (and ``sample``)."""
+    """``(params, sample)`` of a frame of ``xOff_i, yOff_i, dropOff_i`` (and ``sample``).
+
+    Other columns are ignored. Every offset must be a finite number within its range
+    (:data:`mjxstack.sampling.BOUNDS`: ``[-0.05, 0.05]`` m for ``xOff`` and ``yOff``,
+    ``[0, 0.25]`` m for ``dropOff``), towers have at most :data:`mjxstack.experiments.MAX_CUBES`
+    cubes, and ``sample`` labels are unique whole numbers.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        One tower per row: ``xOff_i, yOff_i, dropOff_i`` for i = 1..N (metres) and
+        optionally ``sample``.
+    n_cubes : int, optional
+        Take the towers' first ``n_cubes`` cubes; default: the highest ``i`` the columns name.
+    source : str
+        How error messages name the table.
+
+    Returns
+    -------
+    (params, sample) : tuple of numpy.ndarray
+        (n, N, 3) float64 offsets ``xOff, yOff, dropOff`` in metres, and the (n,) int64 row
+        labels: the ``sample`` column, else ``0..n-1``.
+
+    Raises
+    ------
+    ParamsError
+        For a missing column, no rows, a value that is not a finite number within its range,
+        or ``sample`` labels that are not unique whole numbers; the message names the column
+        and row.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> frame = pd.DataFrame(
+    ...     {
+    ...         "sample": [7, 3],
+    ...         "xOff_1": [0.0, 0.01],
+    ...         "yOff_1": [0.0, -0.01],
+    ...         "dropOff_1": [0.01, 0.02],
+    ...         "note": ["centred", "off"],
+    ...     }
+    ... )
+    >>> params, sample = params_from_frame(frame)
+    >>> params.shape, params[1, 0].tolist(), sample.tolist()
+    ((2, 1, 3), [0.01, -0.01, 0.02], [7, 3])
+    >>> params_from_frame(frame.assign(xOff_1=[0.0, 0.2]), source="plans")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    mjxstack.errors.ParamsError: plans: xOff_1=0.2 in row 2 is not a finite number in its ...
+    """
     cubes = sorted(
         {
             int(m.group(1))

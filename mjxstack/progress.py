@@ -22,6 +22,39 @@ def rollout_progress(
     """``(progress, log)``: the callback for the simulator and a way to print above the bar.
 
     With ``enabled=False`` both do nothing (quiet runs, JSON output).
+
+    Parameters
+    ----------
+    label : str
+        The bar's description.
+    console : rich.console.Console, optional
+        Where the bar is drawn; default: a console on stderr.
+    enabled : bool
+        Whether to draw a bar at all.
+
+    Yields
+    ------
+    (progress, log) : tuple of callables
+        ``progress(done, added)``, to pass as the ``progress`` of :func:`mjxstack.simulate`,
+        :func:`mjxstack.resimulate` or :func:`mjxstack.run.execute`: ``added`` rollouts
+        joined the total, ``done`` rollouts were decided. ``log(text)`` prints a line above
+        the bar. The bar stays on the console when the block ends.
+
+    Examples
+    --------
+    >>> import io
+    >>> from rich.console import Console
+    >>> out = io.StringIO()
+    >>> with rollout_progress("towers", Console(file=out, width=80)) as (progress, log):
+    ...     progress(0, 3)  # a stage of 3 rollouts starts
+    ...     progress(2, 0)  # 2 of them are decided
+    ...     log("stage 1: 2 of 3 decided")
+    ...     progress(1, 0)
+    >>> lines = out.getvalue().splitlines()
+    >>> lines[0], lines[1].startswith("towers"), "3/3" in lines[1]
+    ('stage 1: 2 of 3 decided', True, True)
+    >>> with rollout_progress(enabled=False) as (progress, log):
+    ...     progress(0, 3)  # draws nothing
     """
     if not enabled:
         yield (lambda _done, _added: None), (lambda _text: None)

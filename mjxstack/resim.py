@@ -44,19 +44,61 @@ def resimulate(
 ) -> pd.DataFrame:
     """Simulate the given towers.
 
-    Args:
-        plans: a frame with ``xOff_i, yOff_i, dropOff_i`` (i = 1..N, metres) and optionally
-            ``sample`` (row labels, kept in the output), or an (n, N, 3) array.
-        physics, backend, batch, workers: as ``mjxstack.rollout`` (default physics, MJX, one
-            worker process per core).
-        store: a folder keeping each re-simulated set of plans as a data set (resumable,
-            reused by a later call with the same plans); default: a temporary folder.
-        progress, log: as :func:`mjxstack.run.execute` (see :func:`mjxstack.rollout_progress`).
-        cluster: ``"local"`` or ``"ray"`` (see :mod:`mjxstack.cluster`).
+    The plans are run as a data-set job of ``mjxstack.rollout --params`` in parts of 2048
+    rows; the data set is named ``resim-<hash>`` after its identity (plans, physics, backend),
+    so a ``store`` that already holds it completes a partial run or reads it back.
 
-    Returns:
-        The simulated data set (columns as ``mjxstack.simulate``, plus ``sample``), one row per
-        plan, in the order given.
+    Parameters
+    ----------
+    plans : pandas.DataFrame or numpy.ndarray
+        A frame with ``xOff_i, yOff_i, dropOff_i`` (i = 1..N, metres) and optionally
+        ``sample`` (row labels, kept in the output), or an (n, N, 3) array (labels
+        ``0..n-1``); checked as by :func:`mjxstack.params_from_frame`.
+    physics, backend, batch, workers
+        As ``mjxstack.rollout`` (default physics, MJX, one worker process per core; the
+        native backend runs in this process, as ``mujoco.rollout`` uses every core).
+    store : path-like, optional
+        A folder keeping each re-simulated set of plans as a data set (resumable, reused by a
+        later call with the same plans); default: a temporary folder.
+    cluster : {"local", "ray"}
+        Where the parts run (see :mod:`mjxstack.cluster`).
+    progress, log : callable, optional
+        As :func:`mjxstack.run.execute` (see :func:`mjxstack.rollout_progress`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        The simulated data set (columns as :func:`mjxstack.simulate`, plus ``sample``), one
+        row per plan, in the order given.
+
+    Raises
+    ------
+    ParamsError
+        For plans that are not valid towers (a missing column, an offset out of range, ...).
+    ConfigError
+        For an unknown backend or cluster, or a batch or worker count out of range.
+
+    Examples
+    --------
+    >>> import os
+    >>> import tempfile
+    >>> import pandas as pd
+    >>> plans = pd.DataFrame(
+    ...     {"sample": [12, 5], "xOff_1": [0.0, 0.045], "yOff_1": [0.0, 0.0], "dropOff_1": 0.01}
+    ... )
+    >>> store = tempfile.mkdtemp()  # keeps the data set of these plans
+    >>> towers = resimulate(plans, backend="native", store=store)
+    >>> towers[["sample", "onTop_1", "status_1"]]
+       sample  onTop_1 status_1
+    0      12        1  settled
+    1       5        0     fell
+    >>> again = resimulate(plans, backend="native", store=store)  # read back, not re-run
+    >>> again.equals(towers), len(os.listdir(store))
+    (True, 1)
+    >>> resimulate(plans, backend="bullet")
+    Traceback (most recent call last):
+    ...
+    mjxstack.errors.ConfigError: unknown backend 'bullet'; known: ['mjx', 'native']
     """
     if isinstance(plans, pd.DataFrame):
         params, labels = params_from_frame(plans, None, "plans")

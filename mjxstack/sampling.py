@@ -115,6 +115,36 @@ def parse_dist(text: str) -> tuple[str, Distribution]:
     """Parse ``NAME=uniform(lo,hi)`` or ``NAME=normal(mean,sd[,lo,hi])``.
 
     ``NAME`` is ``xOff``, ``yOff``, ``dropOff`` (every cube) or e.g. ``xOff_2`` (one cube).
+
+    Parameters
+    ----------
+    text : str
+        The distribution, numbers in metres. ``normal`` without bounds is truncated to the
+        parameter's valid range (:data:`BOUNDS`: ``[-0.05, 0.05]`` for ``xOff`` and ``yOff``,
+        ``[0, 0.25]`` for ``dropOff``); given bounds must lie within it.
+
+    Returns
+    -------
+    (name, dist) : tuple of str and Uniform or TruncNormal
+        The variable it applies to and its distribution.
+
+    Raises
+    ------
+    ConfigError
+        For malformed text, an unknown variable, non-finite or wrongly many numbers, empty or
+        reversed bounds, or a range that leaves :data:`BOUNDS`.
+
+    Examples
+    --------
+    >>> parse_dist("xOff=normal(0, 0.01)")
+    ('xOff', TruncNormal(mean=0.0, sd=0.01, lo=-0.05, hi=0.05))
+    >>> name, dist = parse_dist("dropOff_2 = uniform(0.005, 0.05)")
+    >>> name, dist, dist.describe()
+    ('dropOff_2', Uniform(lo=0.005, hi=0.05), 'uniform(0.005, 0.05)')
+    >>> parse_dist("dropOff=uniform(0, 0.5)")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    mjxstack.errors.ConfigError: ...: range [0.0, 0.5] leaves the valid range [0.0, 0.25] m
     """
     m = _DIST_RE.match(text)
     if not m:

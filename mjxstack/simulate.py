@@ -56,23 +56,71 @@ def simulate(
 ) -> pd.DataFrame:
     """Simulate towers.
 
-    Args:
-        params: (n, N, 3) ``xOff_i, yOff_i, dropOff_i`` (m) of N upper cubes per tower.
-        physics: scene and solver options.
-        backend: ``"mjx"`` or ``"native"``.
-        batch: lanes simulated together.
-        progress: ``progress(done, new_total)``: ``done`` stage rollouts were just decided;
-            ``new_total`` rollouts were just added to the work (at the start of each stage).
-        paths: a list to receive the recorded motion (native backend only): one entry per
-            stage reached, ``{tower index: (steps + 1, nq) qpos of every body}``.
+    Each tower is built stage by stage: cube i is released at rest, axis-aligned, ``xOff_i,
+    yOff_i`` (m) from the centre of the settled cube below and ``dropOff_i`` (m) above its top
+    face, and the stage runs until the cubes come to rest, one falls, the state turns
+    non-finite or the time limit passes. A tower whose stage failed is not simulated further.
 
-    Returns:
+    Parameters
+    ----------
+    params : array_like
+        (n, N, 3) ``xOff_i, yOff_i, dropOff_i`` (m) of N upper cubes per tower.
+    physics : PhysicsConfig
+        Scene and solver options (:func:`mjxstack.default_physics`).
+    backend : {"mjx", "native"}
+        MuJoCo MJX (JAX, compiled once per scene and batch size) or native C MuJoCo
+        (``mujoco.rollout``, no compilation).
+    batch : int
+        Lanes simulated together.
+    progress : callable, optional
+        ``progress(done, new_total)``: ``done`` stage rollouts were just decided;
+        ``new_total`` rollouts were just added to the work (at the start of each stage).
+    paths : list, optional
+        A list to receive the recorded motion (native backend only): one entry per stage
+        reached, ``{tower index: (steps + 1, nq) qpos of every body}``.
+
+    Returns
+    -------
+    pandas.DataFrame
         One row per tower: for each i, ``xOff_i, yOff_i, dropOff_i, onTop_i`` (nullable Int8),
-        then per stage ``x_i, y_i, z_i, qw_i, qx_i, qy_i, qz_i`` (settled world pose of cube i),
-        ``tilt_i`` (deg), ``status_i`` (settled/fell/timeout/nonfinite/interpenetrating, empty
-        if not reached; the last two leave ``onTop_i`` and later outcomes ``<NA>``),
+        then per stage ``x_i, y_i, z_i, qw_i, qx_i, qy_i, qz_i`` (settled world pose of cube i,
+        m), ``tilt_i`` (deg), ``status_i`` (settled/fell/timeout/nonfinite/interpenetrating,
+        empty if not reached; the last two leave ``onTop_i`` and later outcomes ``<NA>``),
         ``settleTime_i`` (s from release until the cubes came to rest; NaN if they did not),
         ``stageTime_i`` (s simulated), ``unsettled_i`` and ``nonfinite_i`` flags.
+
+    Raises
+    ------
+    ConfigError
+        For ``params`` not of shape (n, N, 3), an unknown backend, or ``paths`` with a backend
+        other than ``"native"``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mjxstack import default_physics
+    >>> params = np.array(  # three towers of two cubes, dropped from 1 cm
+    ...     [
+    ...         [[0.0, 0.0, 0.01], [0.0, 0.0, 0.01]],  # centred
+    ...         [[0.0, 0.0, 0.01], [0.04, 0.0, 0.01]],  # cube 2: 4 cm off cube 1's centre
+    ...         [[0.045, 0.0, 0.01], [0.0, 0.0, 0.01]],  # cube 1: 4.5 cm off the base's
+    ...     ]
+    ... )
+    >>> paths = []
+    >>> towers = simulate(params, default_physics(), backend="native", paths=paths)
+    >>> towers[["onTop_1", "onTop_2", "status_1", "status_2"]]
+       onTop_1  onTop_2 status_1 status_2
+    0        1        1  settled  settled
+    1        1        0  settled     fell
+    2        0        0     fell     <NA>
+    >>> round(float(towers["z_2"][0]), 3)  # cube 2's centre: 2.5 cm + two 5 cm cubes
+    0.125
+    >>> len(paths), sorted(paths[1])  # stage 2 was reached by towers 0 and 1 only
+    (2, [0, 1])
+    >>> simulate(params, default_physics(), paths=[])  # recording needs the native backend
+    Traceback (most recent call last):
+    ...
+    mjxstack.errors.ConfigError: the motion of a tower is recorded with the native backend only
     """
     params = np.asarray(params, dtype=np.float64)
     if params.ndim != 3 or params.shape[2] != 3 or params.shape[1] < 1:

@@ -12,13 +12,19 @@ import numpy as np
 class StageResult:
     """Final state of ``n`` lanes after one stage.
 
-    Attributes:
-        qpos, qvel: (n, nq), (n, nv) state at which each lane's stage was decided.
-        status: (n,) int8 lane status (:mod:`mjxstack.tower` codes).
-        steps: (n,) int32 physics steps the lane took.
-        rest_steps: (n,) int32 consecutive at-rest steps at the end (the settle window).
-        paths: when recorded (native backend, ``record=True``), each lane's qpos at release
-            and after every step until its stage was decided, (steps + 1, nq).
+    Attributes
+    ----------
+    qpos, qvel : numpy.ndarray
+        (n, nq), (n, nv) state at which each lane's stage was decided.
+    status : numpy.ndarray
+        (n,) int8 lane status (:mod:`mjxstack.tower` codes).
+    steps : numpy.ndarray
+        (n,) int32 physics steps the lane took.
+    rest_steps : numpy.ndarray
+        (n,) int32 consecutive at-rest steps at the end (the settle window).
+    paths : list of numpy.ndarray or None
+        When recorded (native backend, ``record=True``), each lane's qpos at release and after
+        every step until its stage was decided, (steps + 1, nq).
     """
 
     qpos: np.ndarray

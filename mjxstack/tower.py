@@ -98,19 +98,31 @@ def step_status(
 ) -> tuple[Any, Any, Any, Any]:
     """Advance the lane bookkeeping by one step taken from a ``RUNNING`` state.
 
-    Args:
-        qpos, qvel: (..., nq), (..., nv) state after the step.
-        anchor: (..., nq) the pose when the current at-rest run began.
-        counter: (...) steps since ``anchor`` with every cube near its anchored pose.
-        steps: (...) steps taken before this one.
-        status: (...) status before this step; only ``RUNNING`` lanes change.
-        n_upper, free_base: the scene (static: they fix the shapes).
-        limits: the thresholds (:class:`Limits`; numbers or traced scalars).
+    Parameters
+    ----------
+    xp : module
+        The array namespace: ``numpy`` (native backend) or ``jax.numpy`` (MJX).
+    qpos, qvel : array
+        (..., nq), (..., nv) state after the step.
+    anchor : array
+        (..., nq) the pose when the current at-rest run began.
+    counter : array
+        (...) steps since ``anchor`` with every cube near its anchored pose.
+    steps : array
+        (...) steps taken before this one.
+    status : array
+        (...) status before this step; only ``RUNNING`` lanes change.
+    n_upper, free_base : int, bool
+        The scene (static: they fix the shapes).
+    limits : Limits
+        The thresholds (numbers or traced scalars).
 
-    Returns:
-        ``(anchor, counter, steps, status)`` after the step. A cube that moved more than
-        ``settle_lin * window`` (m) or turned more than ``settle_ang * window`` (rad) from the
-        anchor restarts the run: the anchor becomes this pose and the counter 0.
+    Returns
+    -------
+    (anchor, counter, steps, status) : tuple of arrays
+        The bookkeeping after the step. A cube that moved more than ``settle_lin * window``
+        (m) or turned more than ``settle_ang * window`` (rad) from the anchor restarts the
+        run: the anchor becomes this pose and the counter 0.
     """
     running = status == Status.RUNNING
     nb = n_bodies(n_upper, free_base)
@@ -239,11 +251,16 @@ def interpenetrating(qpos: np.ndarray, n_upper: int, physics: PhysicsConfig) -> 
 def release_pose(below: np.ndarray, offsets: np.ndarray, physics: PhysicsConfig) -> np.ndarray:
     """(..., 7) pose of a cube released at rest, axis-aligned, above a settled cube.
 
-    Args:
-        below: (..., 7) settled pose of the cube below (its centre is the reference).
-        offsets: (..., 3) ``xOff, yOff, dropOff`` (m): horizontal offsets from the centre below,
-            in world axes, and the gap between the released cube's bottom face and the top face
-            of the cube below (the top face is taken one half-size above the settled centre).
+    Parameters
+    ----------
+    below : numpy.ndarray
+        (..., 7) settled pose of the cube below (its centre is the reference).
+    offsets : numpy.ndarray
+        (..., 3) ``xOff, yOff, dropOff`` (m): horizontal offsets from the centre below, in
+        world axes, and the gap between the released cube's bottom face and the top face of
+        the cube below (the top face is taken one half-size above the settled centre).
+    physics : PhysicsConfig
+        The scene (its cube size).
     """
     out = np.zeros(offsets.shape[:-1] + (7,), dtype=np.float64)
     out[..., 0] = below[..., 0] + offsets[..., 0]
