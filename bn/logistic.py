@@ -109,7 +109,7 @@ def and_probability(causes: Sequence[LogisticCause], values: Mapping[str, np.nda
     """
     from scipy.special import log_expit
 
-    shape = np.broadcast(*(np.asarray(v) for v in values.values())).shape if values else ()
+    shape = np.broadcast_shapes(*(np.shape(v) for v in values.values()))  # any number of them
     total = np.zeros(shape)
     for c in causes:
         total = total + log_expit(c.logit(values))
