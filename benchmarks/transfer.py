@@ -72,6 +72,13 @@ def _args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--no-curve", action="store_true", help="skip the adaptation curve")
     ap.add_argument("--no-heights", action="store_true", help="skip the sweep over heights 1-6")
     ap.add_argument(
+        "--height-train-n",
+        type=int,
+        default=HEIGHT_TRAIN_N,
+        help="training towers per height for the gradient-boosted reference and the view of "
+        "other thresholds",
+    )
+    ap.add_argument(
         "--curve",
         default=",".join(map(str, CURVE)),
         help="new 4-cube towers per point of the curve (the largest also learns from scratch)",
@@ -79,6 +86,8 @@ def _args(argv: list[str] | None) -> argparse.Namespace:
     args = ap.parse_args(argv)
     if args.n < 1:
         ap.error(f"--n={args.n}: expected a positive number of towers")
+    if args.height_train_n < 50:
+        ap.error(f"--height-train-n={args.height_train_n}: expected at least 50 towers")
     try:
         args.curve = tuple(sorted({int(v) for v in args.curve.split(",") if v.strip()}))
     except ValueError:
@@ -264,7 +273,7 @@ def _paper_p(paper, test, cubes: int):
 def height_record(args, console, model, paper, cubes: int) -> dict[str, Any]:
     """One height of the sweep: ours zero-shot, the paper's one-cube model per cube (the only
     way the paper's models answer another height) and the gradient-boosted reference learned
-    on ``HEIGHT_TRAIN_N`` towers of that height."""
+    on ``--height-train-n`` towers of that height."""
     import mjxstack
     import search
     from benchmarks import reference
@@ -295,8 +304,8 @@ def height_record(args, console, model, paper, cubes: int) -> dict[str, Any]:
         "reference": None,
     }
     if reference.available():
-        _, tdata, train = _height_data(args, console, cubes, HEIGHT_TRAIN_SEED, HEIGHT_TRAIN_N,
-                                       "training")  # fmt: skip
+        _, tdata, train = _height_data(args, console, cubes, HEIGHT_TRAIN_SEED,
+                                       args.height_train_n, "training")  # fmt: skip
         inputs = {"train": tdata["identity_sha256"], "test": data["identity_sha256"],
                   "step": "gbm-height"}  # fmt: skip
 
@@ -310,7 +319,53 @@ def height_record(args, console, model, paper, cubes: int) -> dict[str, Any]:
             "paper": paper_ev, "sharpness": sharp}  # fmt: skip
 
 
-def height_figure(rows: list[dict[str, Any]], path: Path) -> None:
+#: Flag thresholds of the zero-shot view (prediction only, on training towers).
+VIEW_EPSILONS = (0.9, 0.95, 0.97, 0.98, 0.99)
+
+
+def threshold_view(args, console, model) -> list[dict[str, Any]]:
+    """What other flag thresholds would do zero-shot at 4, 5 and 6 cubes: the share of
+    failures flagged and of standing towers flagged, on the reference's training towers
+    (``HEIGHT_TRAIN_SEED``; never the test towers), no correction simulated."""
+    rows = []
+    for cubes in (4, 5, 6):
+        _, _, train = _height_data(args, console, cubes, HEIGHT_TRAIN_SEED,
+                                   args.height_train_n, "training")  # fmt: skip
+        p = source_p(model.for_height(cubes), train)
+        stood = (train[f"onTop_{cubes}"] == 1).fillna(False).to_numpy(dtype=bool)
+        rows.append({
+            "cubes": cubes, "towers": len(train),
+            "points": [{"epsilon": e, "caught": float((p[~stood] <= e).mean()),
+                        "false_alarms": float((p[stood] <= e).mean())} for e in VIEW_EPSILONS],
+        })  # fmt: skip
+    return rows
+
+
+def _view_lines(rows, n_train: int) -> list[str]:
+    if not rows:
+        return []
+    lines = [
+        "",
+        "### Zero-shot, other flag thresholds",
+        "",
+        "The zero-shot rows flag with the 3-cube model's own threshold (epsilon 0.99, chosen for "
+        "99.5% of held-out 3-cube failures); a taller tower that stands is nearer an edge more "
+        "often, so the same threshold flags more of them. What other thresholds would do, on "
+        f"the {n_train:,} training towers of each height (seed {HEIGHT_TRAIN_SEED}, never "
+        "the test towers; failures flagged / standing towers flagged, no correction "
+        "simulated). Choosing one needs towers of that height: `stackfix adapt --thresholds` "
+        "(the curve's last column).",
+        "",
+        "| cubes | " + " | ".join(f"epsilon {e:g}" for e in VIEW_EPSILONS) + " |",
+        "|---|" + "---|" * len(VIEW_EPSILONS),
+    ]
+    for r in rows:
+        cells = [f"{pct(q['caught'], 2)} / {pct(q['false_alarms'])}" for q in r["points"]]
+        lines.append(f"| {r['cubes']} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def height_figure(rows: list[dict[str, Any]], path: Path, n_train: int) -> None:
     """Prevented, false alarms at the chosen thresholds and false alarms at 99% of the
     failures caught, against tower height, for ours, the paper's and the reference."""
     import matplotlib
@@ -338,7 +393,7 @@ def height_figure(rows: list[dict[str, Any]], path: Path) -> None:
             [100 * s["false_alarms_at_99%"] for _, s in ref],
             marker="^",
             color="C2",
-            label=f"gradient boosting ({HEIGHT_TRAIN_N:,} towers of each height)",
+            label=f"gradient boosting ({n_train:,} towers of each height)",
         )
     titles = ("failures prevented (%)", "false alarms at the chosen thresholds (%)",
               "false alarms at 99% of failures caught (%)")  # fmt: skip
@@ -368,8 +423,9 @@ def _scratch(args, console, model, frame, data, k, test, test_dir, test_data, ph
 
     m = _model_file(args.out_dir / "models" / f"scratch-{k}.json", inputs, build)
     ev = _evaluation(args, console, m, f"from scratch on {k:,}", test_dir, test_data, physics)
-    return {"evaluation": ev, "sharpness": sharpness_of(source_p(m, test), test, "onTop_4"),
-            "log_loss": _log_loss(source_p(m, test), test)}  # fmt: skip
+    p = source_p(m, test)
+    return {"evaluation": ev, "sharpness": {"ours": sharpness_of(p, test, "onTop_4")},
+            "log_loss": _log_loss(p, test)}  # fmt: skip
 
 
 def _log_loss(p, test) -> float:
@@ -455,43 +511,41 @@ def _goal(scene: dict[str, Any]) -> str:
     return "the reference"
 
 
-def _left(ev) -> int:
-    return ev["failures"]
-
-
 def _prior_lines(c) -> list[str]:
     """What the 3-cube model is worth as a prior: with and without it at each number of new
     towers (every model with the 3-cube model's thresholds)."""
-    rows = [(pt, pt.get("scratch")) for pt in c["points"] if pt.get("scratch")]
+    rows = [(pt, pt["scratch"]) for pt in c["points"] if pt.get("scratch")]
     last = c["scratch"]
     if not rows or "log_loss" not in last:
         return []
     lines = [
         "",
-        "What the prior is worth: the same number of new 4-cube towers with the 3-cube model as "
-        "the prior (`stackfix adapt`) and without it (a 4-cube model learned from scratch on "
-        "them alone, `stackfix learn --kind balance --cubes 4`), both with the 3-cube model's "
-        "thresholds; log loss of P(onTop_4) on the test towers, and the failures left after "
-        "correction. The paper's authors report, for their transferred priors, up to 50% better "
-        "prediction and prevention with few new experiments.",
+        "What the prior is worth: the same new 4-cube towers with the 3-cube model as the prior "
+        "(`stackfix adapt`) and without it (a 4-cube model learned from scratch on them alone, "
+        "`stackfix learn --kind balance --cubes 4`): the log loss of P(onTop_4) and the false "
+        "alarms at 99% of the failures caught on the test towers (prediction), and the closed "
+        "loop with the 3-cube model's thresholds (prevention; a model learned from few towers "
+        "is unsure of every tower and flags them all). The paper's authors report, for their "
+        "transferred priors, up to 50% better prediction and prevention with few new "
+        "experiments.",
         "",
-        "| new 4-cube towers | with the prior: prevented, false alarms, log loss | from "
-        "scratch: prevented, false alarms, log loss | failures left: with / without the prior "
-        "| fewer failures left with the prior |",
+        "| new 4-cube towers | log loss: with / without the prior | lower by | false alarms at "
+        "99% caught: with / without | closed loop with / without: prevented, false alarms |",
         "|---|---|---|---|---|",
     ]
-    for pt, sc in [*rows, ({**c["points"][-1]}, last)]:
+    for pt, sc in [*rows, (c["points"][-1], last)]:
         a, b = pt["evaluation"], sc["evaluation"]
-        gain = 1 - _left(a) / _left(b) if _left(b) else 0.0
         lines.append(
-            f"| {pt['new_towers']:,} | {pct(a['prevented'], 2)}, {pct(a['false_alarm_rate'])}, "
-            f"{pt['log_loss']:.4f} | {pct(b['prevented'], 2)}, {pct(b['false_alarm_rate'])}, "
-            f"{sc['log_loss']:.4f} | {_left(a):,} / {_left(b):,} | {pct(gain, 0)} |"
+            f"| {pt['new_towers']:,} | {pt['log_loss']:.4f} / {sc['log_loss']:.4f} | "
+            f"{pct(1 - pt['log_loss'] / sc['log_loss'], 0)} | "
+            f"{_sharp(pt['sharpness']['ours'])} / {_sharp(sc['sharpness']['ours'])} | "
+            f"{pct(a['prevented'], 2)}, {pct(a['false_alarm_rate'])} / "
+            f"{pct(b['prevented'], 2)}, {pct(b['false_alarm_rate'])} |"
         )
     return lines
 
 
-def _height_lines(rows) -> list[str]:
+def _height_lines(rows, n_train: int) -> list[str]:
     if not rows:
         return []
     lines = [
@@ -502,7 +556,7 @@ def _height_lines(rows) -> list[str]:
         "above), whole plan. Ours: the committed 3-cube model, zero-shot, its own thresholds. "
         "The paper's: its one-cube model (`e2_paper_1stack.json`) on every cube as if it were "
         "the first, the only way its models answer another height. The gradient-boosted "
-        f"reference is learned from {HEIGHT_TRAIN_N:,} training towers of each height (seed "
+        f"reference is learned from {n_train:,} training towers of each height (seed "
         f"{HEIGHT_TRAIN_SEED}); it predicts and does not correct, so it is compared by its false "
         "alarms at 99% of the failures caught (the paper's P: the product of its per-cube P).",
         "",
@@ -600,10 +654,13 @@ def render(record: dict[str, Any]) -> str:
             "all; it predicts, it does not correct, so it is compared by its false alarms at 99% "
             "of the failures caught.",
         ]
-    lines += _height_lines(record.get("heights"))
+    n_train = record.get("height_train_n", HEIGHT_TRAIN_N)
+    lines += _height_lines(record.get("heights"), n_train)
+    lines += _view_lines(record.get("threshold_view"), n_train)
     lines += [
         "",
-        f"Command: `{record['command']}`; wall time {record['wall_s']:.0f} s.",
+        f"Command: `{record['command']}`; wall time {record['wall_s']:.0f} s (the steps already "
+        f"in `{record.get('out_dir', 'data/transfer')}` reused).",
         f"Package versions: {', '.join(f'{k} {v}' for k, v in record['versions'].items())}.",
         "",
     ]
@@ -626,7 +683,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if not args.no_heights:
         paper = search.load_model(PAPER_1STACK)
         heights = [height_record(args, console, model, paper, h) for h in sorted(HEIGHTS)]
-        height_figure(heights, args.results / "transfer_height.png")
+        height_figure(heights, args.results / "transfer_height.png", args.height_train_n)
+    view = None if args.no_heights else threshold_view(args, console, model)
     record = {
         "command": "python benchmarks/transfer.py "
         + " ".join(argv if argv is not None else sys.argv[1:]),
@@ -634,9 +692,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "fingerprint": model.fingerprint,
         "n": args.n,
         "backend": args.backend,
+        "out_dir": str(args.out_dir),
+        "height_train_n": args.height_train_n,
         "scenes": scenes,
         "curve": curve_record,
         "heights": heights,
+        "threshold_view": view,
         "versions": versions(),
         "wall_s": time.perf_counter() - t0,
     }

@@ -9,8 +9,8 @@ from benchmarks import transfer
 
 
 def test_the_driver_scores_every_scene_and_the_curve_and_a_rerun_reuses_it(tmp_path):
-    argv = ["--n", "120", "--curve", "0,80,240", "--out-dir", str(tmp_path / "data"),
-            "--results", str(tmp_path / "results")]  # fmt: skip
+    argv = ["--n", "120", "--curve", "0,80,240", "--height-train-n", "100", "--out-dir",
+            str(tmp_path / "data"), "--results", str(tmp_path / "results")]  # fmt: skip
     r = transfer.main(argv)
     assert [(s["cubes"], s["cube_size"]) for s in r["scenes"]] == [
         (3, 0.05), (4, 0.05), (5, 0.05), (3, 0.04), (3, 0.06)
@@ -27,8 +27,17 @@ def test_the_driver_scores_every_scene_and_the_curve_and_a_rerun_reuses_it(tmp_p
     for chosen in (points[1]["rechosen"], points[2]["rechosen"], r["curve"]["scratch"]["rechosen"]):
         assert 0 < chosen["options"]["epsilon"] <= chosen["options"]["target"] < 1
         assert chosen["evaluation"]["n"] == 120
+    assert points[1]["scratch"]["evaluation"]["n"] == 120 and "scratch" not in points[2]
+    assert [h["cubes"] for h in r["heights"]] == [1, 2, 3, 4, 5, 6]
+    for h in r["heights"]:
+        assert h["ours"]["n_cubes"] == h["paper"]["n_cubes"] == h["cubes"]
+        assert h["sharpness"]["reference"]["n"] == 120
+    assert [v["cubes"] for v in r["threshold_view"]] == [4, 5, 6]
+    assert r["threshold_view"][0]["towers"] == 100
+    assert (tmp_path / "results" / "transfer_height.png").stat().st_size > 10_000
     page = (tmp_path / "results" / "transfer.md").read_text()
     assert page.count("| plan |") == 5 and "240, from scratch" in page
+    assert "## Any height: 1 to 6 cubes" in page and "What the prior is worth" in page
     saved = json.loads((tmp_path / "results" / "transfer.json").read_text())
     assert saved["scenes"][1]["evaluations"] == r["scenes"][1]["evaluations"]
     evals = sorted((tmp_path / "data" / "eval").iterdir())
