@@ -175,7 +175,7 @@ _WHERE = {
     "default_intervals": "search.paper.config",
     "parse_intervals": "search.paper.config",
     "LearnReport": "search.paper.learning",
-    "blacklist": "search.paper.learning",
+    "blacklist": "search.core.knowledge",
     "learn": "search.paper.learning",
     "CorrectionModel": "search.paper.model",
     "load_model": "search.paper.model",
@@ -278,6 +278,7 @@ if TYPE_CHECKING:
         TableError,
     )
     from search.core.goal import Goal, parse_goal
+    from search.core.knowledge import blacklist
     from search.core.noise import Noise, parse_noise
     from search.core.options import DEFAULT_EPSILON, SearchOptions, TieBreak
     from search.core.protocol import Answer, Answers, Source
@@ -305,7 +306,7 @@ if TYPE_CHECKING:
     from search.paper.correction import Correction
     from search.paper.explain import explain_change
     from search.paper.inference import sampled_probability, success_grid, support_grid
-    from search.paper.learning import LearnReport, blacklist, learn
+    from search.paper.learning import LearnReport, learn
     from search.paper.model import CorrectionModel, load_model
     from search.paper.prevention import prevent
     from search.paper.selection import (

@@ -111,7 +111,7 @@ def _structure(feats, top, n_cubes: int, config: BalanceConfig):
     """PC-stable on the derived nodes of every stage and the outcomes, the physics as
     background knowledge: the parents each outcome keeps, and the tests run."""
     import bn
-    from search.paper.learning import StageAwareTest
+    from search.core.knowledge import StageAwareTest, chain
 
     outcomes = list(top)
     per_stage = {k: stage_features(n_cubes, k) for k in range(1, n_cubes + 1)}
@@ -127,8 +127,7 @@ def _structure(feats, top, n_cubes: int, config: BalanceConfig):
     levels = {f: disc.labels(f) for f in names} | dict.fromkeys(outcomes, ("0", "1"))
     data = bn.DiscreteData.from_columns(data_cols, levels)
     allowed = {(f, f"onTop_{k}") for k, fs in per_stage.items() for f in fs}
-    chain = [(a, b) for a, b in zip(outcomes, outcomes[1:], strict=False)]
-    white = chain + (
+    white = chain(outcomes) + (
         [(f"dropOff_{k}", o) for k, o in enumerate(outcomes, 1)] if config.drops else []
     )
     every = [*names, *outcomes]

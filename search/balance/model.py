@@ -13,7 +13,7 @@ The network, for a tower of N cubes:
 * the outcomes: ``onTop_k = onTop_(k-1) AND every balance cause of stage k``.
 
 Which derived nodes and drops are parents of each stage's balance is learned by PC-stable
-(stage-aware x2 tests on their quantile intervals, :class:`search.paper.learning.StageAwareTest`)
+(stage-aware x2 tests on their quantile intervals, :class:`search.core.knowledge.StageAwareTest`)
 with the background knowledge of the physics as a blacklist: a stage's outcome can depend only
 on the tower as it stands at that stage (its own derived nodes and the drop of its cube),
 derived nodes do not cause each other (they are functions of the same offsets), and a tower

@@ -19,6 +19,7 @@ import numpy as np
 
 from search.core.errors import InputError, ModelError
 from search.core.experiments import experiment_of
+from search.core.knowledge import StageAwareTest, blacklist, chain
 from search.core.options import SearchOptions
 from search.core.towers import check_data_set, numbers
 from search.paper.config import LearnConfig
@@ -35,84 +36,6 @@ __all__ = [
 
 #: The name of the latent cause of kind ``k`` of stage ``i``: xOff -> ``xOk_i``, ...
 LATENT = {"xOff": "xOk", "yOff": "yOk", "dropOff": "dropOk"}
-
-
-def blacklist(treatments: Sequence[str], outcomes: Sequence[str]) -> list[tuple[str, str]]:
-    """Background knowledge as forbidden arcs ``(from, to)``.
-
-    * nothing points into a treatment (the robot's offsets are randomised);
-    * ``onTop_j -> onTop_i`` for ``i < j`` (a later outcome cannot cause an earlier one);
-    * a later cube's treatment cannot cause an earlier cube's outcome either (time order).
-
-    Parameters
-    ----------
-    treatments, outcomes
-        The variables of a tower, cube by cube.
-
-    Returns
-    -------
-    list of (str, str)
-
-    Examples
-    --------
-    >>> arcs = blacklist(["xOff_1", "xOff_2"], ["onTop_1", "onTop_2"])
-    >>> ("xOff_2", "onTop_1") in arcs, ("onTop_2", "onTop_1") in arcs, ("xOff_1", "onTop_2") in arcs
-    (True, True, False)
-    """
-    nodes = [*treatments, *outcomes]
-    arcs = {(u, t) for t in treatments for u in nodes if u != t}
-    for o in outcomes:
-        for u in nodes:
-            if u != o and cube_of(u) > cube_of(o):
-                arcs.add((u, o))
-    order = {n: i for i, n in enumerate(nodes)}
-    return sorted(arcs, key=lambda a: (order[a[0]], order[a[1]]))
-
-
-def _stage(name: str) -> int:
-    """k for ``onTop_k``, 0 for any other variable."""
-    return cube_of(name) if name.startswith("onTop_") else 0
-
-
-class StageAwareTest:
-    """A CI test (``f(x, y, z) -> p``, for :func:`bn.pc_stable`) that tests the dependencies of
-    ``onTop_k`` on the towers that reached stage k.
-
-    For a test whose highest outcome is ``onTop_k`` (k >= 2) only the rows with
-    ``onTop_{k-1} = 1`` are used and the earlier outcomes, constant there, leave the
-    conditioning set; an earlier outcome as ``x`` or ``y`` is constant there, so the pair is
-    independent given the stage (p = 1). Other tests are bnlearn's x2 on every row.
-    """
-
-    def __init__(self, data, test: str = "x2") -> None:
-        import bn
-        from bn.citest import CountingTest
-
-        self.data, self.test = data, test
-        self._engines = {0: CountingTest(data, test)}
-        self._bn, self._counting = bn, CountingTest
-        self.__name__ = f"stage-aware {test}"
-
-    def _engine(self, stage: int):
-        if stage not in self._engines:
-            prev = f"onTop_{stage - 1}"
-            rows = self.data.column(prev) == list(self.data.levels(prev)).index("1")
-            cols = {n: self.data.column(n)[rows] for n in self.data.names}
-            sub = self._bn.DiscreteData.from_columns(cols, self.data.all_levels)
-            self._engines[stage] = self._counting(sub, self.test)
-        return self._engines[stage]
-
-    def __call__(self, x: str, y: str, z: tuple[str, ...]) -> float:
-        stage = max(_stage(x), _stage(y))
-        if stage <= 1:
-            engine = self._engines[0]
-        else:
-            if 0 < min(s for s in (_stage(x), _stage(y)) if s) < stage:
-                return 1.0  # an earlier outcome is constant (1) among the stage-k towers
-            engine = self._engine(stage)
-            z = tuple(v for v in z if not 0 < _stage(v) < stage)
-        index = self.data.index
-        return engine.pvalue(index(x), index(y), tuple(index(v) for v in z))
 
 
 @dataclass(frozen=True)
@@ -255,7 +178,6 @@ def learn(
             data if structure_intervals is None else coded(structure_intervals, "quantile")[1]
         )
         step("learning structure (PC-stable)")
-        chain = [(a, b) for a, b in zip(outcomes, outcomes[1:], strict=False)]
         test = StageAwareTest(structure_data) if config.stage_aware else "x2"
         pc = bn.pc_stable(
             structure_data,
@@ -263,7 +185,7 @@ def learn(
             test=test,
             max_sx=config.max_sx,
             blacklist=blacklist(treatments, outcomes),
-            whitelist=chain if config.stage_aware else None,
+            whitelist=chain(outcomes) if config.stage_aware else None,
         )
         dag = bn.cextend(pc.cpdag)
         step("fitting CPTs")

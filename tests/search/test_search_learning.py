@@ -8,8 +8,9 @@ import pytest
 
 import bn
 from search.core.errors import InputError
+from search.core.knowledge import StageAwareTest
 from search.paper.config import LearnConfig
-from search.paper.learning import StageAwareTest, learn
+from search.paper.learning import learn
 from search.paper.model import load_model
 from tests.search.helpers import towers
 
