@@ -9,6 +9,7 @@ experiments and prints that ratio too.
     python benchmarks/sim_throughput.py                     # E1 8192 stacks, E2 4096 towers
     taskset -c 0 python benchmarks/sim_throughput.py        # per core (per CPU-second too)
     python benchmarks/sim_throughput.py --cli --e1-n 40000 --e2-n 12000  # + the rollout command
+    taskset -c 0 python benchmarks/sim_throughput.py --heights 3,4,5,10 --e2-n 1024  # by height
 """
 
 from __future__ import annotations
@@ -34,8 +35,8 @@ def steps_of(frame, n_cubes, physics):
     )
 
 
-def measure(name, n, backend, batch, physics):
-    exp = experiment(name)
+def measure(name, n, backend, batch, physics, cubes=None):
+    exp = experiment(name, cubes)
     params = exp.sample(123, 0, n)
     t0 = time.perf_counter()
     for k in range(1, exp.n_cubes + 1):  # compile (or load) every stage model first
@@ -51,6 +52,7 @@ def measure(name, n, backend, batch, physics):
     steps = steps_of(frame, exp.n_cubes, physics)
     return {
         "experiment": name,
+        "cubes": exp.n_cubes,
         "backend": backend,
         "n": n,
         "batch": batch,
@@ -101,6 +103,22 @@ def cli_run(name, n, backend, workers):
     }
 
 
+def by_height(args, physics) -> None:
+    """Compile (or cache load) and CPU time per tower for each height, both backends."""
+    try:
+        heights = [int(h) for h in args.heights.split(",") if h.strip()]
+    except ValueError:
+        raise SystemExit(
+            f"--heights={args.heights!r}: expected whole numbers, e.g. 3,4,5"
+        ) from None
+    for h in heights:
+        for backend in ("native", "mjx"):
+            r = measure("e2", args.e2_n, backend, args.batch, physics, cubes=h)
+            r["ms_cpu_per_tower"] = round(1000 * r["cpu_s"] / r["n"], 2)
+            print(json.dumps(r), flush=True)
+    print(f"cpus: {len(os.sched_getaffinity(0))}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--e1-n", type=int, default=8192)
@@ -108,8 +126,17 @@ def main() -> None:
     ap.add_argument("--batch", type=int, default=256)
     ap.add_argument("--cli", action="store_true", help="also time the rollout command")
     ap.add_argument("--workers", type=int, default=0)
+    ap.add_argument(
+        "--heights",
+        default=None,
+        help="E2 towers of these heights only (e.g. 3,4,5,10; --e2-n each): compile and time "
+        "per tower on both backends",
+    )
     args = ap.parse_args()
     physics = PhysicsConfig()
+    if args.heights:
+        by_height(args, physics)
+        return
     rows = []
     for name, n in (("e1", args.e1_n), ("e2", args.e2_n)):
         for backend in ("native", "mjx"):
