@@ -45,10 +45,10 @@ SCENES = (
     ("3 cubes, 6 cm", 3, 0.06, 65),
 )
 MODES = ("plan", "online")
-#: New 4-cube towers the 3-cube model is adapted with (the prior), and the seed they come from;
-#: the largest set also learns a 4-cube model from scratch.
+#: New towers the 3-cube model is adapted with (the prior) at each height of a curve, and the
+#: seed they come from; the largest set also learns a model of that height from scratch.
 CURVE = (0, 500, 2_000, 10_000, 80_000)
-CURVE_SEED = 72
+CURVE_SEEDS = {4: 72, 5: 73}
 #: The sweep over tower heights (5 cm cubes): height -> test seed (3, 4, 5: the scenes above);
 #: the gradient-boosted reference learns each height from its own training towers.
 HEIGHTS = {1: 66, 2: 67, 3: 61, 4: 62, 5: 63, 6: 68}
@@ -70,6 +70,11 @@ def _args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--out-dir", type=Path, default=Path("data/transfer"))
     ap.add_argument("--results", type=Path, default=Path("benchmarks/results"))
     ap.add_argument("--no-curve", action="store_true", help="skip the adaptation curve")
+    ap.add_argument(
+        "--curve-heights",
+        default=",".join(map(str, CURVE_SEEDS)),
+        help="the heights with an adaptation curve (of 4, 5)",
+    )
     ap.add_argument("--no-heights", action="store_true", help="skip the sweep over heights 1-6")
     ap.add_argument(
         "--height-train-n",
@@ -81,11 +86,17 @@ def _args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument(
         "--curve",
         default=",".join(map(str, CURVE)),
-        help="new 4-cube towers per point of the curve (the largest also learns from scratch)",
+        help="new towers per point of the curves (the largest also learns from scratch)",
     )
     args = ap.parse_args(argv)
     if args.n < 1:
         ap.error(f"--n={args.n}: expected a positive number of towers")
+    try:
+        args.curve_heights = tuple(int(v) for v in args.curve_heights.split(",") if v.strip())
+    except ValueError:
+        ap.error(f"--curve-heights={args.curve_heights!r}: expected heights, e.g. 4,5")
+    if not set(args.curve_heights) <= set(CURVE_SEEDS):
+        ap.error(f"--curve-heights: each of {sorted(CURVE_SEEDS)}")
     if args.height_train_n < 50:
         ap.error(f"--height-train-n={args.height_train_n}: expected at least 50 towers")
     try:
@@ -171,21 +182,27 @@ def _model_file(path: Path, inputs: dict, build):
     return cached(path, inputs, build, save, search.load_balance)[0]
 
 
+def _tag(cubes: int) -> str:
+    """The prefix of a curve's model files (none for 4 cubes, the first curve's names)."""
+    return "" if cubes == 4 else f"c{cubes}-"
+
+
 def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
-    """The 3-cube model adapted with more and more 4-cube towers, against a 4-cube model
-    learned from scratch on the most of them; every model flags and corrects with the 3-cube
-    model's thresholds, on the 4-cube scene's test towers."""
+    """The 3-cube model adapted with more and more towers of the scene's height, against a
+    model of that height learned from scratch on the most of them; every model flags and
+    corrects with the 3-cube model's thresholds, on the scene's test towers."""
     import mjxstack
     import search
     from mjxstack.run import Job
     from search.balance.adapt import choose_prior_sd
 
     physics = mjxstack.default_physics()
-    n_new = max(args.curve)
-    out = args.out_dir / f"train-c4-seed{CURVE_SEED}-n{n_new}"
+    cubes, n_new = scene["cubes"], max(args.curve)
+    seed, tag, goal = CURVE_SEEDS[cubes], _tag(cubes), f"onTop_{cubes}"
+    out = args.out_dir / f"train-c{cubes}-seed{seed}-n{n_new}"
     sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
-    job = Job(out=str(out), experiment="e2", n=n_new, seed=CURVE_SEED, cubes=4, **sim)
-    data = dataset(job, "new 4-cube towers", console)
+    job = Job(out=str(out), experiment="e2", n=n_new, seed=seed, cubes=cubes, **sim)
+    data = dataset(job, f"new {cubes}-cube towers", console)
     train = mjxstack.read_dataset(out).sort_values("sample", kind="stable")
     test_dir = Path(scene["data"]["path"])
     test = mjxstack.read_dataset(test_dir).sort_values("sample", kind="stable")
@@ -193,51 +210,54 @@ def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
     for k in args.curve:
         inputs = {"model": model.fingerprint, "train": data["identity_sha256"], "rows": k}
         if k == 0:
-            adapted, chosen = model.for_height(4), None
+            adapted, chosen = model.for_height(cubes), None
         else:
 
             def build(k=k):
                 return choose_prior_sd(model, train.head(k).reset_index(drop=True))[0]
 
-            adapted = _model_file(args.out_dir / "models" / f"adapted-{k}.json", inputs, build)
+            path = args.out_dir / "models" / f"adapted-{tag}{k}.json"
+            adapted = _model_file(path, inputs, build)
             chosen = adapted.meta["adapted"]["prior_sd"]
         ev = _evaluation(args, console, adapted, f"adapted with {k:,}", test_dir,
                          scene["data"], physics)  # fmt: skip
-        sharp = {"ours": sharpness_of(source_p(adapted, test), test, "onTop_4"),
-                 "reference": _reference(args, console, train.head(k), test, data, k)}  # fmt: skip
+        p = source_p(adapted, test)
+        ref = _reference(args, console, train.head(k), test, data, k, cubes)
+        sharp = {"ours": sharpness_of(p, test, goal), "reference": ref}
         point = {"new_towers": k, "prior_sd": chosen, "evaluation": ev, "sharpness": sharp,
-                 "log_loss": _log_loss(source_p(adapted, test), test)}  # fmt: skip
+                 "log_loss": _log_loss(p, test, goal)}  # fmt: skip
         if k > 0:
             point["rechosen"] = _rechosen(args, console, model, train.head(k), out, data, k,
-                                          test_dir, scene["data"], physics)  # fmt: skip
+                                          test_dir, scene["data"], physics, cubes)  # fmt: skip
         if 0 < k < n_new:
             point["scratch"] = _scratch(args, console, model, train.head(k), data, k, test,
-                                        test_dir, scene["data"], physics)  # fmt: skip
+                                        test_dir, scene["data"], physics, cubes)  # fmt: skip
         points.append(point)
     inputs = {"train": data["identity_sha256"], "rows": n_new, "options": model.options.to_json()}
 
     def scratch_build():
-        config = search.BalanceConfig("e2", cubes=4)
+        config = search.BalanceConfig("e2", cubes=cubes)
         return search.learn_balance(train, config, options=model.options)[0]
 
-    scratch = _model_file(args.out_dir / "models" / f"scratch-{n_new}.json", inputs, scratch_build)
+    path = args.out_dir / "models" / f"scratch-{tag}{n_new}.json"
+    scratch = _model_file(path, inputs, scratch_build)
     ev = _evaluation(args, console, scratch, "learned from scratch", test_dir, scene["data"],
                      physics)  # fmt: skip
-    sharp = {"ours": sharpness_of(source_p(scratch, test), test, "onTop_4")}
-    scratch_loss = _log_loss(source_p(scratch, test), test)
+    p = source_p(scratch, test)
+    sharp, scratch_loss = {"ours": sharpness_of(p, test, goal)}, _log_loss(p, test, goal)
     inputs = {"train": data["identity_sha256"], "rows": n_new, "step": "select_balance"}
 
     def chosen_build():
         selection = search.BalanceSelection.for_experiment("e2")
-        return search.select_balance(train, search.BalanceConfig("e2", cubes=4), selection,
+        return search.select_balance(train, search.BalanceConfig("e2", cubes=cubes), selection,
                                      _simulator(args, console, out, "scratch")).model  # fmt: skip
 
-    own = _model_file(args.out_dir / "models" / f"scratch-{n_new}-chosen.json", inputs,
+    own = _model_file(args.out_dir / "models" / f"scratch-{tag}{n_new}-chosen.json", inputs,
                       chosen_build)  # fmt: skip
     own_ev = _evaluation(args, console, own, "from scratch, own thresholds", test_dir,
                          scene["data"], physics)  # fmt: skip
     rechosen = {"options": own.options.to_json(), "evaluation": own_ev}
-    return {"seed": CURVE_SEED, "points": points,
+    return {"cubes": cubes, "seed": seed, "points": points,
             "scratch": {"new_towers": n_new, "evaluation": ev, "sharpness": sharp,
                         "log_loss": scratch_loss,
                         "rechosen": rechosen}}  # fmt: skip
@@ -410,29 +430,30 @@ def height_figure(rows: list[dict[str, Any]], path: Path, n_train: int) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
-def _scratch(args, console, model, frame, data, k, test, test_dir, test_data, physics):
-    """A 4-cube model learned from scratch on the first ``k`` new towers (no prior), with the
-    3-cube model's thresholds: what the prior is worth at ``k`` towers."""
+def _scratch(args, console, model, frame, data, k, test, test_dir, test_data, physics, cubes):
+    """A model of ``cubes`` learned from scratch on the first ``k`` new towers (no prior), with
+    the 3-cube model's thresholds: what the prior is worth at ``k`` towers."""
     import search
 
     inputs = {"train": data["identity_sha256"], "rows": k, "options": model.options.to_json()}
 
     def build():
-        config = search.BalanceConfig("e2", cubes=4)
+        config = search.BalanceConfig("e2", cubes=cubes)
         return search.learn_balance(frame, config, options=model.options)[0]
 
-    m = _model_file(args.out_dir / "models" / f"scratch-{k}.json", inputs, build)
+    m = _model_file(args.out_dir / "models" / f"scratch-{_tag(cubes)}{k}.json", inputs, build)
     ev = _evaluation(args, console, m, f"from scratch on {k:,}", test_dir, test_data, physics)
     p = source_p(m, test)
-    return {"evaluation": ev, "sharpness": {"ours": sharpness_of(p, test, "onTop_4")},
-            "log_loss": _log_loss(p, test)}  # fmt: skip
+    goal = f"onTop_{cubes}"
+    return {"evaluation": ev, "sharpness": {"ours": sharpness_of(p, test, goal)},
+            "log_loss": _log_loss(p, test, goal)}  # fmt: skip
 
 
-def _log_loss(p, test) -> float:
-    """Mean log loss of P(onTop_4) on the test towers (a missing outcome is a failure)."""
+def _log_loss(p, test, goal: str) -> float:
+    """Mean log loss of P(goal) on the test towers (a missing outcome is a failure)."""
     import numpy as np
 
-    stood = (test["onTop_4"] == 1).fillna(False).to_numpy(dtype=bool)
+    stood = (test[goal] == 1).fillna(False).to_numpy(dtype=bool)
     q = np.clip(np.where(stood, p, 1 - p), 1e-12, 1)
     return float(-np.log(q).mean())
 
@@ -446,7 +467,8 @@ def _simulator(args, console, data_dir: Path, label: str):
     )
 
 
-def _rechosen(args, console, model, frame, data_dir, data, k, test_dir, test_data, physics):
+def _rechosen(args, console, model, frame, data_dir, data, k, test_dir, test_data, physics,
+              cubes):  # fmt: skip
     """The model adapted with ``frame`` and its thresholds chosen again on its held-out fifth
     (:func:`search.balance.adapt.adapt_and_choose`), scored on the test towers."""
     import search
@@ -461,13 +483,14 @@ def _rechosen(args, console, model, frame, data_dir, data, k, test_dir, test_dat
         return adapt_and_choose(model, frame.reset_index(drop=True), simulate,
                                 selection=selection)[0]  # fmt: skip
 
-    m = _model_file(args.out_dir / "models" / f"adapted-{k}-chosen.json", inputs, build)
+    m = _model_file(args.out_dir / "models" / f"adapted-{_tag(cubes)}{k}-chosen.json", inputs,
+                    build)  # fmt: skip
     ev = _evaluation(args, console, m, f"adapted with {k:,}, thresholds re-chosen", test_dir,
                      test_data, physics)  # fmt: skip
     return {"options": m.options.to_json(), "evaluation": ev}
 
 
-def _reference(args, console, train, test, data: dict, k: int):
+def _reference(args, console, train, test, data: dict, k: int, cubes: int):
     """The gradient-boosted reference trained on the first ``k`` new towers: its sharpness on
     the test towers (None with no towers, or without scikit-learn)."""
     from benchmarks import reference
@@ -478,8 +501,8 @@ def _reference(args, console, train, test, data: dict, k: int):
 
     def build():
         console.print(f"reference ({reference.NAME}) on {k:,} new towers...")
-        clf = reference.fit(train, 4, "onTop_4")
-        return sharpness_of(reference.predict(clf, test, 4), test, "onTop_4")
+        clf = reference.fit(train, cubes, f"onTop_{cubes}")
+        return sharpness_of(reference.predict(clf, test, cubes), test, f"onTop_{cubes}")
 
     path = args.out_dir / "eval" / f"gbm-{identity_hash(inputs)[:16]}.json"
     return cached(path, inputs, build, _save, _load)[0]
@@ -511,25 +534,81 @@ def _goal(scene: dict[str, Any]) -> str:
     return "the reference"
 
 
+def _curve_lines(c) -> list[str]:
+    """One adaptation curve's section."""
+    lines: list[str] = []
+    h = c.get("cubes", 4)
+    ref = c["scratch"]["evaluation"]
+    lines += [
+        "",
+        f"## With a few {h}-cube towers: the 3-cube model as the prior",
+        "",
+        f"The 3-cube model adapted with the first N new {h}-cube towers (seed {c['seed']}; "
+        "`stackfix adapt`: every cause fitted again with the transferred weights as the "
+        "prior's mean, its strength chosen on a held-out fifth of the N by log loss, the "
+        f"transferred model itself kept when no strength predicts better), against a {h}-cube "
+        f"model learned from scratch on {c['scratch']['new_towers']:,} of them; every "
+        f"model flags and corrects with the 3-cube model's thresholds, on the {h}-cube test "
+        "towers above (whole plan); the last column chooses them again on the held-out fifth "
+        "of the N (`stackfix adapt --thresholds`; from scratch: `stackfix choose --kind "
+        "balance`), every correction simulated, the rule of the 3-cube model's choice.",
+        "",
+        f"| new {h}-cube towers | prior sd chosen | prevented | false alarms | new failures "
+        "| prevented minus scratch | false alarms at 99% caught: ours / gradient boosting "
+        "| thresholds re-chosen on the new towers: epsilon, target; prevented, false alarms |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for pt in c["points"]:
+        ev = pt["evaluation"]
+        sd = (
+            "-"
+            if pt["prior_sd"] is None
+            else ("kept" if pt["prior_sd"] == 0 else f"{pt['prior_sd']:g}")
+        )
+        gap = 100 * (ev["prevented"] - ref["prevented"])
+        lines.append(
+            f"| {pt['new_towers']:,} | {sd} | {pct(ev['prevented'], 2)} | "
+            f"{pct(ev['false_alarm_rate'])} | {ev['new_failures']} | {gap:+.2f} points | "
+            f"{_sharp(pt['sharpness']['ours'])} / {_sharp(pt['sharpness']['reference'])} | "
+            f"{_rechosen_cell(pt.get('rechosen'))} |"
+        )
+    lines.append(
+        f"| {c['scratch']['new_towers']:,}, from scratch | - | {pct(ref['prevented'], 2)} | "
+        f"{pct(ref['false_alarm_rate'])} | {ref['new_failures']} | 0 | "
+        f"{_sharp(c['scratch']['sharpness']['ours'])} / - | "
+        f"{_rechosen_cell(c['scratch'].get('rechosen'))} |"
+    )
+    lines += _prior_lines(c)
+    lines += [
+        "",
+        "The gradient-boosted reference (scikit-learn's `HistGradientBoostingClassifier` on "
+        "the offsets and overhangs, nothing tuned) needs towers of the new height to exist at "
+        "all; it predicts, it does not correct, so it is compared by its false alarms at 99% "
+        "of the failures caught.",
+    ]
+    return lines
+
+
 def _prior_lines(c) -> list[str]:
     """What the 3-cube model is worth as a prior: with and without it at each number of new
     towers (every model with the 3-cube model's thresholds)."""
     rows = [(pt, pt["scratch"]) for pt in c["points"] if pt.get("scratch")]
-    last = c["scratch"]
+    last, h = c["scratch"], c.get("cubes", 4)
     if not rows or "log_loss" not in last:
         return []
     lines = [
         "",
-        "What the prior is worth: the same new 4-cube towers with the 3-cube model as the prior "
-        "(`stackfix adapt`) and without it (a 4-cube model learned from scratch on them alone, "
-        "`stackfix learn --kind balance --cubes 4`): the log loss of P(onTop_4) and the false "
+        f"What the prior is worth: the same new {h}-cube towers with the 3-cube model as the "
+        f"prior (`stackfix adapt`) and without it (a {h}-cube model learned from scratch on them "
+        f"alone, `stackfix learn --kind balance --cubes {h}`): the log loss of P(onTop_{h}) and "
+        "the false "
         "alarms at 99% of the failures caught on the test towers (prediction), and the closed "
         "loop with the 3-cube model's thresholds (prevention; a model learned from few towers "
         "is unsure of every tower and flags them all). The paper's authors report, for their "
         "transferred priors, up to 50% better prediction and prevention with few new "
         "experiments.",
         "",
-        "| new 4-cube towers | log loss: with / without the prior | lower by | false alarms at "
+        f"| new {h}-cube towers | log loss: with / without the prior | lower by | false alarms at "
         "99% caught: with / without | closed loop with / without: prevented, false alarms |",
         "|---|---|---|---|---|",
     ]
@@ -604,56 +683,9 @@ def render(record: dict[str, Any]) -> str:
                 f"{pct(ev['prevented'], 2)} | {pct(ev['false_alarm_rate'])} | "
                 f"{ev['new_failures']} | {goal} |"
             )
-    c = record.get("curve")
-    if c:
-        ref = c["scratch"]["evaluation"]
-        lines += [
-            "",
-            "## With a few towers of the new height: the 3-cube model as the prior",
-            "",
-            f"The 3-cube model adapted with the first N new 4-cube towers (seed {c['seed']}; "
-            "`stackfix adapt`: every cause fitted again with the transferred weights as the "
-            "prior's mean, its strength chosen on a held-out fifth of the N by log loss, the "
-            "transferred model itself kept when no strength predicts better), against a 4-cube "
-            f"model learned from scratch on {c['scratch']['new_towers']:,} of them; every "
-            "model flags and corrects with the 3-cube model's thresholds, on the 4-cube test "
-            "towers above (whole plan); the last column chooses them again on the held-out fifth "
-            "of the N (`stackfix adapt --thresholds`; from scratch: `stackfix choose --kind "
-            "balance`), every correction simulated, the rule of the 3-cube model's choice.",
-            "",
-            "| new 4-cube towers | prior sd chosen | prevented | false alarms | new failures "
-            "| prevented minus scratch | false alarms at 99% caught: ours / gradient boosting "
-            "| thresholds re-chosen on the new towers: epsilon, target; prevented, false alarms |",
-            "|---|---|---|---|---|---|---|---|",
-        ]
-        for pt in c["points"]:
-            ev = pt["evaluation"]
-            sd = (
-                "-"
-                if pt["prior_sd"] is None
-                else ("kept" if pt["prior_sd"] == 0 else f"{pt['prior_sd']:g}")
-            )
-            gap = 100 * (ev["prevented"] - ref["prevented"])
-            lines.append(
-                f"| {pt['new_towers']:,} | {sd} | {pct(ev['prevented'], 2)} | "
-                f"{pct(ev['false_alarm_rate'])} | {ev['new_failures']} | {gap:+.2f} points | "
-                f"{_sharp(pt['sharpness']['ours'])} / {_sharp(pt['sharpness']['reference'])} | "
-                f"{_rechosen_cell(pt.get('rechosen'))} |"
-            )
-        lines.append(
-            f"| {c['scratch']['new_towers']:,}, from scratch | - | {pct(ref['prevented'], 2)} | "
-            f"{pct(ref['false_alarm_rate'])} | {ref['new_failures']} | 0 | "
-            f"{_sharp(c['scratch']['sharpness']['ours'])} / - | "
-            f"{_rechosen_cell(c['scratch'].get('rechosen'))} |"
-        )
-        lines += _prior_lines(c)
-        lines += [
-            "",
-            "The gradient-boosted reference (scikit-learn's `HistGradientBoostingClassifier` on "
-            "the offsets and overhangs, nothing tuned) needs towers of the new height to exist at "
-            "all; it predicts, it does not correct, so it is compared by its false alarms at 99% "
-            "of the failures caught.",
-        ]
+    curves = record.get("curves") or ([record["curve"]] if record.get("curve") else [])
+    for c in curves:
+        lines += _curve_lines(c)
     n_train = record.get("height_train_n", HEIGHT_TRAIN_N)
     lines += _height_lines(record.get("heights"), n_train)
     lines += _view_lines(record.get("threshold_view"), n_train)
@@ -677,8 +709,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     console = Console(stderr=True)
     model = search.load_balance(args.model)
     scenes = [scene_record(args, console, model, *scene) for scene in SCENES]
-    four = next(s for s in scenes if s["cubes"] == 4)
-    curve_record = None if args.no_curve else curve(args, console, model, four)
+    curves = [
+        curve(args, console, model, s)
+        for s in scenes
+        if not args.no_curve and s["cubes"] in args.curve_heights and s["cube_size"] == 0.05
+    ]
     heights = None
     if not args.no_heights:
         paper = search.load_model(PAPER_1STACK)
@@ -695,7 +730,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "out_dir": str(args.out_dir),
         "height_train_n": args.height_train_n,
         "scenes": scenes,
-        "curve": curve_record,
+        "curves": curves,
         "heights": heights,
         "threshold_view": view,
         "versions": versions(),

@@ -19,12 +19,15 @@ def test_the_driver_scores_every_scene_and_the_curve_and_a_rerun_reuses_it(tmp_p
         for mode in transfer.MODES:
             ev = s["evaluations"][mode]
             assert ev["n"] == 120 and ev["n_cubes"] == s["cubes"] and 0 <= ev["prevented"] <= 1
-    points = r["curve"]["points"]
+    assert [c["cubes"] for c in r["curves"]] == [4, 5]
+    assert r["curves"][1]["points"][1]["evaluation"]["n_cubes"] == 5
+    points = r["curves"][0]["points"]
     assert [p["new_towers"] for p in points] == [0, 80, 240]
     assert points[0]["sharpness"]["reference"] is None  # no towers: no black box
     assert points[1]["sharpness"]["reference"]["n"] == 120
-    assert r["curve"]["scratch"]["new_towers"] == 240
-    for chosen in (points[1]["rechosen"], points[2]["rechosen"], r["curve"]["scratch"]["rechosen"]):
+    assert r["curves"][0]["scratch"]["new_towers"] == 240
+    scratch = r["curves"][0]["scratch"]
+    for chosen in (points[1]["rechosen"], points[2]["rechosen"], scratch["rechosen"]):
         assert 0 < chosen["options"]["epsilon"] <= chosen["options"]["target"] < 1
         assert chosen["evaluation"]["n"] == 120
     assert points[1]["scratch"]["evaluation"]["n"] == 120 and "scratch" not in points[2]
@@ -36,11 +39,12 @@ def test_the_driver_scores_every_scene_and_the_curve_and_a_rerun_reuses_it(tmp_p
     assert r["threshold_view"][0]["towers"] == 100
     assert (tmp_path / "results" / "transfer_height.png").stat().st_size > 10_000
     page = (tmp_path / "results" / "transfer.md").read_text()
-    assert page.count("| plan |") == 5 and "240, from scratch" in page
+    assert page.count("| plan |") == 5 and page.count("240, from scratch") == 2
+    assert "## With a few 5-cube towers" in page
     assert "## Any height: 1 to 6 cubes" in page and "What the prior is worth" in page
     saved = json.loads((tmp_path / "results" / "transfer.json").read_text())
     assert saved["scenes"][1]["evaluations"] == r["scenes"][1]["evaluations"]
     evals = sorted((tmp_path / "data" / "eval").iterdir())
     again = transfer.main(argv)
     assert sorted((tmp_path / "data" / "eval").iterdir()) == evals
-    assert again["curve"] == json.loads(json.dumps(r["curve"]))
+    assert again["curves"] == json.loads(json.dumps(r["curves"]))
