@@ -249,19 +249,20 @@ class SearchOptions:
         ...
         search.core.errors.InputError: epsilon=2 is not in the open interval (0, 1)
         """
-        return self.merged({k: self.check(k, v) for k, v in changes.items() if v is not None})
+        return self._merged({k: self.check(k, v) for k, v in changes.items() if v is not None})
 
-    def merged(self, checked: dict[str, Any]) -> SearchOptions:
+    def _merged(self, checked: dict[str, Any]) -> SearchOptions:
         """A copy with the values ``checked`` in place of this record's: values already
-        normalised by :meth:`check` (a :class:`search.Query`'s), so that one option given
-        once is checked once on its way from the command line to the kernel. Only the bound
-        of the target by epsilon is checked again.
+        normalised by :meth:`check` (by :meth:`replace`, or a :class:`search.Query`'s), so that
+        one option given once is checked once on its way from the command line to the kernel.
+        Only the bound of the target by epsilon is checked again. Not for values from
+        elsewhere: nothing else of them is checked here.
 
         Examples
         --------
-        >>> SearchOptions(epsilon=0.5, target=0.9).merged({"epsilon": 0.7}).target
+        >>> SearchOptions(epsilon=0.5, target=0.9)._merged({"epsilon": 0.7}).target
         0.9
-        >>> SearchOptions(epsilon=0.5, target=0.9).merged({"epsilon": 0.95})
+        >>> SearchOptions(epsilon=0.5, target=0.9)._merged({"epsilon": 0.95})
         Traceback (most recent call last):
         ...
         search.core.errors.InputError: target must be in [epsilon, 1) = [0.95, 1), got 0.9

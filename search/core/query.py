@@ -119,7 +119,7 @@ class Query:
     def options(self, base: SearchOptions) -> SearchOptions:
         """``base`` with this query's options in place of its own (checked when the query was
         made, not again)."""
-        return base.merged(self.overrides())
+        return base._merged(self.overrides())  # checked when the query was made
 
     def overrides(self) -> dict[str, Any]:
         """The options this query sets (for :func:`search.build_table` and friends)."""

@@ -52,12 +52,15 @@ def test_an_option_from_python_is_checked_once(checks, model):
     assert len(checks) == 1
 
 
-def test_merged_values_keep_the_bound_of_the_target():
+def test_changed_options_keep_the_bound_of_the_target():
     base = search.SearchOptions(epsilon=0.5, target=0.9)
-    assert base.merged({}) is base
-    assert base.merged({"epsilon": 0.6}).target == 0.9
-    assert search.SearchOptions(epsilon=0.5).merged({"epsilon": 0.6}).target == 0.6
+    assert base.replace() is base
+    assert base.replace(epsilon=0.6).target == 0.9
+    assert search.SearchOptions(epsilon=0.5).replace(epsilon=0.6).target == 0.6
+    assert search.Query(epsilon=0.6).options(base).target == 0.9
     with pytest.raises(search.InputError, match=r"\[0.95, 1\), got 0.9"):
-        base.merged({"epsilon": 0.95})
+        base.replace(epsilon=0.95)
+    with pytest.raises(search.InputError, match=r"\[0.95, 1\), got 0.9"):
+        search.Query(epsilon=0.95).options(base)
     with pytest.raises(search.InputError, match="epsilon=2"):
         base.replace(epsilon=2)
