@@ -374,11 +374,12 @@ def read_csv(
 
     Examples
     --------
-    >>> import tempfile, pathlib
+    >>> import pathlib, shutil, tempfile
     >>> f = pathlib.Path(tempfile.mkdtemp()) / "d.csv"
     >>> _ = f.write_text("A,B\\n01,TRUE\\n1,FALSE\\n")
     >>> read_csv(f).levels("A"), read_csv(f).levels("B")
     (('01', '1'), ('FALSE', 'TRUE'))
+    >>> shutil.rmtree(f.parent)
     """
     from stackfix.csvfile import read_csv as read_table
 

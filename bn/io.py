@@ -160,13 +160,14 @@ def load(path: str | os.PathLike) -> DiscreteBN:
 
     Examples
     --------
-    >>> import pathlib, tempfile
+    >>> import pathlib, shutil, tempfile
     >>> net = DiscreteBN({"a": (), "b": ("a",)}, {"a": ("0", "1"), "b": ("0", "1")},
     ...                  {"a": [0.5, 0.5], "b": [[0.9, 0.1], [0.2, 0.8]]})
     >>> path = pathlib.Path(tempfile.mkdtemp()) / "net.json"
     >>> save(net, path)
     >>> load(path).nodes
     ('a', 'b')
+    >>> shutil.rmtree(path.parent)
     """
     p = Path(path)
     return model_from_dict(read_json(p, "model file", ModelFileError), repr(str(p)))

@@ -561,7 +561,7 @@ def read_manifest(path: str | Path) -> dict[str, Any]:
 
     Examples
     --------
-    >>> import tempfile
+    >>> import os, shutil, tempfile
     >>> import pandas as pd
     >>> from mjxstack import DatasetWriter
     >>> out = tempfile.mkdtemp() + "/demo"
@@ -572,10 +572,11 @@ def read_manifest(path: str | Path) -> dict[str, Any]:
     >>> manifest = read_manifest(out)
     >>> manifest["status"], manifest["rows"], manifest["columns"], manifest["identity"]["n"]
     ('complete', 2, ['onTop_1'], 2)
-    >>> read_manifest(tempfile.mkdtemp())  # doctest: +ELLIPSIS
+    >>> read_manifest(os.path.dirname(out))  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
     mjxstack.errors.DatasetError: '...' is not a data set: no manifest.json
+    >>> shutil.rmtree(os.path.dirname(out))
     """
     mpath = Path(path) / "manifest.json"
     try:
@@ -635,7 +636,7 @@ def read_dataset(path: str | Path) -> pd.DataFrame:
 
     Examples
     --------
-    >>> import tempfile
+    >>> import os, shutil, tempfile
     >>> import pandas as pd
     >>> from mjxstack import DatasetWriter
     >>> out = tempfile.mkdtemp() + "/demo"
@@ -654,6 +655,7 @@ def read_dataset(path: str | Path) -> pd.DataFrame:
     >>> rows.to_csv(out + ".csv", index=False)
     >>> read_dataset(out + ".csv").dtypes["onTop_1"]
     Int8Dtype()
+    >>> shutil.rmtree(os.path.dirname(out))
     """
     path = Path(path)
     if not path.exists():

@@ -52,7 +52,7 @@ def read_params(path: str | Path, n_cubes: int | None = None) -> tuple[np.ndarra
 
     Examples
     --------
-    >>> import tempfile
+    >>> import shutil, tempfile
     >>> from pathlib import Path
     >>> path = Path(tempfile.mkdtemp()) / "plans.csv"
     >>> _ = path.write_text(
@@ -67,6 +67,7 @@ def read_params(path: str | Path, n_cubes: int | None = None) -> tuple[np.ndarra
     [[0.0, 0.0, 0.01], [0.002, -0.001, 0.02]]
     >>> read_params(path, n_cubes=1)[0].shape
     (2, 1, 3)
+    >>> shutil.rmtree(path.parent)
     """
     path = Path(path)
     if path.suffix != ".parquet":

@@ -81,7 +81,7 @@ def resimulate(
     Examples
     --------
     >>> import os
-    >>> import tempfile
+    >>> import shutil, tempfile
     >>> import pandas as pd
     >>> plans = pd.DataFrame(
     ...     {"sample": [12, 5], "xOff_1": [0.0, 0.045], "yOff_1": [0.0, 0.0], "dropOff_1": 0.01}
@@ -99,6 +99,7 @@ def resimulate(
     Traceback (most recent call last):
     ...
     mjxstack.errors.ConfigError: unknown backend 'bullet'; known: ['mjx', 'native']
+    >>> shutil.rmtree(store)
     """
     if isinstance(plans, pd.DataFrame):
         params, labels = params_from_frame(plans, None, "plans")

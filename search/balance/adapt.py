@@ -327,7 +327,9 @@ def adapt_and_choose(
     """
     from search.balance.selection import BalanceSelection, threshold_choice
 
-    selection = selection or BalanceSelection.for_experiment(_experiment_name(model))
+    # the rule of the new towers' kind: a tower's (E2's goal and targets) or a single stack's
+    tower = "e2" if height_of_frame(frame) > 1 else "e1"
+    selection = selection or BalanceSelection.for_experiment(tower)
     step = progress or (lambda _s: None)
     sd, record, on_fit, held = _held_out_choice(
         model, frame, scene, PRIOR_SDS, selection.every, progress

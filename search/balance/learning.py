@@ -46,7 +46,7 @@ def learn_balance(
     frame
         ``xOff_i, yOff_i, dropOff_i, onTop_i`` for the experiment's cubes.
     config
-        How to learn (:class:`BalanceConfig`; default: E2's).
+        How to learn (:class:`BalanceConfig`; default: ``BalanceConfig()``, E1's single stack).
     options
         The flag threshold and target stored in the model.
     progress

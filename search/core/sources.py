@@ -34,7 +34,7 @@ def load_source(path: str | os.PathLike):
 
     Examples
     --------
-    >>> import pathlib, tempfile
+    >>> import pathlib, shutil, tempfile
     >>> from search.paper.synthetic import E1_SIZES, random_model
     >>> folder = pathlib.Path(tempfile.mkdtemp())
     >>> random_model(1, E1_SIZES, seed=11).save(folder / "paper.json")
@@ -42,6 +42,7 @@ def load_source(path: str | os.PathLike):
     >>> physics_model(1).save(folder / "ours.json")
     >>> load_source(folder / "paper.json").kind, load_source(folder / "ours.json").kind
     ('model', 'balance')
+    >>> shutil.rmtree(folder)
     """
     from search.paper.table.formats import FORMAT as TABLE_FORMAT
     from search.paper.table.formats import MAGIC
@@ -80,12 +81,13 @@ def open_source(path: str | os.PathLike, table: str | os.PathLike | None = None)
 
     Examples
     --------
-    >>> import pathlib, tempfile
+    >>> import pathlib, shutil, tempfile
     >>> from search.paper.synthetic import E1_SIZES, random_model
     >>> folder = pathlib.Path(tempfile.mkdtemp())
     >>> random_model(1, E1_SIZES, seed=11).save(folder / "paper.json")
     >>> open_source(folder / "paper.json").goal.variable
     'onTop_1'
+    >>> shutil.rmtree(folder)
     """
     from search.paper.table.memory import LookupTable
 
@@ -100,12 +102,13 @@ def require_model(path: str | os.PathLike, *, tables: bool = False):
 
     Examples
     --------
-    >>> import pathlib, tempfile
+    >>> import pathlib, shutil, tempfile
     >>> from search.paper.synthetic import E1_SIZES, random_model
     >>> folder = pathlib.Path(tempfile.mkdtemp())
     >>> random_model(1, E1_SIZES, seed=11).save(folder / "paper.json")
     >>> require_model(folder / "paper.json").space.size
     75
+    >>> shutil.rmtree(folder)
     """
     src = load_source(path)
     if src.kind == "table":

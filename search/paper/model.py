@@ -447,13 +447,14 @@ def load_model(path) -> CorrectionModel:
 
     Examples
     --------
-    >>> import pathlib, tempfile
+    >>> import pathlib, shutil, tempfile
     >>> from search.paper.synthetic import E1_SIZES, random_model
     >>> folder = pathlib.Path(tempfile.mkdtemp())
     >>> random_model(1, E1_SIZES, seed=11).save(folder / "paper.json")
     >>> model = load_model(folder / "paper.json")
     >>> model.goal
     Goal(variable='onTop_1', levels=('1',))
+    >>> shutil.rmtree(folder)
     """
     import bn
 
@@ -509,12 +510,13 @@ def model_from_json(obj, source: str = "<model>") -> CorrectionModel:
     Examples
     --------
     >>> import json
-    >>> import pathlib, tempfile
+    >>> import pathlib, shutil, tempfile
     >>> from search.paper.synthetic import E1_SIZES, random_model
     >>> folder = pathlib.Path(tempfile.mkdtemp())
     >>> random_model(1, E1_SIZES, seed=11).save(folder / "paper.json")
     >>> model_from_json(json.loads((folder / "paper.json").read_text())).goal.variable
     'onTop_1'
+    >>> shutil.rmtree(folder)
     """
     import bn
 

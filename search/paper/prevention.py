@@ -19,6 +19,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from search.core.errors import InputError
+from search.core.noise import exact_only
 from search.core.options import SearchOptions, TieBreak
 from search.core.query import METHODS
 from search.paper.bfs import closest_success
@@ -88,6 +89,7 @@ def prevent(
     options = (options or model.options).replace(
         epsilon=epsilon, target=target, min_support=min_support, tie_break=tie_break
     )
+    exact_only(options.noise, "the paper's model")
     space = model.space
     vals = space.parse_values(values, clip)
     fixed_axes = space.axes(fixed)

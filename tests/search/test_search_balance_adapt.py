@@ -1,6 +1,6 @@
 """Adaptation: a balance model as the prior of a model for towers of another height or cube
 (``search.balance.adapt``, ``bn.fit_logistic_and(prior=)``, ``stackfix adapt``), and learning a
-balance model of any height (``BalanceConfig(cubes=)``, ``stackfix learn --cubes``)."""
+balance model of any height (``BalanceConfig("e2", cubes=N)``, ``stackfix learn --cubes``)."""
 
 from __future__ import annotations
 
@@ -208,3 +208,16 @@ def test_choose_cubes_chooses_a_balance_model_of_that_height(tmp_path):
             "--out", tmp_path / "p.json")  # fmt: skip
     one_line(r, "--cubes: the paper's network is learned for its experiment's height")
     assert not (tmp_path / "p.json").exists()
+
+
+def test_adapting_a_single_stack_model_to_towers_chooses_by_the_towers_rule(tmp_path):
+    from mjxstack.rollout import app as rollout
+
+    args = ["--experiment", "e2", "--cubes", "2", "--n", "500", "--seed", "43"]
+    r = runner.invoke(rollout, [*args, "--backend", "native", "--out", str(tmp_path / "two")])
+    assert r.exit_code == 0, r.output
+    r = run("adapt", "benchmarks/results/models/e1.json", tmp_path / "two", "--out",
+            tmp_path / "a.json", "--thresholds", "--backend", "native", "--json")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    rule = json.loads(r.stdout.strip().splitlines()[-1])["thresholds"]["rule"]
+    assert "99.5% of the held-out failures" in rule  # a tower's goal, not a single stack's 99.9%

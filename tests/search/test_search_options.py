@@ -64,3 +64,18 @@ def test_changed_options_keep_the_bound_of_the_target():
         search.Query(epsilon=0.95).options(base)
     with pytest.raises(search.InputError, match="epsilon=2"):
         base.replace(epsilon=2)
+
+
+def test_the_papers_model_refuses_noise_given_inside_the_options():
+    from search.paper.synthetic import E1_SIZES, random_model
+
+    model = random_model(1, E1_SIZES, seed=11)
+    noisy = search.SearchOptions(noise="xy=2mm")
+    action = {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01}
+    for call in (
+        lambda: search.prevent(model, action, options=noisy),
+        lambda: search.build_table(model, options=noisy),
+        lambda: model.table(options=noisy),
+    ):
+        with pytest.raises(search.InputError, match="answers for the exact action"):
+            call()

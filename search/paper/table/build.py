@@ -57,12 +57,14 @@ def build_table(
     >>> table.n_states, table.epsilon
     (75, 0.5)
     """
+    from search.core.noise import exact_only
     from search.paper.bfs import nearest_success_grid
 
     step = progress or (lambda _name: None)
     options = (options or model.options).replace(
         epsilon=epsilon, target=target, min_support=min_support, tie_break=tie_break
     )
+    exact_only(options.noise, "the paper's model")
     space = model.space
     fixed_axes = space.axes(fixed)
     evidence = model.check_evidence(evidence)
