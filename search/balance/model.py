@@ -267,16 +267,13 @@ class BalanceModel:
             states = dict(zip(self.treatments, np.asarray(states, dtype=np.float64).T, strict=True))
         return self.p_values(self.check_values(states), self.check_evidence(evidence))
 
-    def table(self, *, fixed=None, evidence=None, build=None, **options) -> BalancePolicy:
-        """The policy that answers for these fixed variables, evidence and options (a balance
-        model needs no table: ``build`` is not used). A ``noise`` among the options brings the
-        flag threshold and target chosen for it (:meth:`options_for`) unless they are given."""
-        base = (
-            self.options_for(SearchOptions.check("noise", options["noise"]))
-            if options.get("noise") is not None
-            else self.options
-        )
-        return self._policy(base.replace(**options), fixed, evidence)
+    def table(
+        self, options=None, *, fixed=None, evidence=None, build=None, progress=None
+    ) -> BalancePolicy:
+        """The policy that answers with these options (None: the model's), fixed variables and
+        evidence (a balance model needs no table: ``build`` and ``progress`` are not used;
+        :meth:`options_for` gives the options chosen for a noise)."""
+        return self._policy(options or self.options, fixed, evidence)
 
     def _policy(self, opts: SearchOptions, fixed, evidence) -> BalancePolicy:
         if opts.min_support or opts.tie_break.value != "first":

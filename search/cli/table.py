@@ -56,7 +56,8 @@ def table_build(
         step("loading model")
         model = require_model(model_path, tables=True)
         model.check(q)
-        tab = model.table(fixed=q.fixed, evidence=q.evidence, **q.overrides(), progress=step)
+        tab = model.table(model.query_options(q), fixed=q.fixed, evidence=q.evidence,
+                          progress=step)  # fmt: skip
         step("writing table")
         written = tab.save(out, TableFormat(fmt).value if fmt else None)
     n_ok = int(np.count_nonzero(~tab.options.flags(np.asarray(tab.p))))

@@ -163,9 +163,19 @@ class Source(Protocol):
         """P(goal) of many states at once (``space.states_of``), given the evidence."""
         ...
 
-    def table(self, *, fixed=None, evidence=None, build=None, **options):
-        """What answers many actions for these fixed variables, evidence and options: a lookup
-        table (a model builds it with ``build``; a table is itself) or a balance policy."""
+    def table(self, options=None, *, fixed=None, evidence=None, build=None, progress=None):
+        """What answers many actions with these options (a :class:`search.SearchOptions`;
+        None: the source's own), fixed variables and evidence: a lookup table (a model builds
+        it with ``build``, reporting to ``progress``; a table is itself) or a balance policy."""
+        ...
+
+    def options_for(self, noise) -> SearchOptions:
+        """The options it answers with under the robot's execution ``noise`` by default (a
+        source that answers for the exact action only refuses any noise)."""
+        ...
+
+    def query_options(self, query: Query) -> SearchOptions:
+        """The options one query answers with: the query's in place of the source's."""
         ...
 
     def answers(self, values, clip: bool = False, *, fixed=None, evidence=None) -> Answers:

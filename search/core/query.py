@@ -325,7 +325,6 @@ def correct_many(source, frame, query: Query | None = None):
         msg = "batch correction reads exact answers; --method logic takes one action"
         raise InputError(msg)
     names = [c for c in getattr(frame, "columns", ()) if kind_of(str(c))]
-    table = _bound(source, query, names).table(
-        fixed=query.fixed, evidence=query.evidence, **query.overrides()
-    )
+    bound = _bound(source, query, names)
+    table = bound.table(bound.query_options(query), fixed=query.fixed, evidence=query.evidence)
     return correct_frame(table, frame, query.clip)

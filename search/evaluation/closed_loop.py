@@ -62,7 +62,7 @@ class _Tables:
 
     def __init__(self, source, build: Callable[..., LookupTable] | None, noise=None) -> None:
         self.source, self.build = source, build
-        self.options = {} if noise is None or noise.is_zero else {"noise": noise}
+        self.options = None if noise is None or noise.is_zero else source.options_for(noise)
         self._cache: dict[tuple, LookupTable] = {}
 
     @property
@@ -74,7 +74,7 @@ class _Tables:
         key = (tuple(fixed), tuple(sorted(evidence.items())))
         if key not in self._cache:
             self._cache[key] = self.source.table(
-                fixed=fixed, evidence=evidence, build=self.build, **self.options
+                self.options, fixed=fixed, evidence=evidence, build=self.build
             )
         return self._cache[key]
 
@@ -114,8 +114,8 @@ def evaluate(
         ``"plan"`` (default for a model of the towers' height), ``"online"`` or ``"per-cube"``
         (default, and the only mode, for a one-cube model on taller towers).
     build_table
-        ``build_table(model, fixed=..., evidence=...)`` for the tables a model source needs;
-        default :func:`search.build_table` with the model's stored options.
+        ``build_table(model, fixed=..., evidence=..., options=..., progress=...)`` for the tables
+        a model source needs; default :func:`search.build_table` with the model's stored options.
     progress
         Called with a short description before each step.
     noise

@@ -217,7 +217,8 @@ def tradeoff(
         The grid; a target of None is the flag threshold itself (the paper's rule), and
         settings with target < epsilon are skipped.
     build_table
-        ``build_table(model, **options)``; default :func:`search.build_table`.
+        ``build_table(model, fixed=..., evidence=..., options=..., progress=...)``; default
+        :func:`search.build_table`.
     progress
         Called before each table is built and before the simulation.
     noise, noise_seed
@@ -250,7 +251,7 @@ def tradeoff(
     values = {n: plans[n].to_numpy(dtype=np.float64) for n in names}
     noise = parse_noise(noise)
     hand = _Hand(noise, noise_seed, samples)
-    under = {} if noise.is_zero else {"noise": noise}
+    asked = model.options if noise.is_zero else model.options_for(noise)
     keys: dict[tuple[float, int], list[float]] = {}
     for tau in targets:
         for m in min_supports:
@@ -261,9 +262,8 @@ def tradeoff(
     decisions = []
     for (t, m), eps_list in keys.items():
         step(f"corrections for target {t:g}, least support {m}")
-        table = model.table(
-            epsilon=min(eps_list), target=t, min_support=m, build=build_table, **under
-        )
+        options = asked.replace(epsilon=min(eps_list), target=t, min_support=m)
+        table = model.table(options, build=build_table)
         for eps in sorted(set(eps_list)):
             ans = table.with_options(epsilon=eps).answers(values)
             unreached = int((ans.needs & ~ans.reached).sum())

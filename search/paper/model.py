@@ -273,32 +273,46 @@ class CorrectionModel:
             raise InputError(msg)
         return grid[tuple(raw.astype(np.int64).T)]
 
-    def table(self, *, fixed=None, evidence=None, build=None, **options):
-        """The lookup table that answers for these fixed variables, evidence and options.
+    def table(self, options=None, *, fixed=None, evidence=None, build=None, progress=None):
+        """The lookup table that answers with these options, fixed variables and evidence.
 
         Parameters
         ----------
+        options
+            The search options (:class:`search.SearchOptions`; None: the model's).
         fixed, evidence
             Treatment variables held, observed outcomes (None: none).
         build
-            ``build(model, fixed=..., evidence=..., **options)``; default
+            ``build(model, fixed=..., evidence=..., options=..., progress=...)``; default
             :func:`search.build_table`.
-        **options
-            Search options in place of the model's (``epsilon``, ``target``, ...).
+        progress
+            Called with a short description before each step of the build.
 
         Examples
         --------
         >>> from search.paper.synthetic import E1_SIZES, random_model
-        >>> random_model(1, E1_SIZES, seed=11).table(epsilon=0.5).n_states
+        >>> m = random_model(1, E1_SIZES, seed=11)
+        >>> m.table(m.options.replace(epsilon=0.5)).n_states
         75
         """
-        from search.core.noise import exact_only
-
-        exact_only(options.pop("noise", None), "the paper's model")
         if build is None:
             from search.paper.table.build import build_table as build
         fixed, evidence = as_names(fixed, "fixed variable"), as_evidence(evidence)
-        return build(self, fixed=list(fixed), evidence=evidence, **options)
+        options = options or self.options
+        self.options_for(options.noise)
+        return build(self, fixed=list(fixed), evidence=evidence, options=options,
+                     progress=progress)  # fmt: skip
+
+    def options_for(self, noise) -> SearchOptions:
+        """The model's options; execution noise is refused (it answers for the exact action)."""
+        from search.core.noise import exact_only
+
+        exact_only(noise, "the paper's model")
+        return self.options
+
+    def query_options(self, query) -> SearchOptions:
+        """The query's options in place of the model's (noise refused)."""
+        return query.options(self.options_for(query.noise))
 
     def answers(self, values, clip: bool = False, *, fixed=None, evidence=None):
         """:meth:`search.LookupTable.lookup` for many actions (the table is built first).

@@ -297,14 +297,32 @@ class LookupTable(TableFiles, TableExport):
         flat = np.asarray(self.space.flat_of(states))
         return self._read_many("p", flat)
 
-    def table(self, *, fixed=None, evidence=None, build=None, **options) -> LookupTable:
-        """This table, when the fixed variables, evidence and options asked are its own.
+    def table(
+        self, options=None, *, fixed=None, evidence=None, build=None, progress=None
+    ) -> LookupTable:
+        """This table, when the options, fixed variables and evidence asked are its own.
 
         Anything else needs the model (:class:`FingerprintError` says what differs);
-        ``build`` is not used (a table is never rebuilt from itself).
+        ``build`` and ``progress`` are not used (a table is never rebuilt from itself).
         """
-        self.check_options(fixed=fixed or None, evidence=evidence or None, **options)
+        asked = {} if options is None else {
+            "epsilon": options.epsilon, "target": options.target,
+            "min_support": options.min_support, "tie_break": options.tie_break,
+            "noise": options.noise,
+        }  # fmt: skip
+        self.check_options(fixed=fixed or None, evidence=evidence or None, **asked)
         return self
+
+    def options_for(self, noise) -> SearchOptions:
+        """The table's options; execution noise is refused (it holds exact answers)."""
+        from search.core.noise import exact_only
+
+        exact_only(noise, "a lookup table")
+        return self.options
+
+    def query_options(self, query) -> SearchOptions:
+        """The query's options in place of the table's (noise refused)."""
+        return query.options(self.options_for(query.noise))
 
     def answers(self, values, clip: bool = False, *, fixed=None, evidence=None):
         """:meth:`lookup` for many actions at once (:func:`search.table_answers`)."""
