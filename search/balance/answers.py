@@ -12,8 +12,7 @@ from typing import Any
 import numpy as np
 
 from search.balance.wording import explain
-from search.core.noise import Noise
-from search.core.options import SearchOptions
+from search.core.options import HoldsOptions, SearchOptions
 
 __all__ = ["BalanceAnswer", "BalanceAnswers"]
 
@@ -39,7 +38,7 @@ class BalanceAnswers:
 
 
 @dataclass(frozen=True)
-class BalanceAnswer:
+class BalanceAnswer(HoldsOptions):
     """One action, its prediction and (if flagged) its correction.
 
     The explanation and the weakest cause are worded when first read: a robot that needs only
@@ -57,21 +56,6 @@ class BalanceAnswer:
     fixed: tuple[str, ...] = ()
     evidence: dict[str, str] = field(default_factory=dict)
     model: Any = field(default=None, repr=False, compare=False)
-
-    @property
-    def epsilon(self) -> float:
-        """The flag threshold the answer was given with."""
-        return self.options.epsilon
-
-    @property
-    def target(self) -> float:
-        """The correction target the answer was given with."""
-        return self.options.target
-
-    @property
-    def noise(self) -> Noise:
-        """The execution noise the answer holds under."""
-        return self.options.noise
 
     @cached_property
     def weakest(self) -> dict[str, Any]:

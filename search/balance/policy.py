@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from search.core.errors import InputError
-from search.core.options import SearchOptions
+from search.core.options import HoldsOptions, SearchOptions
 
 if TYPE_CHECKING:
     from search.balance.answers import BalanceAnswers
@@ -18,7 +18,7 @@ __all__ = ["BalancePolicy"]
 
 
 @dataclass(frozen=True)
-class BalancePolicy:
+class BalancePolicy(HoldsOptions):
     """A balance model bound to fixed variables, evidence and options: what a lookup table is
     to a table model (:meth:`BalanceModel.table`), answering many actions at once."""
 
@@ -32,10 +32,6 @@ class BalancePolicy:
     @property
     def space(self) -> ActionSpace:
         return self.model.space
-
-    @property
-    def epsilon(self) -> float:
-        return self.options.epsilon
 
     def with_options(self, *, epsilon: float | None = None) -> BalancePolicy:
         return BalancePolicy(

@@ -22,7 +22,7 @@ from typing import Any
 from search.core.errors import InputError
 from search.core.noise import Noise, parse_noise
 
-__all__ = ["DEFAULT_EPSILON", "SearchOptions", "TieBreak", "reaches"]
+__all__ = ["DEFAULT_EPSILON", "HoldsOptions", "SearchOptions", "TieBreak", "reaches"]
 
 DEFAULT_EPSILON = 0.8  # the paper's threshold in its Table 6 examples
 
@@ -320,3 +320,41 @@ class SearchOptions:
             msg = f"unknown search option(s) {unknown}"
             raise InputError(msg)
         return cls(**obj)
+
+
+class HoldsOptions:
+    """What an answer, a lookup table or a policy answers with, read from its ``options`` (a
+    :class:`SearchOptions`): the one place these views are written.
+
+    Examples
+    --------
+    >>> class Answer(HoldsOptions):
+    ...     options = SearchOptions(epsilon=0.7, target=0.9)
+    >>> Answer().epsilon, Answer().target, Answer().min_support, Answer().noise.is_zero
+    (0.7, 0.9, 0, True)
+    """
+
+    @property
+    def epsilon(self) -> float:
+        """The flag threshold."""
+        return self.options.epsilon
+
+    @property
+    def target(self) -> float:
+        """The correction target."""
+        return self.options.target
+
+    @property
+    def min_support(self) -> int:
+        """The least training rows behind a correction's cells."""
+        return self.options.min_support
+
+    @property
+    def tie_break(self) -> TieBreak:
+        """The rule among equally close corrections."""
+        return self.options.tie_break
+
+    @property
+    def noise(self) -> Noise:
+        """The execution noise the answers hold under."""
+        return self.options.noise

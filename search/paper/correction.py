@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
-from search.core.options import SearchOptions
+from search.core.options import HoldsOptions, SearchOptions
 from search.paper.explain import explain_change
 from search.paper.space import StateSpace
 
@@ -20,7 +20,7 @@ __all__ = ["Correction", "make_correction"]
 
 
 @dataclass(frozen=True)
-class Correction:
+class Correction(HoldsOptions):
     """One parametrization, its prediction and (if needed) its correction.
 
     ``solution_state`` is ``None`` when no change is needed (the plan is not flagged by
@@ -53,11 +53,6 @@ class Correction:
     method: str = "exact"
     n_samples: int | None = None
     support: int | None = None
-
-    @property
-    def epsilon(self) -> float:
-        """The flag threshold the answer was given at."""
-        return self.options.epsilon
 
     @property
     def needs_correction(self) -> bool:

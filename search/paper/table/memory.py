@@ -30,7 +30,7 @@ import numpy as np
 
 from search.core.errors import FingerprintError, InputError, TableError
 from search.core.goal import Goal
-from search.core.options import SearchOptions, TieBreak
+from search.core.options import HoldsOptions, SearchOptions, TieBreak
 from search.paper.correction import Correction, make_correction
 from search.paper.space import StateSpace
 from search.paper.table.export import TableExport
@@ -40,7 +40,7 @@ from stackfix.variables import cube_of
 __all__ = ["LookupTable"]
 
 
-class LookupTable(TableFiles, TableExport):
+class LookupTable(HoldsOptions, TableFiles, TableExport):
     """Answers of Algorithm 2 for every state of one model under fixed search options.
 
     Arrays are flat over the state grid (C order of ``space.names``): ``p`` (success
@@ -146,22 +146,6 @@ class LookupTable(TableFiles, TableExport):
     @property
     def n_states(self) -> int:
         return self.space.size
-
-    @property
-    def epsilon(self) -> float:
-        return self.options.epsilon
-
-    @property
-    def target(self) -> float:
-        return self.options.target
-
-    @property
-    def min_support(self) -> int:
-        return self.options.min_support
-
-    @property
-    def tie_break(self) -> TieBreak:
-        return self.options.tie_break
 
     def with_options(self, *, epsilon: float | None = None) -> LookupTable:
         """The same table with another flag threshold (its arrays are shared).
