@@ -170,17 +170,27 @@ def test_learn_cubes_for_the_balance_kind_and_refused_for_the_paper(tmp_path):
     assert not (tmp_path / "p.json").exists()
 
 
-def test_adapt_thresholds_chooses_them_again_in_the_closed_loop_on_held_out_towers(tmp_path):
-    from mjxstack.rollout import app as rollout
+def rollout(out, *args):
+    """A native data set at ``out`` from ``python -m mjxstack.rollout``'s options ``args``."""
+    from mjxstack.rollout import app
 
-    args = ["--experiment", "e1", "--n", "600", "--seed", "41", "--backend", "native"]
-    r = runner.invoke(rollout, [*args, "--cube-size", "0.045", "--out", str(tmp_path / "new")])
+    r = runner.invoke(app, [*map(str, args), "--backend", "native", "--out", str(out)])
     assert r.exit_code == 0, r.output
+    return out
+
+
+def adapt_thresholds(model, data, out) -> dict:
+    """``stackfix adapt --thresholds`` on native simulations: its summary record."""
+    r = run("adapt", model, data, "--out", out, "--thresholds", "--backend", "native", "--json")
+    assert r.exit_code == 0, r.output
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def test_adapt_thresholds_chooses_them_again_in_the_closed_loop_on_held_out_towers(tmp_path):
+    new = rollout(tmp_path / "new", "--experiment", "e1", "--n", 600, "--seed", 41,
+                  "--cube-size", 0.045)  # fmt: skip
     model = "benchmarks/results/models/e1.json"
-    r = run("adapt", model, tmp_path / "new", "--out", tmp_path / "a.json", "--thresholds",
-            "--backend", "native", "--json")  # fmt: skip
-    assert r.exit_code == 0, r.output
-    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    summary = adapt_thresholds(model, new, tmp_path / "a.json")
     chosen = summary["thresholds"]["chosen"]
     assert summary["thresholds"]["held_out_towers"] == 120
     assert summary["scene"]["cube_size"] == 0.045
@@ -190,8 +200,7 @@ def test_adapt_thresholds_chooses_them_again_in_the_closed_loop_on_held_out_towe
         chosen["target"],
     )
     assert adapted.scene.cube_size == 0.045
-    r = run("adapt", model, tmp_path / "new", "--out", tmp_path / "b.json", "--thresholds",
-            "--prior-sd", "1")  # fmt: skip
+    r = run("adapt", model, new, "--out", tmp_path / "b.json", "--thresholds", "--prior-sd", "1")
     one_line(r, "--thresholds chooses the prior's strength")
 
 
@@ -211,13 +220,7 @@ def test_choose_cubes_chooses_a_balance_model_of_that_height(tmp_path):
 
 
 def test_adapting_a_single_stack_model_to_towers_chooses_by_the_towers_rule(tmp_path):
-    from mjxstack.rollout import app as rollout
-
-    args = ["--experiment", "e2", "--cubes", "2", "--n", "500", "--seed", "43"]
-    r = runner.invoke(rollout, [*args, "--backend", "native", "--out", str(tmp_path / "two")])
-    assert r.exit_code == 0, r.output
-    r = run("adapt", "benchmarks/results/models/e1.json", tmp_path / "two", "--out",
-            tmp_path / "a.json", "--thresholds", "--backend", "native", "--json")  # fmt: skip
-    assert r.exit_code == 0, r.output
-    rule = json.loads(r.stdout.strip().splitlines()[-1])["thresholds"]["rule"]
+    two = rollout(tmp_path / "two", "--experiment", "e2", "--cubes", 2, "--n", 500, "--seed", 43)
+    summary = adapt_thresholds("benchmarks/results/models/e1.json", two, tmp_path / "a.json")
+    rule = summary["thresholds"]["rule"]
     assert "99.5% of the held-out failures" in rule  # a tower's goal, not a single stack's 99.9%
