@@ -34,6 +34,7 @@ if __package__ in (None, ""):  # run as a script: make the repository root impor
 
 from benchmarks.experiment_common import cached, dataset, identity_hash, pct, versions  # noqa: E402
 from benchmarks.recipe import sharpness_of, source_p  # noqa: E402
+from search.evaluation.tradeoff import prediction_scores  # noqa: E402
 from stackfix.files import atomic_write_text  # noqa: E402
 
 #: (name, cubes, cube edge in m, test seed): seeds no other experiment uses.
@@ -123,41 +124,27 @@ def _load(path: Path):
 def scene_record(args, console, model, name: str, cubes: int, size: float, seed: int) -> dict:
     """One scene: its test data set (simulated or found) and both modes' evaluations."""
     import mjxstack
-    import search
-    from mjxstack.run import Job
 
     physics = mjxstack.default_physics().replace(cube_size=size)
-    out = args.out_dir / f"test-c{cubes}-s{round(size * 1000)}mm-seed{seed}-n{args.n}"
-    sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
-    job = Job(out=str(out), experiment="e2", n=args.n, seed=seed, cubes=cubes,
-              physics=physics, **sim)  # fmt: skip
-    data = dataset(job, f"{name}: test rollouts", console)
-    test = mjxstack.read_dataset(out).sort_values("sample", kind="stable")
-    evaluations = {}
-    for mode in MODES:
-        inputs = {"test": data["identity_sha256"], "model": model.fingerprint, "mode": mode,
-                  "options": model.options.to_json(), "backend": args.backend}  # fmt: skip
-
-        def build(mode=mode):
-            simulate = search.DataSetSimulator(
-                out, args.out_dir / "resim", **sim, label=f"{name}, {mode}", console=console
-            )
-            scene = search.Scene.from_json(physics.to_dict())  # as stackfix evaluate reads it
-            return search.evaluate(model, test, simulate, mode=mode, scene=scene).to_json()
-
-        path = args.out_dir / "eval" / f"{identity_hash(inputs)[:16]}.json"
-        evaluations[mode], _ = cached(path, inputs, build, _save, _load)
+    out, data, _ = _scene_data(args, console, cubes, seed, args.n, "test", size)
+    evaluations = {
+        mode: _evaluation(args, console, model, f"{name}, {mode}", out, data, physics, mode)
+        for mode in MODES
+    }
     return {"name": name, "cubes": cubes, "cube_size": size, "seed": seed, "data": data,
             "evaluations": evaluations}  # fmt: skip
 
 
-def _evaluation(args, console, model, label: str, test_dir: Path, data: dict, physics) -> dict:
-    """The whole-plan closed loop of ``model`` on a scene's test towers (cached)."""
+def _evaluation(
+    args, console, model, label: str, test_dir: Path, data: dict, physics, mode: str = "plan"
+) -> dict:
+    """The closed loop of ``model`` on a scene's test towers, whole plan or ``mode`` (cached),
+    the scene read from the physics as ``stackfix evaluate`` reads it."""
     import mjxstack
     import search
 
     sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
-    inputs = {"test": data["identity_sha256"], "model": model.fingerprint, "mode": "plan",
+    inputs = {"test": data["identity_sha256"], "model": model.fingerprint, "mode": mode,
               "options": model.options.to_json(), "backend": args.backend}  # fmt: skip
 
     def build():
@@ -166,7 +153,7 @@ def _evaluation(args, console, model, label: str, test_dir: Path, data: dict, ph
             test_dir, args.out_dir / "resim", **sim, label=label, console=console
         )
         scene = search.Scene.from_json(physics.to_dict())
-        return search.evaluate(model, test, simulate, mode="plan", scene=scene).to_json()
+        return search.evaluate(model, test, simulate, mode=mode, scene=scene).to_json()
 
     path = args.out_dir / "eval" / f"{identity_hash(inputs)[:16]}.json"
     return cached(path, inputs, build, _save, _load)[0]
@@ -225,7 +212,7 @@ def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
         ref = _reference(args, console, train.head(k), test, data, k, cubes)
         sharp = {"ours": sharpness_of(p, test, goal), "reference": ref}
         point = {"new_towers": k, "prior_sd": chosen, "evaluation": ev, "sharpness": sharp,
-                 "log_loss": _log_loss(p, test, goal)}  # fmt: skip
+                 "log_loss": _log_loss(adapted, test)}  # fmt: skip
         if k > 0:
             point["rechosen"] = _rechosen(args, console, model, train.head(k), out, data, k,
                                           test_dir, scene["data"], physics, cubes)  # fmt: skip
@@ -244,7 +231,7 @@ def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
     ev = _evaluation(args, console, scratch, "learned from scratch", test_dir, scene["data"],
                      physics)  # fmt: skip
     p = source_p(scratch, test)
-    sharp, scratch_loss = {"ours": sharpness_of(p, test, goal)}, _log_loss(p, test, goal)
+    sharp, scratch_loss = {"ours": sharpness_of(p, test, goal)}, _log_loss(scratch, test)
     inputs = {"train": data["identity_sha256"], "rows": n_new, "step": "select_balance"}
 
     def chosen_build():
@@ -263,17 +250,18 @@ def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
                         "rechosen": rechosen}}  # fmt: skip
 
 
-def _height_data(args, console, cubes: int, seed: int, n: int, role: str):
-    """A data set of ``n`` towers of ``cubes`` 5 cm cubes (simulated once, then found)."""
+def _scene_data(args, console, cubes: int, seed: int, n: int, role: str, size: float = 0.05):
+    """A data set of ``n`` towers of ``cubes`` cubes of edge ``size`` m at the default physics
+    (simulated once, then found): its folder, record and towers by sample."""
     import mjxstack
     from mjxstack.run import Job
 
     name = "test" if role == "test" else "train"
-    out = args.out_dir / f"{name}-c{cubes}-s50mm-seed{seed}-n{n}"
+    out = args.out_dir / f"{name}-c{cubes}-s{round(size * 1000)}mm-seed{seed}-n{n}"
     sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
-    job = Job(out=str(out), experiment="e2", n=n, seed=seed, cubes=cubes,
-              physics=mjxstack.default_physics(), **sim)  # fmt: skip
-    data = dataset(job, f"{cubes} cube(s): {role} rollouts", console)
+    physics = mjxstack.default_physics().replace(cube_size=size)
+    job = Job(out=str(out), experiment="e2", n=n, seed=seed, cubes=cubes, physics=physics, **sim)
+    data = dataset(job, f"{cubes} cube(s) of {size * 100:g} cm: {role} rollouts", console)
     return out, data, mjxstack.read_dataset(out).sort_values("sample", kind="stable")
 
 
@@ -299,7 +287,7 @@ def height_record(args, console, model, paper, cubes: int) -> dict[str, Any]:
     from benchmarks import reference
 
     physics = mjxstack.default_physics()
-    test_dir, data, test = _height_data(args, console, cubes, HEIGHTS[cubes], args.n, "test")
+    test_dir, data, test = _scene_data(args, console, cubes, HEIGHTS[cubes], args.n, "test")
     goal = f"onTop_{cubes}"
     ours = _evaluation(args, console, model, f"{cubes} cube(s), ours", test_dir, data, physics)
     sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
@@ -324,7 +312,7 @@ def height_record(args, console, model, paper, cubes: int) -> dict[str, Any]:
         "reference": None,
     }
     if reference.available():
-        _, tdata, train = _height_data(args, console, cubes, HEIGHT_TRAIN_SEED,
+        _, tdata, train = _scene_data(args, console, cubes, HEIGHT_TRAIN_SEED,
                                        args.height_train_n, "training")  # fmt: skip
         inputs = {"train": tdata["identity_sha256"], "test": data["identity_sha256"],
                   "step": "gbm-height"}  # fmt: skip
@@ -349,14 +337,13 @@ def threshold_view(args, console, model) -> list[dict[str, Any]]:
     (``HEIGHT_TRAIN_SEED``; never the test towers), no correction simulated."""
     rows = []
     for cubes in (4, 5, 6):
-        _, _, train = _height_data(args, console, cubes, HEIGHT_TRAIN_SEED,
+        _, _, train = _scene_data(args, console, cubes, HEIGHT_TRAIN_SEED,
                                    args.height_train_n, "training")  # fmt: skip
-        p = source_p(model.for_height(cubes), train)
-        stood = (train[f"onTop_{cubes}"] == 1).fillna(False).to_numpy(dtype=bool)
+        scores = prediction_scores(model.for_height(cubes), train, VIEW_EPSILONS)["by_epsilon"]
         rows.append({
             "cubes": cubes, "towers": len(train),
-            "points": [{"epsilon": e, "caught": float((p[~stood] <= e).mean()),
-                        "false_alarms": float((p[stood] <= e).mean())} for e in VIEW_EPSILONS],
+            "points": [{"epsilon": q["epsilon"], "caught": 1 - q["missed_failure_rate"],
+                        "false_alarms": q["false_alarm_rate"]} for q in scores],
         })  # fmt: skip
     return rows
 
@@ -446,16 +433,13 @@ def _scratch(args, console, model, frame, data, k, test, test_dir, test_data, ph
     p = source_p(m, test)
     goal = f"onTop_{cubes}"
     return {"evaluation": ev, "sharpness": {"ours": sharpness_of(p, test, goal)},
-            "log_loss": _log_loss(p, test, goal)}  # fmt: skip
+            "log_loss": _log_loss(m, test)}  # fmt: skip
 
 
-def _log_loss(p, test, goal: str) -> float:
-    """Mean log loss of P(goal) on the test towers (a missing outcome is a failure)."""
-    import numpy as np
-
-    stood = (test[goal] == 1).fillna(False).to_numpy(dtype=bool)
-    q = np.clip(np.where(stood, p, 1 - p), 1e-12, 1)
-    return float(-np.log(q).mean())
+def _log_loss(model, test) -> float:
+    """Mean log loss of the model's P(goal) on the test towers, as the held-out choice scores
+    it (:func:`search.evaluation.tradeoff.prediction_scores`)."""
+    return prediction_scores(model, test, ())["log_loss"]
 
 
 def _simulator(args, console, data_dir: Path, label: str):
