@@ -103,23 +103,29 @@ def cli_run(name, n, backend, workers):
     }
 
 
-def by_height(args, physics) -> None:
-    """Compile (or cache load) and CPU time per tower for each height, both backends."""
+def by_height(args, physics) -> list[dict]:
+    """Compile (or cache load) and CPU time per tower for each height and backend."""
     try:
         heights = [int(h) for h in args.heights.split(",") if h.strip()]
     except ValueError:
         raise SystemExit(
             f"--heights={args.heights!r}: expected whole numbers, e.g. 3,4,5"
         ) from None
+    backends = [b for b in args.backends.split(",") if b.strip()]
+    if not backends or not set(backends) <= {"native", "mjx"}:
+        raise SystemExit(f"--backends={args.backends!r}: expected native, mjx or both")
+    rows = []
     for h in heights:
-        for backend in ("native", "mjx"):
+        for backend in backends:
             r = measure("e2", args.e2_n, backend, args.batch, physics, cubes=h)
             r["ms_cpu_per_tower"] = round(1000 * r["cpu_s"] / r["n"], 2)
+            rows.append(r)
             print(json.dumps(r), flush=True)
     print(f"cpus: {len(os.sched_getaffinity(0))}")
+    return rows
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--e1-n", type=int, default=8192)
     ap.add_argument("--e2-n", type=int, default=4096)
@@ -132,7 +138,8 @@ def main() -> None:
         help="E2 towers of these heights only (e.g. 3,4,5,10; --e2-n each): compile and time "
         "per tower on both backends",
     )
-    args = ap.parse_args()
+    ap.add_argument("--backends", default="native,mjx", help="with --heights: which backends")
+    args = ap.parse_args(argv)
     physics = PhysicsConfig()
     if args.heights:
         by_height(args, physics)
