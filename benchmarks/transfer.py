@@ -34,7 +34,6 @@ if __package__ in (None, ""):  # run as a script: make the repository root impor
 
 from benchmarks.experiment_common import cached, dataset, identity_hash, pct, versions  # noqa: E402
 from benchmarks.recipe import sharpness_of, source_p  # noqa: E402
-from search.evaluation.tradeoff import prediction_scores  # noqa: E402
 from stackfix.files import atomic_write_text  # noqa: E402
 
 #: (name, cubes, cube edge in m, test seed): seeds no other experiment uses.
@@ -335,11 +334,15 @@ def threshold_view(args, console, model) -> list[dict[str, Any]]:
     """What other flag thresholds would do zero-shot at 4, 5 and 6 cubes: the share of
     failures flagged and of standing towers flagged, on the reference's training towers
     (``HEIGHT_TRAIN_SEED``; never the test towers), no correction simulated."""
+    import search
+
     rows = []
     for cubes in (4, 5, 6):
         _, _, train = _scene_data(args, console, cubes, HEIGHT_TRAIN_SEED,
                                    args.height_train_n, "training")  # fmt: skip
-        scores = prediction_scores(model.for_height(cubes), train, VIEW_EPSILONS)["by_epsilon"]
+        scores = search.prediction_scores(model.for_height(cubes), train, VIEW_EPSILONS)[
+            "by_epsilon"
+        ]
         rows.append({
             "cubes": cubes, "towers": len(train),
             "points": [{"epsilon": q["epsilon"], "caught": 1 - q["missed_failure_rate"],
@@ -438,8 +441,10 @@ def _scratch(args, console, model, frame, data, k, test, test_dir, test_data, ph
 
 def _log_loss(model, test) -> float:
     """Mean log loss of the model's P(goal) on the test towers, as the held-out choice scores
-    it (:func:`search.evaluation.tradeoff.prediction_scores`)."""
-    return prediction_scores(model, test, ())["log_loss"]
+    it (:func:`search.prediction_scores`)."""
+    import search
+
+    return search.prediction_scores(model, test, ())["log_loss"]
 
 
 def _simulator(args, console, data_dir: Path, label: str):
