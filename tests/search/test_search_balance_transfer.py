@@ -56,7 +56,7 @@ def test_the_python_api_answers_a_ten_cube_tower():
 
 
 def test_correct_input_answers_plans_of_another_height_and_cube(tmp_path):
-    rows = [plan(5), plan(5, lean=0.0), plan(5, lean=0.006)]
+    rows = [plan(5), plan(5, lean=0.0), plan(5, lean=0.008)]
     pd.DataFrame(rows).to_csv(tmp_path / "plans.csv", index=False)
     out = {}
     for size in ("0.05", "0.045"):
@@ -66,8 +66,9 @@ def test_correct_input_answers_plans_of_another_height_and_cube(tmp_path):
         assert r.exit_code == 0, r.output
         out[size] = pd.read_csv(path)
     assert len(out["0.05"]) == 3 and "p_current" in out["0.05"].columns
-    # a smaller cube's edge is nearer: no plan is likelier to stand on it
-    assert (out["0.045"]["p_current"] <= out["0.05"]["p_current"] + 1e-12).all()
+    # a smaller cube's edge is nearer: no plan is likelier to stand on it, the leaning one less
+    small, large = out["0.045"]["p_current"], out["0.05"]["p_current"]
+    assert (small <= large + 1e-12).all() and small[2] < 0.5 < large[2]  # 0.21 and 0.97
 
 
 def test_the_and_of_many_causes_takes_any_number_of_parents():
