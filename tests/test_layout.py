@@ -73,3 +73,70 @@ def test_no_test_imports_another_test_file():
         if imports.search(p.read_text(encoding="utf-8"))
     ]
     assert offenders == []
+
+
+def _module_name(path: Path, root: Path) -> str:
+    parts = path.relative_to(root).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _is_type_checking(test: ast.expr) -> bool:
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
+
+
+def _imports(path: Path, package: str) -> set[str]:
+    """Every module ``path`` imports when its code runs, at its top or inside a function (the
+    imports of an ``if TYPE_CHECKING:`` block are for the type checker only)."""
+    found: set[str] = set()
+
+    def visit(node: ast.AST) -> None:
+        if isinstance(node, ast.If) and _is_type_checking(node.test):
+            for child in node.orelse:
+                visit(child)
+            return
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                up = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join([*up, base] if base else up)
+            found.add(base)
+            found.update(f"{base}.{a.name}" for a in node.names)
+        for child in ast.iter_child_nodes(node):
+            visit(child)
+
+    visit(ast.parse(path.read_text(encoding="utf-8")))
+    return found
+
+
+def _cycles(paths: list[Path], root: Path = ROOT) -> list[list[str]]:
+    """The import cycles among ``paths`` (modules under ``root``; strongly connected
+    components of two or more modules), imports inside functions counted."""
+    import networkx as nx
+
+    modules = {_module_name(p, root): p for p in paths}
+    graph = nx.DiGraph()
+    for name, p in modules.items():
+        package = name if p.name == "__init__.py" else name.rpartition(".")[0]
+        graph.add_node(name)
+        graph.add_edges_from((name, m) for m in _imports(p, package) if m in modules and m != name)
+    return sorted(sorted(c) for c in nx.strongly_connected_components(graph) if len(c) > 1)
+
+
+def test_no_import_cycle_in_search():
+    assert _cycles(SEARCH) == []
+
+
+def test_the_cycle_check_sees_imports_inside_functions(tmp_path):
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("from pkg import b\n")
+    (pkg / "b.py").write_text("def f():\n    from pkg.a import x\n")
+    (pkg / "c.py").write_text(
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from pkg import a\n"
+    )
+    assert _cycles(sorted(pkg.glob("*.py")), tmp_path) == [["pkg.a", "pkg.b"]]

@@ -137,13 +137,6 @@ def _provenance(model: BalanceModel, sd: float) -> dict[str, Any]:
     }
 
 
-def _with_meta(m: BalanceModel, meta: dict[str, Any]) -> BalanceModel:
-    return BalanceModel(
-        m.n_cubes, m.stages, None, m.ranges, m.options, m.structure, meta, m.noise_options,
-        m.scene,
-    )  # fmt: skip
-
-
 def _refit(p: _Prepared, sd: float) -> BalanceModel:
     """Every cause of the transferred model fitted again on the towers, its weights the
     prior's mean."""
@@ -171,10 +164,7 @@ def _refit(p: _Prepared, sd: float) -> BalanceModel:
         "adapted": _provenance(p.model, sd),
     }
     structure = {**base.structure, "parents": parents}
-    return BalanceModel(
-        base.n_cubes, stages, None, ranges, base.options, structure, meta, base.noise_options,
-        base.scene,
-    )  # fmt: skip
+    return base.replace(stages=stages, ranges=ranges, structure=structure, meta=meta)
 
 
 def _done(p: _Prepared, sd: float, held_out=None) -> Adapted:
@@ -262,7 +252,7 @@ def _on_every_tower(
     adapted = _refit(p, sd) if sd else p.base
     adapted_meta = adapted.meta["adapted"] if sd else _provenance(model, 0.0)
     meta = {**adapted.meta, "adapted": {**adapted_meta, "choice": record}}
-    return _with_meta(adapted, meta), _done(p, sd, record)
+    return adapted.replace(meta=meta), _done(p, sd, record)
 
 
 def choose_prior_sd(
@@ -341,4 +331,4 @@ def adapt_and_choose(
     c = choice.chosen
     adapted = adapted.with_options(epsilon=c.epsilon, target=c.target)
     meta = {**adapted.meta, "adapted": {**adapted.meta["adapted"], "thresholds": choice.to_json()}}
-    return _with_meta(adapted, meta), done, choice
+    return adapted.replace(meta=meta), done, choice

@@ -12,7 +12,15 @@ from search.core.errors import InputError, ModelError
 from search.core.towers import PLAUSIBLE
 from stackfix.variables import cube_of, kind_of
 
-__all__ = ["MAX_WEIGHT", "RANGE_BOUNDS", "check_causes", "check_ranges", "held_names", "last_stood"]
+__all__ = [
+    "MAX_WEIGHT",
+    "RANGE_BOUNDS",
+    "check_causes",
+    "check_options",
+    "check_ranges",
+    "held_names",
+    "last_stood",
+]
 
 #: The largest weight a cause may have (the committed models' steepest is 2.6e4 per metre).
 MAX_WEIGHT = 1e7
@@ -106,3 +114,22 @@ def held_names(model, fixed: Sequence[str] | None) -> tuple[str, ...]:
         msg = f"unknown fixed variable(s) {unknown}; treatment variables: {list(model.treatments)}"
         raise InputError(msg)
     return out
+
+
+def check_options(options, noise_options) -> None:
+    """The noise-free options (:class:`search.SearchOptions`) and one per noise level, none
+    with the table models' options; else a ModelError."""
+    levels = [o.noise for o in noise_options]
+    if any(n.is_zero for n in levels) or len(set(levels)) != len(levels):
+        msg = "noise options are one per noise level, each with some noise"
+        raise ModelError(msg)
+    for o in (options, *noise_options):
+        if o.min_support or o.tie_break.value != "first":
+            msg = (
+                "min_support and tie_break belong to the table models; a balance model "
+                "corrects by the least move, with no CPT cells to count"
+            )
+            raise ModelError(msg)
+    if not options.noise.is_zero:
+        msg = "a balance model's own options are the noise-free ones; see noise_options"
+        raise ModelError(msg)

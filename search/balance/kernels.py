@@ -170,7 +170,7 @@ def _plan(base, b, drops_at, axis_idx, axis_rows, axis_n, free, lo, hi, drop_idx
 @njit(cache=True, nogil=True)
 def _prob(v, free, prog, noise, first, last, feats):
     """P(goal) of the plan ``v``: exact, or under the execution noise of the free treatments
-    when ``noise[0]`` (see :func:`search.balance.noise_kernels.p_noisy`)."""
+    when ``noise.noisy`` (see :func:`search.balance.noise_kernels.p_noisy`)."""
     fmap, ftype, fref, cstage, cfeat, cw = prog
     noisy, sd, isdrop, floor, fa, fg, fstage, mix = noise
     if not noisy:
@@ -194,7 +194,7 @@ def p_rows_noisy(values, free, prog, noise, first, last):
     treatments (``free`` (n, treatments))."""
     n = values.shape[0]
     out = np.empty(n)
-    feats = np.empty(prog[0].shape[0])
+    feats = np.empty(prog[0].shape[0])  # Program.fmap
     for i in range(n):
         out[i] = _prob(values[i], free[i], prog, noise, first, last, feats)
     return out
@@ -203,7 +203,7 @@ def p_rows_noisy(values, free, prog, noise, first, last):
 @njit(cache=True, nogil=True)
 def _correct(v, free, lo, hi, prog, noise, first, last, target, shape, bmax, best, levels):
     axis_idx, axis_rows, axis_n, drop_idx = shape
-    feats = np.empty(prog[0].shape[0])
+    feats = np.empty(prog[0].shape[0])  # Program.fmap
     inc = np.zeros((axis_rows.shape[1] + 1, axis_idx.shape[1]))
     x = np.empty(axis_idx.shape[1])
     plan = np.empty(v.shape[0])
@@ -258,10 +258,9 @@ def _correct(v, free, lo, hi, prog, noise, first, last, target, shape, bmax, bes
 def correct_rows(values, free, lo, hi, prog, noise, first, last, target, shape, bmax, levels):
     """The correction of each row: ``(corrected (n, treatments), p (n,), reached (n,))``.
 
-    ``prog`` is the model (``fmap, ftype, fref, cstage, cfeat, cw``), ``noise`` the execution
-    noise (``noisy, sd, isdrop, floor, fa, fg, fstage, mix``; with ``noisy`` False the other
-    arrays are not read), ``shape`` the correction's projections (``axis_idx, axis_rows,
-    axis_n, drop_idx``)."""
+    ``prog`` is the model (:class:`search.balance.program.Program`), ``noise`` the execution
+    noise (:class:`search.balance.program.NoiseArgs`), ``shape`` the correction's projections
+    (:class:`search.balance.program.Projections`)."""
     n = values.shape[0]
     out = np.empty_like(values)
     p = np.empty(n)

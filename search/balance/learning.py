@@ -101,7 +101,14 @@ def learn_balance(
         "fits": fits,
     }
     model = BalanceModel(
-        n_cubes, stages, towers.goal, towers.ranges, options, structure, meta, (), scene
+        n_cubes=n_cubes,
+        stages=stages,
+        goal=towers.goal,
+        ranges=towers.ranges,
+        options=options,
+        structure=structure,
+        meta=meta,
+        scene=scene,
     )
     report = BalanceReport(towers.n, towers.n_dropped, parents, ntests, towers.dropped)
     return model, report

@@ -32,19 +32,23 @@ drops kept or lowered; the cheapest such plan (Euclidean distance in metres) is 
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
+from search.balance import fileformat, transfer
 from search.balance.answers import BalanceAnswer, BalanceAnswers
 from search.balance.checks import (
     MAX_WEIGHT,
     RANGE_BOUNDS,
     check_causes,
+    check_options,
     check_ranges,
     held_names,
     last_stood,
@@ -64,8 +68,11 @@ from stackfix.variables import SUPPORT, cube_of, kind_of, outcome_names, treatme
 __all__ = ["MAX_WEIGHT", "RANGE_BOUNDS", "BalanceModel"]
 
 
+@dataclass(frozen=True, eq=False)
 class BalanceModel:
-    """The balance model of towers of ``n_cubes`` (see the module docstring).
+    """The balance model of towers of ``n_cubes`` (see the module docstring): a value. Every
+    change is a new model, :meth:`replace` (its fields checked again); the caches of its
+    answers are its own.
 
     Parameters
     ----------
@@ -75,75 +82,89 @@ class BalanceModel:
         One tuple of :class:`bn.LogisticCause` per stage (``stages[k - 1]``: the balance causes
         of stage k; a cause without parents is the stage's constant success rate).
     goal
-        The outcome to make succeed (``onTop_N = 1`` by default).
+        The outcome to make succeed (None: ``onTop_N = 1``, the whole tower).
     ranges
-        ``{treatment: (lo, hi)}``, the values a query accepts (m).
+        ``{treatment: (lo, hi)}``, the values a query accepts (m; None: the experiments'
+        support).
     options
         The flag threshold and correction target (:class:`search.SearchOptions`;
         ``min_support`` and ``tie_break`` are those of the table models and must stay at
         their defaults here).
     structure, meta
         What structure learning found and what the model was learned from (recorded).
+    noise_options
+        The options chosen for each execution noise level (:meth:`with_noise_options`).
+    scene
+        The cubes the model answers for (None: the paper's 5 cm cubes of 100 g).
     """
 
-    kind = "balance"
+    n_cubes: int
+    stages: tuple[tuple[Any, ...], ...]
+    goal: Goal | None = None
+    ranges: Mapping[str, tuple[float, float]] | None = None
+    options: SearchOptions | None = None
+    structure: Mapping[str, Any] | None = None
+    meta: Mapping[str, Any] | None = None
+    noise_options: Sequence[SearchOptions] = ()
+    scene: Scene | None = None
 
-    def __init__(
-        self,
-        n_cubes: int,
-        stages: Sequence[Sequence[Any]],
-        goal: Goal | None = None,
-        ranges: Mapping[str, tuple[float, float]] | None = None,
-        options: SearchOptions | None = None,
-        structure: Mapping[str, Any] | None = None,
-        meta: Mapping[str, Any] | None = None,
-        noise_options: Sequence[SearchOptions] = (),
-        scene: Scene | None = None,
-    ) -> None:
-        if n_cubes < 1 or len(stages) != n_cubes:
+    kind: ClassVar[str] = "balance"
+
+    def __post_init__(self) -> None:
+        n_cubes, stages = self.n_cubes, self.stages
+        if isinstance(n_cubes, bool) or n_cubes < 1 or len(stages) != n_cubes:
             msg = f"a balance model of {n_cubes} cube(s) needs one set of causes per stage"
             raise ModelError(msg)
-        self.n_cubes = int(n_cubes)
-        self.stages = tuple(tuple(s) for s in stages)
-        self.treatments = treatment_names(self.n_cubes)
-        self.outcomes = outcome_names(self.n_cubes)
-        self.goal = goal or Goal(self.outcomes[-1], ("1",))
-        if self.goal.variable not in self.outcomes or self.goal.levels != ("1",):
-            msg = f"a balance model's goal is onTop_k = 1 for some k, got {self.goal}"
+        n_cubes = int(n_cubes)
+        treatments, outcomes = treatment_names(n_cubes), outcome_names(n_cubes)
+        goal = self.goal or Goal(outcomes[-1], ("1",))
+        if goal.variable not in outcomes or goal.levels != ("1",):
+            msg = f"a balance model's goal is onTop_k = 1 for some k, got {goal}"
             raise ModelError(msg)
-        self.goal_stage = cube_of(self.goal.variable)
-        self.ranges = {
-            t: tuple(map(float, (ranges or {}).get(t, SUPPORT[kind_of(t)])))
-            for t in self.treatments
+        ranges = {
+            t: tuple(map(float, (self.ranges or {}).get(t, SUPPORT[kind_of(t)])))
+            for t in treatments
         }
-        check_ranges(self.ranges)
-        self.options = options or SearchOptions()
-        self.noise_options = tuple(noise_options)
-        levels = [o.noise for o in self.noise_options]
-        if any(n.is_zero for n in levels) or len(set(levels)) != len(levels):
-            msg = "noise options are one per noise level, each with some noise"
-            raise ModelError(msg)
-        for o in (self.options, *self.noise_options):
-            if o.min_support or o.tie_break.value != "first":
-                msg = (
-                    "min_support and tie_break belong to the table models; a balance model "
-                    "corrects by the least move, with no CPT cells to count"
-                )
-                raise ModelError(msg)
-        if not self.options.noise.is_zero:
-            msg = "a balance model's own options are the noise-free ones; see noise_options"
-            raise ModelError(msg)
-        self.structure = dict(structure or {})
-        self.meta = dict(meta or {})
-        self.scene = scene or Scene()
+        check_ranges(ranges)
+        options = self.options or SearchOptions()
+        noise_options = tuple(self.noise_options)
+        check_options(options, noise_options)
+        fields = {
+            "n_cubes": n_cubes,
+            "stages": tuple(tuple(s) for s in stages),
+            "goal": goal,
+            "ranges": ranges,
+            "options": options,
+            "structure": dict(self.structure or {}),
+            "meta": dict(self.meta or {}),
+            "noise_options": noise_options,
+            "scene": self.scene or Scene(),
+            "treatments": treatments,
+            "outcomes": outcomes,
+            "goal_stage": cube_of(goal.variable),
+        }
+        for name, value in fields.items():
+            object.__setattr__(self, name, value)
         check_causes(self.n_cubes, self.stages)
+
+    def replace(self, **changes) -> BalanceModel:
+        """This model with some fields changed (checked as a new model is); the caches start
+        empty.
+
+        Examples
+        --------
+        >>> from bn.logistic import LogisticCause
+        >>> c = LogisticCause("xBal_1_1", ("|xOver_1_1|",), (60.0, -2500.0))
+        >>> m = BalanceModel(1, [(c,)])
+        >>> m.replace(meta={"note": "x"}).meta, m.meta
+        ({'note': 'x'}, {})
+        """
+        return dataclasses.replace(self, **changes)
 
     # ------------------------------------------------------------------ identity
     def to_json(self) -> dict[str, Any]:
-        """The model file's content (:func:`search.balance.io.to_json`)."""
-        from search.balance.io import to_json
-
-        return to_json(self)
+        """The model file's content (:func:`search.balance.fileformat.to_json`)."""
+        return fileformat.to_json(self)
 
     def _content(self) -> dict[str, Any]:
         out = {
@@ -164,40 +185,30 @@ class BalanceModel:
 
     def with_options(self, **changes) -> BalanceModel:
         """The model with its noise-free options changed (its noise options kept)."""
-        return BalanceModel(
-            self.n_cubes,
-            self.stages,
-            self.goal,
-            self.ranges,
-            self.options.replace(**changes),
-            self.structure,
-            self.meta,
-            self.noise_options,
-            self.scene,
-        )
+        return self.replace(options=self.options.replace(**changes))
+
+    def _cached(self, name: str, key, make):
+        cache = self.__dict__.setdefault(name, {})
+        if key not in cache:
+            cache[key] = make()
+        return cache[key]
 
     def for_height(self, n_cubes: int) -> BalanceModel:
-        """This model for towers of ``n_cubes`` (:func:`search.balance.transfer.for_height`)."""
-        from search.balance.transfer import for_height
-
-        cache = self.__dict__.setdefault("_heights", {})
-        if n_cubes not in cache:
-            cache[n_cubes] = for_height(self, n_cubes)
-        return cache[n_cubes]
+        """This model for towers of ``n_cubes`` (:func:`search.balance.transfer.for_height`;
+        made once per height)."""
+        return self._cached("_heights", n_cubes, lambda: transfer.for_height(self, n_cubes))
 
     def for_scene(self, scene: Scene | None) -> BalanceModel:
-        """This model for the cubes of ``scene`` (:func:`search.balance.transfer.for_scene`)."""
-        from search.balance.transfer import for_scene
-
-        return for_scene(self, scene)
+        """This model for the cubes of ``scene`` (:func:`search.balance.transfer.for_scene`;
+        made once per scene)."""
+        scene = scene or Scene()
+        return self._cached("_scenes", scene, lambda: transfer.for_scene(self, scene))
 
     def at(self, names=None, scene: Scene | None = None) -> BalanceModel:
         """This model for the tower whose treatments are ``names`` (its height read from them;
         its own for names of no tower, which its checks then refuse) and the cubes of
         ``scene``."""
-        from search.balance.transfer import height_of
-
-        n = height_of(names) if names is not None else 0
+        n = transfer.height_of(names) if names is not None else 0
         model = self.for_height(n) if n and n != self.n_cubes else self
         return model.for_scene(scene) if scene is not None else model
 
@@ -218,10 +229,7 @@ class BalanceModel:
             return self.with_options(epsilon=options.epsilon, target=options.target)
         kept = [o for o in self.noise_options if o.noise != options.noise]
         levels = sorted([*kept, options], key=lambda o: (o.noise.xy, o.noise.drop))
-        return BalanceModel(
-            self.n_cubes, self.stages, self.goal, self.ranges, self.options, self.structure,
-            self.meta, levels, self.scene,
-        )  # fmt: skip
+        return self.replace(noise_options=levels)
 
     def options_for(self, noise: Noise | None) -> SearchOptions:
         """The options a query under ``noise`` answers with by default: the flag threshold and
@@ -249,10 +257,8 @@ class BalanceModel:
         return best.replace(noise=noise)
 
     def save(self, path) -> None:
-        """Write the model as JSON, atomically (:func:`search.balance.io.save`)."""
-        from search.balance.io import save
-
-        save(self, path)
+        """Write the model as JSON, atomically (:func:`search.balance.fileformat.save`)."""
+        fileformat.save(self, path)
 
     # ------------------------------------------------------- the query interface
     @cached_property
@@ -362,10 +368,12 @@ class BalanceModel:
     @cached_property
     def _program(self) -> dict[str, Any]:
         """The model as the arrays of :mod:`search.balance.kernels`
-        (:func:`search.balance.program.program`)."""
-        from search.balance.program import program
+        (:func:`search.balance.program.program`; its :class:`~search.balance.program.Program`
+        passed as a plain tuple, :func:`search.balance.program.unboxed`)."""
+        from search.balance.program import program, unboxed
 
-        return program(self)
+        out = program(self)
+        return {**out, "prog": unboxed(out["prog"])}
 
     @cached_property
     def factors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -373,14 +381,12 @@ class BalanceModel:
         return edge_factors(self.stages, self.treatments, self.ranges)
 
     def _noise_args(self, noise: Noise | None) -> tuple:
-        """The ``noise`` argument of the kernels (:func:`search.balance.program.noise_args`)."""
-        from search.balance.program import noise_args
+        """The ``noise`` argument of the kernels (:func:`search.balance.program.noise_args`,
+        made once per noise, passed as a plain tuple)."""
+        from search.balance.program import noise_args, unboxed
 
         noise = noise or Noise()
-        cache = self.__dict__.setdefault("_noises", {})
-        if noise not in cache:
-            cache[noise] = noise_args(self, noise)
-        return cache[noise]
+        return self._cached("_noises", noise, lambda: unboxed(noise_args(self, noise)))
 
     def _free(self, held: Sequence[str]) -> np.ndarray:
         return np.array([t not in set(held) for t in self.treatments])
@@ -442,7 +448,7 @@ class BalanceModel:
         held = self.check_fixed(fixed) if fixed else ()
         v = np.fromiter((given[t] for t in self.treatments), np.float64, len(self.treatments))
         prog = self._program["prog"]
-        feats = np.empty(prog[0].shape[0])
+        feats = np.empty(prog[0].shape[0])  # Program.fmap
         args = (prog, self._noise_args(noise), last + 1, self.goal_stage, feats)
         return float(_prob(v, self._free(held), *args))
 
@@ -489,13 +495,13 @@ class BalanceModel:
     def _plan_arrays(self, held: Sequence[str], last: int) -> dict[str, Any]:
         """What the correction kernels need for these fixed variables and evidence (cached;
         :func:`search.balance.program.plan_arrays`)."""
-        from search.balance.program import plan_arrays
+        from search.balance.program import plan_arrays, unboxed
 
-        key = (tuple(held), last)
-        cache = self.__dict__.setdefault("_plans", {})
-        if key not in cache:
-            cache[key] = plan_arrays(self, held, last)
-        return cache[key]
+        def make():
+            plan = plan_arrays(self, held, last)
+            return {**plan, "shape": unboxed(plan["shape"])}
+
+        return self._cached("_plans", (tuple(held), last), make)
 
     def _correct_matrix(
         self, v: np.ndarray, held: tuple[str, ...], last: int, options: SearchOptions
@@ -564,7 +570,7 @@ class BalanceModel:
         held = self.check_fixed(fixed) if fixed else ()
         v = np.fromiter((given[t] for t in self.treatments), np.float64, len(self.treatments))
         prog = self._program["prog"]
-        feats = np.empty(prog[0].shape[0])
+        feats = np.empty(prog[0].shape[0])  # Program.fmap
         args = (prog, self._noise_args(opts.noise), last + 1, self.goal_stage, feats)
         p0 = float(_prob(v, self._free(held), *args))
         corrected, p1, reached, changed = given, p0, True, ()

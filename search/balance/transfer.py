@@ -118,6 +118,22 @@ def _without_land(cause):
     )
 
 
+def _goal_for(model, n_cubes: int):
+    """The goal of ``model`` for towers of ``n_cubes``: the whole tower for a model whose goal
+    is its whole tower; else the model's own goal, which a shorter tower does not have."""
+    from search.core.goal import Goal
+
+    if model.goal_stage == model.n_cubes:
+        return Goal(f"onTop_{n_cubes}", ("1",))
+    if model.goal_stage > n_cubes:
+        msg = (
+            f"this model's goal is {model.goal}; a tower of {n_cubes} cube(s) has no "
+            f"{model.goal.variable}"
+        )
+        raise InputError(msg)
+    return model.goal
+
+
 def for_height(model, n_cubes: int):
     """The model for towers of ``n_cubes`` (the same model for its own height).
 
@@ -131,8 +147,6 @@ def for_height(model, n_cubes: int):
     >>> four.stages[3][0].weights == m.stages[2][0].weights  # 4 over the base: as 3 over it
     True
     """
-    from search.balance.model import BalanceModel
-
     if isinstance(n_cubes, bool) or not isinstance(n_cubes, int) or not 1 <= n_cubes <= MAX_CUBES:
         msg = f"a balance model answers towers of 1 to {MAX_CUBES} cubes, not {n_cubes!r}"
         raise InputError(msg)
@@ -160,10 +174,9 @@ def for_height(model, n_cubes: int):
     meta = dict(model.meta) | {
         "transferred": {"from_cubes": model.n_cubes, "fingerprint": model.fingerprint}
     }
-    return BalanceModel(
-        n_cubes, stages, None, ranges, model.options, model.structure, meta,
-        model.noise_options, model.scene,
-    )  # fmt: skip
+    return model.replace(
+        n_cubes=n_cubes, stages=stages, goal=_goal_for(model, n_cubes), ranges=ranges, meta=meta
+    )
 
 
 def for_scene(model, scene: Scene | None):
@@ -179,7 +192,6 @@ def for_scene(model, scene: Scene | None):
     (0.937, 0.091)
     """
     from bn.logistic import LogisticCause
-    from search.balance.model import BalanceModel
 
     scene = scene or Scene()
     if scene.cube_size == model.scene.cube_size:
@@ -205,7 +217,4 @@ def for_scene(model, scene: Scene | None):
             )
             for stage in model.stages
         )
-    return BalanceModel(
-        model.n_cubes, causes, model.goal, model.ranges, model.options, model.structure,
-        dict(model.meta), model.noise_options, scene,
-    )  # fmt: skip
+    return model.replace(stages=causes, scene=scene)
