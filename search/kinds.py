@@ -1,6 +1,7 @@
-"""The kinds of correction model, and where each kind's parts live: the registry.
+"""The kinds of correction model, and where each kind lives: the registry.
 
-Two kinds answer the query interface (:class:`search.core.protocol.Source`):
+Two kinds come with the project, each answering the query interface
+(:class:`search.core.protocol.Source`):
 
 * ``paper``: the paper's discrete network with interval CPTs and its lookup tables
   (:mod:`search.paper`; ``table`` is the command line's older name for it);
@@ -8,11 +9,13 @@ Two kinds answer the query interface (:class:`search.core.protocol.Source`):
   answering from the action itself (:mod:`search.balance`).
 
 A :class:`Kind` names its file ``format`` (how :func:`search.load_source` recognises a model
-file by its content), how it is loaded from the parsed file, its learning configuration and
-learner, its held-out choice, its figure, whether it has lookup tables, and the command-line
-options it accepts or refuses. ``stackfix learn/choose --kind`` and ``stackfix show`` dispatch
-through :data:`KINDS`, and a lookup table (``stackfix.table``, :mod:`search.paper.table`) is
-recognised beside them: it is the answers of a model, not a kind of model.
+file by its content), whether it has lookup tables, the command-line options it accepts or
+refuses, and its ``plugin``: the object that implements :class:`search.core.plugin.ModelKind`
+(loading, learning, the held-out choice, what ``show`` prints, its flags' checks). ``stackfix
+learn/choose --kind`` and ``stackfix show`` call the plugin through this registry alone. A new
+kind is a package with its plugin and one entry, :func:`register` (the test suite registers a
+third). Lookup tables are registered beside the kinds (:data:`TABLES`): they are the answers
+of a model, not a kind of model.
 
 Every part is named by its import path and loaded on first use, so importing this module loads
 the standard library only (a command that does not need numpy, pandas or bn never loads them).
@@ -36,7 +39,27 @@ from typing import Any
 
 from search.core.errors import InputError
 
-__all__ = ["CHOICES", "KINDS", "Kind", "Refusal", "get", "of_format", "of_source"]
+__all__ = [
+    "KINDS",
+    "TABLES",
+    "Kind",
+    "Refusal",
+    "TableFormat",
+    "check_option",
+    "choices",
+    "get",
+    "of_format",
+    "of_source",
+    "register",
+    "unregister",
+]
+
+
+def _given(given: Mapping[str, Any], option: str) -> bool:
+    """Whether ``option`` was given: present with a value other than None and False (a 0 or
+    an empty text was given)."""
+    value = given.get(option)
+    return value is not None and value is not False
 
 
 def _load(path: str) -> Any:
@@ -66,7 +89,8 @@ class Refusal:
 
     def check(self, given: Mapping[str, Any]) -> None:
         """Refuse the options of :attr:`options` that ``given`` (option -> its value, or
-        whether it was given) holds a true value for: one :class:`search.InputError`.
+        whether it was given) holds as given (any value but None and False): one
+        :class:`search.InputError`.
 
         Examples
         --------
@@ -76,7 +100,7 @@ class Refusal:
         ...
         search.core.errors.InputError: --balance belongs elsewhere
         """
-        bad = [name for name in self.options if given.get(name)]
+        bad = [name for name in self.options if _given(given, name)]
         if bad:
             belongs = "belongs" if len(bad) == 1 else "belong"
             msg = self.message.format(options=", ".join(bad), belongs=belongs)
@@ -99,10 +123,11 @@ class Kind:
         The ``format`` field of its model files.
     tables
         Whether its models have lookup tables (``stackfix table build``).
-    loader, config_path, learner_path, selection_path, select_path, figure_path
-        ``"module:name"`` of: ``load(obj, source)`` (a model from its parsed file), its learning
-        configuration class and learner, its held-out choice's configuration class and
-        function, its figure (``figure(model, path, ...)``).
+    adapts
+        Whether its models can be adapted to new towers (``stackfix adapt``).
+    plugin_path
+        ``"module:name"`` of the object that implements
+        :class:`search.core.plugin.ModelKind` (:attr:`plugin`).
     aliases
         Other names ``--kind`` accepts for it.
     accepts
@@ -117,46 +142,47 @@ class Kind:
     source_kind: str
     format: str
     tables: bool
-    loader: str
-    config_path: str
-    learner_path: str
-    selection_path: str
-    select_path: str
-    figure_path: str
+    plugin_path: str
+    adapts: bool = False
     aliases: tuple[str, ...] = ()
     accepts: tuple[tuple[str, tuple[str, ...]], ...] = ()
     refuses: tuple[Refusal, ...] = ()
 
+    @property
+    def plugin(self):
+        """The kind's :class:`search.core.plugin.ModelKind`, imported now."""
+        return _load(self.plugin_path)
+
     def load(self, obj, source: str = "<model>"):
         """A model of this kind from its parsed file (a :class:`search.ModelError` names
         ``source`` when it is damaged)."""
-        return _load(self.loader)(obj, source)
+        return self.plugin.load(obj, source)
 
     @property
     def config(self) -> type:
         """The learning configuration class (:class:`search.LearnConfig`,
         :class:`search.BalanceConfig`)."""
-        return _load(self.config_path)
+        return self.plugin.config
 
     @property
     def learner(self):
         """``learner(frame, config, *, options, progress) -> (model, report)``."""
-        return _load(self.learner_path)
+        return self.plugin.learner
 
     @property
     def selection(self) -> type:
         """The held-out choice's configuration class, with ``for_experiment(name, ...)``."""
-        return _load(self.selection_path)
+        return self.plugin.selection
 
     @property
     def select(self):
         """The held-out choice (:func:`search.select`, :func:`search.select_balance`)."""
-        return _load(self.select_path)
+        return self.plugin.select
 
     @property
     def figure(self):
         """``figure(model, path, ...)``: writes the model's figure, returns what it drew."""
-        return _load(self.figure_path)
+        return self.plugin.figure
 
     def accepted(self, command: str) -> tuple[str, ...]:
         """The options of ``command`` that only some kinds take, and this one does."""
@@ -183,6 +209,56 @@ class Kind:
         for refusal in self.refuses:
             if refusal.command == command:
                 refusal.check(given)
+        others = {o for k in KINDS.values() for o in k.accepted(command)}
+        stray = sorted(o for o in others - set(self.accepted(command)) if _given(given, o))
+        stray = [o for o in stray if o not in self.refused(command)]
+        if stray:
+            takers = sorted(k.name for k in KINDS.values() if set(stray) & set(k.accepted(command)))
+            msg = (
+                f"{', '.join(stray)}: --kind {' or '.join(takers)} only; a {self.name} model "
+                "does not take it"
+            )
+            raise InputError(msg)
+
+
+@dataclass(frozen=True)
+class TableFormat:
+    """Lookup tables as a source (:func:`search.load_source` opens them beside the models).
+
+    Parameters
+    ----------
+    format
+        The ``format`` field of a table's JSON file.
+    magic_path
+        ``"module:name"`` of the bytes a binary table file starts with.
+    table_path
+        ``"module:name"`` of the table class: ``from_json(obj, source)`` and ``load(path)``.
+    formats_path, exports_path
+        ``"module:name"`` of the file formats a table is written in (``table build
+        --format``) and exported to (``table export --format``).
+    """
+
+    format: str
+    magic_path: str
+    table_path: str
+    formats_path: str
+    exports_path: str
+
+    @property
+    def formats(self) -> tuple[str, ...]:
+        return _load(self.formats_path)
+
+    @property
+    def exports(self) -> tuple[str, ...]:
+        return _load(self.exports_path)
+
+    @property
+    def magic(self) -> bytes:
+        return _load(self.magic_path)
+
+    @property
+    def table(self):
+        return _load(self.table_path)
 
 
 _BALANCE_REFUSES = "{options} {belongs} to --kind table; a balance model does not take them"
@@ -207,12 +283,7 @@ KINDS: dict[str, Kind] = {
         source_kind="model",
         format="bn.DiscreteBN",
         tables=True,
-        loader="search.paper.model:model_from_json",
-        config_path="search.paper.config:LearnConfig",
-        learner_path="search.paper.learning:learn",
-        selection_path="search.paper.selection:SelectionConfig",
-        select_path="search.paper.selection:select",
-        figure_path="search.paper.figure:plot_model",
+        plugin_path="search.paper.kind:PAPER",
         aliases=("table",),
         accepts=(("learn", _PAPER_LEARN), ("choose", _PAPER_CHOOSE), ("show", ("--counts",))),
         refuses=(
@@ -244,15 +315,12 @@ KINDS: dict[str, Kind] = {
         source_kind="balance",
         format="stackfix.balance-model",
         tables=False,
-        loader="search.balance.io:balance_from_json",
-        config_path="search.balance.config:BalanceConfig",
-        learner_path="search.balance.learning:learn_balance",
-        selection_path="search.balance.selection:BalanceSelection",
-        select_path="search.balance.selection:select_balance",
-        figure_path="search.balance.figure:plot_balance",
+        plugin_path="search.balance.kind:BALANCE",
+        adapts=True,
         accepts=(
             ("learn", ("--cubes",)),
             ("choose", ("--prevented", "--noise", "--noise-seed", "--cubes")),
+            ("adapt", ("--prior-sd", "--thresholds")),
         ),
         refuses=(
             Refusal("learn", _PAPER_LEARN, _BALANCE_REFUSES),
@@ -267,8 +335,70 @@ KINDS: dict[str, Kind] = {
     ),
 }
 
-#: Every name ``--kind`` accepts: the kinds' names, then their aliases.
-CHOICES: tuple[str, ...] = (*KINDS, *(a for k in KINDS.values() for a in k.aliases))
+#: Lookup tables, the answers of a model (the paper's kind builds them).
+TABLES = TableFormat(
+    format="stackfix.table",
+    magic_path="search.paper.table.formats:MAGIC",
+    table_path="search.paper.table.memory:LookupTable",
+    formats_path="search.paper.table.formats:FORMATS",
+    exports_path="search.paper.table.export:EXPORT_FORMATS",
+)
+
+
+def choices() -> tuple[str, ...]:
+    """Every name ``--kind`` accepts: the kinds' names, then their aliases.
+
+    Examples
+    --------
+    >>> choices()
+    ('paper', 'balance', 'table')
+    """
+    return (*KINDS, *(a for k in KINDS.values() for a in k.aliases))
+
+
+def register(kind: Kind) -> Kind:
+    """Add ``kind`` to the registry (its name, aliases and format new to it); returns it.
+
+    Examples
+    --------
+    >>> toy = Kind("toy", "a toy", "toy", "my.toy", False, "my.toy.kind:TOY")
+    >>> register(toy).name in choices(), of_format("my.toy") is toy
+    (True, True)
+    >>> unregister("toy"); "toy" in choices()
+    False
+    """
+    taken = set(choices())
+    clash = sorted({kind.name, *kind.aliases} & taken)
+    if clash or of_format(kind.format) is not None or kind.format == TABLES.format:
+        msg = f"cannot register kind {kind.name!r}: {clash or [kind.format]} already taken"
+        raise InputError(msg)
+    KINDS[kind.name] = kind
+    return kind
+
+
+def unregister(name: str) -> None:
+    """Remove the kind ``name`` from the registry (one that :func:`register` added)."""
+    KINDS.pop(name, None)
+
+
+def check_option(command: str, option: str, value: Any) -> Any:
+    """``value`` checked by the rule of the kinds that take ``option`` in ``command`` (each
+    plugin's ``check(option, value)``), normalised; a refusal is one
+    :class:`search.InputError`.
+
+    Examples
+    --------
+    >>> check_option("learn", "--iss", 2)
+    2.0
+    >>> check_option("learn", "--iss", -1)
+    Traceback (most recent call last):
+    ...
+    search.core.errors.InputError: iss=-1: expected a positive number
+    """
+    for kind in KINDS.values():
+        if option in kind.accepted(command):
+            value = kind.plugin.check(option, value)
+    return value
 
 
 def get(name: str) -> Kind:

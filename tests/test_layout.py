@@ -140,3 +140,40 @@ def test_the_cycle_check_sees_imports_inside_functions(tmp_path):
         "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from pkg import a\n"
     )
     assert _cycles(sorted(pkg.glob("*.py")), tmp_path) == [["pkg.a", "pkg.b"]]
+
+
+def _shared_modules() -> list[Path]:
+    """The modules every kind of model is reached through: the command line, the query
+    engine and what every kind shares, the closed loop."""
+    return sorted(
+        p for d in ("cli", "core", "evaluation") for p in (ROOT / "search" / d).rglob("*.py")
+    )
+
+
+def test_the_shared_modules_reach_a_kind_through_the_registry_only():
+    found = {}
+    for p in _shared_modules():
+        name = _module_name(p, ROOT)
+        package = name if p.name == "__init__.py" else name.rpartition(".")[0]
+        kinds = sorted(
+            m for m in _imports(p, package) if m.startswith(("search.paper", "search.balance"))
+        )
+        if kinds:
+            found[str(p.relative_to(ROOT))] = kinds
+    assert found == {}
+
+
+def test_no_shared_module_asks_a_source_what_it_has():
+    asks = []
+    for p in _shared_modules():
+        for node in ast.walk(ast.parse(p.read_text(encoding="utf-8"))):
+            if (
+                isinstance(node, ast.Call)
+                and isinstance(node.func, ast.Name)
+                and node.func.id in ("hasattr", "isinstance")
+                and node.args
+                and isinstance(node.args[0], ast.Name)
+                and node.args[0].id in ("source", "src", "model", "table")
+            ):
+                asks.append(f"{p.relative_to(ROOT)}:{node.lineno}")
+    assert asks == []

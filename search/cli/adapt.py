@@ -1,5 +1,7 @@
-"""``stackfix adapt``: a balance model adapted to new towers (another height, another cube, another
-physics) with the model as the prior (:func:`search.balance.adapt.choose_prior_sd`)."""
+"""``stackfix adapt``: a model adapted to new towers (another height, another cube, another
+physics) with the model as the prior, by its kind's plugin
+(:meth:`search.core.plugin.ModelKind.adapt`; the balance model's is
+:func:`search.balance.adapt.choose_prior_sd`, a kind that cannot adapt refuses)."""
 
 from __future__ import annotations
 
@@ -15,9 +17,9 @@ __all__ = ["app"]
 
 
 def _prior_sd(value: float | None) -> float | None:
-    from search.balance.adapt import check_prior_sd
+    from search import kinds
 
-    return None if value is None else check_prior_sd(value)
+    return None if value is None else kinds.check_option("adapt", "--prior-sd", value)
 
 
 @sim.with_simulation(*sim.SIMULATION_OPTIONS)
@@ -56,99 +58,50 @@ def adapt(
     only as far as they show. The flag threshold and target are the model's, or with
     --thresholds chosen again on the held-out new towers.
     """
+    import tempfile
+    from pathlib import Path
+
     import mjxstack
-    from search.balance.adapt import PRIOR_SDS, adapt_balance, choose_prior_sd
+    import search
+    from search import kinds
     from search.cli._output import steps
     from search.cli.learn import _scene_of
     from search.core.errors import InputError
+    from search.core.plugin import Flags
     from search.core.sources import require_model
 
     model = require_model(model_path)
-    if getattr(model, "kind", None) != "balance":
-        msg = (
-            f"{str(model_path)!r} is the paper's model; adapt takes a balance model "
-            "(stackfix learn --kind balance)"
-        )
-        raise InputError(msg)
     if thresholds and prior_sd is not None:
         msg = (
             "--thresholds chooses the prior's strength on the held-out towers too; omit --prior-sd"
         )
         raise InputError(msg)
-    scene = _scene_of(data)
-    choice = None
-    with steps(3 if prior_sd is not None else 5 + len(PRIOR_SDS), as_json) as step:
-        step("reading the new towers")
-        frame = mjxstack.read_dataset(data)
-        if thresholds:
-            adapted, done, choice = _with_thresholds(model, frame, data, scene, simulation, step)
-        elif prior_sd is None:
-            adapted, done = choose_prior_sd(model, frame, scene=scene, progress=step)
-        else:
-            adapted, done = adapt_balance(
-                model, frame, scene=scene, prior_sd=prior_sd, progress=step
-            )
-        adapted.save(out)
-    summary = {
-        "model": str(out),
-        "from": str(model_path),
-        "from_cubes": done.from_cubes,
-        "cubes": done.n_cubes,
-        "scene": scene.to_json(),
-        "rows": done.n_rows,
-        "dropped_rows": done.n_dropped,
-        "prior_sd": done.prior_sd,
-        "held_out": done.held_out,
-        "options": adapted.options.to_json(),
-        "thresholds": None if choice is None else choice.to_json(),
-        "fingerprint": adapted.fingerprint,
-    }
-    if as_json:
-        typer.echo(json.dumps(summary))
-        return
-    chosen = (
-        f"chosen on {done.held_out['held_out']:,} held-out towers" if done.held_out else "as given"
-    )
-    if done.prior_sd == 0:
-        typer.echo(
-            f"the {done.from_cubes}-cube model, transferred to {done.n_cubes}-cube towers of "
-            f"{scene.label()}, predicts the held-out new towers best: its causes kept -> {out}"
-        )
-    else:
-        typer.echo(
-            f"adapted the {done.from_cubes}-cube model to {done.n_cubes}-cube towers of "
-            f"{scene.label()} from {done.n_rows:,} rows (prior sd {done.prior_sd:g}, {chosen}) "
-            f"-> {out}"
-        )
-    if done.held_out:
-        losses = ", ".join(f"{k} {v:.4f}" for k, v in done.held_out["log_loss"].items())
-        typer.echo(f"held-out log loss by prior sd: {losses}")
-    if choice is not None:
-        c = choice.chosen
-        typer.echo(
-            f"thresholds: epsilon {c.epsilon:g}, target {c.target:g} ({100 * c.prevented:.2f}% "
-            f"prevented, {100 * c.false_alarm_rate:.1f}% false alarms on {c.n:,} held-out new "
-            f"towers; rule: {choice.rule})"
-        )
-    typer.echo(f"goal: {adapted.goal}; fingerprint {adapted.fingerprint[:12]}")
-
-
-def _with_thresholds(model, frame, data, scene, simulation: dict, step):
-    """:func:`search.balance.adapt.adapt_and_choose`, corrections simulated in ``--work``
-    (or a temporary folder) with the new data's physics."""
-    import tempfile
-    from pathlib import Path
-
-    import search
-    from search.balance.adapt import adapt_and_choose
-
+    given = {"--prior-sd": prior_sd, "--thresholds": thresholds or None}
+    flags = Flags({k: v for k, v in given.items() if v is not None}, scene=_scene_of(data))
+    kind = kinds.of_source(model)
+    if not kind.adapts:
+        takers = " or ".join(k.name for k in kinds.KINDS.values() if k.adapts)
+        msg = f"{str(model_path)!r} is a {kind.name} model; adapt takes a {takers} model"
+        raise InputError(msg)
+    plugin = kind.plugin
     work = simulation.pop("work")
     with tempfile.TemporaryDirectory(prefix="stackfix-adapt-") as tmp:
         simulate = search.DataSetSimulator(
             data, Path(work) if work is not None else Path(tmp), **simulation,
             label="held-out new towers", quiet=True,
         )  # fmt: skip
-        return adapt_and_choose(model, frame, simulate, scene=scene, progress=step)
+        with steps(plugin.adapt_steps(flags), as_json) as step:
+            step("reading the new towers")
+            frame = mjxstack.read_dataset(data)
+            adapted = plugin.adapt(model, frame, flags, simulate, step)
+            adapted.model.save(out)
+    if as_json:
+        typer.echo(json.dumps({"model": str(out), "from": str(model_path), **adapted.record}))
+        return
+    first, *rest = adapted.lines
+    typer.echo(f"{first} -> {out}")
+    for line in rest:
+        typer.echo(line)
 
 
 app = o.command(adapt)

@@ -1,12 +1,13 @@
 """``stackfix learn`` and ``stackfix choose``: a model from a training data set.
 
-``learn`` builds one :class:`search.LearnConfig` from its options (the paper's model by
-default) and learns it; ``choose`` runs the held-out choice of ``search.select`` (learner,
-thresholds, final model) with the training data's physics for the trade-off's corrections.
-Both write the model with its search options, the defaults of its tables. ``--kind`` picks the
-model kind (:data:`search.kinds.KINDS`; ``paper`` by default, ``table`` its old name): the
-options a kind does not take are refused by its registry entry, and its configuration, learner
-and held-out choice come from it.
+``--kind`` picks the model kind (:data:`search.kinds.KINDS`; ``paper`` by default, ``table``
+its old name). Both commands read the options given into one :class:`search.core.plugin.Flags`
+(an option not given is absent, whatever its default), refuse in one line those the kind's
+registry entry does not take, and call the kind's plugin: ``learn`` its
+:meth:`~search.core.plugin.ModelKind.learn`, ``choose`` its held-out choice
+(:meth:`~search.core.plugin.ModelKind.choose`) with the training data's physics for the
+trade-off's corrections. Both write the model with its search options and print what the
+plugin said of it; nothing here names a kind.
 """
 
 from __future__ import annotations
@@ -22,26 +23,43 @@ from search import kinds
 from search.cli import _options as o
 from search.cli import _simulation as sim
 from search.cli._output import steps
+from search.core.experiments import DEFAULT_EXPERIMENT
 from search.core.options import SearchOptions
-from search.paper.config import DISCRETIZATIONS, LearnConfig
+from search.core.plugin import Flags
+from search.core.structure import check_alpha, check_max_sx
 
 __all__ = ["choose_app", "learn_app"]
 
 Experiment = o.choice("Experiment", EXPERIMENTS)
-Discretization = o.choice("Discretization", DISCRETIZATIONS)
-#: The kinds of model (:data:`search.kinds.KINDS`: the paper's, a discrete network and its
-#: lookup table; the balance model, derived geometry nodes and logistic balance causes, no
-#: table), and the paper's old name, ``table``.
-Kind = o.choice("Kind", kinds.CHOICES)
+
+
+def _kind(name: str) -> str:
+    return kinds.get(name).name
+
+
+#: The kind of model, any the registry holds when the command runs (:data:`search.kinds.KINDS`:
+#: the paper's, a discrete network and its lookup table; the balance model, derived geometry
+#: nodes and logistic balance causes, no table), and the paper's old name, ``table``.
 KIND = Annotated[
-    Kind,
+    str,
     typer.Option(
         "--kind",
+        callback=o.checked(_kind),
         help=" or ".join(f"{k.name} ({k.summary})" for k in kinds.KINDS.values())
         + "".join(f"; {a} is {k.name}" for k in kinds.KINDS.values() for a in k.aliases)
         + ".",
     ),
 ]
+
+
+def _kind_check(command: str, option: str):
+    """A callback: the option's value checked by the kinds that take it."""
+    return o.checked(lambda v: kinds.check_option(command, option, v))
+
+
+def _given(values: dict) -> dict:
+    """The options given: those whose value is not None (nor False, for a flag)."""
+    return {k: v for k, v in values.items() if v is not None and v is not False}
 
 
 DATA = o.data_set("DATA", "Data set: mjxstack.rollout directory, .csv(.gz) or .parquet.")
@@ -63,15 +81,11 @@ CUBES = Annotated[
 ]
 
 
-def _learn_check(name: str):
-    return o.checked(lambda v: LearnConfig.check(name, v))
-
-
 @o.with_options("epsilon", "target", "min_support", "tie_break")
 def learn(
     data: DATA,
     out: OUT,
-    experiment: EXPERIMENT = Experiment(LearnConfig.experiment),
+    experiment: EXPERIMENT = Experiment(DEFAULT_EXPERIMENT),
     intervals: Annotated[
         str | None,
         typer.Option(
@@ -79,27 +93,34 @@ def learn(
         ),
     ] = None,
     alpha: Annotated[
-        float,
+        float | None,
         typer.Option(
-            "--alpha", callback=_learn_check("alpha"), help="PC-stable significance level."
+            "--alpha",
+            callback=o.checked(check_alpha),
+            help="PC-stable significance level (0.05).",
         ),
-    ] = LearnConfig.alpha,
+    ] = None,
     iss: Annotated[
-        float,
-        typer.Option("--iss", callback=_learn_check("iss"), help="BDeu imaginary sample size."),
-    ] = LearnConfig.iss,
+        float | None,
+        typer.Option(
+            "--iss",
+            callback=_kind_check("learn", "--iss"),
+            help="BDeu imaginary sample size (1).",
+        ),
+    ] = None,
     goal: Annotated[
         str | None,
         typer.Option("--goal", help="Success, e.g. onTop_3=1; default: the last cube on top."),
     ] = None,
     discretize: Annotated[
-        Discretization,
+        str | None,
         typer.Option(
             "--discretize",
-            help="quantile (bnlearn's, the paper's), interval (equal widths) or supervised "
-            "(breaks that tell the most about the stage at which a tower falls).",
+            callback=_kind_check("learn", "--discretize"),
+            help="quantile (bnlearn's, the paper's; the default), interval (equal widths) or "
+            "supervised (breaks that tell the most about the stage at which a tower falls).",
         ),
-    ] = Discretization(LearnConfig.discretization),
+    ] = None,
     candidates: Annotated[
         int | None,
         typer.Option("--candidates", help="Supervised: candidate breaks per variable (100)."),
@@ -115,7 +136,9 @@ def learn(
     max_sx: Annotated[
         int | None,
         typer.Option(
-            "--max-sx", callback=_learn_check("max_sx"), help="PC-stable: largest conditioning set."
+            "--max-sx",
+            callback=o.checked(check_max_sx),
+            help="PC-stable: largest conditioning set (the table models: none; balance: 2).",
         ),
     ] = None,
     stage_aware: Annotated[
@@ -130,7 +153,7 @@ def learn(
             "--balance", help="onTop_k = onTop_(k-1) AND latent x/y/drop causes, fitted by EM."
         ),
     ] = False,
-    kind: KIND = Kind("paper"),
+    kind: KIND = "paper",
     cubes: CUBES = None,
     as_json: o.JSON = False,
     *,
@@ -143,160 +166,41 @@ def learn(
     (PC-stable on the derived geometry nodes, logistic balance causes): --alpha, --max-sx
     (default 2), --goal, --epsilon and --target apply to it.
     """
-    exp = Experiment(experiment).value
-    model_kind = kinds.get(Kind(kind).value)
-    model_kind.refuse(
-        "learn",
+    import mjxstack
+
+    model_kind = kinds.get(kind)
+    given = _given(
         {
             "--intervals": intervals,
-            "--iss": iss != LearnConfig.iss,
-            "--discretize": Discretization(discretize).value != LearnConfig.discretization,
-            "--candidates": candidates is not None,
+            "--alpha": alpha,
+            "--iss": iss,
+            "--goal": goal,
+            "--discretize": discretize,
+            "--candidates": candidates,
             "--structure-intervals": structure_intervals,
+            "--max-sx": max_sx,
             "--stage-aware": stage_aware,
             "--balance": balance,
-            "--min-support": options.min_support,
-            "--tie-break": options.tie_break.value != "first",
-            "--cubes": cubes is not None,
-        },
+            "--min-support": options.min_support or None,
+            "--tie-break": None if options.tie_break.value == "first" else options.tie_break,
+            "--cubes": cubes,
+        }
     )
-    _LEARN[model_kind.name](
-        model_kind,
-        data,
-        out,
-        exp,
-        options,
-        as_json,
-        intervals=intervals,
-        alpha=alpha,
-        iss=iss,
-        goal=goal,
-        discretize=discretize,
-        candidates=candidates,
-        structure_intervals=structure_intervals,
-        max_sx=max_sx,
-        stage_aware=stage_aware,
-        balance=balance,
-        cubes=cubes,
-    )
-
-
-def _learn_paper(
-    kind,
-    data,
-    out,
-    exp,
-    options,
-    as_json,
-    *,
-    intervals,
-    alpha,
-    iss,
-    goal,
-    discretize,
-    candidates,
-    structure_intervals,
-    max_sx,
-    stage_aware,
-    balance,
-    **_,
-) -> None:
-    """The paper's network: one :class:`search.LearnConfig` of the options, learned."""
-    import mjxstack
-    from search.core.goal import parse_goal
-    from search.paper.config import parse_intervals
-
-    coarse = None
-    if structure_intervals:
-        text = "" if structure_intervals == "paper" else structure_intervals
-        coarse = parse_intervals(text, exp)
-    config = kind.config(
-        exp,
-        parse_intervals(intervals, exp),
-        discretization=Discretization(discretize).value,
-        candidates=candidates,
-        structure_intervals=coarse,
-        alpha=alpha,
-        max_sx=max_sx,
-        iss=iss,
-        goal=parse_goal(goal) if goal else None,
-        stage_aware=stage_aware,
-        balance=balance,
-    )
-    with steps(5, as_json) as step:
+    model_kind.refuse("learn", given)
+    plugin = model_kind.plugin
+    exp = Experiment(experiment).value
+    flags = Flags(given, exp, options, _scene_of(data))
+    with steps(plugin.learn_steps, as_json) as step:
         step("reading data set")
-        frame = mjxstack.read_dataset(data)
-        model, report = kind.learner(frame, config, options=options, progress=step)
-        model.save(out)
-    summary = _summary(
-        out,
-        exp,
-        report,
-        model,
-        intervals=report.intervals,
-        arcs=[list(a) for a in report.arcs],
-        latent=list(model.latent),
-    )
+        learned = plugin.learn(mjxstack.read_dataset(data), flags, step)
+        learned.model.save(out)
     if as_json:
-        typer.echo(json.dumps(summary))
+        typer.echo(json.dumps({"model": str(out), **learned.record}))
         return
-    typer.echo(
-        f"learned {exp} model from {report.n_rows} rows "
-        f"({report.dropped.get('outcomes', 0)} dropped for non-finite simulations (<NA> "
-        f"outcomes), {report.dropped.get('treatments', 0)} for missing offsets) -> {out}"
-    )
-    typer.echo(f"arcs ({len(report.arcs)}): " + ", ".join(f"{u} -> {v}" for u, v in report.arcs))
-    typer.echo(f"goal: {model.goal}; fingerprint {model.fingerprint[:12]}")
-
-
-def _summary(out, exp: str, report, model, **structure) -> dict:
-    """What ``learn --json`` prints: the rows used and dropped, the structure found (the
-    keyword arguments), the model's goal, options and fingerprint."""
-    return {
-        "model": str(out),
-        "experiment": exp,
-        "rows": report.n_rows,
-        "dropped_rows": report.n_dropped,
-        "dropped": report.dropped,
-        **structure,
-        "ntests": report.ntests,
-        "goal": str(model.goal),
-        "options": model.options.to_json(),
-        "fingerprint": model.fingerprint,
-    }
-
-
-def _learn_balance(
-    kind, data, out, exp, options, as_json, *, alpha, max_sx, goal, cubes, **_
-) -> None:
-    """A balance model: one :class:`search.BalanceConfig` of the options, learned."""
-    import mjxstack
-    from search.core.goal import parse_goal
-
-    config = kind.config(
-        exp,
-        alpha=alpha,
-        max_sx=2 if max_sx is None else max_sx,
-        goal=parse_goal(goal) if goal else None,
-        cubes=cubes,
-    )
-    with steps(4, as_json) as step:
-        step("reading data set")
-        frame = mjxstack.read_dataset(data)
-        model, report = kind.learner(
-            frame, config, options=options, progress=step, scene=_scene_of(data)
-        )
-        model.save(out)
-    parents = {o_: list(ps) for o_, ps in report.parents.items()}
-    summary = {"kind": "balance", **_summary(out, exp, report, model, parents=parents)}
-    if as_json:
-        typer.echo(json.dumps(summary))
-        return
-    height = f" ({model.n_cubes} cubes)" if cubes is not None else ""
-    typer.echo(f"learned {exp}{height} balance model from {report.n_rows} rows -> {out}")
-    for o_, ps in report.parents.items():
-        typer.echo(f"  {o_} <- {', '.join(ps) or 'none'}")
-    typer.echo(f"goal: {model.goal}; fingerprint {model.fingerprint[:12]}")
+    first, *rest = learned.lines or ("learned",)
+    typer.echo(f"{first} -> {out}")
+    for line in rest:
+        typer.echo(line)
 
 
 def _scene_of(data):
@@ -309,16 +213,6 @@ def _scene_of(data):
         return Scene()
     physics = mjxstack.read_manifest(path).get("identity", {}).get("physics")
     return Scene.from_json(physics)
-
-
-#: What ``learn`` runs for each kind (:data:`search.kinds.KINDS`).
-_LEARN = {"paper": _learn_paper, "balance": _learn_balance}
-
-
-def _grid(text: str):
-    from search.paper.selection import parse_grid
-
-    return parse_grid(text)
 
 
 def _values(text: str):
@@ -356,10 +250,10 @@ def choose(
         "corrections), .csv or .parquet (default physics).",
     ),
     out: OUT,
-    experiment: EXPERIMENT = Experiment(LearnConfig.experiment),
+    experiment: EXPERIMENT = Experiment(DEFAULT_EXPERIMENT),
     grid: _grid_option(
         "--grid",
-        _grid,
+        lambda v: kinds.check_option("choose", "--grid", v),
         "Candidate learners, e.g. 'interval:8,10;supervised:10'; default: the "
         "experiment's (benchmarks/README.md).",
     ) = None,
@@ -370,7 +264,7 @@ def choose(
         int | None,
         typer.Option(
             "--max-sx",
-            callback=_learn_check("max_sx"),
+            callback=o.checked(check_max_sx),
             help="PC-stable's largest conditioning set in every candidate (2).",
         ),
     ] = None,
@@ -386,7 +280,7 @@ def choose(
         int | None,
         typer.Option("--tradeoff-n", min=1, help="Held-out towers simulated for the trade-off."),
     ] = None,
-    kind: KIND = Kind("paper"),
+    kind: KIND = "paper",
     prevented: Annotated[
         float | None,
         typer.Option(
@@ -408,14 +302,14 @@ def choose(
         ),
     ] = None,
     noise_seed: Annotated[
-        int,
+        int | None,
         typer.Option(
             "--noise-seed",
             min=0,
             max=2**63 - 1,
-            help="Seed of the hand's error on held-out towers.",
+            help="Seed of the hand's error on held-out towers (0).",
         ),
-    ] = 0,
+    ] = None,
     cubes: CUBES = None,
     as_json: o.JSON = False,
     record: o.output(
@@ -431,118 +325,36 @@ def choose(
     and least supports, keeping the setting that prevents the most failures at --epsilon;
     then that learner on every training tower, with those thresholds stored in the model.
     """
-    exp = Experiment(experiment).value
-    model_kind = kinds.get(Kind(kind).value)
-    model_kind.refuse(
-        "choose",
+    model_kind = kinds.get(kind)
+    given = _given(
         {
             "--grid": grid,
             "--drop-intervals": drop_intervals,
-            "--epsilon": epsilon is not None,
+            "--max-sx": max_sx,
+            "--epsilon": epsilon,
+            "--epsilons": epsilons,
+            "--targets": targets,
             "--min-supports": min_supports,
-            "--prevented": prevented is not None,
-            "--noise": bool(noise),
-            "--noise-seed": noise_seed != 0,
-            "--cubes": cubes is not None,
-        },
+            "--tradeoff-n": tradeoff_n,
+            "--prevented": prevented,
+            "--noise": tuple(noise) if noise else None,
+            "--noise-seed": noise_seed,
+            "--cubes": cubes,
+        }
     )
-    _CHOOSE[model_kind.name](
-        model_kind,
-        data,
-        out,
-        exp,
-        as_json,
-        record,
-        simulation,
-        grid=grid,
-        drop_intervals=drop_intervals,
-        max_sx=max_sx,
-        epsilon=epsilon,
-        epsilons=epsilons,
-        targets=targets,
-        min_supports=min_supports,
-        tradeoff_n=tradeoff_n,
-        prevented=prevented,
-        noises=tuple(noise or ()),
-        noise_seed=noise_seed,
-        cubes=cubes,
-    )
-
-
-def _choose_paper(
-    kind, data, out, exp, as_json, record, simulation, *, grid, drop_intervals, max_sx, epsilon,
-    epsilons, targets, min_supports, tradeoff_n, **_,
-) -> None:  # fmt: skip
-    """The paper's held-out choice (:func:`search.select`): learner, thresholds, model."""
-    given = {
-        "grid": grid,
-        "drop_intervals": drop_intervals,
-        "max_sx": max_sx,
-        "epsilon": epsilon,
-        "epsilons": epsilons,
-        "targets": targets,
-        "min_supports": min_supports,
-        "tradeoff_n": tradeoff_n,
-    }
-    selection = kind.selection.for_experiment(
-        exp, **{k: v for k, v in given.items() if v is not None}
-    )
+    model_kind.refuse("choose", given)
+    flags = Flags(given, Experiment(experiment).value)
     chosen = _held_out(
         data,
         simulation,
         as_json,
-        lambda train, simulate, say: kind.select(train, selection, simulate, progress=say),
+        lambda train, simulate, say: model_kind.plugin.choose(train, flags, simulate, say),
     )
-    if _saved(chosen, out, {"selection": selection.to_json()}, record, as_json):
+    if _saved(chosen, out, record, as_json):
         return
-    point, learner = chosen.thresholds.chosen, chosen.learner
-    typer.echo(
-        f"learner: {learner.chosen_name} (held-out log loss "
-        f"{learner.scores[learner.chosen]['log_loss']:.4f}, {len(learner.scores)} candidates)"
-    )
-    typer.echo(
-        f"thresholds: epsilon {point.epsilon:g}, target {point.target:g}, least support "
-        f"{point.min_support} ({100 * point.prevented:.2f}% prevented, "
-        f"{100 * point.false_alarm_rate:.1f}% false alarms on {point.n:,} held-out towers)"
-    )
+    for line in chosen.lines:
+        typer.echo(line)
     typer.echo(f"model -> {out} (fingerprint {chosen.model.fingerprint[:12]})")
-
-
-def _choose_balance(
-    kind, data, out, exp, as_json, record, simulation, *, max_sx, epsilons, targets, tradeoff_n,
-    prevented, noises, noise_seed, cubes, **_,
-) -> None:  # fmt: skip
-    """A balance model's held-out choice (:func:`search.select_balance`)."""
-    given = {"epsilons": epsilons, "targets": targets, "tradeoff_n": tradeoff_n}
-    given |= {"prevented": prevented, "noises": noises or None, "noise_seed": noise_seed}
-    selection = kind.selection.for_experiment(
-        exp, **{k: v for k, v in given.items() if v is not None}
-    )
-    config = kind.config(exp, max_sx=2 if max_sx is None else max_sx, cubes=cubes)
-    chosen = _held_out(
-        data,
-        simulation,
-        as_json,
-        lambda train, simulate, say: kind.select(train, config, selection, simulate, progress=say),
-    )
-    if _saved(chosen, out, {}, record, as_json):
-        return
-    for noise, choice in (
-        (None, chosen.thresholds),
-        *zip(selection.noises, chosen.noise_thresholds, strict=True),
-    ):
-        point = choice.chosen
-        under = "" if noise is None else f" under noise {noise.label()}"
-        typer.echo(
-            f"thresholds{under}: epsilon {point.epsilon:g}, target {point.target:g} "
-            f"({100 * point.prevented:.2f}% prevented, {100 * point.false_alarm_rate:.1f}% false "
-            f"alarms on {point.n:,} held-out towers; rule: {choice.rule})"
-        )
-    typer.echo(f"model -> {out} (fingerprint {chosen.model.fingerprint[:12]})")
-
-
-#: What ``choose`` runs for each kind (:data:`search.kinds.KINDS`).
-_CHOOSE = {"paper": _choose_paper, "balance": _choose_balance}
 
 
 def _held_out(data, simulation: dict, as_json: bool, choose):
@@ -570,12 +382,13 @@ def _held_out(data, simulation: dict, as_json: bool, choose):
         return choose(train, simulate, say)
 
 
-def _saved(chosen, out, extra: dict, record, as_json: bool) -> bool:
-    """Save the chosen model and its record; True when the record was printed as JSON."""
+def _saved(chosen, out, record, as_json: bool) -> bool:
+    """Save the chosen model (:class:`search.core.plugin.Learned`) and its record; True when
+    the record was printed as JSON."""
     from stackfix.files import atomic_write_text
 
     chosen.model.save(out)
-    rec = {"model": str(out), **extra, **chosen.to_json()}
+    rec = {"model": str(out), **chosen.record}
     if record is not None:
         atomic_write_text(record, json.dumps(rec, indent=1) + "\n")
     if as_json:

@@ -1,4 +1,5 @@
-"""``stackfix table build`` and ``stackfix table export``: lookup tables of a model."""
+"""``stackfix table build`` and ``stackfix table export``: lookup tables of a model (the
+registry's :data:`search.kinds.TABLES`; a model builds its own, :meth:`Source.table`)."""
 
 from __future__ import annotations
 
@@ -11,14 +12,13 @@ import typer
 from search.cli import _options as o
 from search.cli._output import steps
 from search.core.query import Query
-from search.paper.table.export import EXPORT_FORMATS
-from search.paper.table.formats import FORMATS
+from search.kinds import TABLES
 from stackfix.cli import OneLineErrorsCommand, OneLineErrorsGroup, typer_app
 
 __all__ = ["app"]
 
-TableFormat = o.choice("TableFormat", FORMATS)
-ExportFormat = o.choice("ExportFormat", EXPORT_FORMATS)
+TableFormat = o.choice("TableFormat", TABLES.formats)
+ExportFormat = o.choice("ExportFormat", TABLES.exports)
 
 app = typer_app(
     cls=OneLineErrorsGroup,
@@ -85,11 +85,10 @@ def table_export(
     table_path: Annotated[Path, typer.Argument(metavar="TABLE", help="Table file.")],
     fmt: Annotated[
         ExportFormat, typer.Option("--format", "-f", help="csv or json (one object per state).")
-    ] = ExportFormat(EXPORT_FORMATS[0]),
+    ] = ExportFormat(TABLES.exports[0]),
     out: o.output("Output file; default: TABLE with .csv / .rows.json.", stream=True) = None,
 ) -> None:
     """Export a table as CSV or row-wise JSON."""
-    from search.paper.table.memory import LookupTable
     from stackfix.cli import PathClashError
     from stackfix.files import STDOUT
 
@@ -98,6 +97,6 @@ def table_export(
     if out is None and dest.resolve() == table_path.resolve():
         msg = f"the default output {str(dest)!r} is the table itself; give --out"
         raise PathClashError(msg)
-    tab = LookupTable.load(table_path)
+    tab = TABLES.table.load(table_path)
     tab.export(dest, kind)
     typer.echo(f"{tab.n_states} states -> {dest}", err=str(dest) == STDOUT)

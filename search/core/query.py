@@ -160,14 +160,7 @@ def _bound(source, query: Query, names=None):
     """The source that answers this query: for the tower the action's names describe and the
     query's scene (a balance model transfers, :meth:`search.BalanceModel.at`; another source
     answers for its own, and refuses a scene other than the paper's cubes), checked."""
-    if hasattr(source, "at"):
-        source = source.at(names, query.scene)
-    elif query.scene is not None and query.scene != Scene():
-        msg = (
-            f"a {source.kind} answers for the cubes it was learned with; {query.scene.label()} "
-            "are answered by a balance model"
-        )
-        raise InputError(msg)
+    source = source.at(names, query.scene)
     source.check(query)
     return source
 

@@ -13,7 +13,7 @@ from typing import Any
 
 from search.core.errors import InputError
 
-__all__ = ["Scene"]
+__all__ = ["Scene", "own_cubes_only"]
 
 #: The cube sizes (m) a scene may have: the range ``python -m mjxstack.rollout`` simulates.
 SIZES = (0.01, 0.2)
@@ -87,3 +87,23 @@ class Scene:
 
     def label(self) -> str:
         return f"{1000 * self.cube_size:g} mm cubes of {1000 * self.cube_mass:g} g"
+
+
+def own_cubes_only(what: str, scene: Scene | None) -> None:
+    """Refuse ``scene`` for a source that answers for the paper's cubes only (``what`` names
+    it): one :class:`search.InputError`.
+
+    Examples
+    --------
+    >>> own_cubes_only("model", Scene())
+    >>> own_cubes_only("model", Scene(cube_size=0.04))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    search.core.errors.InputError: a model answers for the cubes it was learned with; ...
+    """
+    if scene is not None and scene != Scene():
+        msg = (
+            f"a {what} answers for the cubes it was learned with; {scene.label()} are answered "
+            "by a balance model"
+        )
+        raise InputError(msg)

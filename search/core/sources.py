@@ -44,23 +44,21 @@ def load_source(path: str | os.PathLike):
     ('model', 'balance')
     >>> shutil.rmtree(folder)
     """
-    from search.paper.table.formats import FORMAT as TABLE_FORMAT
-    from search.paper.table.formats import MAGIC
-    from search.paper.table.memory import LookupTable
-
+    tables = kinds.TABLES
     p = Path(path)
     readable_size(p, "file", InputError)  # a regular file of at most 2 GiB
+    magic = tables.magic
     try:
         with open(p, "rb") as fh:
-            binary = fh.read(len(MAGIC)) == MAGIC
+            binary = fh.read(len(magic)) == magic
     except OSError:
         binary = False  # read_json below names the problem
     if binary:
-        return LookupTable.load(p)
+        return tables.table.load(p)
     d = read_json(p, "file", InputError)
     fmt = d.get("format") if isinstance(d, dict) else None
-    if fmt == TABLE_FORMAT:
-        return LookupTable.from_json(d, repr(str(p)))
+    if fmt == tables.format:
+        return tables.table.from_json(d, repr(str(p)))
     kind = kinds.of_format(fmt)
     if kind is not None:
         return kind.load(d, repr(str(p)))
@@ -89,10 +87,8 @@ def open_source(path: str | os.PathLike, table: str | os.PathLike | None = None)
     'onTop_1'
     >>> shutil.rmtree(folder)
     """
-    from search.paper.table.memory import LookupTable
-
     src = load_source(path)
-    return src if table is None else src.with_table(LookupTable.load(table))
+    return src if table is None else src.with_table(kinds.TABLES.table.load(table))
 
 
 def require_model(path: str | os.PathLike, *, tables: bool = False):

@@ -29,6 +29,7 @@ module is pure: the same inputs give the same :class:`Evaluation`. A non-finite 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -44,7 +45,6 @@ from search.evaluation.scoring import (
     score,
     test_plans,
 )
-from search.paper.table.memory import LookupTable
 from stackfix.variables import KINDS, cube_vars, treatment_names
 
 __all__ = ["MODES", "Simulator", "evaluate"]
@@ -60,10 +60,10 @@ Simulator = Callable[[pd.DataFrame], pd.DataFrame]
 class _Tables:
     """The lookup tables a policy needs, per (fixed variables, evidence); built once each."""
 
-    def __init__(self, source, build: Callable[..., LookupTable] | None, noise=None) -> None:
+    def __init__(self, source, build: Callable[..., Any] | None, noise=None) -> None:
         self.source, self.build = source, build
         self.options = None if noise is None or noise.is_zero else source.options_for(noise)
-        self._cache: dict[tuple, LookupTable] = {}
+        self._cache: dict[tuple, Any] = {}
 
     @property
     def space(self):
@@ -91,7 +91,7 @@ def evaluate(
     simulate: Simulator,
     *,
     mode: str | None = None,
-    build_table: Callable[..., LookupTable] | None = None,
+    build_table: Callable[..., Any] | None = None,
     progress: Callable[[str], None] | None = None,
     noise: Noise | str | None = None,
     execution: Noise | str | None = None,
@@ -154,15 +154,10 @@ def evaluate(
     """
     step = progress or (lambda _text: None)
     plans, base, n_cubes = test_plans(test)
-    if build_table is None:
-        from search.paper.table.build import build_table as default_build
-
-        def build_table(model, **kw):
-            return default_build(model, **kw)
-
     policy_noise, hand = parse_noise(noise), parse_noise(execution)
-    if hasattr(source, "at"):  # a balance model: the towers' height (one cube: per cube)
-        source = source.at(treatment_names(n_cubes if source.n_cubes > 1 else 1), scene)
+    # the source for the towers' height and cubes (a one-cube source stays one: per cube)
+    height = n_cubes if _source_cubes(source.space) > 1 else 1
+    source = source.at(treatment_names(height), scene)
     tables = _Tables(source, build_table, policy_noise)
     mode = _mode(source, n_cubes, mode)
     plan = {t: plans[t].to_numpy(dtype=np.float64) for t in plans.columns if t != "sample"}
@@ -283,7 +278,7 @@ class _Resimulator:
         return out
 
 
-def _per_cube(table: LookupTable, plan: dict[str, np.ndarray], n_cubes: int):
+def _per_cube(table, plan: dict[str, np.ndarray], n_cubes: int):
     """A one-cube table on every cube of the plan, each cube as if it were cube 1."""
     new = {t: v.copy() for t, v in plan.items()}
     flagged = np.zeros(len(plan["xOff_1"]), dtype=bool)

@@ -369,6 +369,15 @@ class CorrectionModel:
             clip=query.clip,
         )
 
+    def at(self, names=None, scene=None):
+        """This source for the tower whose treatments are ``names`` and the cubes of ``scene``:
+        itself, for its own cubes (its checks refuse names of another tower; other cubes are
+        refused here, :func:`search.core.scene.own_cubes_only`)."""
+        from search.core.scene import own_cubes_only
+
+        own_cubes_only(self.kind, scene)
+        return self
+
     def with_table(self, table):
         """``table`` to answer in this model's place, once it is known to be this model's."""
         table.check_model(self)

@@ -138,7 +138,7 @@ def test_stackfix_adapt_refuses_in_one_line(three, tmp_path):
     towers(500, 4, seed=9).to_csv(tmp_path / "new.csv", index=False)
     paper = "benchmarks/results/models/e1_paper.json"
     one_line(run("adapt", paper, tmp_path / "new.csv", "--out", tmp_path / "o.json"),
-             "is the paper's model; adapt takes a balance model")  # fmt: skip
+             "is a paper model; adapt takes a balance model")  # fmt: skip
     r = run("adapt", tmp_path / "three.json", tmp_path / "new.csv", "--out", tmp_path / "o.json",
             "--prior-sd", "-1")  # fmt: skip
     one_line(r, "'--prior-sd'", "positive number, got -1.0")

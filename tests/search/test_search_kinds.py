@@ -15,8 +15,6 @@ from typer.testing import CliRunner
 import search
 from search import kinds
 from search.cli import app
-from search.cli.learn import _CHOOSE, _LEARN
-from search.cli.show import _SHOW
 from search.core.errors import InputError
 from search.core.sources import load_source
 
@@ -40,7 +38,7 @@ def test_importing_the_registry_and_the_options_loads_no_numpy():
 
 def test_a_kind_is_found_by_name_alias_format_and_source():
     assert kinds.get("table") is kinds.get("paper") is kinds.KINDS["paper"]
-    assert kinds.CHOICES == ("paper", "balance", "table")
+    assert kinds.choices() == ("paper", "balance", "table")
     known = r"^unknown model kind 'x'; known: \['paper', 'balance'\]$"
     with pytest.raises(InputError, match=known):
         kinds.get("x")
@@ -74,8 +72,13 @@ def test_every_kind_takes_or_refuses_each_kind_specific_option():
             assert not set(k.accepted(command)) & set(k.refused(command)), (command, k.name)
 
 
-def test_the_commands_dispatch_on_every_kind():
-    assert set(_LEARN) == set(_CHOOSE) == set(_SHOW) == set(kinds.KINDS)
+def test_every_kinds_plugin_implements_the_interface():
+    from search.core.plugin import ModelKind
+
+    wanted = [n for n in vars(ModelKind) if not n.startswith("_")]
+    for kind in kinds.KINDS.values():
+        missing = [n for n in wanted if not hasattr(kind.plugin, n)]
+        assert missing == [], kind.name
 
 
 def test_kind_paper_and_its_old_name_table_learn_the_same_model(tmp_path):
@@ -92,7 +95,7 @@ def test_kind_paper_and_its_old_name_table_learn_the_same_model(tmp_path):
         out[name] = json.loads(r.output)["fingerprint"]
     assert out["paper"] == out["table"]
     r = runner.invoke(app, ["learn", str(tmp_path / "e1.csv"), "--kind", "tree", "--out", "m"])
-    assert r.exit_code == 2 and "'tree' is not one of 'paper', 'balance', 'table'" in r.output
+    assert r.exit_code == 2 and "unknown model kind 'tree'; known: ['paper', 'balance']" in r.output
     args = ["learn", str(tmp_path / "e1.csv"), "--kind", "balance", "--iss", "5", "--stage-aware"]
     r = runner.invoke(app, [*args, "--out", str(tmp_path / "b.json")])
     assert r.exit_code == 2

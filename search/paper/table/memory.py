@@ -332,6 +332,15 @@ class LookupTable(HoldsOptions, TableFiles, TableExport):
         self.check(query)
         return self.lookup(values, query.clip)
 
+    def at(self, names=None, scene=None):
+        """This source for the tower whose treatments are ``names`` and the cubes of ``scene``:
+        itself, for its own cubes (its checks refuse names of another tower; other cubes are
+        refused here, :func:`search.core.scene.own_cubes_only`)."""
+        from search.core.scene import own_cubes_only
+
+        own_cubes_only(self.kind, scene)
+        return self
+
     def with_table(self, table) -> LookupTable:
         """Refused: a table answers for itself; another table goes with its model file."""
         msg = "a lookup table answers for itself; give another table with its model file"
