@@ -59,7 +59,7 @@ from benchmarks.report_e2 import (  # noqa: E402, F401
     TREATMENTS,
 )
 from benchmarks.report_ours import tradeoff_figure  # noqa: E402
-from stackfix.variables import KINDS, cube_vars  # noqa: E402
+from stackfix.variables import CUBE_TREATMENTS, cube_vars  # noqa: E402
 
 EXAMPLES = {
     "example_1": {
@@ -163,7 +163,7 @@ def _examples(tables: dict[str, Any], paths: dict[str, Path], simulate) -> dict[
         c3 = search.correct(tables["table3"], values).to_json()
         per_cube = []
         for k in range(1, N_CUBES + 1):
-            cube = {f"{kind}_1": values[f"{kind}_{k}"] for kind in KINDS}
+            cube = {f"{kind}_1": values[f"{kind}_{k}"] for kind in CUBE_TREATMENTS}
             c1 = search.correct(tables["table1"], cube)
             per_cube.append(
                 {
@@ -310,7 +310,7 @@ def _history_examples(ev3, ev1, test, source3, source1) -> list[dict[str, Any]]:
         explained = search.explanation(source3, values)
         per_cube = []
         for k in range(1, N_CUBES + 1):
-            cube = {f"{kind}_1": values[f"{kind}_{k}"] for kind in KINDS}
+            cube = {f"{kind}_1": values[f"{kind}_{k}"] for kind in CUBE_TREATMENTS}
             per_cube.append({"cube": k, "p": search.predict(source1, cube).p})
         out.append(
             {

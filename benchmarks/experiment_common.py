@@ -213,11 +213,11 @@ def render_example(
     import numpy as np
 
     from mjxstack.render import RenderError, record, write_comparison
-    from stackfix.variables import KINDS
+    from stackfix.variables import CUBE_TREATMENTS
 
     def tower(values):
         n = len(values) // 3
-        return np.array([[values[f"{k}_{i}"] for k in KINDS] for i in range(1, n + 1)])
+        return np.array([[values[f"{k}_{i}"] for k in CUBE_TREATMENTS] for i in range(1, n + 1)])
 
     gif = results / f"{name}.gif"
     inputs = {

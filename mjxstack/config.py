@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 from mjxstack.errors import ConfigError
+from stackfix.limits import CUBE_SIZES
 
 SOLVERS = ("newton", "cg", "pgs")
 CONES = ("pyramidal", "elliptic")
@@ -99,6 +100,10 @@ class PhysicsConfig:
             "upright_deg",
         ):
             positive(name)
+        lo, hi = CUBE_SIZES
+        if not lo <= self.cube_size <= hi:
+            msg = f"physics option cube_size={self.cube_size!r}: expected an edge in [{lo}, {hi}] m"
+            raise ConfigError(msg)
         if not (_is_number(self.friction) and math.isfinite(self.friction) and self.friction >= 0):
             msg = f"physics option friction={self.friction!r}: expected a finite number >= 0"
             raise ConfigError(msg)

@@ -23,15 +23,10 @@ import numpy as np
 
 from mjxstack.errors import ConfigError
 from mjxstack.sampling import Distribution, TruncNormal, Uniform, parse_dist, uniform01
-from stackfix.variables import KINDS, SUPPORT, outcome_names, treatment_names
+from stackfix.limits import MAX_CUBES
+from stackfix.variables import CUBE_TREATMENTS, SUPPORT, outcome_names, treatment_names
 
 __all__ = ["EXPERIMENTS", "MAX_CUBES", "Experiment", "experiment"]
-
-#: The tallest tower the simulation supports. Measured (native MuJoCo, 100 towers of cubes
-#: centred within 1 mm, dropped from 5-6 mm): all stand up to 10 cubes, 99 of 100 at 11, 66 at
-#: 12, none at 16: the soft contacts let taller towers lean until they fall, which real cubes
-#: would not, so taller towers are refused rather than simulated wrongly.
-MAX_CUBES = 10
 
 
 @dataclass(frozen=True)
@@ -64,7 +59,7 @@ class Experiment:
         return {
             f"{k}_{i}": self.dist(k, i).describe()
             for i in range(1, self.n_cubes + 1)
-            for k in KINDS
+            for k in CUBE_TREATMENTS
         }
 
     def sample(self, seed: int, start: int, stop: int) -> np.ndarray:
@@ -72,7 +67,7 @@ class Experiment:
         index = np.arange(start, stop, dtype=np.uint64)
         out = np.empty((stop - start, self.n_cubes, 3))
         for i in range(1, self.n_cubes + 1):
-            for k, kind in enumerate(KINDS):
+            for k, kind in enumerate(CUBE_TREATMENTS):
                 out[:, i - 1, k] = self.dist(kind, i).ppf(uniform01(seed, index, 3 * (i - 1) + k))
         return out
 
@@ -178,5 +173,5 @@ def experiment(name: str, n_cubes: int | None = None, dists: list[str] | None = 
             msg = f"distribution {text!r}: cube {key.split('_')[1]} > cubes={n}"
             raise ConfigError(msg)
         table[key] = dist
-    intervals = {f"{k}_{i}": counts(i, k) for i in range(1, n + 1) for k in KINDS}
+    intervals = {f"{k}_{i}": counts(i, k) for i in range(1, n + 1) for k in CUBE_TREATMENTS}
     return Experiment(name, n, table, intervals)

@@ -20,7 +20,7 @@ from mjxstack.experiments import MAX_CUBES
 from mjxstack.sampling import BOUNDS
 from stackfix.csvfile import read_csv
 from stackfix.values import whole_numbers
-from stackfix.variables import KINDS, treatment_names
+from stackfix.variables import CUBE_TREATMENTS, treatment_names
 
 __all__ = ["check_params", "params_from_frame", "params_sha256", "read_params"]
 
@@ -158,7 +158,7 @@ def params_from_frame(
         raise ParamsError(msg)
     out = np.empty((len(frame), n, 3))
     for i in range(1, n + 1):
-        for k, kind in enumerate(KINDS):
+        for k, kind in enumerate(CUBE_TREATMENTS):
             col = f"{kind}_{i}"
             values = pd.to_numeric(frame[col], errors="coerce").to_numpy(dtype=np.float64)
             bad = ~np.isfinite(values)
@@ -191,7 +191,7 @@ def check_params(params, labels=None, source: str = "params") -> tuple[np.ndarra
             "(taller towers of centred cubes lean and fall in this physics)"
         )
         raise ParamsError(msg)
-    for k, kind in enumerate(KINDS):
+    for k, kind in enumerate(CUBE_TREATMENTS):
         values = params[:, :, k]
         lo, hi = BOUNDS[kind]
         bad = ~np.isfinite(values) | (values < lo) | (values > hi)

@@ -319,7 +319,7 @@ def write_comparison(
 # ---------------------------------------------------------------------- command line
 def _tower_of_values(values: list[str]) -> np.ndarray:
     from stackfix.assignments import parse_assignments
-    from stackfix.variables import KINDS
+    from stackfix.variables import CUBE_TREATMENTS
 
     pairs = {}
     given = parse_assignments(
@@ -332,16 +332,16 @@ def _tower_of_values(values: list[str]) -> np.ndarray:
             msg = f"{name}={raw!r} is not a number"
             raise RenderError(msg) from None
     n = len(pairs) // 3
-    need = [f"{k}_{i}" for i in range(1, n + 1) for k in KINDS]
+    need = [f"{k}_{i}" for i in range(1, n + 1) for k in CUBE_TREATMENTS]
     if n < 1 or sorted(need) != sorted(pairs):
         msg = f"give xOff_i, yOff_i, dropOff_i for cubes 1..N, got {sorted(pairs)}"
         raise RenderError(msg)
-    return np.array([[pairs[f"{k}_{i}"] for k in KINDS] for i in range(1, n + 1)])
+    return np.array([[pairs[f"{k}_{i}"] for k in CUBE_TREATMENTS] for i in range(1, n + 1)])
 
 
 def _tower_of_sample(data: Path, sample: int):
     from mjxstack.dataset import read_dataset, read_manifest
-    from stackfix.variables import KINDS
+    from stackfix.variables import CUBE_TREATMENTS
 
     frame = read_dataset(data)
     rows = frame.index[frame["sample"] == sample]
@@ -351,7 +351,9 @@ def _tower_of_sample(data: Path, sample: int):
         raise RenderError(msg)
     row = frame.loc[rows[0]]
     n = sum(1 for c in frame.columns if str(c).startswith("onTop_"))
-    tower = np.array([[row[f"{k}_{i}"] for k in KINDS] for i in range(1, n + 1)], dtype=float)
+    tower = np.array(
+        [[row[f"{k}_{i}"] for k in CUBE_TREATMENTS] for i in range(1, n + 1)], dtype=float
+    )
     identity = read_manifest(data).get("identity", {}) if data.is_dir() else {}
     physics = (
         PhysicsConfig.from_dict(identity["physics"]) if "physics" in identity else PhysicsConfig()

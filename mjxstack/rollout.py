@@ -35,6 +35,7 @@ from mjxstack.run import CLUSTERS, Job, execute, prepare
 from mjxstack.simulate import BACKENDS
 from stackfix.assignments import parse_assignments
 from stackfix.cli import OneLineErrorsCommand
+from stackfix.limits import CUBE_SIZES
 
 app = typer.Typer(
     add_completion=False,
@@ -115,7 +116,8 @@ def main(
         ),
     ] = Preset("default"),
     cube_size: Annotated[
-        float, typer.Option(help="Edge of every cube (m).", min=0.01, max=0.2)
+        float,
+        typer.Option(help="Edge of every cube (m).", min=CUBE_SIZES[0], max=CUBE_SIZES[1]),
     ] = PHYSICS["cube_size"],
     cube_mass: Annotated[
         float, typer.Option(help="Mass of every cube (kg).", min=0.001, max=100.0)

@@ -18,7 +18,7 @@ import numpy as np
 from scipy import special
 
 from mjxstack.errors import ConfigError
-from stackfix.variables import KINDS
+from stackfix.variables import CUBE_TREATMENTS
 
 #: Physically meaningful range of each parameter (m): beyond a cube width sideways the cube
 #: misses the tower entirely; drops are limited to 0.25 m.
@@ -150,14 +150,16 @@ def parse_dist(text: str) -> tuple[str, Distribution]:
     if not m:
         msg = (
             f"distribution {text!r}: expected NAME=uniform(lo,hi) or "
-            f"NAME=normal(mean,sd[,lo,hi]) with NAME one of {list(KINDS)} or e.g. xOff_2"
+            f"NAME=normal(mean,sd[,lo,hi]) with NAME one of {list(CUBE_TREATMENTS)} or e.g. xOff_2"
         )
         raise ConfigError(msg)
     name, kind, args = m.groups()
     base = name.split("_")[0]
-    if base not in KINDS or (name != base and not re.fullmatch(rf"{base}_[1-9]\d*", name)):
+    if base not in CUBE_TREATMENTS or (
+        name != base and not re.fullmatch(rf"{base}_[1-9]\d*", name)
+    ):
         msg = (
-            f"distribution {text!r}: unknown variable {name!r}; known: {list(KINDS)} "
+            f"distribution {text!r}: unknown variable {name!r}; known: {list(CUBE_TREATMENTS)} "
             "(optionally _i)"
         )
         raise ConfigError(msg)

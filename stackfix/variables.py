@@ -10,17 +10,17 @@ from __future__ import annotations
 import re
 
 __all__ = [
-    "KINDS",
     "SUPPORT",
+    "CUBE_TREATMENTS",
     "cube_of",
     "cube_vars",
-    "kind_of",
+    "treatment_of",
     "outcome_names",
     "treatment_names",
 ]
 
-#: The treatment kinds, in the order of each cube's variables.
-KINDS = ("xOff", "yOff", "dropOff")
+#: The treatments of every cube, in the order of its variables (``xOff_k, yOff_k, dropOff_k``).
+CUBE_TREATMENTS = ("xOff", "yOff", "dropOff")
 
 #: The support of the paper's experiments (metres), the same for E1 and E2: the range of the
 #: sampling distributions, and the range a model accepts an action in.
@@ -31,7 +31,7 @@ _NAME = re.compile(r"(xOff|yOff|dropOff|onTop)_([1-9]\d*)")
 
 def cube_vars(cube: int) -> tuple[str, ...]:
     """``("xOff_k", "yOff_k", "dropOff_k")`` of cube ``k``."""
-    return tuple(f"{kind}_{cube}" for kind in KINDS)
+    return tuple(f"{kind}_{cube}" for kind in CUBE_TREATMENTS)
 
 
 def treatment_names(n_cubes: int) -> tuple[str, ...]:
@@ -44,10 +44,11 @@ def outcome_names(n_cubes: int) -> tuple[str, ...]:
     return tuple(f"onTop_{i}" for i in range(1, n_cubes + 1))
 
 
-def kind_of(name: str) -> str | None:
-    """The kind of a treatment (``"xOff_2"`` -> ``"xOff"``); None for other names."""
+def treatment_of(name: str) -> str | None:
+    """Which of :data:`CUBE_TREATMENTS` a variable is (``"xOff_2"`` -> ``"xOff"``); None for
+    other names (outcomes, unknown names)."""
     m = _NAME.fullmatch(name)
-    return m.group(1) if m and m.group(1) in KINDS else None
+    return m.group(1) if m and m.group(1) in CUBE_TREATMENTS else None
 
 
 def cube_of(name: str) -> int:

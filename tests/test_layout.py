@@ -177,3 +177,17 @@ def test_no_shared_module_asks_a_source_what_it_has():
             ):
                 asks.append(f"{p.relative_to(ROOT)}:{node.lineno}")
     assert asks == []
+
+
+def test_each_limit_is_written_once():
+    """The tower's limits live in stackfix/limits.py; every other module imports them."""
+    where = {}
+    for p in sorted(ROOT.glob("*/**/*.py")):
+        if ".venv" in p.parts or p.parts[len(ROOT.parts)] == "tests":
+            continue
+        for node in ast.walk(ast.parse(p.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Assign):
+                for t in node.targets:
+                    if isinstance(t, ast.Name) and t.id in ("MAX_CUBES", "CUBE_SIZES", "SIZES"):
+                        where.setdefault(t.id, []).append(str(p.relative_to(ROOT)))
+    assert where == {"MAX_CUBES": ["stackfix/limits.py"], "CUBE_SIZES": ["stackfix/limits.py"]}

@@ -29,7 +29,7 @@ from search.core.errors import InputError, ModelError
 from search.core.experiments import experiment_of
 from search.core.scene import Scene
 from search.core.towers import check_towers
-from stackfix.variables import KINDS, cube_of, kind_of
+from stackfix.variables import CUBE_TREATMENTS, cube_of, treatment_of
 
 __all__ = [
     "PRIOR_SDS",
@@ -69,9 +69,9 @@ def height_of_frame(frame) -> int:
     2
     """
     cols = {str(c) for c in frame.columns}
-    n = max((cube_of(c) for c in cols if kind_of(c) is not None or c.startswith("onTop_")),
+    n = max((cube_of(c) for c in cols if treatment_of(c) is not None or c.startswith("onTop_")),
             default=0)  # fmt: skip
-    need = [f"{k}_{i}" for i in range(1, n + 1) for k in (*KINDS, "onTop")]
+    need = [f"{k}_{i}" for i in range(1, n + 1) for k in (*CUBE_TREATMENTS, "onTop")]
     missing = [c for c in need if c not in cols]
     if n < 1 or missing:
         msg = "the new towers need xOff_i, yOff_i, dropOff_i and onTop_i for every cube" + (

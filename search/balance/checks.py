@@ -10,7 +10,7 @@ from search.balance.features import stage_features
 from search.core.actions import as_evidence, as_names
 from search.core.errors import InputError, ModelError
 from search.core.towers import PLAUSIBLE
-from stackfix.variables import cube_of, kind_of
+from stackfix.variables import cube_of, treatment_of
 
 __all__ = [
     "MAX_WEIGHT",
@@ -34,7 +34,7 @@ def check_ranges(ranges: Mapping[str, tuple[float, float]]) -> None:
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
             msg = f"{t}: range [{lo}, {hi}] is not a finite, increasing pair"
             raise ModelError(msg)
-        bound = RANGE_BOUNDS[kind_of(t)]
+        bound = RANGE_BOUNDS[treatment_of(t)]
         if lo < bound[0] or hi > bound[1]:
             msg = (
                 f"{t}: range [{lo:g}, {hi:g}] m is outside [{bound[0]:g}, {bound[1]:g}] m "

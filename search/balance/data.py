@@ -10,7 +10,7 @@ import numpy as np
 from search.core.errors import ModelError
 from search.core.goal import Goal
 from search.core.towers import check_data_set, numbers
-from stackfix.variables import SUPPORT, kind_of
+from stackfix.variables import SUPPORT, treatment_of
 
 __all__ = ["Towers", "prepare"]
 
@@ -79,7 +79,7 @@ def prepare(frame, exp, goal: Goal | None = None) -> Towers:
     values = {t: cols[t][keep] for t in treatments}
     ranges = {}
     for t in treatments:
-        lo, hi = SUPPORT[kind_of(t)]
+        lo, hi = SUPPORT[treatment_of(t)]
         ranges[t] = (min(lo, float(values[t].min())), max(hi, float(values[t].max())))
     return Towers(
         values=values,

@@ -63,7 +63,7 @@ from search.core.goal import Goal
 from search.core.noise import Noise
 from search.core.options import SearchOptions
 from search.core.scene import Scene
-from stackfix.variables import SUPPORT, cube_of, kind_of, outcome_names, treatment_names
+from stackfix.variables import SUPPORT, cube_of, outcome_names, treatment_names, treatment_of
 
 __all__ = ["MAX_WEIGHT", "RANGE_BOUNDS", "BalanceModel"]
 
@@ -122,7 +122,7 @@ class BalanceModel:
             msg = f"a balance model's goal is onTop_k = 1 for some k, got {goal}"
             raise ModelError(msg)
         ranges = {
-            t: tuple(map(float, (self.ranges or {}).get(t, SUPPORT[kind_of(t)])))
+            t: tuple(map(float, (self.ranges or {}).get(t, SUPPORT[treatment_of(t)])))
             for t in treatments
         }
         check_ranges(ranges)

@@ -20,7 +20,7 @@ import numpy as np
 from search.balance.derived import AXES, derived_variables
 from search.balance.features import _abs_name, stage_features
 from search.core.noise import DROP_FLOOR, Noise
-from stackfix.variables import kind_of
+from stackfix.variables import treatment_of
 
 __all__ = [
     "NoiseArgs",
@@ -121,7 +121,7 @@ def noise_args(model, noise: Noise) -> NoiseArgs:
 
     fa, fg, fstage = model.factors if not noise.is_zero else _NO_FACTORS
     sd = np.array([noise.sd_of(t) for t in model.treatments])
-    isdrop = np.array([kind_of(t) == "dropOff" for t in model.treatments])
+    isdrop = np.array([treatment_of(t) == "dropOff" for t in model.treatments])
     return NoiseArgs(not noise.is_zero, sd, isdrop, DROP_FLOOR, fa, fg, fstage, MIXTURE)
 
 

@@ -26,12 +26,10 @@ from typing import Any
 from search.balance.edges import parse_feature
 from search.core.errors import InputError
 from search.core.scene import Scene
-from stackfix.variables import KINDS, treatment_names
+from stackfix.limits import MAX_CUBES
+from stackfix.variables import CUBE_TREATMENTS, treatment_names
 
 __all__ = ["MAX_CUBES", "cause_type", "for_height", "for_scene", "height_of"]
-
-#: The tallest tower a model is transferred to.
-MAX_CUBES = 10
 
 
 def cause_type(stage: int, level: int) -> tuple[int, bool]:
@@ -57,7 +55,7 @@ def height_of(names) -> int:
     0
     """
     names = set(names)
-    n = len(names) // len(KINDS)
+    n = len(names) // len(CUBE_TREATMENTS)
     return n if n and names == set(treatment_names(n)) else 0
 
 

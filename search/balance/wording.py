@@ -4,7 +4,7 @@ first, and each move of the correction."""
 from __future__ import annotations
 
 from search.balance.derived import ordinal
-from stackfix.variables import cube_of, kind_of
+from stackfix.variables import cube_of, treatment_of
 
 __all__ = ["explain"]
 
@@ -34,7 +34,7 @@ def explain(
         )
     moves = []
     for t in changed:
-        kind, cube = kind_of(t), cube_of(t)
+        kind, cube = treatment_of(t), cube_of(t)
         delta = corrected[t] - given[t]
         if kind == "dropOff":
             moves.append(

@@ -105,11 +105,12 @@ def render_correction(c, path: Path) -> None:
     import numpy as np
 
     from mjxstack.render import record, write_comparison
-    from stackfix.variables import KINDS
+    from stackfix.variables import CUBE_TREATMENTS
 
     n = len(c.input) // 3
     tower = [
-        [[v[f"{k}_{i}"] for k in KINDS] for i in range(1, n + 1)] for v in (c.input, c.corrected)
+        [[v[f"{k}_{i}"] for k in CUBE_TREATMENTS] for i in range(1, n + 1)]
+        for v in (c.input, c.corrected)
     ]
     labels = (
         f"original, P = {c.p_current:.2f}",

@@ -27,6 +27,7 @@ from search.core.experiments import DEFAULT_EXPERIMENT
 from search.core.options import SearchOptions
 from search.core.plugin import Flags
 from search.core.structure import check_alpha, check_max_sx
+from stackfix.limits import MAX_CUBES
 
 __all__ = ["choose_app", "learn_app"]
 
@@ -74,7 +75,7 @@ CUBES = Annotated[
     typer.Option(
         "--cubes",
         min=1,
-        max=10,
+        max=MAX_CUBES,
         help="--kind balance: the towers' height when it is not the experiment's (e.g. "
         "--experiment e2 --cubes 4).",
     ),

@@ -32,7 +32,7 @@ from search.core.errors import InputError
 from search.core.noise import Noise
 from search.core.options import SearchOptions, TieBreak
 from search.core.scene import Scene
-from stackfix.variables import kind_of
+from stackfix.variables import treatment_of
 
 if TYPE_CHECKING:
     from search.core.protocol import Answer
@@ -317,7 +317,7 @@ def correct_many(source, frame, query: Query | None = None):
     if query.method != "exact":
         msg = "batch correction reads exact answers; --method logic takes one action"
         raise InputError(msg)
-    names = [c for c in getattr(frame, "columns", ()) if kind_of(str(c))]
+    names = [c for c in getattr(frame, "columns", ()) if treatment_of(str(c))]
     bound = _bound(source, query, names)
     table = bound.table(bound.query_options(query), fixed=query.fixed, evidence=query.evidence)
     return correct_frame(table, frame, query.clip)

@@ -12,11 +12,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from search.core.errors import InputError
+from stackfix.limits import CUBE_SIZES
 
 __all__ = ["Scene", "own_cubes_only"]
-
-#: The cube sizes (m) a scene may have: the range ``python -m mjxstack.rollout`` simulates.
-SIZES = (0.01, 0.2)
 
 
 @dataclass(frozen=True)
@@ -50,7 +48,7 @@ class Scene:
                 msg = f"{name.replace('_', ' ')} {v!r} is not a number ({unit})"
                 raise InputError(msg)
             object.__setattr__(self, name, float(v))
-        lo, hi = SIZES
+        lo, hi = CUBE_SIZES
         if not lo <= self.cube_size <= hi:
             msg = f"cube size {self.cube_size:g} m is not in [{lo:g}, {hi:g}] m"
             raise InputError(msg)

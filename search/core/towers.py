@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from stackfix.values import whole_numbers
-from stackfix.variables import SUPPORT, cube_of, kind_of
+from stackfix.variables import SUPPORT, cube_of, treatment_of
 
 __all__ = ["PLAUSIBLE", "check_data_set", "check_towers", "numbers"]
 
@@ -76,7 +76,7 @@ def check_towers(frame: pd.DataFrame, n_cubes: int, what: str, error: type[Excep
         )
         raise error(msg)
     for c in frame.columns:
-        kind = kind_of(str(c))
+        kind = treatment_of(str(c))
         if kind is None or cube_of(str(c)) > n_cubes:
             continue
         v = pd.to_numeric(frame[c], errors="coerce").to_numpy(dtype=np.float64, na_value=np.nan)

@@ -45,7 +45,7 @@ from search.evaluation.scoring import (
     score,
     test_plans,
 )
-from stackfix.variables import KINDS, cube_vars, treatment_names
+from stackfix.variables import CUBE_TREATMENTS, cube_vars, treatment_names
 
 __all__ = ["MODES", "Simulator", "evaluate"]
 
@@ -285,8 +285,8 @@ def _per_cube(table, plan: dict[str, np.ndarray], n_cubes: int):
     stages = []
     unreached = 0
     for k in range(1, n_cubes + 1):
-        ans = table.answers({f"{kind}_1": plan[f"{kind}_{k}"] for kind in KINDS})
-        for kind in KINDS:
+        ans = table.answers({f"{kind}_1": plan[f"{kind}_{k}"] for kind in CUBE_TREATMENTS})
+        for kind in CUBE_TREATMENTS:
             new[f"{kind}_{k}"] = ans.corrected[f"{kind}_1"]
         flagged |= ans.needs
         u = int((ans.needs & ~ans.reached).sum())

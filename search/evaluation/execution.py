@@ -15,7 +15,7 @@ import numpy as np
 
 from search.core.errors import InputError
 from search.core.noise import DROP_FLOOR, Noise
-from stackfix.variables import KINDS, cube_of, kind_of
+from stackfix.variables import CUBE_TREATMENTS, cube_of, treatment_of
 
 __all__ = ["NOISE_STREAM", "errors", "execute"]
 
@@ -67,7 +67,7 @@ def errors(names, samples: np.ndarray, noise: Noise, seed: int) -> dict[str, np.
     out = {}
     for name in names:
         sd = noise.sd_of(name)
-        stream = NOISE_STREAM + 3 * (cube_of(name) - 1) + KINDS.index(kind_of(name))
+        stream = NOISE_STREAM + 3 * (cube_of(name) - 1) + CUBE_TREATMENTS.index(treatment_of(name))
         if sd == 0.0:
             out[name] = np.zeros(len(samples))
         else:
@@ -105,5 +105,5 @@ def execute(
     out = {}
     for t, v in plan.items():
         x = np.asarray(v, dtype=np.float64) + err[t]
-        out[t] = np.maximum(x, DROP_FLOOR) if kind_of(t) == "dropOff" else x
+        out[t] = np.maximum(x, DROP_FLOOR) if treatment_of(t) == "dropOff" else x
     return out

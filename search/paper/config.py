@@ -43,7 +43,7 @@ from search.core.experiments import DEFAULT_EXPERIMENT, experiment_of
 from search.core.goal import Goal
 from search.core.structure import check_alpha, check_max_sx
 from stackfix.assignments import parse_assignments
-from stackfix.variables import KINDS
+from stackfix.variables import CUBE_TREATMENTS
 
 __all__ = [
     "DISCRETIZATIONS",
@@ -127,12 +127,15 @@ def parse_intervals(text: str | None, experiment: str) -> dict[str, int]:
                 f"[2, {MAX_INTERVALS}], e.g. xOff=5"
             )
             raise InputError(msg)
-        if name in KINDS:
+        if name in CUBE_TREATMENTS:
             by_kind[name] = k
         elif name in out:
             by_name[name] = k
         else:
-            msg = f"unknown variable {name!r} in --intervals; known: {list(KINDS)} or {list(out)}"
+            msg = (
+                f"unknown variable {name!r} in --intervals; known: {list(CUBE_TREATMENTS)} or "
+                f"{list(out)}"
+            )
             raise InputError(msg)
     for var in out:
         kind = var.rsplit("_", 1)[0]

@@ -25,7 +25,7 @@ import os
 
 from search.core.figure import ModelFigure
 from stackfix.files import atomic_write
-from stackfix.variables import KINDS, cube_of, kind_of
+from stackfix.variables import CUBE_TREATMENTS, cube_of, treatment_of
 
 __all__ = ["FIGURE_VERSION", "model_figure", "plot_model"]
 
@@ -51,7 +51,7 @@ def _layout(model) -> dict[str, tuple[float, float]]:
             continue
         k = cube_of(n)
         if n in latent:
-            kind = next((c for c in KINDS if n.startswith(c.replace("Off", "Ok"))), None)
+            kind = next((c for c in CUBE_TREATMENTS if n.startswith(c.replace("Off", "Ok"))), None)
             anchor = f"{kind}_{k}" if kind else None
             parents = list(net.parents(n))
             x = col.get(anchor, sum(col.get(p, 0.0) for p in parents) / max(1, len(parents)))
@@ -120,7 +120,7 @@ def _draw_dag(ax, model, pos) -> list[tuple[str, str]]:
 
 def _reference_index(space, name: str) -> int:
     """The interval a panel holds ``name`` at: the one holding 0 for offsets, else the first."""
-    if kind_of(name) in ("xOff", "yOff"):
+    if treatment_of(name) in ("xOff", "yOff"):
         return space.interval(name, 0.0)
     return 0
 

@@ -22,7 +22,7 @@ from typing import Any
 
 from search.core.actions import Treatments, check_action
 from search.core.errors import InputError
-from stackfix.variables import KINDS, SUPPORT, cube_of, kind_of
+from stackfix.variables import CUBE_TREATMENTS, SUPPORT, cube_of, treatment_of
 
 __all__ = ["StateSpace"]
 
@@ -49,7 +49,9 @@ class StateSpace(Treatments):
         if len(set(self.names)) != len(self.names):
             msg = f"duplicate treatment variables in {list(self.names)}"
             raise InputError(msg)
-        order = [(cube_of(n), KINDS.index(k)) for n in self.names if (k := kind_of(n))]
+        order = [
+            (cube_of(n), CUBE_TREATMENTS.index(k)) for n in self.names if (k := treatment_of(n))
+        ]
         if order != sorted(order):
             msg = (
                 f"treatment variables {list(self.names)} are not in model order (cube by "
@@ -95,7 +97,7 @@ class StateSpace(Treatments):
     @staticmethod
     def default_range(name: str, edges: Sequence[float]) -> tuple[float, float]:
         """The experiment's support of ``name``'s kind, widened to its training range."""
-        lo, hi = SUPPORT.get(kind_of(name) or "", (edges[0], edges[-1]))
+        lo, hi = SUPPORT.get(treatment_of(name) or "", (edges[0], edges[-1]))
         return (min(lo, edges[0]), max(hi, edges[-1]))
 
     @property

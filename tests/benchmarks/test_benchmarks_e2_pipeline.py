@@ -129,7 +129,7 @@ def test_our_models_choices_history_and_examples(first_run, tmp_path):
         assert all(q["p"] > chosen["epsilon"] for q in ex["one_stack_p"])
         assert ex["p_current"] <= chosen["epsilon"]
         for key, plan, want in (("original", ex["values"], 0), ("corrected", ex["corrected"], 1)):
-            params = np.array([[[plan[f"{k}_{i}"] for k in e2.KINDS] for i in (1, 2, 3)]])
+            params = np.array([[[plan[f"{k}_{i}"] for k in e2.CUBE_TREATMENTS] for i in (1, 2, 3)]])
             frame = simulate(params, PhysicsConfig(), backend="native")
             assert int(frame["onTop_3"].iloc[0]) == want, key
     # sharpness, the curve and the closed loop from fewer towers are on the page
@@ -152,7 +152,7 @@ def test_examples_through_stackfix(first_run):
         assert "correct" in ex["command"] and "--json" in ex["command"]
         assert [c["cube"] for c in ex["one_stack_per_cube"]] == [1, 2, 3]
         for which, plan in (("original", s["input"]), ("corrected", s["corrected"])):
-            params = np.array([[[plan[f"{k}_{i}"] for k in e2.KINDS] for i in (1, 2, 3)]])
+            params = np.array([[[plan[f"{k}_{i}"] for k in e2.CUBE_TREATMENTS] for i in (1, 2, 3)]])
             frame = simulate(params, PhysicsConfig(), backend="native")
             assert ex[f"simulated_{which}"] == {
                 f"onTop_{i}": int(frame[f"onTop_{i}"].iloc[0]) for i in (1, 2, 3)

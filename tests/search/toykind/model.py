@@ -21,7 +21,7 @@ from search.core.noise import exact_only
 from search.core.options import HoldsOptions, SearchOptions
 from search.core.scene import own_cubes_only
 from stackfix.files import atomic_write_text
-from stackfix.variables import SUPPORT, kind_of, treatment_names
+from stackfix.variables import SUPPORT, treatment_names, treatment_of
 from tests.search.toykind import FORMAT
 
 __all__ = ["ToyModel"]
@@ -32,7 +32,7 @@ class ToySpace(Treatments):
 
     def __init__(self, names):
         self.names = tuple(names)
-        self.ranges = tuple(SUPPORT[kind_of(n)] for n in self.names)
+        self.ranges = tuple(SUPPORT[treatment_of(n)] for n in self.names)
         self._pos = {n: i for i, n in enumerate(self.names)}
 
     def parse_values(self, values, clip=False):
@@ -239,7 +239,7 @@ class ToyModel:
         def scaled(s):
             out = {}
             for t, v in vals.items():
-                lo = SUPPORT["dropOff"][0] if kind_of(t) == "dropOff" else 0.0
+                lo = SUPPORT["dropOff"][0] if treatment_of(t) == "dropOff" else 0.0
                 out[t] = v if t in fixed else lo + s * (v - lo)
             return out
 
