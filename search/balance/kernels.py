@@ -32,7 +32,7 @@ from numba import njit
 
 from search.balance.noise_kernels import clipped_drop, p_noisy
 
-__all__ = ["correct_rows", "p_one", "p_rows", "p_rows_noisy"]
+__all__ = ["correct_rows", "p_rows", "p_rows_noisy"]
 
 IDENTITY, ABSOLUTE, SIGNED = 0, 1, 2
 DROP_LEVELS = (-1.0, 0.02, 0.01, 0.0)  # keep, at most 20 mm, at most 10 mm, the lowest
@@ -90,13 +90,6 @@ def p_rows(values, fmap, ftype, fref, cstage, cfeat, cw, first, last):
         feats = np.empty(fmap.shape[0])
         out[i] = _p(values[i], fmap, ftype, fref, cstage, cfeat, cw, first, last, feats)
     return out
-
-
-@njit(cache=True, nogil=True)
-def p_one(v, fmap, ftype, fref, cstage, cfeat, cw, first, last):
-    """P(goal) of one action ``v`` (treatments) over the stages ``first..last``."""
-    feats = np.empty(fmap.shape[0])
-    return _p(v, fmap, ftype, fref, cstage, cfeat, cw, first, last, feats)
 
 
 @njit(cache=True, nogil=True)

@@ -273,7 +273,7 @@ class BalanceModel:
             states = dict(zip(self.treatments, np.asarray(states, dtype=np.float64).T, strict=True))
         return self.p_values(self.check_values(states), self.check_evidence(evidence))
 
-    def table(
+    def policy(
         self, options=None, *, fixed=None, evidence=None, build=None, progress=None
     ) -> BalancePolicy:
         """The policy that answers with these options (None: the model's), fixed variables and

@@ -20,7 +20,7 @@ __all__ = ["BalancePolicy"]
 @dataclass(frozen=True)
 class BalancePolicy(HoldsOptions):
     """A balance model bound to fixed variables, evidence and options: what a lookup table is
-    to a table model (:meth:`BalanceModel.table`), answering many actions at once."""
+    to a table model (:meth:`BalanceModel.policy`), answering many actions at once."""
 
     model: BalanceModel
     options: SearchOptions

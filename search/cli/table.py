@@ -1,5 +1,6 @@
 """``stackfix table build`` and ``stackfix table export``: lookup tables of a model (the
-registry's :data:`search.kinds.TABLES`; a model builds its own, :meth:`Source.table`)."""
+registry's :data:`search.kinds.TABLES`; a model of a kind with tables builds its own,
+:meth:`search.CorrectionModel.table`)."""
 
 from __future__ import annotations
 

@@ -163,10 +163,17 @@ class Source(Protocol):
         """P(goal) of many states at once (``space.states_of``), given the evidence."""
         ...
 
-    def table(self, options=None, *, fixed=None, evidence=None, build=None, progress=None):
+    def policy(self, options=None, *, fixed=None, evidence=None, build=None, progress=None):
         """What answers many actions with these options (a :class:`search.SearchOptions`;
-        None: the source's own), fixed variables and evidence: a lookup table (a model builds
-        it with ``build``, reporting to ``progress``; a table is itself) or a balance policy."""
+        None: the source's own), fixed variables and evidence: for the paper's model its
+        lookup table (built with ``build``, reporting to ``progress``; a table is itself), for
+        a balance model a :class:`search.BalancePolicy`."""
+        ...
+
+    def at(self, names=None, scene=None) -> Source:
+        """This source for the tower whose treatments are ``names`` and the cubes of ``scene``
+        (a balance model transfers; a source that answers for its own tower and cubes is
+        itself there, and refuses other cubes)."""
         ...
 
     def options_for(self, noise) -> SearchOptions:

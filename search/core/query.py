@@ -319,5 +319,5 @@ def correct_many(source, frame, query: Query | None = None):
         raise InputError(msg)
     names = [c for c in getattr(frame, "columns", ()) if treatment_of(str(c))]
     bound = _bound(source, query, names)
-    table = bound.table(bound.query_options(query), fixed=query.fixed, evidence=query.evidence)
+    table = bound.policy(bound.query_options(query), fixed=query.fixed, evidence=query.evidence)
     return correct_frame(table, frame, query.clip)

@@ -73,7 +73,7 @@ class _Tables:
         evidence = dict(evidence or {})
         key = (tuple(fixed), tuple(sorted(evidence.items())))
         if key not in self._cache:
-            self._cache[key] = self.source.table(
+            self._cache[key] = self.source.policy(
                 self.options, fixed=fixed, evidence=evidence, build=self.build
             )
         return self._cache[key]

@@ -263,7 +263,7 @@ def tradeoff(
     for (t, m), eps_list in keys.items():
         step(f"corrections for target {t:g}, least support {m}")
         options = asked.replace(epsilon=min(eps_list), target=t, min_support=m)
-        table = model.table(options, build=build_table)
+        table = model.policy(options, build=build_table)
         for eps in sorted(set(eps_list)):
             ans = table.with_options(epsilon=eps).answers(values)
             unreached = int((ans.needs & ~ans.reached).sum())

@@ -303,6 +303,11 @@ class CorrectionModel:
         return build(self, fixed=list(fixed), evidence=evidence, options=options,
                      progress=progress)  # fmt: skip
 
+    def policy(self, options=None, *, fixed=None, evidence=None, build=None, progress=None):
+        """What answers many actions (:class:`search.core.protocol.Source`): its lookup table,
+        :meth:`table`."""
+        return self.table(options, fixed=fixed, evidence=evidence, build=build, progress=progress)
+
     def options_for(self, noise) -> SearchOptions:
         """The model's options; execution noise is refused (it answers for the exact action)."""
         from search.core.noise import exact_only

@@ -75,7 +75,7 @@ def test_the_papers_model_refuses_noise_given_inside_the_options():
     for call in (
         lambda: search.prevent(model, action, options=noisy),
         lambda: search.build_table(model, options=noisy),
-        lambda: model.table(options=noisy),
+        lambda: model.policy(options=noisy),
     ):
         with pytest.raises(search.InputError, match="answers for the exact action"):
             call()
@@ -87,11 +87,11 @@ def test_every_source_builds_its_answers_for_many_from_one_options_value():
     asked = paper.options.replace(epsilon=0.6, target=0.9)
     table = paper.table(asked)
     assert table.options == asked
-    assert table.table(asked) is table  # a table answers for its own options
+    assert table.policy(asked) is table  # a table answers for its own options
     with pytest.raises(search.FingerprintError, match="epsilon 0.7"):
-        table.table(asked.replace(epsilon=0.7))
+        table.policy(asked.replace(epsilon=0.7))
     noisy = ours.options_for(search.Noise(xy=0.002))
-    assert ours.table(noisy).options == noisy and noisy.epsilon == 0.95  # chosen for 2 mm
+    assert ours.policy(noisy).options == noisy and noisy.epsilon == 0.95  # chosen for 2 mm
     assert ours.query_options(search.Query(noise="xy=2mm")) == noisy
     with pytest.raises(search.InputError, match="answers for the exact action"):
         paper.options_for(search.Noise(xy=0.002))

@@ -281,7 +281,7 @@ class LookupTable(HoldsOptions, TableFiles, TableExport):
         flat = np.asarray(self.space.flat_of(states))
         return self._read_many("p", flat)
 
-    def table(
+    def policy(
         self, options=None, *, fixed=None, evidence=None, build=None, progress=None
     ) -> LookupTable:
         """This table, when the options, fixed variables and evidence asked are its own.
@@ -312,7 +312,7 @@ class LookupTable(HoldsOptions, TableFiles, TableExport):
         """:meth:`lookup` for many actions at once (:func:`search.table_answers`)."""
         from search.paper.batch import table_answers
 
-        return table_answers(self.table(fixed=fixed, evidence=evidence), values, clip)
+        return table_answers(self.policy(fixed=fixed, evidence=evidence), values, clip)
 
     def check(self, query) -> None:
         """Refuse a query this table cannot answer: other options, or logic sampling."""

@@ -257,7 +257,7 @@ class ToyModel:
         return ToyAnswers(p, needs, reached, changed, corrected, self.treatments, p_solution,
                           support, s)  # fmt: skip
 
-    def table(self, options=None, *, fixed=None, evidence=None, build=None, progress=None):
+    def policy(self, options=None, *, fixed=None, evidence=None, build=None, progress=None):
         opts = options or self.options
         exact_only(opts.noise, "a toy model")
         return ToyPolicy(self, opts, self._fixed(fixed), self._last(evidence))
@@ -270,13 +270,13 @@ class ToyModel:
         return query.options(self.options_for(query.noise))
 
     def answers(self, values, clip=False, *, fixed=None, evidence=None):
-        return self.table(fixed=fixed, evidence=evidence).answers(values, clip)
+        return self.policy(fixed=fixed, evidence=evidence).answers(values, clip)
 
     def check(self, query):
         if query.method != "exact":
             msg = "a toy model computes exact answers only"
             raise InputError(msg)
-        self.table(self.query_options(query), fixed=query.fixed, evidence=query.evidence)
+        self.policy(self.query_options(query), fixed=query.fixed, evidence=query.evidence)
 
     def predict(self, state, query):
         vals = dict(zip(self.treatments, state, strict=True))
