@@ -10,11 +10,33 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from search.balance.model import BalanceModel
 
-__all__ = ["FORMAT", "VERSION", "decisions_sha256", "save", "to_json"]
+__all__ = ["FORMAT", "VERSION", "content", "decisions_sha256", "fingerprint", "save", "to_json"]
 
 FORMAT = "stackfix.balance-model"
 VERSION = 2
 """2: the options (noise-free and per noise level) are inside the file's checksum."""
+
+
+def content(model: BalanceModel) -> dict[str, Any]:
+    """What a model's answers depend on: its height, goal, ranges, causes and (for other
+    cubes than the paper's 5 cm ones of 100 g) its scene."""
+    from search.core.scene import Scene
+
+    out = {
+        "n_cubes": model.n_cubes,
+        "goal": model.goal.to_json(),
+        "ranges": {t: list(r) for t, r in model.ranges.items()},
+        "stages": [[c.to_json() for c in causes] for causes in model.stages],
+    }
+    if model.scene != Scene():  # the paper's cubes: files of old keep their form
+        out["scene"] = model.scene.to_json()
+    return out
+
+
+def fingerprint(model: BalanceModel) -> str:
+    """SHA-256 of :func:`content`."""
+    text = json.dumps(content(model), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def decisions_sha256(model: BalanceModel) -> str:
@@ -32,7 +54,7 @@ def decisions_sha256(model: BalanceModel) -> str:
 def to_json(model: BalanceModel) -> dict[str, Any]:
     """The content of ``model``'s file: format, version, causes, options, structure, meta and
     fingerprint."""
-    body = model._content()
+    body = content(model)
     out = {
         "format": FORMAT,
         "version": VERSION,

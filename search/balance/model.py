@@ -33,8 +33,6 @@ drops kept or lowered; the cheapest such plan (Euclidean distance in metres) is 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -60,8 +58,8 @@ from search.balance.space import ActionSpace
 from search.core.actions import check_actions
 from search.core.errors import InputError, ModelError
 from search.core.goal import Goal
-from search.core.noise import Noise
-from search.core.options import SearchOptions
+from search.core.noise import Noise, parse_noise
+from search.core.options import SearchOptions, TieBreak
 from search.core.scene import Scene
 from stackfix.variables import SUPPORT, cube_of, outcome_names, treatment_names, treatment_of
 
@@ -166,22 +164,11 @@ class BalanceModel:
         """The model file's content (:func:`search.balance.fileformat.to_json`)."""
         return fileformat.to_json(self)
 
-    def _content(self) -> dict[str, Any]:
-        out = {
-            "n_cubes": self.n_cubes,
-            "goal": self.goal.to_json(),
-            "ranges": {t: list(r) for t, r in self.ranges.items()},
-            "stages": [[c.to_json() for c in causes] for causes in self.stages],
-        }
-        if self.scene != Scene():  # the paper's 5 cm cubes of 100 g: files of old keep their form
-            out["scene"] = self.scene.to_json()
-        return out
-
     @property
     def fingerprint(self) -> str:
-        """SHA-256 of what the answers depend on: causes, weights, goal, ranges."""
-        text = json.dumps(self._content(), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
+        """SHA-256 of what the answers depend on: causes, weights, goal, ranges, scene
+        (:func:`search.balance.fileformat.fingerprint`)."""
+        return fileformat.fingerprint(self)
 
     def with_options(self, **changes) -> BalanceModel:
         """The model with its noise-free options changed (its noise options kept)."""
@@ -293,11 +280,15 @@ class BalanceModel:
 
     def check(self, query) -> None:
         """Refuse what a balance model does not do: logic sampling, least supports,
-        tie-breaks; and malformed fixed variables or evidence."""
+        tie-breaks; and malformed fixed variables or evidence (the query's options are merged
+        where it is answered, once)."""
         if query.method != "exact":
             msg = "a balance model computes exact answers; --method logic is for table models"
             raise InputError(msg)
-        self._policy(self.query_options(query), query.fixed, query.evidence)
+        if query.min_support or query.tie_break not in (None, TieBreak.FIRST):
+            self._policy(self.query_options(query), query.fixed, query.evidence)  # refuses
+        self.check_evidence(query.evidence)
+        self.check_fixed(query.fixed)
 
     def query_options(self, query) -> SearchOptions:
         """The options one query answers with: the query's, else those chosen for its noise."""
@@ -306,27 +297,22 @@ class BalanceModel:
     def predict(self, state, query) -> dict:
         """P(goal) of one action (``state`` is the action, :meth:`ActionSpace.state_of`), under
         the query's noise (with the noise-free P beside it when there is noise)."""
-        values = dict(zip(self.treatments, state, strict=True))
+        v = np.asarray(state, dtype=np.float64)
         noise = query.noise or Noise()
-        out = {
-            "p": self.p(values, query.evidence, noise=noise, fixed=query.fixed),
-            "evidence": dict(query.evidence or {}),
-        }
+        last, held = self.check_evidence(query.evidence), self.check_fixed(query.fixed)
+        out = {"p": self._p_one(v, held, last, noise), "evidence": dict(query.evidence or {})}
         if not noise.is_zero:
             out["noise"] = noise.to_json()
-            out["p_without_noise"] = self.p(values, query.evidence)
+            out["p_without_noise"] = self._p_one(v, (), last, Noise())
         return out
 
     def correct(self, values, query) -> BalanceAnswer:
-        """Predict and prevent one action with the query's options (and noise)."""
+        """Predict and prevent one action with the query's options (and noise): merged into
+        the model's once, here, and passed down as one value."""
         self.check(query)
-        return self.correct_one(
-            values,
-            fixed=query.fixed,
-            evidence=query.evidence,
-            options=self.query_options(query),
-            clip=query.clip,
-        )
+        given = self.space.parse_values(values, query.clip)
+        last, held = self.check_evidence(query.evidence), self.check_fixed(query.fixed)
+        return self._answer(given, held, last, query.evidence, self.query_options(query))
 
     def with_table(self, table):
         msg = "a balance model answers directly; it has no lookup table to answer from"
@@ -440,13 +426,20 @@ class BalanceModel:
         >>> round(model.p({"xOff_1": 0.02, "yOff_1": 0.0, "dropOff_1": 0.01}, noise="xy=3mm"), 3)
         0.903
         """
-        from search.balance.kernels import _prob
-
-        noise = SearchOptions.check("noise", noise)
+        noise = noise if noise is None or isinstance(noise, Noise) else parse_noise(noise)
         given = self.space.parse_values(values, clip)
         last = self.check_evidence(evidence) if evidence else 0
         held = self.check_fixed(fixed) if fixed else ()
-        v = np.fromiter((given[t] for t in self.treatments), np.float64, len(self.treatments))
+        return self._p_one(self._vector(given), held, last, noise)
+
+    def _vector(self, given: Mapping[str, float]) -> np.ndarray:
+        return np.fromiter((given[t] for t in self.treatments), np.float64, len(self.treatments))
+
+    def _p_one(self, v: np.ndarray, held: Sequence[str], last: int, noise: Noise) -> float:
+        """The kernel's P(goal) of the action vector ``v`` (checked), the ``held`` treatments
+        executed as given, stages 1..last known to have stood."""
+        from search.balance.kernels import _prob
+
         prog = self._program["prog"]
         feats = np.empty(prog[0].shape[0])  # Program.fmap
         args = (prog, self._noise_args(noise), last + 1, self.goal_stage, feats)
@@ -561,18 +554,18 @@ class BalanceModel:
         >>> b.needs_correction, round(b.corrected["xOff_1"], 4), b.p_solution > 0.95
         (True, 0.0188, True)
         """
-        from search.balance.kernels import _prob
-
-        base = options or self.options_for(SearchOptions.check("noise", noise))
+        noise = noise if noise is None or isinstance(noise, Noise) else parse_noise(noise)
+        base = options or self.options_for(noise)
         opts = base.replace(epsilon=epsilon, target=target, noise=noise if options else None)
         given = self.space.parse_values(values, clip)
         last = self.check_evidence(evidence) if evidence else 0
         held = self.check_fixed(fixed) if fixed else ()
-        v = np.fromiter((given[t] for t in self.treatments), np.float64, len(self.treatments))
-        prog = self._program["prog"]
-        feats = np.empty(prog[0].shape[0])  # Program.fmap
-        args = (prog, self._noise_args(opts.noise), last + 1, self.goal_stage, feats)
-        p0 = float(_prob(v, self._free(held), *args))
+        return self._answer(given, held, last, evidence, opts)
+
+    def _answer(self, given, held, last: int, evidence, opts: SearchOptions) -> BalanceAnswer:
+        """One checked action's answer with the options ``opts`` (merged already)."""
+        v = self._vector(given)
+        p0 = self._p_one(v, held, last, opts.noise)
         corrected, p1, reached, changed = given, p0, True, ()
         if opts.flags(p0):
             best, p1s, ok = self._correct_matrix(v[None, :], held, last, opts)

@@ -156,15 +156,14 @@ def query(
     fixed: list[str] | None = None,
     evidence: list[str] | None = None,
     method: str = Query.method,
-    cube_size: float | None = None,
+    cube_size=None,
     **options,
 ) -> Query:
     """The :class:`search.Query` of a command's query options (``options``: the search
-    options, the sampling options, ``clip`` and ``noise``; ``cube_size`` its scene)."""
+    options, the sampling options, ``clip`` and ``noise``; ``cube_size`` its scene, the
+    :class:`search.Scene` its callback made)."""
     if cube_size is not None:
-        from search.core.scene import Scene
-
-        options["scene"] = Scene(cube_size=cube_size)
+        options["scene"] = cube_size
     return Query(
         fixed=tuple(parse_names(fixed, what="fixed variable", error=InputError)),
         evidence=parse_assignments(
@@ -291,10 +290,11 @@ NOISE = Annotated[
 ]
 
 
-def _cube_size(value: float) -> float:
+def _cube_size(value: float):
+    """The scene of cubes of that edge (:class:`search.Scene`), made once."""
     from search.core.scene import Scene
 
-    return Scene(cube_size=value).cube_size
+    return Scene(cube_size=value)
 
 
 CUBE_SIZE = Annotated[

@@ -180,6 +180,8 @@ class SearchOptions:
         if name == "tie_break":
             return TieBreak.parse(value)
         if name == "noise":
+            if isinstance(value, Noise):  # checked when it was made
+                return value
             return Noise.from_json(value) if isinstance(value, dict) else parse_noise(value)
         msg = f"unknown search option {name!r}"
         raise InputError(msg)

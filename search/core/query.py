@@ -106,7 +106,7 @@ class Query:
     def __post_init__(self) -> None:
         for name in ("epsilon", "target", "min_support", "tie_break", "noise"):
             value = getattr(self, name)
-            if value is not None:
+            if value is not None and not isinstance(value, Noise | TieBreak):  # made checked
                 object.__setattr__(self, name, SearchOptions.check(name, value))
         if self.method not in METHODS:
             msg = f"unknown method {self.method!r}; known: {list(METHODS)}"

@@ -95,3 +95,42 @@ def test_every_source_builds_its_answers_for_many_from_one_options_value():
     assert ours.query_options(search.Query(noise="xy=2mm")) == noisy
     with pytest.raises(search.InputError, match="answers for the exact action"):
         paper.options_for(search.Noise(xy=0.002))
+
+
+@pytest.fixture
+def noise_parses(monkeypatch):
+    """Every reading of an execution noise (text, or a value passed through)."""
+    import search.core.noise as noise_module
+
+    seen = []
+    original = noise_module.parse_noise
+
+    def counted(value):
+        seen.append(value)
+        return original(value)
+
+    for module in (options_module, noise_module):
+        monkeypatch.setattr(module, "parse_noise", counted)
+    import search.balance.model as balance_model
+
+    monkeypatch.setattr(balance_model, "parse_noise", counted)
+    return seen
+
+
+@pytest.mark.parametrize("command", ["predict", "correct", "explain"])
+def test_a_noise_from_the_command_line_is_read_once(noise_parses, command):
+    args = [command, f"{MODELS}/e2_3stack.json", *TOWER, "--noise", "xy=2mm,drop=1mm"]
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0, r.output
+    assert noise_parses == ["xy=2mm,drop=1mm"]  # the flag's callback; nothing below
+    model = search.load_balance(f"{MODELS}/e2_3stack.json")
+    chosen = model.options_for(search.parse_noise("xy=2mm,drop=1mm")).epsilon
+    arrived = "noise xy=2mm,drop=1mm" if command == "predict" else f"{chosen:g}"
+    assert chosen != model.options.epsilon and arrived in r.output  # the noise arrived
+
+
+def test_a_noise_from_python_is_read_once(noise_parses):
+    source = search.load_source(f"{MODELS}/e2_3stack.json")
+    action = dict(a.split("=") for a in TOWER)
+    answer = search.correct(source, action, search.Query(noise="xy=2mm"))
+    assert answer.noise.xy == 0.002 and noise_parses == ["xy=2mm"]
