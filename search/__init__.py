@@ -4,7 +4,8 @@ closed loop that scores them, and the held-out choice of a model and its thresho
 Public API (each name is imported on first use, so that ``stackfix`` starts without loading
 numpy, pandas or bn for a command that does not need them):
 
-* models: :class:`CorrectionModel`, :func:`learn` with one :class:`LearnConfig`,
+* models: :class:`CorrectionModel` (the paper's, also :class:`PaperModel`), :func:`learn`
+  with one :class:`LearnConfig`,
   :func:`load_model`, :func:`blacklist`, :func:`default_intervals`, :func:`parse_intervals`,
   :class:`Goal`, :func:`parse_goal`, :class:`StateSpace`
 * the scene (:class:`Scene`: the cubes' size and mass); the robot's execution noise:
@@ -46,195 +47,98 @@ command.
 from __future__ import annotations
 
 from importlib import import_module
-from typing import TYPE_CHECKING
 
-__all__ = [
-    "ActionSpace",
-    "Answer",
-    "Answers",
-    "BFSResult",
-    "BalanceAnswer",
-    "BalanceAnswers",
-    "BalanceConfig",
-    "BalanceModel",
-    "BalancePolicy",
-    "BalanceSelected",
-    "BalanceSelection",
-    "Confusion",
-    "Correction",
-    "CorrectionModel",
-    "DEFAULT_EPSILON",
-    "DISCRETIZATIONS",
-    "DataSetSimulator",
-    "Derived",
-    "Disagreement",
-    "Evaluation",
-    "FingerprintError",
-    "Goal",
-    "InputError",
-    "LearnConfig",
-    "LearnReport",
-    "LearnerChoice",
-    "LookupTable",
-    "ModelError",
-    "Point",
-    "Noise",
-    "Scene",
-    "Prediction",
-    "Query",
-    "RangeError",
-    "SearchError",
-    "SearchOptions",
-    "Selected",
-    "SelectionConfig",
-    "Source",
-    "StateSpace",
-    "StoreBusyError",
-    "StoreError",
-    "TableAnswers",
-    "TableError",
-    "ThresholdChoice",
-    "TieBreak",
-    "blacklist",
-    "build_table",
-    "check_action",
-    "check_actions",
-    "choose",
-    "choose_balance_thresholds",
-    "choose_learner",
-    "choose_thresholds",
-    "closest_success",
-    "compare_learners",
-    "correct",
-    "correct_many",
-    "default_intervals",
-    "derived_variables",
-    "describe",
-    "disagreement",
-    "evaluate",
-    "evaluate_files",
-    "explain_change",
-    "explanation",
-    "final_model",
-    "holdout",
-    "learn",
-    "learn_balance",
-    "least_alarms",
-    "load_balance",
-    "load_model",
-    "load_source",
-    "nearest_success_grid",
-    "open_source",
-    "parse_goal",
-    "parse_intervals",
-    "parse_noise",
-    "execute",
-    "predict",
-    "prediction_scores",
-    "prevent",
-    "sampled_probability",
-    "select",
-    "select_balance",
-    "sharpness",
-    "success_grid",
-    "support_grid",
-    "table_answers",
-    "tradeoff",
-]
-
-_WHERE = {
-    "BalanceModel": "search.balance.model",
-    "BalanceConfig": "search.balance.config",
-    "BalanceAnswer": "search.balance.answers",
-    "BalanceAnswers": "search.balance.answers",
-    "BalancePolicy": "search.balance.policy",
-    "ActionSpace": "search.balance.space",
-    "learn_balance": "search.balance.learning",
-    "load_balance": "search.balance.io",
-    "Derived": "search.balance.derived",
-    "derived_variables": "search.balance.derived",
-    "BalanceSelection": "search.balance.selection",
-    "BalanceSelected": "search.balance.selection",
-    "choose_balance_thresholds": "search.balance.selection",
-    "select_balance": "search.balance.selection",
-    "least_alarms": "search.balance.selection",
-    "sharpness": "search.evaluation.sharpness",
-    "SearchError": "search.core.errors",
-    "InputError": "search.core.errors",
-    "ModelError": "search.core.errors",
-    "RangeError": "search.core.errors",
-    "StoreBusyError": "search.core.errors",
-    "StoreError": "search.core.errors",
-    "TableError": "search.core.errors",
-    "FingerprintError": "search.core.errors",
-    "DEFAULT_EPSILON": "search.core.options",
-    "SearchOptions": "search.core.options",
-    "TieBreak": "search.core.options",
-    "DISCRETIZATIONS": "search.paper.config",
-    "LearnConfig": "search.paper.config",
-    "default_intervals": "search.paper.config",
-    "parse_intervals": "search.paper.config",
-    "LearnReport": "search.paper.learning",
-    "blacklist": "search.core.knowledge",
-    "learn": "search.paper.learning",
-    "CorrectionModel": "search.paper.model",
-    "load_model": "search.paper.model",
-    "Goal": "search.core.goal",
-    "parse_goal": "search.core.goal",
-    "StateSpace": "search.paper.space",
-    "success_grid": "search.paper.inference",
-    "sampled_probability": "search.paper.inference",
-    "support_grid": "search.paper.inference",
-    "BFSResult": "search.paper.bfs",
-    "closest_success": "search.paper.bfs",
-    "nearest_success_grid": "search.paper.bfs",
-    "prevent": "search.paper.prevention",
-    "Correction": "search.paper.correction",
-    "explain_change": "search.paper.explain",
-    "LookupTable": "search.paper.table.memory",
-    "build_table": "search.paper.table.build",
-    "check_action": "search.core.actions",
-    "check_actions": "search.core.actions",
-    "TableAnswers": "search.paper.batch",
-    "table_answers": "search.paper.batch",
-    "Query": "search.core.query",
-    "Prediction": "search.core.query",
-    "Noise": "search.core.noise",
-    "Scene": "search.core.scene",
-    "parse_noise": "search.core.noise",
-    "execute": "search.evaluation.execution",
-    "Source": "search.core.protocol",
-    "Answer": "search.core.protocol",
-    "Answers": "search.core.protocol",
-    "predict": "search.core.query",
-    "correct": "search.core.query",
-    "explanation": "search.core.query",
-    "correct_many": "search.core.query",
-    "load_source": "search.core.sources",
-    "open_source": "search.core.sources",
-    "evaluate": "search.evaluation.closed_loop",
-    "evaluate_files": "search.evaluation.files",
-    "Evaluation": "search.evaluation.scoring",
-    "Confusion": "search.evaluation.scoring",
-    "DataSetSimulator": "search.evaluation.simulator",
-    "disagreement": "search.evaluation.compare",
-    "Disagreement": "search.evaluation.compare",
-    "holdout": "search.evaluation.tradeoff",
-    "prediction_scores": "search.evaluation.tradeoff",
-    "compare_learners": "search.paper.selection",
-    "tradeoff": "search.evaluation.tradeoff",
-    "choose": "search.evaluation.tradeoff",
-    "Point": "search.evaluation.tradeoff",
-    "SelectionConfig": "search.paper.selection",
-    "LearnerChoice": "search.paper.selection",
-    "ThresholdChoice": "search.evaluation.tradeoff",
-    "Selected": "search.paper.selection",
-    "choose_learner": "search.paper.selection",
-    "choose_thresholds": "search.paper.selection",
-    "final_model": "search.paper.selection",
-    "select": "search.paper.selection",
-    "describe": "search.paper.selection",
+#: Every public name, where it lives: a name is added here and only here (``__all__``, the
+#: lazy import and ``dir(search)`` are made from it).
+_PUBLIC: dict[str, tuple[str, ...]] = {
+    "search.balance.answers": ("BalanceAnswer", "BalanceAnswers"),
+    "search.balance.config": ("BalanceConfig",),
+    "search.balance.derived": ("Derived", "derived_variables"),
+    "search.balance.io": ("load_balance",),
+    "search.balance.learning": ("learn_balance",),
+    "search.balance.model": ("BalanceModel",),
+    "search.balance.policy": ("BalancePolicy",),
+    "search.balance.selection": (
+        "BalanceSelected",
+        "BalanceSelection",
+        "choose_balance_thresholds",
+        "least_alarms",
+        "select_balance",
+    ),
+    "search.balance.space": ("ActionSpace",),
+    "search.core.actions": ("check_action", "check_actions"),
+    "search.core.errors": (
+        "FingerprintError",
+        "InputError",
+        "ModelError",
+        "RangeError",
+        "SearchError",
+        "StoreBusyError",
+        "StoreError",
+        "TableError",
+    ),
+    "search.core.goal": ("Goal", "parse_goal"),
+    "search.core.knowledge": ("blacklist",),
+    "search.core.noise": ("Noise", "parse_noise"),
+    "search.core.options": ("DEFAULT_EPSILON", "SearchOptions", "TieBreak"),
+    "search.core.protocol": ("Answer", "Answers", "Source"),
+    "search.core.query": (
+        "Prediction",
+        "Query",
+        "correct",
+        "correct_many",
+        "explanation",
+        "predict",
+    ),
+    "search.core.scene": ("Scene",),
+    "search.core.sources": ("load_source", "open_source"),
+    "search.evaluation.closed_loop": ("evaluate",),
+    "search.evaluation.compare": ("Disagreement", "disagreement"),
+    "search.evaluation.execution": ("execute",),
+    "search.evaluation.files": ("evaluate_files",),
+    "search.evaluation.scoring": ("Confusion", "Evaluation"),
+    "search.evaluation.sharpness": ("sharpness",),
+    "search.evaluation.simulator": ("DataSetSimulator",),
+    "search.evaluation.tradeoff": (
+        "Point",
+        "ThresholdChoice",
+        "choose",
+        "holdout",
+        "prediction_scores",
+        "tradeoff",
+    ),
+    "search.paper.batch": ("TableAnswers", "table_answers"),
+    "search.paper.bfs": ("BFSResult", "closest_success", "nearest_success_grid"),
+    "search.paper.config": (
+        "DISCRETIZATIONS",
+        "LearnConfig",
+        "default_intervals",
+        "parse_intervals",
+    ),
+    "search.paper.correction": ("Correction",),
+    "search.paper.explain": ("explain_change",),
+    "search.paper.inference": ("sampled_probability", "success_grid", "support_grid"),
+    "search.paper.learning": ("LearnReport", "learn"),
+    "search.paper.model": ("CorrectionModel", "PaperModel", "load_model"),
+    "search.paper.prevention": ("prevent",),
+    "search.paper.selection": (
+        "LearnerChoice",
+        "Selected",
+        "SelectionConfig",
+        "choose_learner",
+        "choose_thresholds",
+        "compare_learners",
+        "describe",
+        "final_model",
+        "select",
+    ),
+    "search.paper.space": ("StateSpace",),
+    "search.paper.table.build": ("build_table",),
+    "search.paper.table.memory": ("LookupTable",),
 }
+
+_WHERE = {name: module for module, names in _PUBLIC.items() for name in names}
+__all__ = sorted(_WHERE)  # noqa: PLE0605 - made from _PUBLIC
 
 
 def __getattr__(name: str):
@@ -248,78 +152,3 @@ def __getattr__(name: str):
 
 def __dir__() -> list[str]:
     return sorted(__all__)
-
-
-if TYPE_CHECKING:
-    from search.balance.answers import BalanceAnswer, BalanceAnswers
-    from search.balance.config import BalanceConfig
-    from search.balance.derived import Derived, derived_variables
-    from search.balance.io import load_balance
-    from search.balance.learning import learn_balance
-    from search.balance.model import BalanceModel
-    from search.balance.policy import BalancePolicy
-    from search.balance.selection import (
-        BalanceSelected,
-        BalanceSelection,
-        choose_balance_thresholds,
-        least_alarms,
-        select_balance,
-    )
-    from search.balance.space import ActionSpace
-    from search.core.actions import check_action, check_actions
-    from search.core.errors import (
-        FingerprintError,
-        InputError,
-        ModelError,
-        RangeError,
-        SearchError,
-        StoreBusyError,
-        StoreError,
-        TableError,
-    )
-    from search.core.goal import Goal, parse_goal
-    from search.core.knowledge import blacklist
-    from search.core.noise import Noise, parse_noise
-    from search.core.options import DEFAULT_EPSILON, SearchOptions, TieBreak
-    from search.core.protocol import Answer, Answers, Source
-    from search.core.query import Prediction, Query, correct, correct_many, explanation, predict
-    from search.core.scene import Scene
-    from search.core.sources import load_source, open_source
-    from search.evaluation.closed_loop import evaluate
-    from search.evaluation.compare import Disagreement, disagreement
-    from search.evaluation.execution import execute
-    from search.evaluation.files import evaluate_files
-    from search.evaluation.scoring import Confusion, Evaluation
-    from search.evaluation.sharpness import sharpness
-    from search.evaluation.simulator import DataSetSimulator
-    from search.evaluation.tradeoff import (
-        Point,
-        ThresholdChoice,
-        choose,
-        holdout,
-        prediction_scores,
-        tradeoff,
-    )
-    from search.paper.batch import TableAnswers, table_answers
-    from search.paper.bfs import BFSResult, closest_success, nearest_success_grid
-    from search.paper.config import DISCRETIZATIONS, LearnConfig, default_intervals, parse_intervals
-    from search.paper.correction import Correction
-    from search.paper.explain import explain_change
-    from search.paper.inference import sampled_probability, success_grid, support_grid
-    from search.paper.learning import LearnReport, learn
-    from search.paper.model import CorrectionModel, load_model
-    from search.paper.prevention import prevent
-    from search.paper.selection import (
-        LearnerChoice,
-        Selected,
-        SelectionConfig,
-        choose_learner,
-        choose_thresholds,
-        compare_learners,
-        describe,
-        final_model,
-        select,
-    )
-    from search.paper.space import StateSpace
-    from search.paper.table.build import build_table
-    from search.paper.table.memory import LookupTable

@@ -191,3 +191,21 @@ def test_each_limit_is_written_once():
                     if isinstance(t, ast.Name) and t.id in ("MAX_CUBES", "CUBE_SIZES", "SIZES"):
                         where.setdefault(t.id, []).append(str(p.relative_to(ROOT)))
     assert where == {"MAX_CUBES": ["stackfix/limits.py"], "CUBE_SIZES": ["stackfix/limits.py"]}
+
+
+def test_a_public_name_of_search_is_written_once():
+    import search
+
+    tree = ast.parse((ROOT / "search" / "__init__.py").read_text(encoding="utf-8"))
+    literal_all = [
+        n
+        for n in tree.body
+        if isinstance(n, ast.Assign)
+        and any(getattr(t, "id", None) == "__all__" for t in n.targets)
+        and isinstance(n.value, ast.List)
+    ]
+    type_checking = [n for n in tree.body if isinstance(n, ast.If) and _is_type_checking(n.test)]
+    assert literal_all == [] and type_checking == []
+    assert search.__all__ == sorted(search.__all__) and len(search.__all__) > 80
+    for name in search.__all__:
+        assert getattr(search, name) is not None, name

@@ -24,7 +24,7 @@ from search.core.options import SearchOptions
 from search.paper.space import StateSpace
 from stackfix.variables import cube_of
 
-__all__ = ["CorrectionModel", "load_model", "model_from_json", "model_from_network"]
+__all__ = ["CorrectionModel", "PaperModel", "load_model", "model_from_json", "model_from_network"]
 
 META_KEY = "search"
 META_VERSION = 2
@@ -453,6 +453,11 @@ class CorrectionModel:
             support={n: s for n in net.nodes if (s := _support(net, n)) is not None},
         )
         bn.save(out, path)
+
+
+#: The paper's model under a name that says whose it is (``CorrectionModel`` is its first name:
+#: every kind of model corrects).
+PaperModel = CorrectionModel
 
 
 def load_model(path) -> CorrectionModel:
