@@ -1,7 +1,6 @@
-"""Export of a lookup table to other tools: CSV (any size) or row-wise JSON, one row per state.
-
-:class:`TableExport` is inherited by :class:`search.paper.table.memory.LookupTable`.
-"""
+"""Export of a lookup table to other tools: CSV (any size) or row-wise JSON, one row per state
+(functions of the table, :meth:`search.LookupTable.export` and :meth:`~search.LookupTable.rows`
+call them)."""
 
 from __future__ import annotations
 
@@ -14,83 +13,82 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from search.core.errors import InputError
-from search.paper.table.formats import FORMAT
+from search.paper.table.formats import FORMAT, header
 from stackfix.files import atomic_write, atomic_write_text
 
 if TYPE_CHECKING:
     from search.paper.table.memory import LookupTable
 
-__all__ = ["EXPORT_FORMATS", "JSON_ROWS_LIMIT", "TableExport"]
+__all__ = ["EXPORT_FORMATS", "JSON_ROWS_LIMIT", "export", "rows"]
 
 #: The formats a table exports its rows to (:meth:`LookupTable.export`).
 EXPORT_FORMATS = ("csv", "json")
 JSON_ROWS_LIMIT = 1_000_000
 
 
-class TableExport:
-    """The rows of a :class:`search.LookupTable` for other tools, inherited by the table."""
+def _write_csv(table: LookupTable, tmp: str) -> None:
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
 
-    def _write_csv(self, tmp: str) -> None:
-        import pyarrow as pa
-        import pyarrow.csv as pcsv
+    writer = None
+    try:
+        for cols in _csv_chunks(table):
+            batch = pa.table({k: pa.array(v, from_pandas=True) for k, v in cols.items()})
+            if writer is None:
+                writer = pcsv.CSVWriter(tmp, batch.schema)
+            writer.write_table(batch)
+    finally:
+        if writer is not None:
+            writer.close()
 
-        writer = None
-        try:
-            for cols in _csv_chunks(self):
-                batch = pa.table({k: pa.array(v, from_pandas=True) for k, v in cols.items()})
-                if writer is None:
-                    writer = pcsv.CSVWriter(tmp, batch.schema)
-                writer.write_table(batch)
-        finally:
-            if writer is not None:
-                writer.close()
 
-    def rows(self) -> Iterator[dict]:
-        """One dict per state: its intervals, p, support, the solution's intervals, p and
-        distance."""
-        names = self.space.names
-        for i in range(self.n_states):
-            state = self.space.unflat(i)
-            j = int(self.solution[i])
-            sol = self.space.unflat(j)
-            row: dict = {"state": i}
-            row |= {
-                n: self.space.labels[a][k]
-                for a, (n, k) in enumerate(zip(names, state, strict=True))
-            }
-            row["p"] = _nan_none(self.p[i])
-            row["support"] = _support_none(self.support[i])
-            row |= {
-                f"solution_{n}": self.space.labels[a][k]
-                for a, (n, k) in enumerate(zip(names, sol, strict=True))
-            }
-            row["p_solution"] = _nan_none(self.p[j])
-            row["distance"] = int(self.distance[i])
-            row["reached"] = bool(self.reached[i])
-            yield row
+def rows(table: LookupTable) -> Iterator[dict]:
+    """One dict per state of ``table``: its intervals, p, support, the solution's intervals, p and
+    distance."""
+    names = table.space.names
+    for i in range(table.n_states):
+        state = table.space.unflat(i)
+        j = int(table.solution[i])
+        sol = table.space.unflat(j)
+        row: dict = {"state": i}
+        row |= {
+            n: table.space.labels[a][k] for a, (n, k) in enumerate(zip(names, state, strict=True))
+        }
+        row["p"] = _nan_none(table.p[i])
+        row["support"] = _support_none(table.support[i])
+        row |= {
+            f"solution_{n}": table.space.labels[a][k]
+            for a, (n, k) in enumerate(zip(names, sol, strict=True))
+        }
+        row["p_solution"] = _nan_none(table.p[j])
+        row["distance"] = int(table.distance[i])
+        row["reached"] = bool(table.reached[i])
+        yield row
 
-    def export(self, path: str | os.PathLike, fmt: str) -> None:
-        """Write the rows as CSV or as a JSON object (header fields + ``rows``), atomically.
 
-        CSV is written in chunks of states (any size of table); row-wise JSON is for tables of
-        at most ``JSON_ROWS_LIMIT`` states.
-        """
-        if fmt == "csv":
-            atomic_write(path, self._write_csv)
-        elif fmt == "json":
-            if self.n_states > JSON_ROWS_LIMIT:
-                msg = (
-                    f"a table of {self.n_states:,} states is too large for row-wise JSON "
-                    f"(at most {JSON_ROWS_LIMIT:,}); export it as CSV"
-                )
-                raise InputError(msg)
-            head = self.header()
-            head["format"] = FORMAT + ".rows"
-            head["rows"] = list(self.rows())
-            atomic_write_text(path, json.dumps(head, indent=None) + "\n")
-        else:
-            msg = f"unknown export format {fmt!r}; known: ['csv', 'json']"
+def export(table: LookupTable, path: str | os.PathLike, fmt: str) -> None:
+    """Write the rows of ``table`` as CSV or as a JSON object (header fields + ``rows``),
+    atomically.
+
+    CSV is written in chunks of states (any size of table); row-wise JSON is for tables of
+    at most ``JSON_ROWS_LIMIT`` states.
+    """
+    if fmt == "csv":
+        atomic_write(path, lambda tmp: _write_csv(table, tmp))
+    elif fmt == "json":
+        if table.n_states > JSON_ROWS_LIMIT:
+            msg = (
+                f"a table of {table.n_states:,} states is too large for row-wise JSON "
+                f"(at most {JSON_ROWS_LIMIT:,}); export it as CSV"
+            )
             raise InputError(msg)
+        head = header(table)
+        head["format"] = FORMAT + ".rows"
+        head["rows"] = list(rows(table))
+        atomic_write_text(path, json.dumps(head, indent=None) + "\n")
+    else:
+        msg = f"unknown export format {fmt!r}; known: ['csv', 'json']"
+        raise InputError(msg)
 
 
 def _csv_chunks(table: LookupTable, chunk: int = 1 << 20):

@@ -26,8 +26,9 @@ among the tower's outcomes, fixed variables among its treatments), and the array
 (``p`` in [0, 1] or NaN, solutions inside the grid, distances >= 0, ``reached`` 0/1, support
 >= -1): a JSON table on reading, a binary table by :meth:`LookupTable.verify`.
 
-:class:`TableFiles` holds the reading and writing of both, inherited by
-:class:`search.paper.table.memory.LookupTable`.
+Reading and writing both are functions of the table (:func:`save`, :func:`from_json`,
+:func:`open_table`, :func:`check_file`), which :class:`search.paper.table.memory.LookupTable`'s
+methods call.
 """
 
 from __future__ import annotations
@@ -59,7 +60,12 @@ __all__ = [
     "FORMATS",
     "MAGIC",
     "SCHEMA_VERSION",
-    "TableFiles",
+    "ARRAYS",
+    "from_json",
+    "header",
+    "open_table",
+    "check_file",
+    "save",
 ]
 
 FORMAT = "stackfix.table"
@@ -68,7 +74,7 @@ FORMATS = ("json", "binary")
 MAGIC = b"STACKFIX-TABLE\n\x00"
 #: Tables with more states than this are written in the binary format unless told otherwise.
 BINARY_ABOVE = 250_000
-_ARRAYS = {"p": "<f8", "solution": "<i4", "distance": "<i2", "reached": "|u1", "support": "<i8"}
+ARRAYS = {"p": "<f8", "solution": "<i4", "distance": "<i2", "reached": "|u1", "support": "<i8"}
 _ALIGN = 64
 #: States per checksummed block of a binary table (about 6 KB of its arrays: one block is
 #: hashed in some 10 us, and a query reads at most two blocks).
@@ -76,232 +82,215 @@ BLOCK_STATES = 256
 _DIGEST = 32
 
 
-class TableFiles:
-    """The JSON and binary files of a :class:`search.LookupTable` (its header, writing,
-    reading and verifying them), inherited by the table."""
+def header(table: LookupTable) -> dict:
+    """Every field of ``table`` but its arrays."""
+    return {
+        "format": FORMAT,
+        "schema_version": SCHEMA_VERSION,
+        "fingerprint": table.fingerprint,
+        "goal": table.goal.to_json(),
+        "options": table.options.to_json(),
+        "epsilon": table.epsilon,
+        "tie_break": table.tie_break.value,
+        "fixed": list(table.fixed),
+        "evidence": dict(table.evidence),
+        "method": table.method,
+        "n_states": table.n_states,
+        "space": table.space.to_json(),
+    }
 
-    def header(self) -> dict:
-        """Every field of the table but its arrays."""
-        return {
-            "format": FORMAT,
-            "schema_version": SCHEMA_VERSION,
-            "fingerprint": self.fingerprint,
-            "goal": self.goal.to_json(),
-            "options": self.options.to_json(),
-            "epsilon": self.epsilon,
-            "tie_break": self.tie_break.value,
-            "fixed": list(self.fixed),
-            "evidence": dict(self.evidence),
-            "method": self.method,
-            "n_states": self.n_states,
-            "space": self.space.to_json(),
+
+def save(table: LookupTable, path: str | os.PathLike, fmt: str | None = None) -> str:
+    """Write ``table`` atomically; ``fmt`` "json" or "binary" (default: by its size).
+
+    Returns the format written.
+    """
+    fmt = fmt or ("binary" if table.n_states > BINARY_ABOVE else "json")
+    if fmt == "json":
+        d = header(table) | {
+            "arrays": {k: _encode(np.asarray(getattr(table, k)), dt) for k, dt in ARRAYS.items()}
         }
+        d["sha256"] = _document_sha256(d)
+        atomic_write_text(path, json.dumps(d, allow_nan=True) + "\n")
+    elif fmt == "binary":
+        atomic_write(path, lambda tmp: _write_binary(table, tmp))
+    else:
+        msg = f"unknown table format {fmt!r}; known: {list(FORMATS)}"
+        raise InputError(msg)
+    return fmt
 
-    def save(self, path: str | os.PathLike, fmt: str | None = None) -> str:
-        """Write the table atomically; ``fmt`` "json" or "binary" (default: by its size).
 
-        Returns the format written.
-        """
-        fmt = fmt or ("binary" if self.n_states > BINARY_ABOVE else "json")
-        if fmt == "json":
-            d = self.header() | {
-                "arrays": {
-                    k: _encode(np.asarray(getattr(self, k)), dt) for k, dt in _ARRAYS.items()
-                }
-            }
-            d["sha256"] = _document_sha256(d)
-            atomic_write_text(path, json.dumps(d, allow_nan=True) + "\n")
-        elif fmt == "binary":
-            atomic_write(path, self._write_binary)
-        else:
-            msg = f"unknown table format {fmt!r}; known: {list(FORMATS)}"
-            raise InputError(msg)
-        return fmt
-
-    def _write_binary(self, tmp: str) -> None:
-        arrays = {k: np.ascontiguousarray(getattr(self, k), dtype=dt) for k, dt in _ARRAYS.items()}
-        arrays["blocks"] = _block_digests(arrays, self.n_states, BLOCK_STATES)
-        head = self.header()
-        layout = {}
-        # The header holds the offsets, which depend on its own length: fix a length first.
-        for _ in range(3):
-            text = json.dumps(head | {"arrays": layout}, allow_nan=True).encode("utf-8")
-            offset = _aligned(len(MAGIC) + 8 + 32 + len(text))
-            new = {}
-            for k, arr in arrays.items():
-                new[k] = {"offset": offset, "dtype": _ARRAYS.get(k, "|u1"), "count": int(arr.size)}
-                offset = _aligned(offset + arr.nbytes)
-            new["blocks"]["states"] = BLOCK_STATES
-            if new == layout:
-                break
-            layout = new
+def _write_binary(table: LookupTable, tmp: str) -> None:
+    arrays = {k: np.ascontiguousarray(getattr(table, k), dtype=dt) for k, dt in ARRAYS.items()}
+    arrays["blocks"] = _block_digests(arrays, table.n_states, BLOCK_STATES)
+    head = header(table)
+    layout = {}
+    # The header holds the offsets, which depend on its own length: fix a length first.
+    for _ in range(3):
         text = json.dumps(head | {"arrays": layout}, allow_nan=True).encode("utf-8")
-        h = hashlib.sha256()
-        with open(tmp, "wb") as fh:
+        offset = _aligned(len(MAGIC) + 8 + 32 + len(text))
+        new = {}
+        for k, arr in arrays.items():
+            new[k] = {"offset": offset, "dtype": ARRAYS.get(k, "|u1"), "count": int(arr.size)}
+            offset = _aligned(offset + arr.nbytes)
+        new["blocks"]["states"] = BLOCK_STATES
+        if new == layout:
+            break
+        layout = new
+    text = json.dumps(head | {"arrays": layout}, allow_nan=True).encode("utf-8")
+    h = hashlib.sha256()
+    with open(tmp, "wb") as fh:
 
-            def put(b: bytes) -> None:
-                fh.write(b)
-                h.update(b)
+        def put(b: bytes) -> None:
+            fh.write(b)
+            h.update(b)
 
-            put(MAGIC + struct.pack("<Q", len(text)) + hashlib.sha256(text).digest() + text)
-            pos = len(MAGIC) + 8 + 32 + len(text)
-            for k, arr in arrays.items():
-                put(b"\0" * (layout[k]["offset"] - pos))
-                put(memoryview(arr).cast("B"))
-                pos = layout[k]["offset"] + arr.nbytes
-            fh.write(h.digest())
+        put(MAGIC + struct.pack("<Q", len(text)) + hashlib.sha256(text).digest() + text)
+        pos = len(MAGIC) + 8 + 32 + len(text)
+        for k, arr in arrays.items():
+            put(b"\0" * (layout[k]["offset"] - pos))
+            put(memoryview(arr).cast("B"))
+            pos = layout[k]["offset"] + arr.nbytes
+        fh.write(h.digest())
 
-    @classmethod
-    def from_json(cls, d, source: str = "<table>") -> LookupTable:
-        """A table from the parsed JSON format (schemas 1 to 3)."""
-        _check_head(d, source)
-        if d.get("schema_version", 0) >= 3 or "sha256" in d:
-            if d.get("sha256") != _document_sha256(d):
-                msg = f"{source}: table content does not match its checksum (damaged file)"
-                raise TableError(msg)
-        try:
-            space = StateSpace.from_json(d["space"])
-            arrays = {
-                k: _decode(d["arrays"][k], dt, space.size, k, source)
-                for k, dt in _ARRAYS.items()
-                if k in d["arrays"] or k != "support"
-            }
-            table = cls(space=space, **_head_fields(d), **arrays)
-            table.check_arrays()
-            return table
-        except TableError as exc:
-            if str(exc).startswith(source):
-                raise
-            msg = f"{source}: {exc}"
-            raise TableError(msg) from None
-        except (KeyError, TypeError, ValueError, AttributeError, InputError) as exc:
-            msg = f"{source}: malformed table ({type(exc).__name__}: {exc})"
-            raise TableError(msg) from None
 
-    @classmethod
-    def open(cls, path: str | os.PathLike, *, verify: bool | None = None) -> LookupTable:
-        """Open a table file of either format (recognised by its content).
-
-        A binary table is memory-mapped: the magic, the header checksum and the file size are
-        checked; its arrays' bytes are checked block by block as queries read them (see
-        :meth:`lookup`), and all at once with ``verify=True`` (see :meth:`verify`). A binary
-        table written without block checksums is verified whole unless ``verify=False`` (the
-        documented opt-out: queries then check the ranges of the values they read only). A
-        JSON table is parsed and its arrays' checksums are always checked.
-        """
-        p = Path(path)
-        source = repr(str(p))
-        try:
-            with open(p, "rb") as fh:
-                start = fh.read(len(MAGIC))
-                if start != MAGIC:
-                    text = start + fh.read()
-                    return cls.from_json(_parse_json(text, source), source)
-                head_len, digest = struct.unpack("<Q32s", fh.read(40))
-                if head_len > 1 << 30:
-                    msg = f"{source}: damaged binary table (header length {head_len})"
-                    raise TableError(msg)
-                text = fh.read(head_len)
-                size = os.fstat(fh.fileno()).st_size
-        except FileNotFoundError:
-            msg = f"{source}: table file does not exist"
-            raise TableError(msg) from None
-        except IsADirectoryError:
-            msg = f"{source}: table file is a directory, not a file"
-            raise TableError(msg) from None
-        except OSError as exc:
-            msg = f"{source}: cannot read table file ({exc})"
-            raise TableError(msg) from None
-        except struct.error:
-            msg = f"{source}: damaged binary table (truncated header)"
-            raise TableError(msg) from None
-        if len(text) != head_len or hashlib.sha256(text).digest() != digest:
-            msg = f"{source}: binary table header does not match its checksum (damaged file)"
+def from_json(cls, d, source: str = "<table>") -> LookupTable:
+    """A table of class ``cls`` from the parsed JSON format (schemas 1 to 3)."""
+    _check_head(d, source)
+    if d.get("schema_version", 0) >= 3 or "sha256" in d:
+        if d.get("sha256") != _document_sha256(d):
+            msg = f"{source}: table content does not match its checksum (damaged file)"
             raise TableError(msg)
-        d = _parse_json(text, source)
-        _check_head(d, source)
-        try:
-            space = StateSpace.from_json(d["space"])
-            layout = d["arrays"]
-            end = max(
-                v["offset"] + v["count"] * np.dtype(v["dtype"]).itemsize for v in layout.values()
-            )
-            if size != end + 32:
-                msg = f"{source}: binary table has {size} bytes, expected {end + 32} (truncated?)"
-                raise TableError(msg)
-            arrays = {}
-            for k, dt in _ARRAYS.items():
-                v = layout[k]
-                if v["dtype"] != dt or v["count"] != space.size:
-                    msg = f"{source}: array {k!r} is {v['count']} x {v['dtype']}, expected {dt}"
-                    raise TableError(msg)
-                arrays[k] = np.memmap(
-                    p, dtype=dt, mode="r", offset=v["offset"], shape=(space.size,)
-                )
-            blocks = None
-            if "blocks" in layout:
-                v = layout["blocks"]
-                states = v.get("states")
-                if not isinstance(states, int) or states < 1:
-                    msg = f"{source}: block size {states!r}: expected a whole number >= 1"
-                    raise TableError(msg)
-                count = -(-space.size // states)
-                if v["dtype"] != "|u1" or v["count"] != count * _DIGEST:
-                    msg = f"{source}: block checksums are {v['count']} x {v['dtype']}"
-                    raise TableError(msg)
-                blocks = np.memmap(
-                    p, dtype=np.uint8, mode="r", offset=v["offset"], shape=(count, _DIGEST)
-                )
-            table = cls(space=space, **_head_fields(d), **arrays)
-            if blocks is not None:
-                table._blocks, table._block_states = np.asarray(blocks), states
-                table._checked = np.zeros(len(blocks), dtype=bool)
-        except TableError as exc:
-            if str(exc).startswith(source):
-                raise
-            msg = f"{source}: {exc}"
-            raise TableError(msg) from None
-        except (KeyError, TypeError, ValueError, AttributeError, InputError) as exc:
-            msg = f"{source}: malformed table header ({type(exc).__name__}: {exc})"
-            raise TableError(msg) from None
-        table._path = p
-        if verify or (verify is None and table._blocks is None):
-            table.verify()
+    try:
+        space = StateSpace.from_json(d["space"])
+        arrays = {
+            k: _decode(d["arrays"][k], dt, space.size, k, source)
+            for k, dt in ARRAYS.items()
+            if k in d["arrays"] or k != "support"
+        }
+        table = cls(space=space, **_head_fields(d), **arrays)
+        table.check_arrays()
         return table
+    except TableError as exc:
+        if str(exc).startswith(source):
+            raise
+        msg = f"{source}: {exc}"
+        raise TableError(msg) from None
+    except (KeyError, TypeError, ValueError, AttributeError, InputError) as exc:
+        msg = f"{source}: malformed table ({type(exc).__name__}: {exc})"
+        raise TableError(msg) from None
 
-    @classmethod
-    def load(cls, path: str | os.PathLike) -> LookupTable:
-        """:meth:`open` with the whole-file checksum verified (what the CLI uses)."""
-        return cls.open(path, verify=True)
 
-    def verify(self) -> None:
-        """Check a binary table's whole-file SHA-256 (a JSON table's arrays are checked on
-        reading); a damaged file raises :class:`TableError`."""
-        if self._path is None:
-            return
-        h = hashlib.sha256()
-        with open(self._path, "rb") as fh:
-            size = os.fstat(fh.fileno()).st_size
-            left = size - 32
-            while left > 0:
-                block = fh.read(min(left, 1 << 22))
-                if not block:
-                    break
-                h.update(block)
-                left -= len(block)
-            if h.digest() != fh.read(32):
-                msg = f"{str(self._path)!r}: table content does not match its checksum (damaged)"
+def open_table(cls, path: str | os.PathLike, *, verify: bool | None = None) -> LookupTable:
+    """Open a table file of either format (recognised by its content) as a ``cls``.
+
+    A binary table is memory-mapped: the magic, the header checksum and the file size are
+    checked; its arrays' bytes are checked block by block as queries read them (see
+    :meth:`lookup`), and all at once with ``verify=True`` (see :meth:`verify`). A binary
+    table written without block checksums is verified whole unless ``verify=False`` (the
+    documented opt-out: queries then check the ranges of the values they read only). A
+    JSON table is parsed and its arrays' checksums are always checked.
+    """
+    p = Path(path)
+    source = repr(str(p))
+    try:
+        with open(p, "rb") as fh:
+            start = fh.read(len(MAGIC))
+            if start != MAGIC:
+                text = start + fh.read()
+                return from_json(cls, _parse_json(text, source), source)
+            head_len, digest = struct.unpack("<Q32s", fh.read(40))
+            if head_len > 1 << 30:
+                msg = f"{source}: damaged binary table (header length {head_len})"
                 raise TableError(msg)
-        self.check_arrays()
-        if self._checked is not None:  # the whole file is the one written: so is every block
-            self._checked[:] = True
+            text = fh.read(head_len)
+            size = os.fstat(fh.fileno()).st_size
+    except FileNotFoundError:
+        msg = f"{source}: table file does not exist"
+        raise TableError(msg) from None
+    except IsADirectoryError:
+        msg = f"{source}: table file is a directory, not a file"
+        raise TableError(msg) from None
+    except OSError as exc:
+        msg = f"{source}: cannot read table file ({exc})"
+        raise TableError(msg) from None
+    except struct.error:
+        msg = f"{source}: damaged binary table (truncated header)"
+        raise TableError(msg) from None
+    if len(text) != head_len or hashlib.sha256(text).digest() != digest:
+        msg = f"{source}: binary table header does not match its checksum (damaged file)"
+        raise TableError(msg)
+    d = _parse_json(text, source)
+    _check_head(d, source)
+    try:
+        space = StateSpace.from_json(d["space"])
+        layout = d["arrays"]
+        end = max(v["offset"] + v["count"] * np.dtype(v["dtype"]).itemsize for v in layout.values())
+        if size != end + 32:
+            msg = f"{source}: binary table has {size} bytes, expected {end + 32} (truncated?)"
+            raise TableError(msg)
+        arrays = {}
+        for k, dt in ARRAYS.items():
+            v = layout[k]
+            if v["dtype"] != dt or v["count"] != space.size:
+                msg = f"{source}: array {k!r} is {v['count']} x {v['dtype']}, expected {dt}"
+                raise TableError(msg)
+            arrays[k] = np.memmap(p, dtype=dt, mode="r", offset=v["offset"], shape=(space.size,))
+        blocks = None
+        if "blocks" in layout:
+            v = layout["blocks"]
+            states = v.get("states")
+            if not isinstance(states, int) or states < 1:
+                msg = f"{source}: block size {states!r}: expected a whole number >= 1"
+                raise TableError(msg)
+            count = -(-space.size // states)
+            if v["dtype"] != "|u1" or v["count"] != count * _DIGEST:
+                msg = f"{source}: block checksums are {v['count']} x {v['dtype']}"
+                raise TableError(msg)
+            blocks = np.memmap(
+                p, dtype=np.uint8, mode="r", offset=v["offset"], shape=(count, _DIGEST)
+            )
+        table = cls(space=space, **_head_fields(d), **arrays)
+    except TableError as exc:
+        if str(exc).startswith(source):
+            raise
+        msg = f"{source}: {exc}"
+        raise TableError(msg) from None
+    except (KeyError, TypeError, ValueError, AttributeError, InputError) as exc:
+        msg = f"{source}: malformed table header ({type(exc).__name__}: {exc})"
+        raise TableError(msg) from None
+    if blocks is None:
+        table.attach(p)
+    else:
+        table.attach(p, np.asarray(blocks), states)
+    if verify or (verify is None and blocks is None):
+        table.verify()
+    return table
+
+
+def check_file(path: str | os.PathLike) -> None:
+    """Check a binary table file's whole-file SHA-256 (its last 32 bytes); a damaged file
+    raises :class:`TableError`."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        size = os.fstat(fh.fileno()).st_size
+        left = size - 32
+        while left > 0:
+            block = fh.read(min(left, 1 << 22))
+            if not block:
+                break
+            h.update(block)
+            left -= len(block)
+        if h.digest() != fh.read(32):
+            msg = f"{str(path)!r}: table content does not match its checksum (damaged)"
+            raise TableError(msg)
 
 
 def _block_digests(arrays: Mapping[str, np.ndarray], n: int, states: int) -> np.ndarray:
     """The SHA-256 of each block of ``states`` states: (blocks * 32,) bytes."""
     count = -(-n // states)
     out = np.empty((count, _DIGEST), dtype=np.uint8)
-    parts = [arrays[k] for k in _ARRAYS]
+    parts = [arrays[k] for k in ARRAYS]
     for b in range(count):
         lo, hi = b * states, min(n, (b + 1) * states)
         h = hashlib.sha256()

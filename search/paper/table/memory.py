@@ -15,7 +15,7 @@ verified whole when opened, unless ``open(..., verify=False)`` says not to (then
 ranges of the values read are checked).
 
 Its file formats are :mod:`search.paper.table.formats` and its export to other tools
-:mod:`search.paper.table.export`, both inherited by :class:`LookupTable`; it is built by
+:mod:`search.paper.table.export`, functions of the table its methods call; it is built by
 :func:`search.paper.table.build.build_table`.
 """
 
@@ -33,14 +33,15 @@ from search.core.goal import Goal
 from search.core.options import HoldsOptions, SearchOptions, TieBreak
 from search.paper.correction import Correction, make_correction
 from search.paper.space import StateSpace
-from search.paper.table.export import TableExport
-from search.paper.table.formats import _ARRAYS, BLOCK_STATES, TableFiles
+from search.paper.table import export as _export
+from search.paper.table import formats
+from search.paper.table.formats import ARRAYS, BLOCK_STATES
 from stackfix.variables import cube_of
 
 __all__ = ["LookupTable"]
 
 
-class LookupTable(HoldsOptions, TableFiles, TableExport):
+class LookupTable(HoldsOptions):
     """Answers of Algorithm 2 for every state of one model under fixed search options.
 
     Arrays are flat over the state grid (C order of ``space.names``): ``p`` (success
@@ -85,11 +86,11 @@ class LookupTable(HoldsOptions, TableFiles, TableExport):
         self._checked: np.ndarray | None = None
         # plain views of the arrays (a memory map's own indexing costs a Python call) and of
         # their bytes, for the checks of the values a query reads
-        self._view = {k: np.asarray(getattr(self, k)) for k in _ARRAYS}
+        self._view = {k: np.asarray(getattr(self, k)) for k in ARRAYS}
         self._bytes = [
-            (memoryview(self._view[k]).cast("B"), self._view[k].itemsize) for k in _ARRAYS
+            (memoryview(self._view[k]).cast("B"), self._view[k].itemsize) for k in ARRAYS
         ]
-        for name in _ARRAYS:
+        for name in ARRAYS:
             if len(getattr(self, name)) != n:
                 msg = (
                     f"table array {name!r} has {len(getattr(self, name))} entries, expected "
@@ -146,6 +147,59 @@ class LookupTable(HoldsOptions, TableFiles, TableExport):
     @property
     def n_states(self) -> int:
         return self.space.size
+
+    # ------------------------------------------------------------------ files
+    def header(self) -> dict:
+        """Every field of the table but its arrays (:func:`search.paper.table.formats.header`)."""
+        return formats.header(self)
+
+    def save(self, path, fmt: str | None = None) -> str:
+        """Write the table atomically, ``fmt`` "json" or "binary" (default: by its size);
+        returns the format written (:func:`search.paper.table.formats.save`)."""
+        return formats.save(self, path, fmt)
+
+    @classmethod
+    def from_json(cls, d, source: str = "<table>") -> LookupTable:
+        """A table from the parsed JSON format (:func:`search.paper.table.formats.from_json`)."""
+        return formats.from_json(cls, d, source)
+
+    @classmethod
+    def open(cls, path, *, verify: bool | None = None) -> LookupTable:
+        """Open a table file of either format, a binary one memory-mapped
+        (:func:`search.paper.table.formats.open_table`: what is checked when)."""
+        return formats.open_table(cls, path, verify=verify)
+
+    @classmethod
+    def load(cls, path) -> LookupTable:
+        """:meth:`open` with the whole-file checksum verified (what the CLI uses)."""
+        return cls.open(path, verify=True)
+
+    def attach(self, path, blocks: np.ndarray | None = None, states: int = BLOCK_STATES) -> None:
+        """The file this table reads (memory-mapped), with its per-block checksums
+        (``blocks``, one row of 32 bytes per ``states`` states; None: none written)."""
+        self._path = Path(path)
+        if blocks is not None:
+            self._blocks, self._block_states = blocks, states
+            self._checked = np.zeros(len(blocks), dtype=bool)
+
+    def verify(self) -> None:
+        """Check a binary table's whole-file SHA-256 (a JSON table's arrays are checked on
+        reading) and its arrays' values; a damaged file raises :class:`TableError`."""
+        if self._path is None:
+            return
+        formats.check_file(self._path)
+        self.check_arrays()
+        if self._checked is not None:  # the whole file is the one written: so is every block
+            self._checked[:] = True
+
+    def rows(self):
+        """One dict per state (:func:`search.paper.table.export.rows`)."""
+        return _export.rows(self)
+
+    def export(self, path, fmt: str) -> None:
+        """Write the rows as CSV or row-wise JSON, atomically
+        (:func:`search.paper.table.export.export`)."""
+        _export.export(self, path, fmt)
 
     def with_options(self, *, epsilon: float | None = None) -> LookupTable:
         """The same table with another flag threshold (its arrays are shared).
