@@ -26,6 +26,7 @@ import io
 import json
 import sys
 import time
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -120,41 +121,73 @@ def _load(path: Path):
     return json.loads(path.read_text(encoding="utf-8"))
 
 
-def scene_record(args, console, model, name: str, cubes: int, size: float, seed: int) -> dict:
-    """One scene: its test data set (simulated or found) and both modes' evaluations."""
-    import mjxstack
+@dataclass(frozen=True)
+class Run:
+    """What every step of the driver shares: its options and the console it reports to."""
 
-    physics = mjxstack.default_physics().replace(cube_size=size)
-    out, data, _ = _scene_data(args, console, cubes, seed, args.n, "test", size)
-    evaluations = {
-        mode: _evaluation(args, console, model, f"{name}, {mode}", out, data, physics, mode)
-        for mode in MODES
-    }
-    return {"name": name, "cubes": cubes, "cube_size": size, "seed": seed, "data": data,
+    args: argparse.Namespace
+    console: Any
+
+    @property
+    def out(self) -> Path:
+        return self.args.out_dir
+
+    @property
+    def sim(self) -> dict[str, Any]:
+        """How corrected and new towers are simulated (backend, batch, workers)."""
+        return {"backend": self.args.backend, "batch": self.args.batch,
+                "workers": self.args.workers}  # fmt: skip
+
+    def simulator(self, data_dir: Path, label: str):
+        """Corrections simulated at the physics of the data set at ``data_dir``, kept in the
+        driver's store."""
+        import search
+
+        return search.DataSetSimulator(
+            data_dir, self.out / "resim", **self.sim, label=label, console=self.console
+        )
+
+
+@dataclass(frozen=True)
+class Towers:
+    """A data set of towers: its folder, its record, its towers by sample, the physics it was
+    simulated at and its height."""
+
+    dir: Path
+    data: dict[str, Any]
+    frame: Any
+    physics: Any
+    cubes: int
+
+    def head(self, k: int) -> Towers:
+        """The first ``k`` towers (the same folder and record: a prefix of its towers)."""
+        return replace(self, frame=self.frame.head(k).reset_index(drop=True))
+
+
+def scene_record(run: Run, model, name: str, cubes: int, size: float, seed: int) -> dict:
+    """One scene: its test data set (simulated or found) and both modes' evaluations."""
+    test = _scene_data(run, cubes, seed, run.args.n, "test", size)
+    evaluations = {mode: _evaluation(run, model, f"{name}, {mode}", test, mode) for mode in MODES}
+    return {"name": name, "cubes": cubes, "cube_size": size, "seed": seed, "data": test.data,
             "evaluations": evaluations}  # fmt: skip
 
 
-def _evaluation(
-    args, console, model, label: str, test_dir: Path, data: dict, physics, mode: str = "plan"
-) -> dict:
+def _evaluation(run: Run, model, label: str, test: Towers, mode: str = "plan") -> dict:
     """The closed loop of ``model`` on a scene's test towers, whole plan or ``mode`` (cached),
     the scene read from the physics as ``stackfix evaluate`` reads it."""
     import mjxstack
     import search
 
-    sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
-    inputs = {"test": data["identity_sha256"], "model": model.fingerprint, "mode": mode,
-              "options": model.options.to_json(), "backend": args.backend}  # fmt: skip
+    inputs = {"test": test.data["identity_sha256"], "model": model.fingerprint, "mode": mode,
+              "options": model.options.to_json(), "backend": run.args.backend}  # fmt: skip
 
     def build():
-        test = mjxstack.read_dataset(test_dir).sort_values("sample", kind="stable")
-        simulate = search.DataSetSimulator(
-            test_dir, args.out_dir / "resim", **sim, label=label, console=console
-        )
-        scene = search.Scene.from_json(physics.to_dict())
-        return search.evaluate(model, test, simulate, mode=mode, scene=scene).to_json()
+        towers = mjxstack.read_dataset(test.dir).sort_values("sample", kind="stable")
+        simulate = run.simulator(test.dir, label)
+        scene = search.Scene.from_json(test.physics.to_dict())
+        return search.evaluate(model, towers, simulate, mode=mode, scene=scene).to_json()
 
-    path = args.out_dir / "eval" / f"{identity_hash(inputs)[:16]}.json"
+    path = run.out / "eval" / f"{identity_hash(inputs)[:16]}.json"
     return cached(path, inputs, build, _save, _load)[0]
 
 
@@ -173,7 +206,7 @@ def _tag(cubes: int) -> str:
     return "" if cubes == 4 else f"c{cubes}-"
 
 
-def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
+def curve(run: Run, model, scene: dict[str, Any]) -> dict[str, Any]:
     """The 3-cube model adapted with more and more towers of the scene's height, against a
     model of that height learned from scratch on the most of them; every model flags and
     corrects with the 3-cube model's thresholds, on the scene's test towers."""
@@ -183,65 +216,65 @@ def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
     from search.balance.adapt import choose_prior_sd
 
     physics = mjxstack.default_physics()
-    cubes, n_new = scene["cubes"], max(args.curve)
+    cubes, n_new = scene["cubes"], max(run.args.curve)
     seed, tag, goal = CURVE_SEEDS[cubes], _tag(cubes), f"onTop_{cubes}"
-    out = args.out_dir / f"train-c{cubes}-seed{seed}-n{n_new}"
-    sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
-    job = Job(out=str(out), experiment="e2", n=n_new, seed=seed, cubes=cubes, **sim)
-    data = dataset(job, f"new {cubes}-cube towers", console)
-    train = mjxstack.read_dataset(out).sort_values("sample", kind="stable")
+    out = run.out / f"train-c{cubes}-seed{seed}-n{n_new}"
+    job = Job(out=str(out), experiment="e2", n=n_new, seed=seed, cubes=cubes, **run.sim)
+    data = dataset(job, f"new {cubes}-cube towers", run.console)
+    new = Towers(out, data, mjxstack.read_dataset(out).sort_values("sample", kind="stable"),
+                 physics, cubes)  # fmt: skip
     test_dir = Path(scene["data"]["path"])
-    test = mjxstack.read_dataset(test_dir).sort_values("sample", kind="stable")
+    test = Towers(test_dir, scene["data"],
+                  mjxstack.read_dataset(test_dir).sort_values("sample", kind="stable"),
+                  physics, cubes)  # fmt: skip
     points = []
-    for k in args.curve:
+    for k in run.args.curve:
         inputs = {"model": model.fingerprint, "train": data["identity_sha256"], "rows": k}
         if k == 0:
             adapted, chosen = model.for_height(cubes), None
         else:
 
             def build(k=k):
-                return choose_prior_sd(model, train.head(k).reset_index(drop=True))[0]
+                return choose_prior_sd(model, new.head(k).frame)[0]
 
-            path = args.out_dir / "models" / f"adapted-{tag}{k}.json"
+            path = run.out / "models" / f"adapted-{tag}{k}.json"
             adapted = _model_file(path, inputs, build)
             chosen = adapted.meta["adapted"]["prior_sd"]
-        ev = _evaluation(args, console, adapted, f"adapted with {k:,}", test_dir,
-                         scene["data"], physics)  # fmt: skip
-        p = source_p(adapted, test)
-        ref = _reference(args, console, train.head(k), test, data, k, cubes)
-        sharp = {"ours": sharpness_of(p, test, goal), "reference": ref}
+        ev = _evaluation(run, adapted, f"adapted with {k:,}", test)
+        p = source_p(adapted, test.frame)
+        ref = _reference(run, new.head(k), test.frame, k)
+        sharp = {"ours": sharpness_of(p, test.frame, goal), "reference": ref}
         point = {"new_towers": k, "prior_sd": chosen, "evaluation": ev, "sharpness": sharp,
-                 "log_loss": _log_loss(adapted, test)}  # fmt: skip
+                 "log_loss": _log_loss(adapted, test.frame)}  # fmt: skip
         if k > 0:
-            point["rechosen"] = _rechosen(args, console, model, train.head(k), out, data, k,
-                                          test_dir, scene["data"], physics, cubes)  # fmt: skip
+            point["rechosen"] = _rechosen(run, model, new.head(k), k, test)
         if 0 < k < n_new:
-            point["scratch"] = _scratch(args, console, model, train.head(k), data, k, test,
-                                        test_dir, scene["data"], physics, cubes)  # fmt: skip
+            point["scratch"] = _scratch(run, model, new.head(k), k, test)
         points.append(point)
     inputs = {"train": data["identity_sha256"], "rows": n_new, "options": model.options.to_json()}
 
     def scratch_build():
         config = search.BalanceConfig("e2", cubes=cubes)
-        return search.learn_balance(train, config, options=model.options)[0]
+        return search.learn_balance(new.frame, config, options=model.options)[0]
 
-    path = args.out_dir / "models" / f"scratch-{tag}{n_new}.json"
+    path = run.out / "models" / f"scratch-{tag}{n_new}.json"
     scratch = _model_file(path, inputs, scratch_build)
-    ev = _evaluation(args, console, scratch, "learned from scratch", test_dir, scene["data"],
-                     physics)  # fmt: skip
-    p = source_p(scratch, test)
-    sharp, scratch_loss = {"ours": sharpness_of(p, test, goal)}, _log_loss(scratch, test)
+    ev = _evaluation(run, scratch, "learned from scratch", test)
+    p = source_p(scratch, test.frame)
+    sharp, scratch_loss = (
+        {"ours": sharpness_of(p, test.frame, goal)},
+        _log_loss(scratch, test.frame),
+    )
     inputs = {"train": data["identity_sha256"], "rows": n_new, "step": "select_balance"}
 
     def chosen_build():
         selection = search.BalanceSelection.for_experiment("e2")
-        return search.select_balance(train, search.BalanceConfig("e2", cubes=cubes), selection,
-                                     _simulator(args, console, out, "scratch")).model  # fmt: skip
+        return search.select_balance(new.frame, search.BalanceConfig("e2", cubes=cubes),
+                                     selection, _simulator(run, out, "scratch")).model  # fmt: skip
 
-    own = _model_file(args.out_dir / "models" / f"scratch-{tag}{n_new}-chosen.json", inputs,
+    own = _model_file(run.out / "models" / f"scratch-{tag}{n_new}-chosen.json", inputs,
                       chosen_build)  # fmt: skip
-    own_ev = _evaluation(args, console, own, "from scratch, own thresholds", test_dir,
-                         scene["data"], physics)  # fmt: skip
+    own_ev = _evaluation(run, own, "from scratch, own thresholds", test)
     rechosen = {"options": own.options.to_json(), "evaluation": own_ev}
     return {"cubes": cubes, "seed": seed, "points": points,
             "scratch": {"new_towers": n_new, "evaluation": ev, "sharpness": sharp,
@@ -249,19 +282,20 @@ def curve(args, console, model, scene: dict[str, Any]) -> dict[str, Any]:
                         "rechosen": rechosen}}  # fmt: skip
 
 
-def _scene_data(args, console, cubes: int, seed: int, n: int, role: str, size: float = 0.05):
+def _scene_data(run: Run, cubes: int, seed: int, n: int, role: str, size: float = 0.05) -> Towers:
     """A data set of ``n`` towers of ``cubes`` cubes of edge ``size`` m at the default physics
-    (simulated once, then found): its folder, record and towers by sample."""
+    (simulated once, then found)."""
     import mjxstack
     from mjxstack.run import Job
 
     name = "test" if role == "test" else "train"
-    out = args.out_dir / f"{name}-c{cubes}-s{round(size * 1000)}mm-seed{seed}-n{n}"
-    sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
+    out = run.out / f"{name}-c{cubes}-s{round(size * 1000)}mm-seed{seed}-n{n}"
     physics = mjxstack.default_physics().replace(cube_size=size)
-    job = Job(out=str(out), experiment="e2", n=n, seed=seed, cubes=cubes, physics=physics, **sim)
-    data = dataset(job, f"{cubes} cube(s) of {size * 100:g} cm: {role} rollouts", console)
-    return out, data, mjxstack.read_dataset(out).sort_values("sample", kind="stable")
+    job = Job(out=str(out), experiment="e2", n=n, seed=seed, cubes=cubes, physics=physics,
+              **run.sim)  # fmt: skip
+    data = dataset(job, f"{cubes} cube(s) of {size * 100:g} cm: {role} rollouts", run.console)
+    frame = mjxstack.read_dataset(out).sort_values("sample", kind="stable")
+    return Towers(out, data, frame, physics, cubes)
 
 
 def _paper_p(paper, test, cubes: int):
@@ -277,33 +311,25 @@ def _paper_p(paper, test, cubes: int):
     return p
 
 
-def height_record(args, console, model, paper, cubes: int) -> dict[str, Any]:
+def height_record(run: Run, model, paper, cubes: int) -> dict[str, Any]:
     """One height of the sweep: ours zero-shot, the paper's one-cube model per cube (the only
     way the paper's models answer another height) and the gradient-boosted reference learned
     on ``--height-train-n`` towers of that height."""
-    import mjxstack
     import search
     from benchmarks import reference
 
-    physics = mjxstack.default_physics()
-    test_dir, data, test = _scene_data(args, console, cubes, HEIGHTS[cubes], args.n, "test")
+    scene = _scene_data(run, cubes, HEIGHTS[cubes], run.args.n, "test")
+    data, test = scene.data, scene.frame
     goal = f"onTop_{cubes}"
-    ours = _evaluation(args, console, model, f"{cubes} cube(s), ours", test_dir, data, physics)
-    sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
+    ours = _evaluation(run, model, f"{cubes} cube(s), ours", scene)
     inputs = {"test": data["identity_sha256"], "model": paper.fingerprint, "mode": "per-cube",
-              "backend": args.backend}  # fmt: skip
+              "backend": run.args.backend}  # fmt: skip
 
     def paper_build():
-        simulate = search.DataSetSimulator(
-            test_dir,
-            args.out_dir / "resim",
-            **sim,
-            label=f"{cubes} cube(s), paper",
-            console=console,
-        )
+        simulate = run.simulator(scene.dir, f"{cubes} cube(s), paper")
         return search.evaluate(paper, test, simulate).to_json()
 
-    path = args.out_dir / "eval" / f"{identity_hash(inputs)[:16]}.json"
+    path = run.out / "eval" / f"{identity_hash(inputs)[:16]}.json"
     paper_ev = cached(path, inputs, paper_build, _save, _load)[0]
     sharp = {
         "ours": sharpness_of(source_p(model.for_height(cubes), test), test, goal),
@@ -311,16 +337,17 @@ def height_record(args, console, model, paper, cubes: int) -> dict[str, Any]:
         "reference": None,
     }
     if reference.available():
-        _, tdata, train = _scene_data(args, console, cubes, HEIGHT_TRAIN_SEED,
-                                       args.height_train_n, "training")  # fmt: skip
-        inputs = {"train": tdata["identity_sha256"], "test": data["identity_sha256"],
+        training = _scene_data(run, cubes, HEIGHT_TRAIN_SEED, run.args.height_train_n,
+                               "training")  # fmt: skip
+        train = training.frame
+        inputs = {"train": training.data["identity_sha256"], "test": data["identity_sha256"],
                   "step": "gbm-height"}  # fmt: skip
 
         def gbm():
             clf = reference.fit(train, cubes, goal)
             return sharpness_of(reference.predict(clf, test, cubes), test, goal)
 
-        path = args.out_dir / "eval" / f"gbm-{identity_hash(inputs)[:16]}.json"
+        path = run.out / "eval" / f"gbm-{identity_hash(inputs)[:16]}.json"
         sharp["reference"] = cached(path, inputs, gbm, _save, _load)[0]
     return {"cubes": cubes, "seed": HEIGHTS[cubes], "data": data, "ours": ours,
             "paper": paper_ev, "sharpness": sharp}  # fmt: skip
@@ -330,7 +357,7 @@ def height_record(args, console, model, paper, cubes: int) -> dict[str, Any]:
 VIEW_EPSILONS = (0.9, 0.95, 0.97, 0.98, 0.99)
 
 
-def threshold_view(args, console, model) -> list[dict[str, Any]]:
+def threshold_view(run: Run, model) -> list[dict[str, Any]]:
     """What other flag thresholds would do zero-shot at 4, 5 and 6 cubes: the share of
     failures flagged and of standing towers flagged, on the reference's training towers
     (``HEIGHT_TRAIN_SEED``; never the test towers), no correction simulated."""
@@ -338,8 +365,8 @@ def threshold_view(args, console, model) -> list[dict[str, Any]]:
 
     rows = []
     for cubes in (4, 5, 6):
-        _, _, train = _scene_data(args, console, cubes, HEIGHT_TRAIN_SEED,
-                                   args.height_train_n, "training")  # fmt: skip
+        train = _scene_data(run, cubes, HEIGHT_TRAIN_SEED, run.args.height_train_n,
+                            "training").frame  # fmt: skip
         scores = search.prediction_scores(model.for_height(cubes), train, VIEW_EPSILONS)[
             "by_epsilon"
         ]
@@ -420,23 +447,24 @@ def height_figure(rows: list[dict[str, Any]], path: Path, n_train: int) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
-def _scratch(args, console, model, frame, data, k, test, test_dir, test_data, physics, cubes):
-    """A model of ``cubes`` learned from scratch on the first ``k`` new towers (no prior), with
-    the 3-cube model's thresholds: what the prior is worth at ``k`` towers."""
+def _scratch(run: Run, model, new: Towers, k: int, test: Towers):
+    """A model of ``new.cubes`` learned from scratch on the first ``k`` new towers (no prior),
+    with the 3-cube model's thresholds: what the prior is worth at ``k`` towers."""
     import search
 
-    inputs = {"train": data["identity_sha256"], "rows": k, "options": model.options.to_json()}
+    inputs = {"train": new.data["identity_sha256"], "rows": k,
+              "options": model.options.to_json()}  # fmt: skip
 
     def build():
-        config = search.BalanceConfig("e2", cubes=cubes)
-        return search.learn_balance(frame, config, options=model.options)[0]
+        config = search.BalanceConfig("e2", cubes=new.cubes)
+        return search.learn_balance(new.frame, config, options=model.options)[0]
 
-    m = _model_file(args.out_dir / "models" / f"scratch-{_tag(cubes)}{k}.json", inputs, build)
-    ev = _evaluation(args, console, m, f"from scratch on {k:,}", test_dir, test_data, physics)
-    p = source_p(m, test)
-    goal = f"onTop_{cubes}"
-    return {"evaluation": ev, "sharpness": {"ours": sharpness_of(p, test, goal)},
-            "log_loss": _log_loss(m, test)}  # fmt: skip
+    m = _model_file(run.out / "models" / f"scratch-{_tag(new.cubes)}{k}.json", inputs, build)
+    ev = _evaluation(run, m, f"from scratch on {k:,}", test)
+    p = source_p(m, test.frame)
+    goal = f"onTop_{new.cubes}"
+    return {"evaluation": ev, "sharpness": {"ours": sharpness_of(p, test.frame, goal)},
+            "log_loss": _log_loss(m, test.frame)}  # fmt: skip
 
 
 def _log_loss(model, test) -> float:
@@ -447,53 +475,47 @@ def _log_loss(model, test) -> float:
     return search.prediction_scores(model, test, ())["log_loss"]
 
 
-def _simulator(args, console, data_dir: Path, label: str):
-    import search
-
-    sim = {"backend": args.backend, "batch": args.batch, "workers": args.workers}
-    return search.DataSetSimulator(
-        data_dir, args.out_dir / "resim", **sim, label=f"held-out ({label})", console=console
-    )
+def _simulator(run: Run, data_dir: Path, label: str):
+    return run.simulator(data_dir, f"held-out ({label})")
 
 
-def _rechosen(args, console, model, frame, data_dir, data, k, test_dir, test_data, physics,
-              cubes):  # fmt: skip
-    """The model adapted with ``frame`` and its thresholds chosen again on its held-out fifth
-    (:func:`search.balance.adapt.adapt_and_choose`), scored on the test towers."""
+def _rechosen(run: Run, model, new: Towers, k: int, test: Towers):
+    """The model adapted with the first ``k`` new towers and its thresholds chosen again on
+    their held-out fifth (:func:`search.balance.adapt.adapt_and_choose`), scored on the test
+    towers."""
     import search
     from search.balance.adapt import adapt_and_choose
 
-    inputs = {"model": model.fingerprint, "train": data["identity_sha256"], "rows": k,
+    inputs = {"model": model.fingerprint, "train": new.data["identity_sha256"], "rows": k,
               "step": "adapt_and_choose"}  # fmt: skip
 
     def build():
         selection = search.BalanceSelection.for_experiment("e2")
-        simulate = _simulator(args, console, data_dir, f"{k:,}")
-        return adapt_and_choose(model, frame.reset_index(drop=True), simulate,
-                                selection=selection)[0]  # fmt: skip
+        simulate = _simulator(run, new.dir, f"{k:,}")
+        return adapt_and_choose(model, new.frame, simulate, selection=selection)[0]
 
-    m = _model_file(args.out_dir / "models" / f"adapted-{_tag(cubes)}{k}-chosen.json", inputs,
+    m = _model_file(run.out / "models" / f"adapted-{_tag(new.cubes)}{k}-chosen.json", inputs,
                     build)  # fmt: skip
-    ev = _evaluation(args, console, m, f"adapted with {k:,}, thresholds re-chosen", test_dir,
-                     test_data, physics)  # fmt: skip
+    ev = _evaluation(run, m, f"adapted with {k:,}, thresholds re-chosen", test)
     return {"options": m.options.to_json(), "evaluation": ev}
 
 
-def _reference(args, console, train, test, data: dict, k: int, cubes: int):
+def _reference(run: Run, new: Towers, test, k: int):
     """The gradient-boosted reference trained on the first ``k`` new towers: its sharpness on
     the test towers (None with no towers, or without scikit-learn)."""
     from benchmarks import reference
 
     if k == 0 or not reference.available():
         return None
-    inputs = {"train": data["identity_sha256"], "rows": k, "test": len(test), "step": "gbm"}
+    inputs = {"train": new.data["identity_sha256"], "rows": k, "test": len(test), "step": "gbm"}
+    cubes = new.cubes
 
     def build():
-        console.print(f"reference ({reference.NAME}) on {k:,} new towers...")
-        clf = reference.fit(train, cubes, f"onTop_{cubes}")
+        run.console.print(f"reference ({reference.NAME}) on {k:,} new towers...")
+        clf = reference.fit(new.frame, cubes, f"onTop_{cubes}")
         return sharpness_of(reference.predict(clf, test, cubes), test, f"onTop_{cubes}")
 
-    path = args.out_dir / "eval" / f"gbm-{identity_hash(inputs)[:16]}.json"
+    path = run.out / "eval" / f"gbm-{identity_hash(inputs)[:16]}.json"
     return cached(path, inputs, build, _save, _load)[0]
 
 
@@ -695,20 +717,20 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
     t0 = time.perf_counter()
     args = _args(argv)
-    console = Console(stderr=True)
+    run = Run(args, Console(stderr=True))
     model = search.load_balance(args.model)
-    scenes = [scene_record(args, console, model, *scene) for scene in SCENES]
+    scenes = [scene_record(run, model, *scene) for scene in SCENES]
     curves = [
-        curve(args, console, model, s)
+        curve(run, model, s)
         for s in scenes
         if not args.no_curve and s["cubes"] in args.curve_heights and s["cube_size"] == 0.05
     ]
     heights = None
     if not args.no_heights:
         paper = search.load_model(PAPER_1STACK)
-        heights = [height_record(args, console, model, paper, h) for h in sorted(HEIGHTS)]
+        heights = [height_record(run, model, paper, h) for h in sorted(HEIGHTS)]
         height_figure(heights, args.results / "transfer_height.png", args.height_train_n)
-    view = None if args.no_heights else threshold_view(args, console, model)
+    view = None if args.no_heights else threshold_view(run, model)
     record = {
         "command": "python benchmarks/transfer.py "
         + " ".join(argv if argv is not None else sys.argv[1:]),
