@@ -40,6 +40,7 @@ from typing import Any
 from search.core.errors import InputError
 
 __all__ = [
+    "DEFAULT",
     "KINDS",
     "TABLES",
     "Kind",
@@ -51,6 +52,7 @@ __all__ = [
     "of_format",
     "of_source",
     "register",
+    "takers",
     "unregister",
 ]
 
@@ -335,6 +337,9 @@ KINDS: dict[str, Kind] = {
     ),
 }
 
+#: The kind ``--kind`` means when it is not given (the paper's, which the defaults reproduce).
+DEFAULT = "paper"
+
 #: Lookup tables, the answers of a model (the paper's kind builds them).
 TABLES = TableFormat(
     format="stackfix.table",
@@ -379,6 +384,18 @@ def register(kind: Kind) -> Kind:
 def unregister(name: str) -> None:
     """Remove the kind ``name`` from the registry (one that :func:`register` added)."""
     KINDS.pop(name, None)
+
+
+def takers(command: str, option: str) -> str:
+    """The kinds that take ``option`` in ``command``, as a help text's prefix.
+
+    Examples
+    --------
+    >>> takers("choose", "--prevented")
+    '--kind balance: '
+    """
+    names = [k.name for k in KINDS.values() if option in k.accepted(command)]
+    return f"--kind {' or '.join(names)}: " if names else ""
 
 
 def check_option(command: str, option: str, value: Any) -> Any:

@@ -76,7 +76,8 @@ CUBES = Annotated[
         "--cubes",
         min=1,
         max=MAX_CUBES,
-        help="--kind balance: the towers' height when it is not the experiment's (e.g. "
+        help=kinds.takers("learn", "--cubes")
+        + "the towers' height when it is not the experiment's (e.g. "
         "--experiment e2 --cubes 4).",
     ),
 ]
@@ -154,7 +155,7 @@ def learn(
             "--balance", help="onTop_k = onTop_(k-1) AND latent x/y/drop causes, fitted by EM."
         ),
     ] = False,
-    kind: KIND = "paper",
+    kind: KIND = kinds.DEFAULT,
     cubes: CUBES = None,
     as_json: o.JSON = False,
     *,
@@ -281,12 +282,13 @@ def choose(
         int | None,
         typer.Option("--tradeoff-n", min=1, help="Held-out towers simulated for the trade-off."),
     ] = None,
-    kind: KIND = "paper",
+    kind: KIND = kinds.DEFAULT,
     prevented: Annotated[
         float | None,
         typer.Option(
             "--prevented",
-            help="--kind balance: the share of held-out failures to prevent (0.995 for "
+            help=kinds.takers("choose", "--prevented")
+            + "the share of held-out failures to prevent (0.995 for "
             "towers, 0.999 for one cube); the flag threshold is the one with the fewest false "
             "alarms that does.",
         ),
@@ -296,7 +298,8 @@ def choose(
         typer.Option(
             "--noise",
             callback=o.checked(_noise_levels),
-            help="--kind balance: also choose the flag threshold and target for a robot's hand "
+            help=kinds.takers("choose", "--noise")
+            + "also choose the flag threshold and target for a robot's hand "
             "of this execution noise (e.g. 'xy=2mm,drop=1mm'; repeat for several levels), each "
             "on the held-out towers executed with it; stored in the model, and used by a query "
             "given --noise.",
