@@ -159,9 +159,10 @@ def notes(r: dict[str, Any]) -> list[str]:
         "intervals are the quantile breaks of cube 1's training offsets.",
         "The online row is not in the paper: before cube k is dropped, the 3-stack model is "
         "queried with cubes < k fixed at their executed values and evidence onTop_j = 1 "
-        "(j < k); the search may also move later cubes, but only cube k's correction is "
-        "executed, later cubes are re-planned at their own turn. Towers that fell before cube "
-        "k are not corrected further.",
+        "(j < k); a flagged plan's correction moves cubes k..N, cube k is executed and the "
+        "corrected rest is the plan from then on, re-planned when what was observed flags it "
+        "again (without an error of the hand it executes exactly the whole plan's correction). "
+        "Towers that fell before cube k are not corrected further.",
         f"False alarms: {pct(fa)} of the successful towers are predicted to fail (paper "
         f"{pct(PAPER['false_alarm_rate'])}). With epsilon = {r['epsilon']} and the paper's "
         f"intervals only {pct(r['tables']['3stack']['share_above_epsilon'], 2)} of the treatment "
@@ -178,8 +179,8 @@ def notes(r: dict[str, Any]) -> list[str]:
             "product of sigmoids of each level's centre-of-mass overhang, computed from the "
             "action itself: no interval of an offset blurs the edge of balance, which runs "
             "diagonally through the offsets (x1 + 2 x2/3 + x3/3 and x2 + x3/2 along x).",
-            f"Online, before each cube only that cube may move (the cubes placed are fixed, "
-            f"their outcomes are evidence): {pct(oo['prevented'], 2)} prevented against "
+            f"Online, re-planned before each cube (the cubes placed are fixed, their outcomes "
+            f"are evidence): {pct(oo['prevented'], 2)} prevented against "
             f"{pct(o3['prevented'], 2)} for the whole plan, {oo['new_failures']} new failures.",
             f"{OURS1}, each cube alone as if it were the first, lets "
             f"{pct(o1['missed_failure_rate'])} of the failures through: it sees each cube on the "

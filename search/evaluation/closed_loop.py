@@ -12,9 +12,11 @@ Three ways to use a model, chosen by ``mode``:
 * ``"plan"`` (offline, the paper's): the whole plan of a tower is predicted and, if flagged,
   corrected at once before the first cube is dropped;
 * ``"online"`` (history-aware): before cube k is dropped, the cubes already placed are fixed at
-  their executed values and their outcomes are evidence (``onTop_j = 1`` for j < k); only cube
-  k's correction is executed, later cubes are re-planned at their own turn. Towers that have
-  fallen are not corrected further;
+  their executed values and their outcomes are evidence (``onTop_j = 1`` for j < k); a flagged
+  plan's correction moves cubes k..N, cube k is executed and the corrected rest is the plan
+  from then on, re-planned when what was observed flags it again (without the hand's error
+  the online policy executes exactly the whole plan's correction). Towers that have fallen
+  are not corrected further;
 * ``"per-cube"``: a one-cube model applied to every cube of a taller tower on its own (cube k's
   offsets looked up as if they were cube 1's: no history). Chosen automatically when a one-cube
   model meets taller towers.
@@ -298,8 +300,12 @@ def _per_cube(table, plan: dict[str, np.ndarray], n_cubes: int):
 
 
 def _online(tables: _Tables, plan, base, n_cubes: int, resim: _Resimulator, step, run=None):
-    """Cube by cube: correct cube k given the cubes placed (where they really landed, under
-    the hand's error) and their outcomes, execute cube k, re-simulate the towers it changed.
+    """Cube by cube: correct the rest of the plan given the cubes placed (where they really
+    landed, under the hand's error) and their outcomes, execute cube k, re-simulate the towers
+    it changed. A correction moves the cubes not yet placed; the corrected plan is the plan
+    from then on (the cubes above keep their correction: re-planned only when what was
+    observed flags it again), so without an error of the hand the online policy executes
+    exactly the whole plan's correction.
 
     Under the hand's error a placed cube can have landed past the end of a range the model
     answers for (a drop of 100.5 mm against 100): the query reads it at the nearest end."""
@@ -324,8 +330,12 @@ def _online(tables: _Tables, plan, base, n_cubes: int, resim: _Resimulator, step
             first = ~ans.needs
         needs = standing & ans.needs
         flagged |= needs
-        for t in cube_vars(k):
-            cur[t] = np.where(standing, ans.corrected[t], cur[t])
+        # the corrected rest of the plan is the plan from now on: cube k is executed, the
+        # cubes above it keep their correction until an observation flags the plan again
+        for t in (t for j in range(k, n_cubes + 1) for t in cube_vars(j)):
+            cur[t] = np.where(needs, ans.corrected[t], cur[t])
+        for t in cube_vars(k):  # a tower that fell before cube k: cube k is never placed
+            cur[t] = np.where(standing, cur[t], plan[t])
         prev = {t: done[t] for t in cube_vars(k)}
         done = {t: v for t, v in run(cur).items() if t in cube_vars(k)} | {
             t: v for t, v in done.items() if t not in cube_vars(k)

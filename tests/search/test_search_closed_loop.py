@@ -218,3 +218,53 @@ def test_a_stopped_evaluate_leaves_no_temporary_folders(tmp_path):
     out, _ = proc.communicate(timeout=120)
     assert proc.returncode == 143, out
     assert list(tmp.iterdir()) == [], out
+
+
+@pytest.mark.parametrize("kind", ["paper", "balance"])
+def test_online_without_an_error_of_the_hand_executes_the_whole_plans_correction(
+    tower_models, kind
+):
+    """Observing adds nothing when every cube lands where it was planned: the online policy
+    keeps the corrected plan, so its towers, plans and outcomes are the whole plan's."""
+    from search.balance.synthetic import physics_model
+
+    source = tower_models[0] if kind == "paper" else physics_model(3)
+    test = towers(1_500, 3, seed=21)
+    plan = evaluate(source, test, Physics(), mode="plan")
+    online = evaluate(source, test, Physics(), mode="online")
+    assert plan.flagged > 100
+    a, b = plan.towers.sort_values("sample"), online.towers.sort_values("sample")
+    for t in ["ok", "flagged", "onTop_1", "onTop_2", "onTop_3"]:
+        np.testing.assert_array_equal(a[t].to_numpy(), b[t].to_numpy(), err_msg=t)
+    stood = a["ok"].to_numpy(dtype=bool)  # every cube placed: the plans executed are equal
+    for t in treatment_names(3):
+        np.testing.assert_array_equal(a[t].to_numpy()[stood], b[t].to_numpy()[stood], err_msg=t)
+    assert (online.prevented, online.false_alarms) == (plan.prevented, plan.false_alarms)
+
+
+def test_online_is_not_below_the_whole_plan_under_the_hands_error():
+    """The same towers and draws of the hand: re-planning from where the cubes landed prevents
+    at least as many failures as planning ahead."""
+    from search.balance.synthetic import physics_model
+
+    model, test = physics_model(3), towers(1_500, 3, seed=22)
+    noise = "xy=2mm,drop=1mm"
+    runs = {
+        mode: evaluate(model, test, Physics(), mode=mode, noise=noise, execution=noise,
+                       noise_seed=5)  # fmt: skip
+        for mode in ("plan", "online")
+    }
+    assert runs["plan"].baseline_failures == runs["online"].baseline_failures > 100
+    assert runs["online"].failures <= runs["plan"].failures
+
+
+def test_a_displaced_observation_of_cube_1_changes_the_correction_of_cube_2():
+    model = search.load_balance("benchmarks/results/models/e2_3stack.json")
+    plan = {"xOff_1": 0.0, "yOff_1": 0.0, "dropOff_1": 0.01, "xOff_2": 0.02, "yOff_2": 0.0,
+            "dropOff_2": 0.01, "xOff_3": 0.0, "yOff_3": 0.0, "dropOff_3": 0.01}  # fmt: skip
+    placed = {"fixed": cube_vars(1), "evidence": {"onTop_1": "1"}}
+    as_planned = model.correct_one(plan, **placed)
+    landed = model.correct_one(plan | {"xOff_1": 0.012}, **placed)  # cube 1 landed 12 mm off
+    assert landed.needs_correction and "xOff_2" in landed.changed
+    assert landed.corrected["xOff_2"] < as_planned.corrected["xOff_2"] - 0.005
+    assert landed.corrected["xOff_1"] == 0.012  # a placed cube is not moved
