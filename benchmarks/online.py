@@ -34,6 +34,9 @@ TEST_SEED = 81  # towers no other experiment uses
 NOISE_SEED = 13  # the hand's draws (no other study uses them)
 LEVELS = (0.0, 0.001, 0.002, 0.003)  # xy sigma, m
 DROP_SD = 0.001
+#: The robot's camera (xy sigma, m): online under a 2 mm hand, the placed cubes seen with it.
+CAMERAS = (0.0005, 0.001, 0.002)
+CAMERA_HAND = 0.002
 MODES = ("plan", "online")
 
 
@@ -54,16 +57,21 @@ def _noise(xy: float) -> str:
     return "none" if xy == 0 else f"xy={xy * 1000:g}mm,drop={DROP_SD * 1000:g}mm"
 
 
-def _evaluate(args, model, test_dir: Path, data: dict, xy: float, mode: str, console) -> dict:
+def _evaluate(
+    args, model, test_dir: Path, data: dict, xy: float, mode: str, console, camera: float = 0.0
+) -> dict:
     """One closed loop (cached by its inputs): its scores and, per tower, whether it fell
     before and after."""
     import mjxstack
     import search
 
     noise = _noise(xy)
+    seen = f"xy={camera * 1000:g}mm" if camera else None
     inputs = {"test": data["identity_sha256"], "model": model.fingerprint, "mode": mode,
               "noise": noise, "noise_seed": NOISE_SEED, "options": model.to_json()["checksum"],
               "policy": "online carries the corrected plan"}  # fmt: skip
+    if seen:
+        inputs["observation"] = seen
 
     def build():
         test = mjxstack.read_dataset(test_dir).sort_values("sample", kind="stable")
@@ -72,7 +80,7 @@ def _evaluate(args, model, test_dir: Path, data: dict, xy: float, mode: str, con
             console=console,
         )  # fmt: skip
         ev = search.evaluate(model, test, simulate, mode=mode, noise=noise, execution=noise,
-                             noise_seed=NOISE_SEED)  # fmt: skip
+                             noise_seed=NOISE_SEED, observation=seen)  # fmt: skip
         towers = ev.towers.sort_values("sample")
         return {
             "evaluation": ev.to_json(),
@@ -144,8 +152,31 @@ def render(record: dict[str, Any]) -> str:
                 f"{100 * e['false_alarm_rate']:.1f}% | {e['new_failures']} | {e['flagged']:,} "
                 f"| {diff} |"
             )
+    hand = _noise(CAMERA_HAND)
+    lines += [
+        "",
+        f"The robot's camera: online under the hand {hand}, each placed cube seen with the "
+        "camera's error (its own paired draws): the policy re-plans from where it believes the "
+        "cubes are (the observation weighed with the command) with what the camera leaves "
+        "unknown in P. Against the whole plan under the same hand:",
+        "",
+        "| camera | prevented | false alarms | new failures | online - plan (prevented) |",
+        "|---|---|---|---|---|",
+        "| exact | " + _camera_cells(next(r for r in record["levels"] if r["noise"] == hand)),
+    ]
+    for row in record.get("cameras", []):
+        lines.append(f"| {row['camera']} | " + _camera_cells(row))
     lines.append("")
     return "\n".join(lines)
+
+
+def _camera_cells(row) -> str:
+    e, p = row["online"], row["paired"]
+    return (
+        f"{100 * e['prevented']:.2f}% | {100 * e['false_alarm_rate']:.1f}% | "
+        f"{e['new_failures']} | {100 * p['difference']:+.2f} points (se "
+        f"{100 * p['standard_error']:.2f}; {p['online_only']} / {p['plan_only']} towers) |"
+    )
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
@@ -168,6 +199,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         row |= {m: runs[m]["evaluation"] for m in MODES}
         row["paired"] = paired(runs["plan"], runs["online"])
         levels.append(row)
+        if xy == CAMERA_HAND:
+            plan_run = runs["plan"]
+    cameras = []
+    for cam in CAMERAS:
+        run = _evaluate(args, model, out, data, CAMERA_HAND, "online", console, cam)
+        cameras.append({"camera": f"xy={cam * 1000:g}mm", "xy": cam,
+                        "online": run["evaluation"], "paired": paired(plan_run, run)})  # fmt: skip
     record = {
         "command": "python benchmarks/online.py "
         + " ".join(argv if argv is not None else sys.argv[1:]),
@@ -177,6 +215,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "fingerprint": model.fingerprint,
         "data": data,
         "levels": levels,
+        "cameras": cameras,
         "versions": versions(),
         "wall_s": time.perf_counter() - t0,
     }

@@ -162,10 +162,11 @@ def _plan(base, b, drops_at, axis_idx, axis_rows, axis_n, free, lo, hi, drop_idx
 
 @njit(cache=True, nogil=True)
 def _prob(v, free, prog, noise, first, last, feats):
-    """P(goal) of the plan ``v``: exact, or under the execution noise of the free treatments
-    when ``noise.noisy`` (see :func:`search.balance.noise_kernels.p_noisy`)."""
+    """P(goal) of the plan ``v``: exact, or when ``noise.noisy`` under the execution noise of
+    the free treatments and the uncertainty left of the fixed ones (placed cubes seen through
+    an observation, ``noise.osd``; see :func:`search.balance.noise_kernels.p_noisy`)."""
     fmap, ftype, fref, cstage, cfeat, cw = prog
-    noisy, sd, isdrop, floor, fa, fg, fstage, mix = noise
+    noisy, sd, isdrop, floor, fa, fg, fstage, mix, osd = noise
     if not noisy:
         return _p(v, fmap, ftype, fref, cstage, cfeat, cw, first, last, feats)
     mu = np.empty(v.shape[0])
@@ -178,6 +179,8 @@ def _prob(v, free, prog, noise, first, last, feats):
                 mu[i], var[i] = clipped_drop(v[i], sd[i], floor)
             else:
                 var[i] = sd[i] * sd[i]
+        elif not free[i] and osd[i] > 0.0:  # a placed cube, known through an observation
+            var[i] = osd[i] * osd[i]
     return p_noisy(mu, var, fa, fg, fstage, first, last, mix)
 
 

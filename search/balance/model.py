@@ -52,7 +52,6 @@ from search.balance.checks import (
     last_stood,
 )
 from search.balance.edges import edge_factors
-from search.balance.features import features
 from search.balance.policy import BalancePolicy
 from search.balance.space import ActionSpace
 from search.core.actions import check_actions
@@ -261,14 +260,15 @@ class BalanceModel:
         return self.p_values(self.check_values(states), self.check_evidence(evidence))
 
     def policy(
-        self, options=None, *, fixed=None, evidence=None, build=None, progress=None
-    ) -> BalancePolicy:
+        self, options=None, *, fixed=None, evidence=None, build=None, progress=None,
+        observation: Noise | None = None,
+    ) -> BalancePolicy:  # fmt: skip
         """The policy that answers with these options (None: the model's), fixed variables and
-        evidence (a balance model needs no table: ``build`` and ``progress`` are not used;
-        :meth:`options_for` gives the options chosen for a noise)."""
-        return self._policy(options or self.options, fixed, evidence)
+        evidence, the fixed ones seen through a camera of ``observation``'s error (a balance
+        model needs no table: ``build`` and ``progress`` are not used)."""
+        return self._policy(options or self.options, fixed, evidence, observation)
 
-    def _policy(self, opts: SearchOptions, fixed, evidence) -> BalancePolicy:
+    def _policy(self, opts: SearchOptions, fixed, evidence, observation=None) -> BalancePolicy:
         if opts.min_support or opts.tie_break.value != "first":
             msg = (
                 "a balance model corrects by the least move: --min-support and --tie-break "
@@ -276,7 +276,8 @@ class BalanceModel:
             )
             raise InputError(msg)
         self.check_evidence(evidence)
-        return BalancePolicy(self, opts, self.check_fixed(fixed), dict(evidence or {}))
+        held = self.check_fixed(fixed)
+        return BalancePolicy(self, opts, held, dict(evidence or {}), observation)
 
     def check(self, query) -> None:
         """Refuse what a balance model does not do: logic sampling, least supports,
@@ -337,20 +338,6 @@ class BalanceModel:
     def _scope(self, last: int) -> range:
         return range(last + 1, self.goal_stage + 1)
 
-    def cause_probabilities(self, vals: Mapping[str, np.ndarray], stages) -> dict[str, np.ndarray]:
-        """P(cause = 1 | action) of every balance cause of the given stages."""
-        from scipy.special import expit
-
-        feats = features(vals, self.n_cubes, stages)
-        return {c.name: expit(c.logit(feats)) for k in stages for c in self.stages[k - 1]}
-
-    def stage_probabilities(self, vals: Mapping[str, np.ndarray], stages) -> np.ndarray:
-        """``(n, len(stages))``: P(stage k stands | stage k-1 stood, action)."""
-        from bn.logistic import and_probability
-
-        feats = features(vals, self.n_cubes, stages)
-        return np.stack([and_probability(self.stages[k - 1], feats) for k in stages], -1)
-
     @cached_property
     def _program(self) -> dict[str, Any]:
         """The model as the arrays of :mod:`search.balance.kernels`
@@ -366,13 +353,13 @@ class BalanceModel:
         """Each cause's edges as logistic factors (:func:`search.balance.edges.edge_factors`)."""
         return edge_factors(self.stages, self.treatments, self.ranges)
 
-    def _noise_args(self, noise: Noise | None) -> tuple:
+    def _noise_args(self, noise: Noise | None, observation: Noise | None = None) -> tuple:
         """The ``noise`` argument of the kernels (:func:`search.balance.program.noise_args`,
-        made once per noise, passed as a plain tuple)."""
+        made once per noise and camera, passed as a plain tuple)."""
         from search.balance.program import noise_args, unboxed
 
-        noise = noise or Noise()
-        return self._cached("_noises", noise, lambda: unboxed(noise_args(self, noise)))
+        key = (noise or Noise(), observation or Noise())
+        return self._cached("_noises", key, lambda: unboxed(noise_args(self, *key)))
 
     def _free(self, held: Sequence[str]) -> np.ndarray:
         return np.array([t not in set(held) for t in self.treatments])
@@ -386,9 +373,11 @@ class BalanceModel:
         last: int = 0,
         noise: Noise | None = None,
         fixed: Sequence[str] = (),
+        observation: Noise | None = None,
     ) -> np.ndarray:
         """P(goal | action, stages 1..last stood) for checked values (arrays), under the
-        execution noise of the treatments not ``fixed`` (placed cubes have none)."""
+        execution noise of the treatments not ``fixed`` (placed cubes have none, or what a
+        camera of ``observation``'s error leaves unknown)."""
         from search.balance.kernels import p_rows, p_rows_noisy
 
         v = self._matrix(vals)
@@ -398,7 +387,7 @@ class BalanceModel:
         if noise is None or noise.is_zero:
             return p_rows(rows, *prog, last + 1, self.goal_stage).reshape(shape)
         free = np.broadcast_to(self._free(fixed), rows.shape).copy()
-        args = (prog, self._noise_args(noise), last + 1, self.goal_stage)
+        args = (prog, self._noise_args(noise, observation), last + 1, self.goal_stage)
         return p_rows_noisy(rows, free, *args).reshape(shape)
 
     def p(
@@ -435,14 +424,15 @@ class BalanceModel:
     def _vector(self, given: Mapping[str, float]) -> np.ndarray:
         return np.fromiter((given[t] for t in self.treatments), np.float64, len(self.treatments))
 
-    def _p_one(self, v: np.ndarray, held: Sequence[str], last: int, noise: Noise) -> float:
+    def _p_one(self, v: np.ndarray, held, last: int, noise: Noise, observation=None) -> float:
         """The kernel's P(goal) of the action vector ``v`` (checked), the ``held`` treatments
-        executed as given, stages 1..last known to have stood."""
+        executed as given (or seen by a camera of ``observation``'s error), stages 1..last
+        known to have stood."""
         from search.balance.kernels import _prob
 
         prog = self._program["prog"]
         feats = np.empty(prog[0].shape[0])  # Program.fmap
-        args = (prog, self._noise_args(noise), last + 1, self.goal_stage, feats)
+        args = (prog, self._noise_args(noise, observation), last + 1, self.goal_stage, feats)
         return float(_prob(v, self._free(held), *args))
 
     # ------------------------------------------------------------------ corrections
@@ -454,9 +444,11 @@ class BalanceModel:
         fixed: Sequence[str] | None = None,
         evidence: Mapping[str, str] | None = None,
         options: SearchOptions | None = None,
+        observation: Noise | None = None,
     ) -> BalanceAnswers:
         """Predict many actions and correct the flagged ones (arrays over rows, metres), with
-        ``options`` (default: the model's), under their noise."""
+        ``options`` (default: the model's), under their noise; the ``fixed`` treatments are
+        where cubes were seen by a camera of ``observation``'s error (None: exactly)."""
         opts = options or self.options
         vals = self.check_values(values, clip)
         n = len(np.atleast_1d(vals[self.treatments[0]]))
@@ -465,7 +457,7 @@ class BalanceModel:
         }
         last = self.check_evidence(evidence)
         fixed = self.check_fixed(fixed)
-        p = self.p_values(vals, last, opts.noise, fixed)
+        p = self.p_values(vals, last, opts.noise, fixed, observation)
         needs = opts.flags(p)
         corrected = {k: v.copy() for k, v in vals.items()}
         p_solution = p.copy()
@@ -473,7 +465,7 @@ class BalanceModel:
         rows = np.flatnonzero(needs)
         if len(rows):
             sub = self._matrix({k: v[rows] for k, v in vals.items()})
-            new, p_new, ok = self._correct_matrix(sub, fixed, last, opts)
+            new, p_new, ok = self._correct_matrix(sub, fixed, last, opts, observation)
             for j, k in enumerate(self.treatments):
                 corrected[k][rows] = new[:, j]
             p_solution[rows] = p_new
@@ -497,8 +489,9 @@ class BalanceModel:
         return self._cached("_plans", (tuple(held), last), make)
 
     def _correct_matrix(
-        self, v: np.ndarray, held: tuple[str, ...], last: int, options: SearchOptions
-    ):
+        self, v: np.ndarray, held: tuple[str, ...], last: int, options: SearchOptions,
+        observation: Noise | None = None,
+    ):  # fmt: skip
         """The kernel's corrections of the rows of ``v`` (plans x treatments), ``held`` kept:
         the cheapest plan with ``options.reaches(p)`` per row under ``options.noise``, or the
         likeliest one found (:func:`search.balance.kernels.correct_rows`)."""
@@ -508,7 +501,8 @@ class BalanceModel:
         plan = self._plan_arrays(held, last)
         free = np.broadcast_to(plan["free"], v.shape).copy()
         return correct_rows(
-            v, free, pr["lo"], pr["hi"], pr["prog"], self._noise_args(options.noise), last + 1,
+            v, free, pr["lo"], pr["hi"], pr["prog"], self._noise_args(options.noise, observation),
+            last + 1,
             self.goal_stage, float(options.target), plan["shape"], 0.05, plan["levels"],
         )  # fmt: skip
 
@@ -523,6 +517,7 @@ class BalanceModel:
         noise: Noise | str | None = None,
         options: SearchOptions | None = None,
         clip: bool = False,
+        observation: Noise | str | None = None,
     ) -> BalanceAnswer:
         """One action: its prediction and, if flagged, its least-move correction (the robot's
         query; the explanation is worded when first read).
@@ -540,6 +535,10 @@ class BalanceModel:
             The search options (default: the model's, or those chosen for ``noise``).
         clip
             Move a value outside its range to the range's nearest end (else refuse it).
+        observation
+            The error of the camera the ``fixed`` cubes were seen through: their values are
+            where it saw them combined with the commands (:func:`search.core.noise.
+            posterior_mean`), and what it leaves unknown is part of P (None: known exactly).
 
         Examples
         --------
@@ -560,15 +559,16 @@ class BalanceModel:
         given = self.space.parse_values(values, clip)
         last = self.check_evidence(evidence) if evidence else 0
         held = self.check_fixed(fixed) if fixed else ()
-        return self._answer(given, held, last, evidence, opts)
+        seen = None if observation is None else parse_noise(observation)
+        return self._answer(given, held, last, evidence, opts, seen)
 
-    def _answer(self, given, held, last: int, evidence, opts: SearchOptions) -> BalanceAnswer:
+    def _answer(self, given, held, last: int, evidence, opts, observation=None) -> BalanceAnswer:
         """One checked action's answer with the options ``opts`` (merged already)."""
         v = self._vector(given)
-        p0 = self._p_one(v, held, last, opts.noise)
+        p0 = self._p_one(v, held, last, opts.noise, observation)
         corrected, p1, reached, changed = given, p0, True, ()
         if opts.flags(p0):
-            best, p1s, ok = self._correct_matrix(v[None, :], held, last, opts)
+            best, p1s, ok = self._correct_matrix(v[None, :], held, last, opts, observation)
             corrected = dict(zip(self.treatments, best[0].tolist(), strict=True))
             changed = tuple(t for t in self.treatments if abs(corrected[t] - given[t]) > 1e-12)
             p1, reached = float(p1s[0]), bool(ok[0])

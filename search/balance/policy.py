@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from search.core.errors import InputError
+from search.core.noise import Noise
 from search.core.options import HoldsOptions, SearchOptions
 
 if TYPE_CHECKING:
@@ -26,6 +27,7 @@ class BalancePolicy(HoldsOptions):
     options: SearchOptions
     fixed: tuple[str, ...] = ()
     evidence: dict[str, str] = field(default_factory=dict)
+    observation: Noise | None = None  # the camera the fixed treatments were seen through
 
     kind = "balance"
 
@@ -35,13 +37,15 @@ class BalancePolicy(HoldsOptions):
 
     def with_options(self, *, epsilon: float | None = None) -> BalancePolicy:
         return BalancePolicy(
-            self.model, self.options.replace(epsilon=epsilon), self.fixed, self.evidence
-        )
+            self.model, self.options.replace(epsilon=epsilon), self.fixed, self.evidence,
+            self.observation,
+        )  # fmt: skip
 
     def answers(self, values, clip: bool = False, *, fixed=None, evidence=None) -> BalanceAnswers:
         if (fixed and tuple(fixed) != self.fixed) or (evidence and dict(evidence) != self.evidence):
             msg = "this policy answers for its own fixed variables and evidence only"
             raise InputError(msg)
         return self.model.answers(
-            values, clip, fixed=self.fixed, evidence=self.evidence, options=self.options
-        )
+            values, clip, fixed=self.fixed, evidence=self.evidence, options=self.options,
+            observation=self.observation,
+        )  # fmt: skip

@@ -59,6 +59,7 @@ class NoiseArgs(NamedTuple):
     fg: np.ndarray  #: their offsets
     fstage: np.ndarray  #: their stages
     mix: np.ndarray  #: the logistic-as-probit mixture's weights and scales
+    osd: np.ndarray  #: (treatments,): what is left unknown of a fixed one (m; 0: known exactly)
 
 
 class Projections(NamedTuple):
@@ -113,16 +114,21 @@ def program(model) -> dict[str, Any]:
     return {"prog": Program(fmap, ftype, fref, cstage, cfeat, cw), "lo": lo, "hi": hi}
 
 
-def noise_args(model, noise: Noise) -> NoiseArgs:
+def noise_args(model, noise: Noise, observation: Noise | None = None) -> NoiseArgs:
     """The noise as the kernels read it: the standard deviation of each treatment, which are
-    drops (clipped at ``floor``), and the model's edge factors (not computed, and not read,
-    without noise)."""
+    drops (clipped at ``floor``), what is left unknown of a placed cube seen through a camera
+    of ``observation``'s error (:func:`search.core.noise.posterior_sd`), and the model's edge
+    factors (not computed, and not read, without noise)."""
     from search.balance.noise_kernels import MIXTURE
+    from search.core.noise import posterior_sd
 
-    fa, fg, fstage = model.factors if not noise.is_zero else _NO_FACTORS
+    observation = observation or Noise()
+    osd = np.array([posterior_sd(noise, observation, t) for t in model.treatments])
+    noisy = not noise.is_zero or bool(osd.any())
+    fa, fg, fstage = model.factors if noisy else _NO_FACTORS
     sd = np.array([noise.sd_of(t) for t in model.treatments])
     isdrop = np.array([treatment_of(t) == "dropOff" for t in model.treatments])
-    return NoiseArgs(not noise.is_zero, sd, isdrop, DROP_FLOOR, fa, fg, fstage, MIXTURE)
+    return NoiseArgs(noisy, sd, isdrop, DROP_FLOOR, fa, fg, fstage, MIXTURE, osd)
 
 
 def plan_arrays(model, held: Sequence[str], last: int) -> dict[str, Any]:

@@ -13,7 +13,23 @@ from search.balance.derived import Derived
 from search.balance.edges import parse_feature
 from search.balance.features import features
 
-__all__ = ["weakest_cause", "weakest_edge"]
+__all__ = ["cause_probabilities", "stage_probabilities", "weakest_cause", "weakest_edge"]
+
+
+def cause_probabilities(model, vals: Mapping[str, np.ndarray], stages) -> dict[str, np.ndarray]:
+    """P(cause = 1 | action) of every balance cause of the given stages of ``model``."""
+    from scipy.special import expit
+
+    feats = features(vals, model.n_cubes, stages)
+    return {c.name: expit(c.logit(feats)) for k in stages for c in model.stages[k - 1]}
+
+
+def stage_probabilities(model, vals: Mapping[str, np.ndarray], stages) -> np.ndarray:
+    """``(n, len(stages))``: P(stage k stands | stage k-1 stood, action) under ``model``."""
+    from bn.logistic import and_probability
+
+    feats = features(vals, model.n_cubes, stages)
+    return np.stack([and_probability(model.stages[k - 1], feats) for k in stages], -1)
 
 
 def weakest_cause(model, given: Mapping[str, float], last: int = 0) -> dict[str, Any]:
@@ -21,12 +37,12 @@ def weakest_cause(model, given: Mapping[str, float], last: int = 0) -> dict[str,
     likely to hold, with its level's geometry (``{}`` when no cause has a parent)."""
     scope = range(last + 1, model.goal_stage + 1)
     vals = {k: np.array([v]) for k, v in given.items()}
-    probs = model.cause_probabilities(vals, scope)
+    probs = cause_probabilities(model, vals, scope)
     if not probs:
         return {}
     stood = 1.0
     first: dict[int, float] = {}
-    for k, s in zip(scope, model.stage_probabilities(vals, scope)[0], strict=True):
+    for k, s in zip(scope, stage_probabilities(model, vals, scope)[0], strict=True):
         first[k] = stood * (1.0 - float(s))
         stood *= float(s)
     stage = max(first, key=lambda k: first[k])

@@ -42,9 +42,21 @@ def evaluate(
             "each cube really landed. Default: plans are executed exactly.",
         ),
     ] = None,
+    observation_noise: Annotated[
+        str | None,
+        typer.Option(
+            "--observation-noise",
+            callback=o.checked(functools.partial(SearchOptions.check, "noise")),
+            help="With --online and --execution-noise: the error of the camera the robot sees "
+            "each placed cube through (e.g. 'xy=1mm'): it re-plans from where it believes the "
+            "cubes are, with what the camera leaves unknown in P (a balance model).",
+        ),
+    ] = None,
     noise_seed: Annotated[
         int,
-        typer.Option("--noise-seed", min=0, max=2**63 - 1, help="Seed of the hand's error."),
+        typer.Option(
+            "--noise-seed", min=0, max=2**63 - 1, help="Seed of the hand's and camera's errors."
+        ),
     ] = 0,
     out: o.output("Write the results as JSON.") = None,
     towers: o.output(
@@ -66,6 +78,7 @@ def evaluate(
         noise=noise,
         execution=execution_noise,
         noise_seed=noise_seed,
+        observation=observation_noise,
         **simulation,
         console=None if as_json else stderr_console(),
         quiet=as_json,

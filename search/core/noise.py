@@ -19,7 +19,15 @@ from typing import Any
 from search.core.errors import InputError
 from stackfix.variables import SUPPORT
 
-__all__ = ["DROP_FLOOR", "MAX_SD", "Noise", "exact_only", "parse_noise"]
+__all__ = [
+    "DROP_FLOOR",
+    "MAX_SD",
+    "Noise",
+    "exact_only",
+    "parse_noise",
+    "posterior_mean",
+    "posterior_sd",
+]
 
 #: The largest standard deviation accepted (m): half a cube face.
 MAX_SD = 0.025
@@ -177,7 +185,7 @@ def parse_noise(text: str | Noise | None) -> Noise:
     return Noise(**values)
 
 
-def exact_only(noise, what: str) -> None:
+def exact_only(noise, what: str, option: str = "--noise") -> None:
     """Refuse execution noise for a source that answers for the exact action only (the
     paper's model and its lookup tables): one line naming the source and the kind that does.
 
@@ -191,8 +199,58 @@ def exact_only(noise, what: str) -> None:
     """
     n = parse_noise(noise) if not isinstance(noise, dict) else Noise.from_json(noise)
     if not n.is_zero:
+        kind = "execution noise" if option == "--noise" else "an observation error"
         msg = (
-            f"{what} answers for the exact action; execution noise (--noise {n.label()}) is "
+            f"{what} answers for the exact action; {kind} ({option} {n.label()}) is "
             "answered by a balance model (stackfix choose --kind balance)"
         )
         raise InputError(msg)
+
+
+def _placed_sds(hand: Noise, camera: Noise, name: str) -> tuple[float, float]:
+    """The hand's and the camera's error on treatment ``name`` (a drop is not observed: its cube
+    has landed, and only its own stage, known by then, depends on it)."""
+    if name.startswith("dropOff"):
+        return 0.0, 0.0
+    return hand.sd_of(name), camera.sd_of(name)
+
+
+def posterior_sd(hand: Noise, camera: Noise, name: str) -> float:
+    """What is left unknown of where a placed cube landed along treatment ``name`` once a camera
+    saw it: the hand placed it with error ``s_h`` around the command, the camera saw it with
+    error ``s_c``; given the observation the landing is Gaussian with standard deviation
+    ``(1 / s_h**2 + 1 / s_c**2) ** -0.5`` (0 when either is 0: placed, or seen, exactly).
+
+    Examples
+    --------
+    >>> round(posterior_sd(Noise(xy=0.002), Noise(xy=0.002), "xOff_1") * 1000, 3)
+    1.414
+    >>> hand, camera = Noise(xy=0.002), Noise(xy=0.001)
+    >>> posterior_sd(hand, Noise(), "xOff_1"), posterior_sd(Noise(), camera, "yOff_2")
+    (0.0, 0.0)
+    """
+    s_h, s_c = _placed_sds(hand, camera, name)
+    if s_h == 0.0 or s_c == 0.0:
+        return 0.0
+    return (1.0 / s_h**2 + 1.0 / s_c**2) ** -0.5
+
+
+def posterior_mean(commanded, observed, hand: Noise, camera: Noise, name: str):
+    """Where a placed cube most likely landed along ``name``: the observation and the command
+    weighed by their errors (the camera's and the hand's); the observation itself when the
+    camera is exact, the command when the hand is.
+
+    Examples
+    --------
+    >>> round(posterior_mean(0.0, 0.004, Noise(xy=0.002), Noise(xy=0.002), "xOff_1"), 4)
+    0.002
+    >>> posterior_mean(0.0, 0.004, Noise(xy=0.002), Noise(), "xOff_1")
+    0.004
+    """
+    s_h, s_c = _placed_sds(hand, camera, name)
+    if s_c == 0.0:  # seen exactly (a drop: as executed)
+        return observed
+    if s_h == 0.0:  # placed exactly where commanded
+        return commanded
+    w = s_c**2 / (s_h**2 + s_c**2)  # the command's weight
+    return w * commanded + (1.0 - w) * observed

@@ -163,11 +163,16 @@ class Source(Protocol):
         """P(goal) of many states at once (``space.states_of``), given the evidence."""
         ...
 
-    def policy(self, options=None, *, fixed=None, evidence=None, build=None, progress=None):
+    def policy(
+        self, options=None, *, fixed=None, evidence=None, build=None, progress=None,
+        observation=None,
+    ):  # fmt: skip
         """What answers many actions with these options (a :class:`search.SearchOptions`;
         None: the source's own), fixed variables and evidence: for the paper's model its
         lookup table (built with ``build``, reporting to ``progress``; a table is itself), for
-        a balance model a :class:`search.BalancePolicy`."""
+        a balance model a :class:`search.BalancePolicy`. ``observation``: the error of the
+        camera the fixed treatments were seen through (a source that answers for exact values
+        refuses one)."""
         ...
 
     def at(self, names=None, scene=None) -> Source:

@@ -62,9 +62,12 @@ Simulator = Callable[[pd.DataFrame], pd.DataFrame]
 class _Tables:
     """The lookup tables a policy needs, per (fixed variables, evidence); built once each."""
 
-    def __init__(self, source, build: Callable[..., Any] | None, noise=None) -> None:
+    def __init__(self, source, build: Callable[..., Any] | None, noise=None, camera=None) -> None:
         self.source, self.build = source, build
         self.options = None if noise is None or noise.is_zero else source.options_for(noise)
+        # the cubes placed are seen through this camera (only a source that answers under
+        # noise is asked about it)
+        self.seen = {} if camera is None or camera.is_zero else {"observation": camera}
         self._cache: dict[tuple, Any] = {}
 
     @property
@@ -75,8 +78,9 @@ class _Tables:
         evidence = dict(evidence or {})
         key = (tuple(fixed), tuple(sorted(evidence.items())))
         if key not in self._cache:
+            seen = self.seen if fixed else {}
             self._cache[key] = self.source.policy(
-                self.options, fixed=fixed, evidence=evidence, build=self.build
+                self.options, fixed=fixed, evidence=evidence, build=self.build, **seen
             )
         return self._cache[key]
 
@@ -99,6 +103,7 @@ def evaluate(
     execution: Noise | str | None = None,
     noise_seed: int = 0,
     scene: Scene | None = None,
+    observation: Noise | str | None = None,
 ) -> Evaluation:
     """Score a model or lookup table on a test data set in the closed loop.
 
@@ -133,6 +138,11 @@ def evaluate(
     scene
         The cubes of the test towers (:class:`search.Scene`; None: the source's own). A
         balance model answers towers of any height and cube (:meth:`search.BalanceModel.at`).
+    observation
+        Online, the error of the camera the robot sees each placed cube through (its own
+        paired draws, seeded by ``noise_seed``): the policy re-plans from where it believes
+        the cubes are (:func:`search.evaluation.execution.observe`) with what the camera
+        leaves unknown in P. Needs ``mode="online"`` and the hand's error (``execution``).
 
     Returns
     -------
@@ -157,15 +167,22 @@ def evaluate(
     step = progress or (lambda _text: None)
     plans, base, n_cubes = test_plans(test)
     policy_noise, hand = parse_noise(noise), parse_noise(execution)
+    camera = parse_noise(observation)
+    if not camera.is_zero and (mode != "online" or hand.is_zero):
+        msg = (
+            "an observation error is of cubes placed by a hand with an error, seen online: "
+            "give mode='online' (--online) and the hand's error (--execution-noise)"
+        )
+        raise InputError(msg)
     # the source for the towers' height and cubes (a one-cube source stays one: per cube)
     height = n_cubes if _source_cubes(source.space) > 1 else 1
     source = source.at(treatment_names(height), scene)
-    tables = _Tables(source, build_table, policy_noise)
+    tables = _Tables(source, build_table, policy_noise, camera)
     mode = _mode(source, n_cubes, mode)
     plan = {t: plans[t].to_numpy(dtype=np.float64) for t in plans.columns if t != "sample"}
     samples = plans["sample"].to_numpy()
     resim = _Resimulator(simulate, samples, n_cubes)
-    run = _Hand(hand, noise_seed, samples)
+    run = _Hand(hand, noise_seed, samples, camera)
     if not hand.is_zero:
         step(f"executing every uncorrected plan with the hand's error ({hand.label()})")
         base = resim(run(plan), np.ones(len(samples), dtype=bool), base)
@@ -190,6 +207,8 @@ def evaluate(
             "execution_noise": hand.to_json(),
             "noise_seed": int(noise_seed),
         }
+        if not camera.is_zero:
+            conditions["observation_noise"] = camera.to_json()
     ev = score(
         mode, test, samples, base, plan, new_plan, after, flagged, first, unreached, stages,
         conditions,
@@ -229,8 +248,9 @@ class _Hand:
     """Plans as the robot executes them: with the hand's error of each tower (the same draws
     whatever the plan), or exactly."""
 
-    def __init__(self, noise: Noise, seed: int, samples: np.ndarray) -> None:
+    def __init__(self, noise: Noise, seed: int, samples: np.ndarray, camera=None) -> None:
         self.noise, self.seed, self.samples = noise, seed, samples
+        self.camera = camera or Noise()
         if not noise.is_zero:
             from search.evaluation.execution import errors
 
@@ -242,6 +262,15 @@ class _Hand:
         from search.evaluation.execution import execute
 
         return execute(plan, self.samples, self.noise, self.seed)
+
+    def seen(self, landed: Mapping[str, np.ndarray], commanded: Mapping[str, np.ndarray]):
+        """Where the robot believes the placed cubes are (exactly where they landed without a
+        camera's error)."""
+        if self.camera.is_zero:
+            return dict(landed)
+        from search.evaluation.execution import observe
+
+        return observe(landed, commanded, self.samples, self.noise, self.camera, self.seed)
 
 
 class _Resimulator:
@@ -310,6 +339,7 @@ def _online(tables: _Tables, plan, base, n_cubes: int, resim: _Resimulator, step
     Under the hand's error a placed cube can have landed past the end of a range the model
     answers for (a drop of 100.5 mm against 100): the query reads it at the nearest end."""
     executed = run is not None and not run.noise.is_zero
+    run_seen = run.seen if run is not None else (lambda landed, _commanded: dict(landed))
     run = run or dict
     cur = {t: v.copy() for t, v in plan.items()}
     done = run(cur)  # every cube as executed so far (those not yet placed: as planned)
@@ -324,7 +354,8 @@ def _online(tables: _Tables, plan, base, n_cubes: int, resim: _Resimulator, step
         step(f"cube {k}: predicting and correcting with the executed history")
         table = tables.get(placed, evidence)
         standing = on_top[:, k - 2] if k > 1 else np.ones(len(base), dtype=bool)
-        seen = {t: (done[t] if t in placed else cur[t]) for t in cur}
+        believed = run_seen({t: done[t] for t in placed}, {t: cur[t] for t in placed})
+        seen = {t: (believed[t] if t in placed else cur[t]) for t in cur}
         ans = table.answers(seen, clip=executed)
         if first is None:
             first = ~ans.needs

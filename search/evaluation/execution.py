@@ -17,14 +17,18 @@ from search.core.errors import InputError
 from search.core.noise import DROP_FLOOR, Noise
 from stackfix.variables import CUBE_TREATMENTS, cube_of, treatment_of
 
-__all__ = ["NOISE_STREAM", "errors", "execute"]
+__all__ = ["NOISE_STREAM", "OBSERVATION_STREAM", "errors", "execute", "observe"]
 
 #: Streams of the noise draws start here, far from the sampling streams of the data sets
 #: (``3 * (cube - 1) + k``), so a noise seed equal to a data set's seed draws other numbers.
 NOISE_STREAM = 1 << 20
+#: Streams of a camera's errors (where it sees a placed cube), apart from the hand's.
+OBSERVATION_STREAM = 2 << 20
 
 
-def errors(names, samples: np.ndarray, noise: Noise, seed: int) -> dict[str, np.ndarray]:
+def errors(
+    names, samples: np.ndarray, noise: Noise, seed: int, stream: int = NOISE_STREAM
+) -> dict[str, np.ndarray]:
     """The hand's error on each treatment of each tower (m, before the drop floor).
 
     Parameters
@@ -37,6 +41,8 @@ def errors(names, samples: np.ndarray, noise: Noise, seed: int) -> dict[str, np.
         Standard deviations.
     seed
         The noise seed.
+    stream
+        Where the streams of these draws start (the hand's, or a camera's).
 
     Returns
     -------
@@ -67,11 +73,11 @@ def errors(names, samples: np.ndarray, noise: Noise, seed: int) -> dict[str, np.
     out = {}
     for name in names:
         sd = noise.sd_of(name)
-        stream = NOISE_STREAM + 3 * (cube_of(name) - 1) + CUBE_TREATMENTS.index(treatment_of(name))
+        at = stream + 3 * (cube_of(name) - 1) + CUBE_TREATMENTS.index(treatment_of(name))
         if sd == 0.0:
             out[name] = np.zeros(len(samples))
         else:
-            out[name] = sd * ndtri(uniform01(int(seed), samples.astype(np.uint64), stream))
+            out[name] = sd * ndtri(uniform01(int(seed), samples.astype(np.uint64), at))
     return out
 
 
@@ -107,3 +113,34 @@ def execute(
         x = np.asarray(v, dtype=np.float64) + err[t]
         out[t] = np.maximum(x, DROP_FLOOR) if treatment_of(t) == "dropOff" else x
     return out
+
+
+def observe(
+    landed: Mapping[str, np.ndarray],
+    commanded: Mapping[str, np.ndarray],
+    samples: np.ndarray,
+    hand: Noise,
+    camera: Noise,
+    seed: int,
+) -> dict[str, np.ndarray]:
+    """Where a robot believes its placed cubes are: each offset seen by a camera of
+    ``camera``'s error (its own draws per tower, paired like the hand's) and combined with the
+    command (:func:`search.core.noise.posterior_mean`); a drop is taken as executed.
+
+    Examples
+    --------
+    >>> landed, commanded = {"xOff_1": np.array([0.004])}, {"xOff_1": np.array([0.0])}
+    >>> seen = observe(landed, commanded, np.array([0]), Noise(xy=0.002), Noise(), 1)
+    >>> float(seen["xOff_1"][0])  # an exact camera sees where the cube landed
+    0.004
+    """
+    from search.core.noise import posterior_mean
+
+    camera = Noise(xy=camera.xy)  # a drop is not seen: its cube has landed
+    if camera.is_zero:
+        return {t: np.asarray(v) for t, v in landed.items()}
+    err = errors(list(landed), samples, camera, seed, OBSERVATION_STREAM)
+    return {
+        t: posterior_mean(np.asarray(commanded[t]), np.asarray(v) + err[t], hand, camera, t)
+        for t, v in landed.items()
+    }

@@ -47,6 +47,7 @@ def evaluate_files(
     noise=None,
     execution=None,
     noise_seed: int = 0,
+    observation=None,
     backend: str | None = None,
     workers: int = 0,
     batch: int | None = None,
@@ -72,9 +73,10 @@ def evaluate_files(
         The test towers: a ``mjxstack.rollout`` directory, or a CSV or Parquet file.
     online
         Correct cube by cube (needs a model).
-    noise, execution, noise_seed
-        The noise the policy answers under, the hand's error every plan is executed with and
-        its seed (:func:`search.evaluate`).
+    noise, execution, noise_seed, observation
+        The noise the policy answers under, the hand's error every plan is executed with, its
+        seed and, online, the error of the camera the placed cubes are seen through
+        (:func:`search.evaluate`).
     backend, workers, batch, cluster
         The simulator of the corrections (``mjxstack.rollout``'s options).
     work
@@ -132,6 +134,7 @@ def evaluate_files(
             execution=execution,
             noise_seed=noise_seed,
             scene=Scene.from_json(simulate.physics.to_dict()),
+            observation=observation,
         )
     identity = simulate.identity
     record = {

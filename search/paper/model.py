@@ -303,9 +303,15 @@ class CorrectionModel:
         return build(self, fixed=list(fixed), evidence=evidence, options=options,
                      progress=progress)  # fmt: skip
 
-    def policy(self, options=None, *, fixed=None, evidence=None, build=None, progress=None):
+    def policy(
+        self, options=None, *, fixed=None, evidence=None, build=None, progress=None,
+        observation=None,
+    ):  # fmt: skip
         """What answers many actions (:class:`search.core.protocol.Source`): its lookup table,
-        :meth:`table`."""
+        :meth:`table` (a camera's error is refused: it answers for exact values)."""
+        from search.core.noise import exact_only
+
+        exact_only(observation, "the paper's model", "--observation-noise")
         return self.table(options, fixed=fixed, evidence=evidence, build=build, progress=progress)
 
     def options_for(self, noise) -> SearchOptions:

@@ -29,6 +29,10 @@ def test_the_study_pairs_both_modes_and_a_rerun_reuses_them(tmp_path, capsys):
         assert row["online"]["prevented"] - row["plan"]["prevented"] == pytest.approx(
             (p["online_only"] - p["plan_only"]) / p["failures"]
         )
+    assert [c["camera"] for c in record["cameras"]] == ["xy=0.5mm", "xy=1mm", "xy=2mm"]
+    for c in record["cameras"]:  # the camera's runs are paired with the whole plan too
+        assert c["paired"]["failures"] == record["levels"][2]["paired"]["failures"]
+        assert c["online"]["conditions"]["observation_noise"]["xy"] == c["xy"]
     assert json.loads((tmp_path / "online.json").read_text())["n"] == 150
     assert "online - plan" in (tmp_path / "online.md").read_text()
     evals = sorted((tmp_path / "data" / "eval").glob("*.json"))

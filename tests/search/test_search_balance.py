@@ -90,7 +90,9 @@ def test_p_follows_the_edge_of_balance_and_uses_evidence(tower_model):
     assert model.p(leaning) < 0.05
     # once cube 2 stood, only stage 3 is left (cubes 1-3 overhang by (3*20 + 2*15) / 3 mm)
     assert model.p(leaning, evidence={"onTop_2": "1"}) < model.p(centred)
-    stages = model.stage_probabilities(model.check_values(leaning), range(1, 4))
+    from search.balance.why import stage_probabilities
+
+    stages = stage_probabilities(model, model.check_values(leaning), range(1, 4))
     assert model.p(leaning, evidence={"onTop_2": "1"}) == pytest.approx(stages[2])
     assert model.p(leaning) == pytest.approx(np.prod(stages))
     with pytest.raises(InputError, match="fell stays fallen"):

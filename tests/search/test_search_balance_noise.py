@@ -5,6 +5,8 @@ The model is written by hand with the committed E2 model's shape (a steep first 
 levels above, landings and drops), so Monte Carlo over the executed action is the reference.
 """
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -271,3 +273,23 @@ def test_online_reads_a_cube_that_landed_past_the_range_at_its_end(model):
         model, test, simulate, noise=NOISE, execution=NOISE, noise_seed=4, mode="online"
     )
     assert online.n == n
+
+
+def test_evaluate_takes_the_robots_camera_online_and_refuses_it_alone(tmp_path):
+    from typer.testing import CliRunner
+
+    from mjxstack.rollout import app as rollout
+    from search.cli import app
+
+    runner = CliRunner()
+    r = runner.invoke(rollout, ["--experiment", "e2", "--n", "60", "--seed", "31", "--backend",
+                                "native", "--out", str(tmp_path / "test")])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    base = ["evaluate", "benchmarks/results/models/e2_3stack.json", str(tmp_path / "test"),
+            "--backend", "native", "--execution-noise", "xy=2mm,drop=1mm"]  # fmt: skip
+    r = runner.invoke(app, [*base, "--online", "--observation-noise", "xy=1mm", "--json"])
+    assert r.exit_code == 0, r.output
+    record = json.loads(r.stdout.strip().splitlines()[-1])
+    assert record["evaluation"]["conditions"]["observation_noise"] == {"xy": 0.001, "drop": 0.0}
+    r = runner.invoke(app, [*base, "--observation-noise", "xy=1mm"])
+    assert r.exit_code == 2 and "give mode='online' (--online)" in r.output, r.output

@@ -250,8 +250,9 @@ def test_online_is_not_below_the_whole_plan_under_the_hands_error():
     model, test = physics_model(3), towers(1_500, 3, seed=22)
     noise = "xy=2mm,drop=1mm"
     runs = {
-        mode: evaluate(model, test, Physics(), mode=mode, noise=noise, execution=noise,
-                       noise_seed=5)  # fmt: skip
+        mode: evaluate(
+            model, test, Physics(), mode=mode, noise=noise, execution=noise, noise_seed=5
+        )  # fmt: skip
         for mode in ("plan", "online")
     }
     assert runs["plan"].baseline_failures == runs["online"].baseline_failures > 100
@@ -268,3 +269,59 @@ def test_a_displaced_observation_of_cube_1_changes_the_correction_of_cube_2():
     assert landed.needs_correction and "xOff_2" in landed.changed
     assert landed.corrected["xOff_2"] < as_planned.corrected["xOff_2"] - 0.005
     assert landed.corrected["xOff_1"] == 0.012  # a placed cube is not moved
+
+
+def test_a_camera_error_changes_the_online_decisions_and_is_recorded():
+    from search.balance.synthetic import physics_model
+
+    model, test = physics_model(3), towers(1_500, 3, seed=22)
+    noise = "xy=2mm,drop=1mm"
+    runs = {
+        cam: evaluate(
+            model,
+            test,
+            Physics(),
+            mode="online",
+            noise=noise,
+            execution=noise,
+            noise_seed=5,
+            observation=cam,
+        )  # fmt: skip
+        for cam in (None, "xy=2mm")
+    }
+    exact, seen = runs[None], runs["xy=2mm"]
+    assert seen.conditions["observation_noise"] == {"xy": 0.002, "drop": 0.0}
+    assert "observation_noise" not in exact.conditions
+    a, b = exact.towers.sort_values("sample"), seen.towers.sort_values("sample")
+    names = list(treatment_names(3))
+    moved = (a[names].to_numpy() != b[names].to_numpy()).any(axis=1)
+    assert moved.sum() > 10  # believing the cubes elsewhere re-plans other towers
+    assert seen.baseline_failures == exact.baseline_failures  # the same hand
+
+
+def test_a_camera_error_needs_online_the_hands_error_and_a_model_that_answers_under_noise(
+    tower_models,
+):
+    from search.balance.synthetic import physics_model
+
+    test = towers(200, 3, seed=23)
+    with pytest.raises(InputError, match="give mode='online'"):
+        evaluate(physics_model(3), test, Physics(), observation="xy=1mm")
+    with pytest.raises(InputError, match="give mode='online'"):
+        evaluate(physics_model(3), test, Physics(), mode="online", observation="xy=1mm")
+    with pytest.raises(InputError, match=r"an observation error \(--observation-noise"):
+        evaluate(tower_models[0], test, Physics(), mode="online", execution="xy=1mm",
+                 observation="xy=1mm")  # fmt: skip
+
+
+def test_what_a_camera_leaves_unknown_of_a_placed_cube_is_in_p():
+    model = search.load_balance("benchmarks/results/models/e2_3stack.json")
+    plan = {"xOff_1": 0.012, "yOff_1": 0.0, "dropOff_1": 0.01, "xOff_2": 0.01, "yOff_2": 0.0,
+            "dropOff_2": 0.01, "xOff_3": 0.0, "yOff_3": 0.0, "dropOff_3": 0.01}  # fmt: skip
+    placed = {"fixed": cube_vars(1), "evidence": {"onTop_1": "1"}, "noise": "xy=2mm,drop=1mm"}
+    known = model.correct_one(plan, **placed)
+    seen = model.correct_one(plan, **placed, observation="xy=2mm")
+    assert seen.p_current < known.p_current  # cube 1 may be further out than it looks
+    assert model.correct_one(plan, **placed, observation="xy=0.01mm").p_current == pytest.approx(
+        known.p_current, abs=1e-4
+    )

@@ -336,13 +336,17 @@ class LookupTable(HoldsOptions):
         return self._read_many("p", flat)
 
     def policy(
-        self, options=None, *, fixed=None, evidence=None, build=None, progress=None
-    ) -> LookupTable:
+        self, options=None, *, fixed=None, evidence=None, build=None, progress=None,
+        observation=None,
+    ) -> LookupTable:  # fmt: skip
         """This table, when the options, fixed variables and evidence asked are its own.
 
         Anything else needs the model (:class:`FingerprintError` says what differs);
         ``build`` and ``progress`` are not used (a table is never rebuilt from itself).
         """
+        from search.core.noise import exact_only
+
+        exact_only(observation, "a lookup table", "--observation-noise")
         asked = {} if options is None else {
             "epsilon": options.epsilon, "target": options.target,
             "min_support": options.min_support, "tie_break": options.tie_break,

@@ -257,7 +257,11 @@ class ToyModel:
         return ToyAnswers(p, needs, reached, changed, corrected, self.treatments, p_solution,
                           support, s)  # fmt: skip
 
-    def policy(self, options=None, *, fixed=None, evidence=None, build=None, progress=None):
+    def policy(
+        self, options=None, *, fixed=None, evidence=None, build=None, progress=None,
+        observation=None,
+    ):  # fmt: skip
+        exact_only(observation, "a toy model", "--observation-noise")
         opts = options or self.options
         exact_only(opts.noise, "a toy model")
         return ToyPolicy(self, opts, self._fixed(fixed), self._last(evidence))
