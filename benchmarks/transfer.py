@@ -272,10 +272,14 @@ def curve(run: Run, model, scene: dict[str, Any]) -> dict[str, Any]:
         return search.select_balance(new.frame, search.BalanceConfig("e2", cubes=cubes),
                                      selection, _simulator(run, out, "scratch")).model  # fmt: skip
 
-    own = _model_file(run.out / "models" / f"scratch-{tag}{n_new}-chosen.json", inputs,
-                      chosen_build)  # fmt: skip
-    own_ev = _evaluation(run, own, "from scratch, own thresholds", test)
-    rechosen = {"options": own.options.to_json(), "evaluation": own_ev}
+    try:
+        own = _model_file(run.out / "models" / f"scratch-{tag}{n_new}-chosen.json", inputs,
+                          chosen_build)  # fmt: skip
+    except search.InputError as exc:  # too few held-out towers stood or failed to choose on
+        rechosen = {"refused": str(exc)}
+    else:
+        own_ev = _evaluation(run, own, "from scratch, own thresholds", test)
+        rechosen = {"options": own.options.to_json(), "evaluation": own_ev}
     return {"cubes": cubes, "seed": seed, "points": points,
             "scratch": {"new_towers": n_new, "evaluation": ev, "sharpness": sharp,
                         "log_loss": scratch_loss,
@@ -494,8 +498,11 @@ def _rechosen(run: Run, model, new: Towers, k: int, test: Towers):
         simulate = _simulator(run, new.dir, f"{k:,}")
         return adapt_and_choose(model, new.frame, simulate, selection=selection)[0]
 
-    m = _model_file(run.out / "models" / f"adapted-{_tag(new.cubes)}{k}-chosen.json", inputs,
-                    build)  # fmt: skip
+    try:
+        m = _model_file(run.out / "models" / f"adapted-{_tag(new.cubes)}{k}-chosen.json",
+                        inputs, build)  # fmt: skip
+    except search.InputError as exc:  # too few held-out towers stood or failed to choose on
+        return {"refused": str(exc)}
     ev = _evaluation(run, m, f"adapted with {k:,}, thresholds re-chosen", test)
     return {"options": m.options.to_json(), "evaluation": ev}
 
@@ -522,6 +529,8 @@ def _reference(run: Run, new: Towers, test, k: int):
 def _rechosen_cell(rec) -> str:
     if not rec:
         return "-"
+    if "refused" in rec:
+        return "refused: too few held-out towers"
     o, ev = rec["options"], rec["evaluation"]
     return (
         f"{o['epsilon']:g}, {o['target']:g}; {pct(ev['prevented'], 2)}, "

@@ -16,7 +16,7 @@ the model's own, or chosen again on the held-out new towers in the closed loop
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -292,6 +292,7 @@ def adapt_and_choose(
     scene: Scene | None = None,
     selection=None,
     progress: Callable[[str], None] | None = None,
+    min_each: int | None = None,
 ) -> tuple[BalanceModel, Adapted, Any]:
     """:func:`choose_prior_sd`, then the flag threshold and target chosen again on the new
     towers: the model adapted on four fifths of them runs the closed loop on the held-out
@@ -320,15 +321,27 @@ def adapt_and_choose(
     # the rule of the new towers' kind: a tower's (E2's goal and targets) or a single stack's
     tower = "e2" if height_of_frame(frame) > 1 else "e1"
     selection = selection or BalanceSelection.for_experiment(tower)
+    if min_each is not None:  # the fewest held-out towers that stood, and failed (0: forced)
+        selection = replace(selection, min_each=min_each)
     step = progress or (lambda _s: None)
     sd, record, on_fit, held = _held_out_choice(
         model, frame, scene, PRIOR_SDS, selection.every, progress
     )
     sample = held.sort_values("sample").head(selection.tradeoff_n)
     step(f"the closed loop on {len(sample):,} held-out new towers")
-    choice = threshold_choice(on_fit, sample, selection, simulate, None, progress)
+    try:
+        choice = threshold_choice(on_fit, sample, selection, simulate, None, progress)
+    except InputError as exc:
+        msg = f"{exc}; without --thresholds, adapt keeps the model's own thresholds"
+        raise InputError(msg) from None
     adapted, done = _on_every_tower(model, frame, scene, sd, record, progress)
     c = choice.chosen
-    adapted = adapted.with_options(epsilon=c.epsilon, target=c.target)
-    meta = {**adapted.meta, "adapted": {**adapted.meta["adapted"], "thresholds": choice.to_json()}}
-    return adapted.replace(meta=meta), done, choice
+    # the noise levels' thresholds were chosen on the source model's towers: dropped, and said
+    dropped = [o.noise.label() for o in adapted.noise_options]
+    adapted = adapted.with_options(epsilon=c.epsilon, target=c.target).replace(noise_options=())
+    rec = {
+        **adapted.meta["adapted"],
+        "thresholds": choice.to_json(),
+        "noise_levels_dropped": dropped,
+    }
+    return adapted.replace(meta={**adapted.meta, "adapted": rec}), done, choice

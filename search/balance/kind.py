@@ -100,6 +100,7 @@ class BalanceKind:
             "--epsilons": "epsilons",
             "--targets": "targets",
             "--tradeoff-n": "tradeoff_n",
+            "--min-each": "min_each",
             "--prevented": "prevented",
             "--noise": "noises",
             "--noise-seed": "noise_seed",
@@ -120,7 +121,9 @@ class BalanceKind:
             lines.append(
                 f"thresholds{under}: epsilon {point.epsilon:g}, target {point.target:g} "
                 f"({100 * point.prevented:.2f}% prevented, {100 * point.false_alarm_rate:.1f}% "
-                f"false alarms on {point.n:,} held-out towers; rule: {choice.rule})"
+                f"false alarms on {point.n:,} held-out towers, {point.baseline_failures:,} that "
+                f"failed and {point.n - point.baseline_failures:,} that stood; rule: "
+                f"{choice.rule})"
             )
         return Learned(chosen.model, chosen.to_json(), tuple(lines))
 
@@ -166,8 +169,9 @@ class BalanceKind:
         scene, choice = flags.scene, None
         if "--thresholds" in flags:
             adapted, done, choice = adapt_and_choose(
-                model, frame, simulate, scene=scene, progress=progress
-            )
+                model, frame, simulate, scene=scene, progress=progress,
+                min_each=flags.get("--min-each"),
+            )  # fmt: skip
         elif "--prior-sd" in flags:
             sd = flags.get("--prior-sd")
             adapted, done = adapt_balance(model, frame, scene=scene, prior_sd=sd, progress=progress)
@@ -210,11 +214,20 @@ def _adapt_lines(adapted, done, scene, choice) -> tuple[str, ...]:
         lines.append(f"held-out log loss by prior sd: {losses}")
     if choice is not None:
         c = choice.chosen
+        stood = c.n - c.baseline_failures
         lines.append(
             f"thresholds: epsilon {c.epsilon:g}, target {c.target:g} ({100 * c.prevented:.2f}% "
             f"prevented, {100 * c.false_alarm_rate:.1f}% false alarms on {c.n:,} held-out new "
-            f"towers; rule: {choice.rule})"
+            f"towers, {c.baseline_failures:,} that failed and {stood:,} that stood; rule: "
+            f"{choice.rule})"
         )
+        dropped = adapted.meta.get("adapted", {}).get("noise_levels_dropped")
+        if dropped:
+            lines.append(
+                f"the thresholds of noise levels {', '.join(dropped)} were chosen on the source "
+                "model's towers: dropped (a query under noise answers with these; choose them "
+                "for the new towers with stackfix choose --noise)"
+            )
     lines.append(f"goal: {adapted.goal}; fingerprint {adapted.fingerprint[:12]}")
     return tuple(lines)
 

@@ -22,13 +22,14 @@ from search.core.options import SearchOptions
 from search.core.scene import Scene
 from search.evaluation.closed_loop import Simulator
 from search.evaluation.tradeoff import (
+    MIN_EACH,
     Point,
     ThresholdChoice,
     _distinct,
     _whole_numbers,
+    enough_towers,
     holdout,
     prediction_scores,
-    some_failure,
     tradeoff,
 )
 
@@ -75,6 +76,9 @@ class BalanceSelection:
         certainty, so the flag thresholds reach higher (to 0.999) and the targets start at 0.99.
     noise_seed
         The seed of the hand's draws on the held-out towers.
+    min_each
+        The fewest held-out towers that stood, and that failed, a choice may rest on (0:
+        forced; :func:`search.evaluation.tradeoff.enough_towers`).
 
     Examples
     --------
@@ -95,6 +99,7 @@ class BalanceSelection:
     noise_epsilons: tuple[float, ...] = NOISE_EPSILONS
     noise_targets: tuple[float, ...] = NOISE_TARGETS
     noise_seed: int = 0
+    min_each: int = MIN_EACH
 
     def __post_init__(self) -> None:
         p = self.prevented
@@ -109,7 +114,7 @@ class BalanceSelection:
         ):
             values = _distinct(name, getattr(self, name), option, allow_none=option == "target")
             object.__setattr__(self, name, values)
-        _whole_numbers(self, ("tradeoff_n", "every"))
+        _whole_numbers(self, ("tradeoff_n", "every", "min_each"))
         seed = self.noise_seed
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             msg = f"noise_seed must be an integer >= 0, got {seed!r}"
@@ -141,6 +146,8 @@ class BalanceSelection:
     def to_json(self) -> dict[str, Any]:
         """The grid and the goal (the noise levels and their grid only when there are any)."""
         out = asdict(self)
+        if self.min_each == MIN_EACH:  # recorded where a choice was forced or made stricter
+            del out["min_each"]
         if not self.noises:
             for name in ("noises", "noise_epsilons", "noise_targets", "noise_seed"):
                 del out[name]
@@ -153,7 +160,7 @@ class BalanceSelection:
         return self.noise_epsilons, self.noise_targets
 
 
-def least_alarms(points: Sequence[Point], prevented: float) -> Point:
+def least_alarms(points: Sequence[Point], prevented: float, min_each: int = MIN_EACH) -> Point:
     """The rule that picks a balance model's setting, written before any test is run.
 
     Among the settings whose held-out prevention reaches ``prevented``: the fewest false
@@ -166,6 +173,8 @@ def least_alarms(points: Sequence[Point], prevented: float) -> Point:
         The trade-off's points (:func:`tradeoff`).
     prevented
         The share of failures to prevent.
+    min_each
+        The fewest held-out towers that stood, and that failed, the choice may rest on.
 
     Returns
     -------
@@ -180,7 +189,7 @@ def least_alarms(points: Sequence[Point], prevented: float) -> Point:
     >>> least_alarms(pts, 0.999).epsilon  # none reaches it: the most prevented
     0.9
     """
-    some_failure(points)
+    enough_towers(points, min_each)
     good = [p for p in points if p.prevented >= prevented]
     if good:
         return min(good, key=lambda p: (p.false_alarm_rate, p.new_failures, p.target))
@@ -299,7 +308,7 @@ def threshold_choice(
         noise=noise,
         noise_seed=selection.noise_seed,
     )
-    chosen = least_alarms(points, selection.prevented)
+    chosen = least_alarms(points, selection.prevented, selection.min_each)
     under = "" if noise.is_zero else f", every plan executed with noise {noise.label()}"
     goal = f"{100 * selection.prevented:g}% of the held-out failures{under}"
     rule = (

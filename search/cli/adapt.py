@@ -12,6 +12,7 @@ import typer
 
 from search.cli import _options as o
 from search.cli import _simulation as sim
+from search.cli.learn import MIN_EACH_OPTION
 
 __all__ = ["app"]
 
@@ -47,6 +48,7 @@ def adapt(
             "towers (the closed loop, every correction simulated with NEW_DATA's physics).",
         ),
     ] = False,
+    min_each: MIN_EACH_OPTION = None,
     as_json: o.JSON = False,
     *,
     simulation: dict,
@@ -76,7 +78,10 @@ def adapt(
             "--thresholds chooses the prior's strength on the held-out towers too; omit --prior-sd"
         )
         raise InputError(msg)
-    given = {"--prior-sd": prior_sd, "--thresholds": thresholds or None}
+    if min_each is not None and not thresholds:
+        msg = "--min-each bounds the choice of --thresholds; give --thresholds too"
+        raise InputError(msg)
+    given = {"--prior-sd": prior_sd, "--thresholds": thresholds or None, "--min-each": min_each}
     flags = Flags({k: v for k, v in given.items() if v is not None}, scene=_scene_of(data))
     kind = kinds.of_source(model)
     if not kind.adapts:

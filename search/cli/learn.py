@@ -53,6 +53,18 @@ KIND = Annotated[
 ]
 
 
+#: The fewest held-out towers that stood, and that failed, a choice may rest on.
+MIN_EACH_OPTION = Annotated[
+    int | None,
+    typer.Option(
+        "--min-each",
+        min=0,
+        help="The fewest held-out towers that stood, and that failed, a choice of thresholds "
+        "may rest on (30; 0 forces a choice on any number).",
+    ),
+]
+
+
 def _kind_check(command: str, option: str):
     """A callback: the option's value checked by the kinds that take it."""
     return o.checked(lambda v: kinds.check_option(command, option, v))
@@ -282,6 +294,7 @@ def choose(
         int | None,
         typer.Option("--tradeoff-n", min=1, help="Held-out towers simulated for the trade-off."),
     ] = None,
+    min_each: MIN_EACH_OPTION = None,
     kind: KIND = kinds.DEFAULT,
     prevented: Annotated[
         float | None,
@@ -340,6 +353,7 @@ def choose(
             "--targets": targets,
             "--min-supports": min_supports,
             "--tradeoff-n": tradeoff_n,
+            "--min-each": min_each,
             "--prevented": prevented,
             "--noise": tuple(noise) if noise else None,
             "--noise-seed": noise_seed,

@@ -34,9 +34,14 @@ __all__ = [
     "holdout",
     "parse_values",
     "prediction_scores",
+    "MIN_EACH",
+    "enough_towers",
     "some_failure",
     "tradeoff",
 ]
+
+#: The fewest held-out towers that stood, and that failed, a choice may rest on.
+MIN_EACH = 30
 
 
 def holdout(frame: pd.DataFrame, every: int = 5) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -320,7 +325,11 @@ def _outcomes(sim: pd.DataFrame) -> np.ndarray:
 
 
 def choose(
-    points: Sequence[Point], *, epsilon: float | None = None, max_false_alarms: float | None = None
+    points: Sequence[Point],
+    *,
+    epsilon: float | None = None,
+    max_false_alarms: float | None = None,
+    min_each: int = MIN_EACH,
 ) -> Point:
     """The rule that picks a setting of the trade-off.
 
@@ -335,6 +344,9 @@ def choose(
         Choose among the points at this flag threshold only.
     max_false_alarms
         Choose among the points with at most this false-alarm rate only.
+    min_each
+        The fewest held-out towers that stood, and that failed, the choice may rest on
+        (:func:`enough_towers`).
 
     Returns
     -------
@@ -348,11 +360,11 @@ def choose(
     Examples
     --------
     >>> setting = ((0.8, 0.9), (0.9, 0.95))  # (target, failures prevented)
-    >>> pts = [Point(0.8, t, 0, p, 0.1, 0.0, 0, 0, 10, 5, 100) for t, p in setting]
+    >>> pts = [Point(0.8, t, 0, p, 0.1, 0.0, 0, 0, 40, 5, 100) for t, p in setting]
     >>> choose(pts, epsilon=0.8).target
     0.9
     """
-    some_failure(points)
+    enough_towers(points, min_each)
     pool = [
         p
         for p in points
@@ -363,6 +375,30 @@ def choose(
         msg = "no trade-off point satisfies the constraints"
         raise InputError(msg)
     return max(pool, key=lambda p: (p.prevented, -p.new_failures, -p.changed, -p.target))
+
+
+def enough_towers(points: Sequence[Point], min_each: int = MIN_EACH) -> None:
+    """Refuse a choice whose held-out towers hold fewer than ``min_each`` that failed or that
+    stood (without correction): its prevention or its false alarms would rest on a handful of
+    towers. ``min_each`` 0 forces a choice (a trade-off with no failure is still refused).
+
+    Examples
+    --------
+    >>> enough_towers([Point(0.8, 0.9, 0, 1.0, 0.0, 0.0, 0, 0, 76, 10, 80)])
+    ... # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    search.core.errors.InputError: the choice would rest on 80 held-out towers, 76 that failed...
+    """
+    some_failure(points)
+    n, failed = points[0].n, points[0].baseline_failures
+    if min(failed, n - failed) < min_each:
+        msg = (
+            f"the choice would rest on {n:,} held-out towers, {failed:,} that failed and "
+            f"{n - failed:,} that stood: it needs at least {min_each} of each; hold out more "
+            "towers (--tradeoff-n) or give more towers, or force it (--min-each 0)"
+        )
+        raise InputError(msg)
 
 
 def some_failure(points: Sequence[Point]) -> None:
@@ -424,7 +460,7 @@ def _whole_numbers(config, names: Sequence[str]) -> None:
     """Each field of ``names`` a whole number: ``tradeoff_n`` at least 1, the others 2."""
     for name in names:
         v = getattr(config, name)
-        low = 1 if name == "tradeoff_n" else 2
+        low = {"tradeoff_n": 1, "min_each": 0}.get(name, 2)
         if isinstance(v, bool) or not isinstance(v, int) or v < low:
             msg = f"{name}={v!r}: expected a whole number >= {low}"
             raise InputError(msg)

@@ -118,6 +118,7 @@ class PaperKind:
             "--targets": "targets",
             "--min-supports": "min_supports",
             "--tradeoff-n": "tradeoff_n",
+            "--min-each": "min_each",
         }
         given = {field: flags.get(o) for o, field in names.items() if o in flags}
         selection = self.selection.for_experiment(flags.experiment, **given)
@@ -129,7 +130,9 @@ class PaperKind:
             "candidates)",
             f"thresholds: epsilon {point.epsilon:g}, target {point.target:g}, least support "
             f"{point.min_support} ({100 * point.prevented:.2f}% prevented, "
-            f"{100 * point.false_alarm_rate:.1f}% false alarms on {point.n:,} held-out towers)",
+            f"{100 * point.false_alarm_rate:.1f}% false alarms on {point.n:,} held-out towers, "
+            f"{point.baseline_failures:,} that failed and {point.n - point.baseline_failures:,} "
+            "that stood)",
         )
         record = {"selection": selection.to_json(), **chosen.to_json()}
         return Learned(chosen.model, record, lines)

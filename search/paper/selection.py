@@ -37,6 +37,7 @@ from search.core.errors import InputError
 from search.core.options import SearchOptions
 from search.evaluation.closed_loop import Simulator
 from search.evaluation.tradeoff import (
+    MIN_EACH,
     ThresholdChoice,
     _distinct,
     _whole_numbers,
@@ -166,6 +167,9 @@ class SelectionConfig:
         Held-out towers simulated for the trade-off (the first by sample index).
     every
         Every ``every``-th training tower is held out.
+    min_each
+        The fewest held-out towers that stood, and that failed, the thresholds may be chosen
+        on (0: forced; :func:`search.evaluation.tradeoff.enough_towers`).
 
     Examples
     --------
@@ -190,6 +194,7 @@ class SelectionConfig:
     min_supports: tuple[int, ...] = (0,)
     tradeoff_n: int = 10_000
     every: int = 5
+    min_each: int = MIN_EACH
 
     def __post_init__(self) -> None:
         LearnConfig.check("experiment", self.experiment)
@@ -216,7 +221,9 @@ class SelectionConfig:
         object.__setattr__(self, "epsilons", epsilons)
         object.__setattr__(self, "targets", targets)
         object.__setattr__(self, "min_supports", supports)
-        _whole_numbers(self, ("drop_intervals", "supervised_candidates", "tradeoff_n", "every"))
+        _whole_numbers(
+            self, ("drop_intervals", "supervised_candidates", "tradeoff_n", "every", "min_each")
+        )
         if self.epsilon not in self.epsilons:
             msg = f"epsilon {self.epsilon:g} is not among the trade-off's epsilons {self.epsilons}"
             raise InputError(msg)
@@ -268,8 +275,12 @@ class SelectionConfig:
         return out
 
     def to_json(self) -> dict[str, Any]:
-        """Every field, as :func:`dataclasses.asdict` gives it."""
-        return asdict(self)
+        """Every field, as :func:`dataclasses.asdict` gives it (``min_each`` where it is not
+        the default)."""
+        out = asdict(self)
+        if self.min_each == MIN_EACH:
+            del out["min_each"]
+        return out
 
 
 def parse_grid(text: str) -> tuple[tuple[str, tuple[int, ...]], ...]:
@@ -455,7 +466,7 @@ def choose_thresholds(
         "plans, lowest target",
         len(sample),
         tuple(points),
-        choose(points, epsilon=eps),
+        choose(points, epsilon=eps, min_each=selection.min_each),
     )
 
 

@@ -27,9 +27,10 @@ def test_the_driver_scores_every_scene_and_the_curve_and_a_rerun_reuses_it(tmp_p
     assert points[1]["sharpness"]["reference"]["n"] == 120
     assert r["curves"][0]["scratch"]["new_towers"] == 240
     scratch = r["curves"][0]["scratch"]
+    # at this scale the held-out fifth of 80-240 new towers holds too few that stood: no
+    # choice of thresholds rests on them, and the page says so
     for chosen in (points[1]["rechosen"], points[2]["rechosen"], scratch["rechosen"]):
-        assert 0 < chosen["options"]["epsilon"] <= chosen["options"]["target"] < 1
-        assert chosen["evaluation"]["n"] == 120
+        assert "that stood: it needs at least 30 of each" in chosen["refused"]
     assert points[1]["scratch"]["evaluation"]["n"] == 120 and "scratch" not in points[2]
     assert [h["cubes"] for h in r["heights"]] == [1, 2, 3, 4, 5, 6]
     for h in r["heights"]:
@@ -40,6 +41,7 @@ def test_the_driver_scores_every_scene_and_the_curve_and_a_rerun_reuses_it(tmp_p
     assert (tmp_path / "results" / "transfer_height.png").stat().st_size > 10_000
     page = (tmp_path / "results" / "transfer.md").read_text()
     assert page.count("| plan |") == 5 and page.count("240, from scratch") == 2
+    assert "refused: too few held-out towers" in page
     assert "## With a few 5-cube towers" in page
     assert "## Any height: 1 to 6 cubes" in page and "What the prior is worth" in page
     saved = json.loads((tmp_path / "results" / "transfer.json").read_text())

@@ -207,7 +207,8 @@ def test_adapt_thresholds_chooses_them_again_in_the_closed_loop_on_held_out_towe
 def test_choose_cubes_chooses_a_balance_model_of_that_height(tmp_path):
     towers(2000, 4, seed=11).to_csv(tmp_path / "four.csv", index=False)
     r = run("choose", tmp_path / "four.csv", "--kind", "balance", "--experiment", "e2",
-            "--cubes", "4", "--tradeoff-n", "100", "--epsilons", "0.5,0.9", "--targets", "0.99",
+            "--cubes", "4", "--tradeoff-n", "400", "--min-each", "20", "--epsilons", "0.5,0.9",
+            "--targets", "0.99",
             "--backend", "native", "--out", tmp_path / "m.json")  # fmt: skip
     assert r.exit_code == 0, r.output
     chosen = search.load_balance(tmp_path / "m.json")
@@ -224,3 +225,35 @@ def test_adapting_a_single_stack_model_to_towers_chooses_by_the_towers_rule(tmp_
     summary = adapt_thresholds("benchmarks/results/models/e1.json", two, tmp_path / "a.json")
     rule = summary["thresholds"]["rule"]
     assert "99.5% of the held-out failures" in rule  # a tower's goal, not a single stack's 99.9%
+
+
+def test_adapt_thresholds_refuses_a_choice_from_a_handful_of_towers_and_keeps_none(tmp_path):
+    """The round-4 finding: 50 new towers held out 10, nearly all fallen, and the choice
+    lowered the flag threshold to 0.3; now the counts are named and nothing is written."""
+    few = rollout(tmp_path / "few", "--experiment", "e2", "--n", 50, "--seed", 44)
+    r = run("adapt", "benchmarks/results/models/e2_3stack.json", few, "--out", tmp_path / "a.json",
+            "--thresholds", "--backend", "native")  # fmt: skip
+    line = one_line(r, "held-out towers", "that failed and", "that stood: it needs at least 30")
+    assert "without --thresholds, adapt keeps the model's own thresholds" in line
+    assert not (tmp_path / "a.json").exists()
+    forced = run("adapt", "benchmarks/results/models/e2_3stack.json", few, "--out",
+                 tmp_path / "f.json", "--thresholds", "--min-each", "0",
+                 "--backend", "native")  # fmt: skip
+    assert forced.exit_code == 0, forced.output
+    one_line(run("adapt", "benchmarks/results/models/e2_3stack.json", few, "--out",
+                 tmp_path / "g.json", "--min-each", "0"), "give --thresholds too")  # fmt: skip
+
+
+def test_adapt_thresholds_drops_the_noise_levels_chosen_on_the_source_towers(tmp_path):
+    new = rollout(tmp_path / "new", "--experiment", "e2", "--n", 800, "--seed", 45)
+    source = search.load_balance("benchmarks/results/models/e2_3stack.json")
+    assert source.noise_options  # the committed model stores noise levels
+    r = run("adapt", "benchmarks/results/models/e2_3stack.json", new, "--out", tmp_path / "a.json",
+            "--thresholds", "--backend", "native")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert "were chosen on the source model's towers: dropped" in r.output
+    assert "that failed and" in r.output and "that stood" in r.output  # the counts it rests on
+    adapted = search.load_balance(tmp_path / "a.json")
+    assert adapted.noise_options == ()
+    dropped = adapted.meta["adapted"]["noise_levels_dropped"]
+    assert dropped == [o.noise.label() for o in source.noise_options]

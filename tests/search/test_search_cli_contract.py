@@ -182,7 +182,7 @@ def test_learn_refuses_a_repeated_interval_count_and_option(files, tmp_path):
 def test_choose_writes_the_model_the_recipe_chooses(files, tmp_path):
     out, rec = tmp_path / "ours.json", tmp_path / "choices.json"
     grid = ["--grid", "interval:3", "--epsilons", "0.8", "--targets", "eps,0.9"]
-    grid += ["--min-supports", "0", "--tradeoff-n", "40"]
+    grid += ["--min-supports", "0", "--tradeoff-n", "40", "--min-each", "10"]
     r = run("choose", files / "data", "--out", out, *grid, "--backend", "native", "--record", rec)
     assert r.exit_code == 0, r.output
     assert "learner: interval 3" in r.output
@@ -201,6 +201,7 @@ def test_choose_writes_the_model_the_recipe_chooses(files, tmp_path):
         targets=(None, 0.9),
         min_supports=(0,),
         tradeoff_n=40,
+        min_each=10,
     )
     sim = search.DataSetSimulator(files / "data", tmp_path / "work", backend="native", quiet=True)
     chosen = search.select(read_dataset(files / "data"), selection, sim)

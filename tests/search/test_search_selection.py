@@ -96,7 +96,7 @@ def test_memo_simulator_answers_from_memory():
 
 def test_choose_follows_the_rule():
     def pt(eps, tau, prevented, fa, new=0, changed=10):
-        return Point(eps, tau, 0, prevented, fa, 0.0, new, 0, 20, changed, 100)
+        return Point(eps, tau, 0, prevented, fa, 0.0, new, 0, 40, changed, 100)
 
     points = [
         pt(0.8, 0.8, 0.95, 0.3),
@@ -109,3 +109,23 @@ def test_choose_follows_the_rule():
     assert choose(points, max_false_alarms=0.4).target == 0.9
     with pytest.raises(InputError, match="no trade-off point"):
         choose(points, max_false_alarms=0.1)
+
+
+def test_no_choice_rests_on_a_handful_of_towers():
+    """Fewer than 30 held-out towers that stood, or that failed: refused in one line naming
+    the counts, for both rules, unless forced."""
+    from search.balance.selection import least_alarms
+
+    def pts(n, failed):
+        return [Point(e, 0.9, 0, 1.0, 0.0, 0.0, 0, 0, failed, 1, n) for e in (0.3, 0.9)]
+
+    for n, failed in ((80, 76), (80, 4), (59, 30)):
+        for rule in (lambda p: choose(p), lambda p: least_alarms(p, 0.995)):
+            with pytest.raises(
+                InputError,
+                match=rf"{n} held-out towers, {failed} that failed "
+                rf"and {n - failed} that stood: it needs at least 30 of each",
+            ):
+                rule(pts(n, failed))
+    assert choose(pts(60, 30)).epsilon in (0.3, 0.9)  # 30 of each: enough
+    assert least_alarms(pts(80, 76), 0.995, min_each=0).epsilon == 0.3  # forced
