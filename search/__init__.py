@@ -87,6 +87,7 @@ _PUBLIC: dict[str, tuple[str, ...]] = {
         "Query",
         "correct",
         "correct_many",
+        "domain_notes",
         "explanation",
         "predict",
     ),

@@ -319,6 +319,13 @@ class BalanceModel:
         msg = "a balance model answers directly; it has no lookup table to answer from"
         raise InputError(msg)
 
+    def outside(self, names=None, scene=None, noise=None) -> list:
+        """What a query is outside of in where this model was checked
+        (:func:`search.balance.domain.outside`)."""
+        from search.balance.domain import outside
+
+        return outside(self, names, scene, noise)
+
     # ------------------------------------------------------------------ values
     def check_values(self, values: Mapping[str, Any], clip: bool = False) -> dict[str, np.ndarray]:
         """Every treatment as a float64 array inside its range (or clipped to it); an unknown

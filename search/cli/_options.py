@@ -306,6 +306,14 @@ CUBE_SIZE = Annotated[
         "model answers any cube in its own units.",
     ),
 ]
+FORCE = Annotated[
+    bool,
+    typer.Option(
+        "--force",
+        help="Answer a tower the model was measured to answer wrongly (outside its domain, "
+        "e.g. 9-10 cubes for the committed tower model) instead of refusing it.",
+    ),
+]
 #: The query options a command may take: name -> (option, default).
 QUERY_OPTIONS: dict[str, tuple[Any, Any]] = {
     "epsilon": (EPSILON, None),
@@ -320,6 +328,7 @@ QUERY_OPTIONS: dict[str, tuple[Any, Any]] = {
     "clip": (CLIP, False),
     "noise": (NOISE, None),
     "cube_size": (CUBE_SIZE, None),
+    "force": (FORCE, False),
 }
 #: ``@with_query(*names)``: a command takes those query options as one :class:`search.Query`,
 #: its keyword ``q``.

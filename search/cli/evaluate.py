@@ -58,6 +58,7 @@ def evaluate(
             "--noise-seed", min=0, max=2**63 - 1, help="Seed of the hand's and camera's errors."
         ),
     ] = 0,
+    force: o.FORCE = False,
     out: o.output("Write the results as JSON.") = None,
     towers: o.output(
         "Write one row per test tower (flag, corrected plan, outcomes) as CSV.", "--towers"
@@ -79,6 +80,7 @@ def evaluate(
         execution=execution_noise,
         noise_seed=noise_seed,
         observation=observation_noise,
+        force=force,
         **simulation,
         console=None if as_json else stderr_console(),
         quiet=as_json,
@@ -91,6 +93,8 @@ def evaluate(
         typer.echo(json.dumps(record))
         return
     print_evaluation(ev, record)
+    for note in ev.notes:
+        typer.echo(f"note: {note}")
 
 
 app = o.command(evaluate)

@@ -24,7 +24,9 @@ from stackfix.files import STDOUT
 __all__ = ["correct_app", "explain_app", "predict_app"]
 
 
-@o.with_query("evidence", "fixed", "method", "samples", "seed", "clip", "noise", "cube_size")
+@o.with_query(
+    "evidence", "fixed", "method", "samples", "seed", "clip", "noise", "cube_size", "force"
+)
 def predict(
     source: o.SOURCE,
     values: o.VALUES = None,
@@ -36,10 +38,12 @@ def predict(
     """Success probability of one action and the intervals it falls in."""
     import search
 
-    pred = search.predict(search.open_source(source, table), o.values_of(values), q)
+    src, action = search.open_source(source, table), o.values_of(values)
+    pred = search.predict(src, action, q)
     out = pred.to_json()
+    notes = search.domain_notes(src, action, q)
     if as_json:
-        typer.echo(json.dumps(out))
+        typer.echo(json.dumps(out | ({"notes": notes} if notes else {})))
         return
     rows = [[n, f"{v:g}", pred.input_intervals[n]] for n, v in pred.input.items()]
     typer.echo(
@@ -56,6 +60,13 @@ def predict(
             f"{fmt_p(pred.sampling['p_without_noise'])})"
         )
     typer.echo(f"P({pred.goal}) = {fmt_p(out['p'])} [{pred.method}]{extra}")
+    _notes(notes)
+
+
+def _notes(notes, err: bool = False) -> None:
+    """What the answer is outside of, a line each."""
+    for note in notes:
+        typer.echo(f"note: {note}", err=err)
 
 
 def _correct_csv(src, q: Query, input_csv: Path, out: Path, as_json: bool) -> None:
@@ -71,6 +82,7 @@ def _correct_csv(src, q: Query, input_csv: Path, out: Path, as_json: bool) -> No
         msg = f"{str(input_csv)!r}: {exc}"
         raise type(exc)(msg) from None
     write_csv(fixed, out)
+    _notes(search.domain_notes(src, frame, q), err=True)
     summary = {
         "rows": len(fixed),
         "corrected": int((fixed["changed"] != "").sum()),
@@ -132,18 +144,24 @@ def correct(
             raise InputError(msg)
         _correct_csv(src, q, input_csv, out, as_json)
         return
-    c = search.correct(src, o.values_of(values), q)
+    action = o.values_of(values)
+    c = search.correct(src, action, q)
+    notes = search.domain_notes(src, action, q)
     if render is not None:
         render_correction(c, render)
     if out is not None:
         write_csv(_one_row(c), out)
     if as_json:
-        typer.echo(json.dumps(c.to_json()), err=str(out) == STDOUT)
+        record = c.to_json() | ({"notes": notes} if notes else {})
+        typer.echo(json.dumps(record), err=str(out) == STDOUT)
     else:  # when the CSV is standard output, the words go to stderr
         print_correction(c, f"Correction for {c.goal}", err=str(out) == STDOUT)
+        _notes(notes, err=str(out) == STDOUT)
 
 
-@o.with_query("epsilon", "target", "min_support", "fixed", "evidence", "tie_break", "clip", "noise")
+@o.with_query(
+    "epsilon", "target", "min_support", "fixed", "evidence", "tie_break", "clip", "noise", "force"
+)
 def explain(
     source: o.SOURCE,
     values: o.VALUES = None,
@@ -162,6 +180,8 @@ def explain(
     if render is not None:
         render_correction(search.correct(src, action, q), render)
     typer.echo(json.dumps(obj) if as_json else obj["explanation"])
+    if not as_json:
+        _notes(obj.get("notes", ()))
 
 
 predict_app = o.command(predict)

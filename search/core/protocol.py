@@ -207,6 +207,12 @@ class Source(Protocol):
         """Predict and prevent one action with the query's options (:class:`Answer`)."""
         ...
 
+    def outside(self, names=None, scene=None, noise=None) -> list[tuple[str, bool]]:
+        """What a query of the tower ``names`` with the cubes of ``scene`` and the hand's
+        ``noise`` is outside of in where this source was checked: ``(words, refused)`` per
+        thing (a refused one is answered only when forced)."""
+        ...
+
     def with_table(self, table) -> Source:
         """This source answering from ``table`` (refused where it has no tables)."""
         ...

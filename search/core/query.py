@@ -43,6 +43,7 @@ __all__ = [
     "Query",
     "correct",
     "correct_many",
+    "domain_notes",
     "explanation",
     "predict",
 ]
@@ -79,6 +80,9 @@ class Query:
         The cubes of the tower (:class:`search.Scene`; None: the source's own). A balance
         model answers any cube size in the cube's own units, and any height read from the
         action's names.
+    force
+        Answer a tower the source was measured to answer wrongly (outside its domain:
+        :meth:`search.core.protocol.Source.outside`) instead of refusing it.
 
     Examples
     --------
@@ -102,6 +106,7 @@ class Query:
     clip: bool = False
     noise: Noise | str | None = None
     scene: Scene | None = None
+    force: bool = False
 
     def __post_init__(self) -> None:
         for name in ("epsilon", "target", "min_support", "tie_break", "noise"):
@@ -159,7 +164,12 @@ class Prediction:
 def _bound(source, query: Query, names=None):
     """The source that answers this query: for the tower the action's names describe and the
     query's scene (a balance model transfers, :meth:`search.BalanceModel.at`; another source
-    answers for its own, and refuses a scene other than the paper's cubes), checked."""
+    answers for its own, and refuses a scene other than the paper's cubes), checked; a tower
+    outside its domain that it was measured to answer wrongly refused unless forced."""
+    if not query.force:
+        refused = [text for text, no in source.outside(names, query.scene, query.noise) if no]
+        if refused:
+            raise InputError(refused[0])
     source = source.at(names, query.scene)
     source.check(query)
     return source
@@ -167,6 +177,38 @@ def _bound(source, query: Query, names=None):
 
 def _names(values) -> list[str] | None:
     return list(values) if isinstance(values, Mapping) else None
+
+
+def domain_notes(source, values, query: Query | None = None) -> list[str]:
+    """What a query is outside of in where ``source`` was checked, in words (empty inside;
+    :meth:`search.core.protocol.Source.outside`).
+
+    Parameters
+    ----------
+    source
+        A model or a table.
+    values
+        The action (treatment -> value), or a frame of actions (its columns name the tower).
+    query
+        The query's scene and noise (:class:`Query`).
+
+    Returns
+    -------
+    list of str
+        One sentence per thing the answer is outside of.
+
+    Examples
+    --------
+    >>> from search.balance.synthetic import physics_model
+    >>> plan = {f"{t}_{k}": 0.0 for k in (1, 2) for t in ("xOff", "yOff")}
+    >>> plan |= {"dropOff_1": 0.01, "dropOff_2": 0.01}
+    >>> domain_notes(physics_model(1), plan)[0][:40]
+    'this model was checked on a single cube,'
+    """
+    query = query or Query()
+    names = _names(values) if not hasattr(values, "columns") else list(values.columns)
+    names = [n for n in names or () if treatment_of(str(n))] or None
+    return [text for text, _ in source.outside(names, query.scene, query.noise)]
 
 
 def predict(source, values: Mapping[str, object], query: Query | None = None) -> Prediction:
@@ -274,11 +316,17 @@ def explanation(source, values: Mapping[str, object], query: Query | None = None
         "explanation",
     )
     obj = {k: v for k, v in c.to_json().items() if k in keys}
+    notes = domain_notes(source, values, query)
+    if notes:
+        obj["notes"] = notes
     if not c.needs_correction:
         p = "undefined" if math.isnan(c.p_current) else f"{c.p_current:.3f}"
         obj["explanation"] = (
             f"The model expected this action to succeed (P({c.goal}) = {p} > {c.epsilon:g}); "
             "it cannot explain the failure."
+            if not notes
+            else f"P({c.goal}) = {p} > {c.epsilon:g}, but {notes[0]}: the model has no "
+            "evidence that this action succeeds."
         )
     return obj
 

@@ -31,6 +31,7 @@ module is pure: the same inputs give the same :class:`Evaluation`. A non-finite 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -104,6 +105,7 @@ def evaluate(
     noise_seed: int = 0,
     scene: Scene | None = None,
     observation: Noise | str | None = None,
+    force: bool = False,
 ) -> Evaluation:
     """Score a model or lookup table on a test data set in the closed loop.
 
@@ -143,6 +145,9 @@ def evaluate(
         paired draws, seeded by ``noise_seed``): the policy re-plans from where it believes
         the cubes are (:func:`search.evaluation.execution.observe`) with what the camera
         leaves unknown in P. Needs ``mode="online"`` and the hand's error (``execution``).
+    force
+        Score towers the source was measured to answer wrongly (outside its domain,
+        :meth:`search.core.protocol.Source.outside`) instead of refusing them, as the queries do.
 
     Returns
     -------
@@ -174,6 +179,10 @@ def evaluate(
             "give mode='online' (--online) and the hand's error (--execution-noise)"
         )
         raise InputError(msg)
+    notes = source.outside(treatment_names(n_cubes), scene, policy_noise)
+    refused = [text for text, no in notes if no]
+    if refused and not force:
+        raise InputError(refused[0])
     # the source for the towers' height and cubes (a one-cube source stays one: per cube)
     height = n_cubes if _source_cubes(source.space) > 1 else 1
     source = source.at(treatment_names(height), scene)
@@ -213,6 +222,8 @@ def evaluate(
         mode, test, samples, base, plan, new_plan, after, flagged, first, unreached, stages,
         conditions,
     )  # fmt: skip
+    if notes:
+        ev = replace(ev, notes=tuple(text for text, _ in notes))
     if not hand.is_zero and ev.towers is not None:
         for t, v in run(new_plan).items():
             ev.towers[f"executed_{t}"] = v

@@ -48,6 +48,7 @@ def evaluate_files(
     execution=None,
     noise_seed: int = 0,
     observation=None,
+    force: bool = False,
     backend: str | None = None,
     workers: int = 0,
     batch: int | None = None,
@@ -77,6 +78,8 @@ def evaluate_files(
         The noise the policy answers under, the hand's error every plan is executed with, its
         seed and, online, the error of the camera the placed cubes are seen through
         (:func:`search.evaluate`).
+    force
+        Score towers outside what the source answers instead of refusing them.
     backend, workers, batch, cluster
         The simulator of the corrections (``mjxstack.rollout``'s options).
     work
@@ -135,6 +138,7 @@ def evaluate_files(
             noise_seed=noise_seed,
             scene=Scene.from_json(simulate.physics.to_dict()),
             observation=observation,
+            force=force,
         )
     identity = simulate.identity
     record = {

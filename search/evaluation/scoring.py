@@ -129,6 +129,7 @@ class Evaluation:
     towers: pd.DataFrame | None = field(default=None, repr=False, compare=False)
     untouched_failures: int = 0  # towers left as planned that fell
     conditions: dict[str, Any] = field(default_factory=dict)  # noise of the policy and the hand
+    notes: tuple[str, ...] = ()  # what the towers are outside of in where the source was checked
 
     @property
     def baseline_failures(self) -> int:
@@ -163,43 +164,47 @@ class Evaluation:
     def to_json(self) -> dict[str, Any]:
         share = [_rate(c, self.failures) for c in self.failures_by_stage]
         base_share = [_rate(c, self.baseline_failures) for c in self.baseline_failures_by_stage]
-        return {
-            "mode": self.mode,
-            "n": self.n,
-            "n_cubes": self.n_cubes,
-            "baseline": {
-                "failures": self.baseline_failures,
-                "failure_rate": _nan_none(self.baseline_failure_rate),
-                "failures_by_stage": list(self.baseline_failures_by_stage),
-                "share_by_stage": [_nan_none(s) for s in base_share],
-            },
-            "failures": self.failures,
-            "failure_rate": _nan_none(self.failure_rate),
-            "failures_by_stage": list(self.failures_by_stage),
-            "share_by_stage": [_nan_none(s) for s in share],
-            "prevented": _nan_none(self.prevented),
-            "flagged": self.flagged,
-            "changed": self.changed,
-            "unreached": self.unreached,
-            "false_alarms": self.false_alarms,
-            "false_alarm_rate": _nan_none(self.false_alarm_rate),
-            "missed_failures": self.missed_failures,
-            "missed_failure_rate": _nan_none(self.missed_failure_rate),
-            "new_failures": self.new_failures,
-            "failures_after_correction": self.failures_after_correction,
-            "outcome_unknown": self.outcome_unknown,
-            "confusion": self.confusion.to_json(),
-            "stages": [asdict(s) for s in self.stages],
-        } | (
+        return (
             {
-                "conditions": self.conditions,
-                "failures_by_cause": {
-                    "untouched": self.untouched_failures,
-                    "corrected": self.failures_after_correction,
+                "mode": self.mode,
+                "n": self.n,
+                "n_cubes": self.n_cubes,
+                "baseline": {
+                    "failures": self.baseline_failures,
+                    "failure_rate": _nan_none(self.baseline_failure_rate),
+                    "failures_by_stage": list(self.baseline_failures_by_stage),
+                    "share_by_stage": [_nan_none(s) for s in base_share],
                 },
+                "failures": self.failures,
+                "failure_rate": _nan_none(self.failure_rate),
+                "failures_by_stage": list(self.failures_by_stage),
+                "share_by_stage": [_nan_none(s) for s in share],
+                "prevented": _nan_none(self.prevented),
+                "flagged": self.flagged,
+                "changed": self.changed,
+                "unreached": self.unreached,
+                "false_alarms": self.false_alarms,
+                "false_alarm_rate": _nan_none(self.false_alarm_rate),
+                "missed_failures": self.missed_failures,
+                "missed_failure_rate": _nan_none(self.missed_failure_rate),
+                "new_failures": self.new_failures,
+                "failures_after_correction": self.failures_after_correction,
+                "outcome_unknown": self.outcome_unknown,
+                "confusion": self.confusion.to_json(),
+                "stages": [asdict(s) for s in self.stages],
             }
-            if self.conditions
-            else {}
+            | (
+                {
+                    "conditions": self.conditions,
+                    "failures_by_cause": {
+                        "untouched": self.untouched_failures,
+                        "corrected": self.failures_after_correction,
+                    },
+                }
+                if self.conditions
+                else {}
+            )
+            | ({"notes": list(self.notes)} if self.notes else {})
         )
 
 

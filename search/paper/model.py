@@ -389,6 +389,10 @@ class CorrectionModel:
         own_cubes_only(self.kind, scene)
         return self
 
+    def outside(self, names=None, scene=None, noise=None) -> list:
+        """Nothing: this source answers for its own tower and cubes only (it refuses others)."""
+        return []
+
     def with_table(self, table):
         """``table`` to answer in this model's place, once it is known to be this model's."""
         table.check_model(self)

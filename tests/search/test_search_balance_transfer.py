@@ -36,7 +36,8 @@ def run(*args):
 @pytest.mark.parametrize("n_cubes", [4, 5, 6, 10])
 def test_explain_names_the_level_and_the_cubes_of_any_height(n_cubes):
     values = plan(n_cubes)
-    r = run("explain", MODEL, *(f"{k}={v}" for k, v in values.items()), "--json")
+    force = ["--force"] if n_cubes >= 8 else []  # measured outside what the model answers
+    r = run("explain", MODEL, *(f"{k}={v}" for k, v in values.items()), "--json", *force)
     assert r.exit_code == 0, r.output
     words = json.loads(r.stdout)["explanation"]
     top = int(re.search(r"the centre of mass of cubes 2-(\d+) overhangs cube 1", words)[1])
@@ -47,11 +48,14 @@ def test_explain_names_the_level_and_the_cubes_of_any_height(n_cubes):
 def test_the_python_api_answers_a_ten_cube_tower():
     model = search.load_source(MODEL)
     values = plan(10)
-    answer = search.correct(model, values)
+    forced = search.Query(force=True)  # 10 cubes: measured outside what the model answers
+    with pytest.raises(search.InputError, match="towers of 10 cubes are outside"):
+        search.correct(model, values)
+    answer = search.correct(model, values, forced)
     assert answer.needs_correction and answer.p_solution > answer.target
-    assert search.predict(model, answer.corrected).p > answer.target
+    assert search.predict(model, answer.corrected, forced).p > answer.target
     frame = pd.DataFrame([values, plan(10, lean=0.0)])
-    many = search.correct_many(model, frame)
+    many = search.correct_many(model, frame, forced)
     assert many["changed"].tolist()[1] == "" and many["changed"].tolist()[0] != ""
 
 

@@ -399,6 +399,10 @@ class LookupTable(HoldsOptions):
         own_cubes_only(self.kind, scene)
         return self
 
+    def outside(self, names=None, scene=None, noise=None) -> list:
+        """Nothing: this source answers for its own tower and cubes only (it refuses others)."""
+        return []
+
     def with_table(self, table) -> LookupTable:
         """Refused: a table answers for itself; another table goes with its model file."""
         msg = "a lookup table answers for itself; give another table with its model file"

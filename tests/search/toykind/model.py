@@ -301,6 +301,9 @@ class ToyModel:
             evidence=dict(query.evidence or {}), shrink=float(ans.shrink[0]),
         )  # fmt: skip
 
+    def outside(self, names=None, scene=None, noise=None):
+        return []
+
     def with_table(self, table):
         msg = "a toy model answers directly; it has no lookup table"
         raise InputError(msg)
