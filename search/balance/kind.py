@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from search.core.plugin import Flags, Learned, Shown, learn_record
+from search.core.plugin import Flags, Learned, Shown, lazy, learn_record
 
 __all__ = ["BALANCE", "BalanceKind"]
 
@@ -21,35 +21,11 @@ class BalanceKind:
 
     learn_steps = 4
 
-    @property
-    def config(self):
-        from search.balance.config import BalanceConfig
-
-        return BalanceConfig
-
-    @property
-    def learner(self):
-        from search.balance.learning import learn_balance
-
-        return learn_balance
-
-    @property
-    def selection(self):
-        from search.balance.selection import BalanceSelection
-
-        return BalanceSelection
-
-    @property
-    def select(self):
-        from search.balance.selection import select_balance
-
-        return select_balance
-
-    @property
-    def figure(self):
-        from search.balance.figure import plot_balance
-
-        return plot_balance
+    config = lazy("search.balance.config:BalanceConfig")
+    learner = lazy("search.balance.learning:learn_balance")
+    selection = lazy("search.balance.selection:BalanceSelection")
+    select = lazy("search.balance.selection:select_balance")
+    figure = lazy("search.balance.figure:plot_balance")
 
     def load(self, obj, source: str):
         from search.balance.io import balance_from_json

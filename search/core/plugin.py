@@ -25,7 +25,29 @@ if TYPE_CHECKING:
     from search.core.options import SearchOptions
     from search.core.scene import Scene
 
-__all__ = ["Flags", "Learned", "ModelKind", "Shown", "TextTable", "learn_record"]
+__all__ = ["Flags", "Learned", "ModelKind", "Shown", "TextTable", "lazy", "learn_record"]
+
+
+class lazy:
+    """A plugin's attribute that is the object at ``"module:name"``, imported when first read
+    (so a registry of plugins loads none of their packages).
+
+    Examples
+    --------
+    >>> class Plugin:
+    ...     path_type = lazy("pathlib:Path")
+    >>> Plugin().path_type.__name__
+    'Path'
+    """
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+
+    def __get__(self, obj, owner=None):
+        from importlib import import_module
+
+        module, _, name = self.path.partition(":")
+        return getattr(import_module(module), name)
 
 
 @dataclass(frozen=True)

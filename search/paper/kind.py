@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from search.core.plugin import Flags, Learned, Shown, TextTable, learn_record
+from search.core.plugin import Flags, Learned, Shown, TextTable, lazy, learn_record
 
 __all__ = ["PAPER", "PaperKind"]
 
@@ -20,35 +20,11 @@ class PaperKind:
 
     learn_steps = 5
 
-    @property
-    def config(self):
-        from search.paper.config import LearnConfig
-
-        return LearnConfig
-
-    @property
-    def learner(self):
-        from search.paper.learning import learn
-
-        return learn
-
-    @property
-    def selection(self):
-        from search.paper.selection import SelectionConfig
-
-        return SelectionConfig
-
-    @property
-    def select(self):
-        from search.paper.selection import select
-
-        return select
-
-    @property
-    def figure(self):
-        from search.paper.figure import plot_model
-
-        return plot_model
+    config = lazy("search.paper.config:LearnConfig")
+    learner = lazy("search.paper.learning:learn")
+    selection = lazy("search.paper.selection:SelectionConfig")
+    select = lazy("search.paper.selection:select")
+    figure = lazy("search.paper.figure:plot_model")
 
     def load(self, obj, source: str):
         from search.paper.model import model_from_json
