@@ -14,7 +14,24 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["outcomes", "whole_numbers"]
+__all__ = ["format_p", "outcomes", "whole_numbers"]
+
+
+def format_p(p) -> str:
+    """A probability as a person reads it: three decimals, or two significant digits with
+    their magnitude below 0.001 (a failure tool must not print 1.6e-09 as 0.000);
+    ``undefined`` for None or NaN.
+
+    Examples
+    --------
+    >>> format_p(0.8512), format_p(1.5629e-09), format_p(0.0), format_p(float("nan"))
+    ('0.851', '1.6e-09', '0', 'undefined')
+    """
+    if p is None or p != p:
+        return "undefined"
+    if p == 0:
+        return "0"
+    return f"{p:.2g}" if abs(p) < 0.001 else f"{p:.3f}"
 
 
 def whole_numbers(column: Any, name: str, source: str, error: type[Exception]) -> Any:

@@ -13,6 +13,7 @@ import numpy as np
 
 from search.balance.wording import explain
 from search.core.options import HoldsOptions, SearchOptions
+from stackfix.values import format_p
 
 __all__ = ["BalanceAnswer", "BalanceAnswers"]
 
@@ -126,7 +127,7 @@ class BalanceAnswer(HoldsOptions):
         short = "" if self.reached or not self.needs_correction else ", target not reached"
         under = "" if self.noise.is_zero else f", under noise {self.noise.label()}"
         return (
-            f"current p = {self.p_current:.3f}; expected p = {self.p_solution:.3f} "
+            f"current p = {format_p(self.p_current)}; expected p = {format_p(self.p_solution)} "
             f"(epsilon {self.epsilon:g}, target {self.target:g}{under}, moved "
             f"{1000 * self.moved_m:.1f} mm{short})"
         )

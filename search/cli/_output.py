@@ -26,8 +26,10 @@ __all__ = [
 
 
 def fmt_p(p) -> str:
-    """A probability to three decimals; ``undefined`` for None or NaN."""
-    return "undefined" if p is None or (isinstance(p, float) and math.isnan(p)) else f"{p:.3f}"
+    """A probability with its magnitude (:func:`stackfix.values.format_p`)."""
+    from stackfix.values import format_p
+
+    return format_p(p)
 
 
 def pct(x) -> str:

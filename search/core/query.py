@@ -32,6 +32,7 @@ from search.core.errors import InputError
 from search.core.noise import Noise
 from search.core.options import SearchOptions, TieBreak
 from search.core.scene import Scene
+from stackfix.values import format_p
 from stackfix.variables import treatment_of
 
 if TYPE_CHECKING:
@@ -320,7 +321,7 @@ def explanation(source, values: Mapping[str, object], query: Query | None = None
     if notes:
         obj["notes"] = notes
     if not c.needs_correction:
-        p = "undefined" if math.isnan(c.p_current) else f"{c.p_current:.3f}"
+        p = format_p(c.p_current)
         obj["explanation"] = (
             f"The model expected this action to succeed (P({c.goal}) = {p} > {c.epsilon:g}); "
             "it cannot explain the failure."

@@ -127,8 +127,7 @@ class Correction(HoldsOptions):
     def summary(self) -> str:
         """The line under the table: the current and expected p, and how far the move went."""
         short = f", no reachable state has {self.unreached}" if self.unreached else ""
-        p0 = "undefined" if math.isnan(self.p_current) else f"{self.p_current:.3f}"
-        p1 = "undefined" if math.isnan(self.p_solution) else f"{self.p_solution:.3f}"
+        p0, p1 = _fmt(self.p_current), _fmt(self.p_solution)
         return (
             f"current p = {p0}; expected p = {p1} "
             f"(epsilon {self.epsilon:g}, {self.distance} interval move(s){short})"
@@ -167,7 +166,9 @@ def _num(x: float) -> float | None:
 
 
 def _fmt(p: float) -> str:
-    return "undefined" if math.isnan(p) else f"{p:.3f}"
+    from stackfix.values import format_p
+
+    return format_p(p)
 
 
 def make_correction(
