@@ -352,7 +352,9 @@ JSON = Annotated[bool, typer.Option("--json", help="Print one JSON object instea
 VALUES = Annotated[
     list[str] | None,
     typer.Argument(
-        help="The action: NAME=VALUE pairs in metres, e.g. xOff_1=0.02.", show_default=False
+        help="The action: NAME=VALUE pairs in metres, or with a unit: xOff_1=0.02, xOff_1=20mm, "
+        "xOff_1=2cm.",
+        show_default=False,
     ),
 ]
 TABLE = Annotated[

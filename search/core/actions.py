@@ -11,6 +11,7 @@ interval space of a table model and the action space of a balance model.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
@@ -88,6 +89,8 @@ def as_evidence(evidence: Any) -> dict[str, str]:
     --------
     >>> as_evidence({"onTop_1": 1}), as_evidence(["onTop_1=1"])
     ({'onTop_1': '1'}, {'onTop_1': '1'})
+    >>> as_evidence({"onTop_1": True, "onTop_2": 1.0})  # the same outcome, written otherwise
+    {'onTop_1': '1', 'onTop_2': '1'}
     >>> as_evidence(["onTop_1"])  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
@@ -96,7 +99,7 @@ def as_evidence(evidence: Any) -> dict[str, str]:
     if evidence is None:
         return {}
     if isinstance(evidence, Mapping):
-        return {str(k): str(v) for k, v in evidence.items()}
+        return {str(k): _level(v) for k, v in evidence.items()}
     out: dict[str, str] = {}
     for item in as_names(evidence, "evidence"):
         name, eq, value = item.partition("=")
@@ -105,6 +108,18 @@ def as_evidence(evidence: Any) -> dict[str, str]:
             raise InputError(msg)
         out[name.strip()] = value.strip()
     return out
+
+
+def _level(value: Any) -> str:
+    """An outcome's level as text: True and False as 1 and 0, a whole number without its
+    decimals (``1``, ``1.0``, ``numpy.int64(1)`` all as ``"1"``)."""
+    if isinstance(value, bool) or type(value).__name__ == "bool_":
+        return "1" if value else "0"
+    if isinstance(value, int | float) or hasattr(value, "item"):
+        number = value.item() if hasattr(value, "item") else value
+        if isinstance(number, int | float) and float(number).is_integer():
+            return str(int(number))
+    return str(value)
 
 
 def _shown(raw: Any) -> str:
@@ -157,27 +172,63 @@ def check_action(
     Traceback (most recent call last):
     ...
     search.core.errors.RangeError: x=0.04 is outside its range [-0.03, 0.03] m
+    >>> check_action({"x": "20mm", "d": "1cm"}, ("x", "d"), ((-0.03, 0.03), (0.005, 0.1)))
+    {'x': 0.02, 'd': 0.01}
+    >>> check_action({"x": "20", "d": "0.01"}, ("x", "d"), ((-0.03, 0.03), (0.005, 0.1)))
+    ... # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    search.core.errors.InputError: x='20' is outside ...; for 20 mm give x=0.02 (or x=20mm)
     """
     values = as_mapping(values)
     _names(values, names)
     out = {}
     for name, (lo, hi) in zip(names, ranges, strict=True):
         raw = values[name]
-        try:
-            x = float(raw)
-        except (TypeError, ValueError, OverflowError):
-            msg = f"{name}={_shown(raw)} is not a number"
-            raise InputError(msg) from None
-        if not math.isfinite(x):
-            msg = f"{name}={raw!r} is not a finite number"
-            raise InputError(msg)
+        x = _metres(name, raw)
         if not lo <= x <= hi:
+            if not clip and _looks_like_mm(raw, x, lo, hi):
+                msg = (
+                    f"{name}={raw!r} is outside its range [{lo:g}, {hi:g}] m: values are in "
+                    f"metres unless a unit is given; for {raw} mm give {name}={x / 1000:g} "
+                    f"(or {name}={raw.strip()}mm)"
+                )
+                raise InputError(msg)
             if not clip:
                 msg = f"{name}={raw!r} is outside its range [{lo:g}, {hi:g}] m"
                 raise RangeError(msg)
             x = min(max(x, lo), hi)
         out[name] = x
     return out
+
+
+def _looks_like_mm(raw: Any, x: float, lo: float, hi: float) -> bool:
+    """A bare number of a millimetre's size where metres were expected (``20`` for 0.02 m):
+    no metre value of these ranges is 1 or more."""
+    bare = isinstance(raw, str) and _UNIT.match(raw) and _UNIT.match(raw)[2] is None
+    return bool(bare) and abs(x) >= 1 and lo <= x / 1000 <= hi
+
+
+#: A number with an optional unit of length (metres when none is given).
+_UNIT = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(mm|cm|m)?\s*$")
+_METRES = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, None: 1.0}
+
+
+def _metres(name: str, raw: Any) -> float:
+    """One value in metres: a number, or its text with an optional unit (``20mm``, ``2cm``,
+    ``0.02m``, ``0.02``); anything else, or a value that is not finite, is an InputError."""
+    if isinstance(raw, str) and (m := _UNIT.match(raw)):
+        x = float(m[1]) * _METRES[m[2]]
+    else:
+        try:
+            x = float(raw)
+        except (TypeError, ValueError, OverflowError):
+            msg = f"{name}={_shown(raw)} is not a number (metres, or with a unit: 20mm, 2cm)"
+            raise InputError(msg) from None
+    if not math.isfinite(x):
+        msg = f"{name}={raw!r} is not a finite number"
+        raise InputError(msg)
+    return x
 
 
 def check_actions(

@@ -390,7 +390,9 @@ def test_console_entry_point_answers_like_the_app_and_stays_light(files):
         code, "correct", str(files / "t1.json"), "xOff_1=abc", "yOff_1=0", "dropOff_1=0.01"
     )
     assert json.loads(r.stderr.strip().splitlines()[-1])["code"] == 2
-    assert r.stderr.splitlines()[0] == "error: xOff_1='abc' is not a number"
+    assert r.stderr.splitlines()[0] == (
+        "error: xOff_1='abc' is not a number (metres, or with a unit: 20mm, 2cm)"
+    )
 
 
 def test_explain_success_says_it_cannot_explain(files):
@@ -576,3 +578,24 @@ def test_a_sample_label_that_would_not_survive_being_written_out_is_refused(
     r = run("correct", files / "t1.json", "--input", actions, "--out", out)
     assert_one_line_error(r, "sample in row 1", "whole number in [-2^63, 2^63)")
     assert not out.exists()
+
+
+def test_values_take_a_unit_and_a_millimetre_value_is_answered_with_the_metres_to_give():
+    model = "benchmarks/results/models/e1.json"
+    metres = json.loads(run("predict", model, "xOff_1=0.02", "yOff_1=0", "dropOff_1=0.01",
+                            "--json").stdout)["p"]  # fmt: skip
+    for x, d in (("20mm", "10mm"), ("2cm", "1cm"), ("0.02m", "0.01m")):
+        r = run("predict", model, f"xOff_1={x}", "yOff_1=0", f"dropOff_1={d}", "--json")
+        assert r.exit_code == 0, r.output
+        assert json.loads(r.stdout)["p"] == metres
+    r = run("predict", model, "xOff_1=20", "yOff_1=0", "dropOff_1=0.01")
+    line = assert_one_line_error(r, "give xOff_1=0.02 (or xOff_1=20mm)")
+    assert "--clip" not in (line or r.output)
+
+
+def test_evidence_takes_1_text_and_true_alike():
+    model = search.load_balance("benchmarks/results/models/e2_3stack.json")
+    plan = {f"{t}_{k}": 0.0 for k in (1, 2, 3) for t in ("xOff", "yOff")}
+    plan |= {f"dropOff_{k}": 0.01 for k in (1, 2, 3)}
+    ps = {model.p(plan, evidence={"onTop_1": e}) for e in (1, "1", True, 1.0)}
+    assert len(ps) == 1
