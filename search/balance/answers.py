@@ -65,7 +65,9 @@ class BalanceAnswer(HoldsOptions):
         (:func:`search.balance.why.weakest_edge`)."""
         last = self.model.check_evidence(self.evidence)
         if self.noise.is_zero:
-            return self.model.weakest_cause(self.input, last)
+            from search.balance.why import weakest_cause
+
+            return weakest_cause(self.model, self.input, last)
         from search.balance.why import weakest_edge
 
         return weakest_edge(self.model, self.input, last, self.noise, self.fixed)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 from search.balance.features import stage_features
 from search.core.actions import as_evidence, as_names
@@ -16,6 +17,7 @@ __all__ = [
     "MAX_WEIGHT",
     "RANGE_BOUNDS",
     "check_causes",
+    "check_heights",
     "check_options",
     "check_ranges",
     "held_names",
@@ -133,3 +135,19 @@ def check_options(options, noise_options) -> None:
     if not options.noise.is_zero:
         msg = "a balance model's own options are the noise-free ones; see noise_options"
         raise ModelError(msg)
+
+
+def check_heights(levels) -> dict[int, Any]:
+    """Options per tower height (height -> :class:`search.SearchOptions`), each a height of 1
+    to :data:`stackfix.limits.MAX_CUBES` with noise-free options of the least move; else a
+    ModelError."""
+    from stackfix.limits import MAX_CUBES
+
+    out = {}
+    for n, o in dict(levels or {}).items():
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_CUBES:
+            msg = f"height options are for towers of 1 to {MAX_CUBES} cubes, not {n!r}"
+            raise ModelError(msg)
+        check_options(o, ())
+        out[n] = o
+    return dict(sorted(out.items()))

@@ -47,6 +47,8 @@ def decisions_sha256(model: BalanceModel) -> str:
         "options": model.options.to_json(),
         "noise_options": [o.to_json() for o in model.noise_options],
     }
+    if model.height_options:  # files without them keep their checksum
+        body["height_options"] = {str(n): o.to_json() for n, o in model.height_options.items()}
     text = json.dumps(body, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -66,6 +68,8 @@ def to_json(model: BalanceModel) -> dict[str, Any]:
     }
     if model.noise_options:
         out["noise_options"] = [o.to_json() for o in model.noise_options]
+    if model.height_options:
+        out["height_options"] = {str(n): o.to_json() for n, o in model.height_options.items()}
     out["checksum"] = decisions_sha256(model)
     return out
 

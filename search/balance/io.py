@@ -71,6 +71,9 @@ def balance_from_json(obj, source: str = "<model>") -> BalanceModel:
             structure=obj.get("structure"),
             meta=obj.get("meta"),
             noise_options=[SearchOptions.from_json(o) for o in obj.get("noise_options", [])],
+            height_options={
+                int(n): SearchOptions.from_json(o) for n, o in obj.get("height_options", {}).items()
+            },
             scene=Scene.from_json(obj.get("scene")),
         )
     except (KeyError, TypeError, ValueError, IndexError, BNError, SearchError) as exc:

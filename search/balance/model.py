@@ -46,6 +46,7 @@ from search.balance.checks import (
     MAX_WEIGHT,
     RANGE_BOUNDS,
     check_causes,
+    check_heights,
     check_options,
     check_ranges,
     held_names,
@@ -93,6 +94,9 @@ class BalanceModel:
         The options chosen for each execution noise level (:meth:`with_noise_options`).
     scene
         The cubes the model answers for (None: the paper's 5 cm cubes of 100 g).
+    height_options
+        The noise-free options chosen for towers of other heights (height -> options): the
+        model for that height answers with them (:meth:`for_height`).
     """
 
     n_cubes: int
@@ -104,6 +108,7 @@ class BalanceModel:
     meta: Mapping[str, Any] | None = None
     noise_options: Sequence[SearchOptions] = ()
     scene: Scene | None = None
+    height_options: Mapping[int, SearchOptions] | None = None
 
     kind: ClassVar[str] = "balance"
 
@@ -136,6 +141,7 @@ class BalanceModel:
             "meta": dict(self.meta or {}),
             "noise_options": noise_options,
             "scene": self.scene or Scene(),
+            "height_options": check_heights(self.height_options),
             "treatments": treatments,
             "outcomes": outcomes,
             "goal_stage": cube_of(goal.variable),
@@ -592,9 +598,3 @@ class BalanceModel:
             evidence=dict(evidence or {}),
             model=self,
         )
-
-    def weakest_cause(self, given: Mapping[str, float], last: int = 0) -> dict[str, Any]:
-        """Why the plan would fail (:func:`search.balance.why.weakest_cause`)."""
-        from search.balance.why import weakest_cause
-
-        return weakest_cause(self, given, last)

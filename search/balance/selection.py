@@ -27,6 +27,7 @@ from search.evaluation.tradeoff import (
     ThresholdChoice,
     _distinct,
     _whole_numbers,
+    enough_held_out,
     enough_towers,
     holdout,
     prediction_scores,
@@ -297,6 +298,8 @@ def threshold_choice(
     (0.9, 0.99)
     """
     noise = noise or Noise()
+    if noise.is_zero:  # refused before any simulation when the towers are too few
+        enough_held_out(sample, selection.min_each)
     epsilons, targets = selection.grid(noise)
     points = tradeoff(
         model,

@@ -172,9 +172,12 @@ def for_height(model, n_cubes: int):
     meta = dict(model.meta) | {
         "transferred": {"from_cubes": model.n_cubes, "fingerprint": model.fingerprint}
     }
+    # the thresholds chosen for this height, where there are any (else the model's own)
+    options = model.height_options.get(n_cubes, model.options)
     return model.replace(
-        n_cubes=n_cubes, stages=stages, goal=_goal_for(model, n_cubes), ranges=ranges, meta=meta
-    )
+        n_cubes=n_cubes, stages=stages, goal=_goal_for(model, n_cubes), ranges=ranges, meta=meta,
+        options=options, height_options={},
+    )  # fmt: skip
 
 
 def for_scene(model, scene: Scene | None):

@@ -35,6 +35,7 @@ __all__ = [
     "parse_values",
     "prediction_scores",
     "MIN_EACH",
+    "enough_held_out",
     "enough_towers",
     "some_failure",
     "tradeoff",
@@ -399,6 +400,17 @@ def enough_towers(points: Sequence[Point], min_each: int = MIN_EACH) -> None:
             "towers (--tradeoff-n) or give more towers, or force it (--min-each 0)"
         )
         raise InputError(msg)
+
+
+def enough_held_out(frame: pd.DataFrame, min_each: int = MIN_EACH) -> None:
+    """:func:`enough_towers` from the held-out towers' own outcomes, before any correction is
+    simulated (their uncorrected outcomes are known when they are executed as planned)."""
+    if min_each <= 0:
+        return
+    _, base, _ = test_plans(frame)
+    failed = int((~base.all(axis=1)).sum())
+    point = Point(0.0, 0.0, 0, math.nan, math.nan, math.nan, 0, 0, failed, 0, len(base))
+    enough_towers([point], min_each)
 
 
 def some_failure(points: Sequence[Point]) -> None:

@@ -42,6 +42,7 @@ from search.evaluation.tradeoff import (
     _distinct,
     _whole_numbers,
     choose,
+    enough_held_out,
     holdout,
     prediction_scores,
     tradeoff,
@@ -451,6 +452,7 @@ def choose_thresholds(
     fit, held = holdout(train, selection.every)
     model, _ = learn(fit, config)
     sample = held.sort_values("sample").head(selection.tradeoff_n)
+    enough_held_out(sample, selection.min_each)  # before any simulation
     points = tradeoff(
         model,
         sample,

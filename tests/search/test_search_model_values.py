@@ -81,3 +81,21 @@ def _positional_rebuilds(path: Path) -> list[str]:
 def test_no_model_is_rebuilt_by_position():
     found = [c for p in sorted((ROOT / "search").rglob("*.py")) for c in _positional_rebuilds(p)]
     assert found == []
+
+
+def test_a_height_answers_with_the_thresholds_chosen_for_it(tmp_path):
+    base = physics_model(3, search.SearchOptions(epsilon=0.8, target=0.95))
+    own = search.SearchOptions(epsilon=0.9, target=0.999)
+    m = base.replace(height_options={4: own})
+    assert m.for_height(4).options == own  # chosen for towers of 4 cubes
+    assert m.for_height(5).options == base.options  # none chosen: the model's own
+    assert m.for_height(4).height_options == {}
+    m.save(tmp_path / "m.json")
+    back = search.load_balance(tmp_path / "m.json")
+    assert back.height_options == {4: own} and back.for_height(4).options == own
+    text = (tmp_path / "m.json").read_text().replace('"epsilon": 0.9,', '"epsilon": 0.5,', 1)
+    (tmp_path / "m.json").write_text(text)
+    with pytest.raises(search.ModelError, match="modified"):
+        search.load_balance(tmp_path / "m.json")  # the height options are in the checksum
+    with pytest.raises(search.ModelError, match="towers of 1 to 10 cubes, not 11"):
+        base.replace(height_options={11: own})
