@@ -111,6 +111,7 @@ class BalanceKind:
             "parents": model.structure.get("parents", {}),
             "causes": [[c.to_json() for c in cs] for cs in model.stages],
             "options": model.options.to_json(),
+            "height_options": {str(n): o.to_json() for n, o in model.height_options.items()},
             "fingerprint": model.fingerprint,
             "meta": model.meta,
         }
@@ -129,6 +130,15 @@ class BalanceKind:
             f"goal: {info['goal']}; flag at p <= {opts.epsilon:g}, correct to p > "
             f"{opts.target:g} by the least move; fingerprint {model.fingerprint[:12]}"
         )
+        choices = model.meta.get("height_choices", {})
+        for n, o in model.height_options.items():
+            c = choices.get(str(n), {})
+            on = f" (chosen on {c['towers']:,} towers: {c['failed']:,} failed, {c['stood']:,} "
+            on = on + "stood)" if c else ""
+            lines.append(
+                f"towers of {n} cube(s): flag at p <= {o.epsilon:g}, correct to p > "
+                f"{o.target:g}{on}"
+            )
         return Shown(info, (), tuple(lines))
 
     def adapt_steps(self, flags: Flags) -> int:

@@ -88,3 +88,25 @@ def test_the_python_api_says_the_same():
     assert search.predict(model, plan, forced).p > 0.99  # the answer it was measured wrong on
     assert search.domain_notes(model, plan, forced)[0].startswith("towers of 8 cubes")
     assert search.domain_notes(model, pd.DataFrame([plan])) == search.domain_notes(model, plan)
+
+
+def test_each_height_answers_with_the_thresholds_chosen_on_towers_of_its_height():
+    model = search.load_balance(TOWER)
+    choices = model.meta["height_choices"]
+    for n, o in model.height_options.items():  # every one rests on 30 of each, and says so
+        c = choices[str(n)]
+        assert (
+            c["failed"] >= 30
+            and c["stood"] >= 30
+            and (c["epsilon"], c["target"])
+            == (
+                o.epsilon,
+                o.target,
+            )
+        )
+    r = run("correct", TOWER, *careful(5), "--json")
+    assert r.exit_code == 0 and json.loads(r.stdout)["epsilon"] == model.height_options[5].epsilon
+    r = run("correct", TOWER, *careful(3), "--json")  # its own height: its own thresholds
+    assert json.loads(r.stdout)["epsilon"] == model.options.epsilon
+    shown = run("show", TOWER).output
+    assert "towers of 5 cube(s): flag at p <= 0.9" in shown and "181 stood" in shown
