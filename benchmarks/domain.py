@@ -27,8 +27,13 @@ from typing import Any
 if __package__ in (None, ""):  # run as a script: make the repository root importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.experiment_common import cached, dataset, identity_hash, versions  # noqa: E402
-from stackfix.files import atomic_write_text  # noqa: E402
+from benchmarks.experiment_common import (  # noqa: E402
+    cached_json,
+    dataset,
+    identity_hash,
+    publish,
+    versions,
+)
 
 GOAL = 0.99  # prevented, for a height, cube or noise to be in the domain
 #: (name, cubes, seed, distributions): towers no other study used.
@@ -102,7 +107,7 @@ def _measure(args, model, console) -> list[dict[str, Any]]:
             return search.evaluate(model, test, simulate).to_json()
 
         path = args.out_dir / "eval" / f"{identity_hash(inputs)[:16]}.json"
-        ev = cached(path, inputs, build, _save, _load)[0]
+        ev = cached_json(path, inputs, build)
         entry = _entry("cubes", cubes, ev, f"benchmarks/domain.py (seed {seed})")
         if dists:
             entry["what"], entry["distributions"] = "careful_cubes", list(dists)
@@ -132,14 +137,6 @@ def domain_of(entries: list[dict[str, Any]]) -> dict[str, Any]:
         "noise_xy": max(noises, default=0.0),
         "entries": entries,
     }
-
-
-def _save(obj, path: Path) -> None:
-    atomic_write_text(path, json.dumps(obj) + "\n")
-
-
-def _load(path: Path):
-    return json.loads(path.read_text(encoding="utf-8"))
 
 
 def render(record: dict[str, Any]) -> str:
@@ -197,11 +194,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     }
     if args.write:
         model.replace(meta={**model.meta, "domain": domain}).save(args.model)
-    args.results.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(args.results / "domain.json", json.dumps(record, indent=1) + "\n")
-    page = render(record)
-    atomic_write_text(args.results / "domain.md", page)
-    print(page)
+    publish(args.results, "domain", record, render(record))
     return record
 
 

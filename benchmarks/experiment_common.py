@@ -108,6 +108,27 @@ def dataset(job, label: str, console=None) -> dict[str, Any]:
     }
 
 
+def cached_json(path: str | os.PathLike, inputs: dict[str, Any], build: Callable[[], Any]) -> Any:
+    """:func:`cached` for a JSON value (an evaluation's record, a choice's)."""
+
+    def save(obj, p: Path) -> None:
+        atomic_write_text(p, json.dumps(obj) + "\n")
+
+    def load(p: Path):
+        return json.loads(Path(p).read_text(encoding="utf-8"))
+
+    return cached(path, inputs, build, save, load)[0]
+
+
+def publish(results: Path, name: str, record: dict[str, Any], page: str) -> None:
+    """Write a study's ``NAME.json`` and ``NAME.md`` into ``results`` atomically, and print the
+    page."""
+    results.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(results / f"{name}.json", json.dumps(record, indent=1) + "\n")
+    atomic_write_text(results / f"{name}.md", page)
+    print(page)
+
+
 def write_results(results: Path, name: str, record: dict[str, Any], markdown: str) -> None:
     """Write ``NAME.json`` (with the hash of its inputs) and ``NAME.md`` atomically."""
     record["inputs_sha256"] = identity_hash(

@@ -18,7 +18,6 @@ each choice in ``meta["height_choices"]``).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -27,8 +26,13 @@ from typing import Any
 if __package__ in (None, ""):  # run as a script: make the repository root importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.experiment_common import cached, dataset, identity_hash, versions  # noqa: E402
-from stackfix.files import atomic_write_text  # noqa: E402
+from benchmarks.experiment_common import (  # noqa: E402
+    cached_json,
+    dataset,
+    identity_hash,
+    publish,
+    versions,
+)
 
 HEIGHTS = (1, 2, 4, 5, 6, 7)
 CHOICE_SEED = 110  # + height
@@ -86,7 +90,7 @@ def _choice(args, model, cubes: int, console) -> dict[str, Any]:
                 return {"refused": str(exc)}
 
         path = args.out_dir / "eval" / f"choice-{identity_hash(inputs)[:16]}.json"
-        rec = cached(path, inputs, build, _save, _load)[0]
+        rec = cached_json(path, inputs, build)
         if "refused" not in rec:
             c = rec["chosen"]
             return {"cubes": cubes, "seed": CHOICE_SEED + cubes, "distributions": list(dists),
@@ -114,15 +118,7 @@ def _test(args, model, cubes: int, label: str, console) -> dict[str, Any]:
         return search.evaluate(model, test, simulate).to_json()
 
     path = args.out_dir / "eval" / f"test-{identity_hash(inputs)[:16]}.json"
-    return cached(path, inputs, build, _save, _load)[0]
-
-
-def _save(obj, path: Path) -> None:
-    atomic_write_text(path, json.dumps(obj) + "\n")
-
-
-def _load(path: Path):
-    return json.loads(path.read_text(encoding="utf-8"))
+    return cached_json(path, inputs, build)
 
 
 def render(record: dict[str, Any]) -> str:
@@ -193,11 +189,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.write:
         meta = {**model.meta, "height_choices": {str(h): c for h, c in choices.items()}}
         own.replace(meta=meta).save(args.model)
-    args.results.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(args.results / "heights.json", json.dumps(record, indent=1) + "\n")
-    page = render(record)
-    atomic_write_text(args.results / "heights.md", page)
-    print(page)
+    publish(args.results, "heights", record, render(record))
     return record
 
 

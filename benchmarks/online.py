@@ -17,7 +17,6 @@ difference in prevented failures (the towers that differ).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -27,8 +26,13 @@ from typing import Any
 if __package__ in (None, ""):  # run as a script: make the repository root importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.experiment_common import cached, dataset, identity_hash, versions  # noqa: E402
-from stackfix.files import atomic_write_text  # noqa: E402
+from benchmarks.experiment_common import (  # noqa: E402
+    cached_json,
+    dataset,
+    identity_hash,
+    publish,
+    versions,
+)
 
 TEST_SEED = 81  # towers no other experiment uses
 NOISE_SEED = 13  # the hand's draws (no other study uses them)
@@ -89,7 +93,7 @@ def _evaluate(
         }
 
     path = args.out_dir / "eval" / f"{identity_hash(inputs)[:16]}.json"
-    return cached(path, inputs, build, _save, _load)[0]
+    return cached_json(path, inputs, build)
 
 
 def paired(plan: dict, online: dict) -> dict[str, Any]:
@@ -112,14 +116,6 @@ def paired(plan: dict, online: dict) -> dict[str, Any]:
         "difference": mean,
         "standard_error": math.sqrt(var / n),
     }
-
-
-def _save(obj, path: Path) -> None:
-    atomic_write_text(path, json.dumps(obj) + "\n")
-
-
-def _load(path: Path):
-    return json.loads(path.read_text(encoding="utf-8"))
 
 
 def render(record: dict[str, Any]) -> str:
@@ -219,11 +215,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "versions": versions(),
         "wall_s": time.perf_counter() - t0,
     }
-    args.results.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(args.results / "online.json", json.dumps(record, indent=1) + "\n")
-    page = render(record)
-    atomic_write_text(args.results / "online.md", page)
-    print(page)
+    publish(args.results, "online", record, render(record))
     return record
 
 
