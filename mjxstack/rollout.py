@@ -15,6 +15,7 @@ existing data set is refused unless ``--force``.  Bad input is a one-line error,
 from __future__ import annotations
 
 import json
+import math
 import sys
 from dataclasses import fields
 from enum import StrEnum
@@ -60,6 +61,15 @@ Cluster = _choice("Cluster", CLUSTERS)
 #: The named physics: the measured default and the high-fidelity reference.
 PRESETS = {"default": default_physics, "reference": reference_physics}
 Preset = _choice("Preset", PRESETS)
+
+
+def _cube_edge(value: float) -> float:
+    """A cube edge in the range the simulation takes (a NaN named as such, not as too large)."""
+    lo, hi = CUBE_SIZES
+    if not (math.isfinite(value) and lo <= value <= hi):
+        msg = f"{value!r}: expected a finite cube edge in [{lo:g}, {hi:g}] m"
+        raise typer.BadParameter(msg)
+    return value
 
 
 @app.command(cls=OneLineErrorsCommand)
@@ -117,7 +127,10 @@ def main(
     ] = Preset("default"),
     cube_size: Annotated[
         float,
-        typer.Option(help="Edge of every cube (m).", min=CUBE_SIZES[0], max=CUBE_SIZES[1]),
+        typer.Option(
+            help=f"Edge of every cube (m), {CUBE_SIZES[0]:g} to {CUBE_SIZES[1]:g}.",
+            callback=_cube_edge,
+        ),
     ] = PHYSICS["cube_size"],
     cube_mass: Annotated[
         float, typer.Option(help="Mass of every cube (kg).", min=0.001, max=100.0)

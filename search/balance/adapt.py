@@ -44,6 +44,8 @@ __all__ = [
 #: The prior strengths :func:`choose_prior_sd` tries (standard deviations per parameter, in
 #: units of the parent's spread): from holding the weights close to letting the data decide.
 PRIOR_SDS = (0.1, 0.3, 1.0, 3.0, 10.0)
+#: The prior strengths a user may give (``--prior-sd``).
+PRIOR_SD_RANGE = (1e-6, 1e6)
 
 
 @dataclass(frozen=True)
@@ -94,6 +96,13 @@ def check_prior_sd(prior_sd) -> float:
     sd = prior_sd
     if isinstance(sd, bool) or not isinstance(sd, int | float) or not 0 < sd < float("inf"):
         msg = f"prior_sd must be a positive number, got {sd!r}"
+        raise InputError(msg)
+    lo, hi = PRIOR_SD_RANGE
+    if not lo <= sd <= hi:  # beyond it the prior's precision over- or underflows
+        msg = (
+            f"prior_sd must be in [{lo:g}, {hi:g}] (in units of a parent's spread; the held-out "
+            f"choice tries {', '.join(f'{v:g}' for v in PRIOR_SDS)}), got {sd!r}"
+        )
         raise InputError(msg)
     return float(sd)
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from search.core.errors import ModelError
+from search.core.errors import InputError, ModelError
 from search.core.goal import Goal
 from search.core.towers import check_data_set, numbers
 from stackfix.variables import SUPPORT, treatment_of
@@ -70,6 +70,12 @@ def prepare(frame, exp, goal: Goal | None = None) -> Towers:
             raise ModelError(msg)
     n = int(keep.sum())
     goal = goal or Goal(outcomes[-1], ("1",))
+    if goal.variable not in outcomes:
+        msg = (
+            f"goal {goal} is not an outcome of these towers ({outcomes[0]}..{outcomes[-1]}); "
+            f"give --goal onTop_k=1 with k in 1..{len(outcomes)}"
+        )
+        raise InputError(msg)
     if n < 2 or len(np.unique(cols[goal.variable][keep])) < 2:
         msg = (
             f"{n} usable row(s), and a model needs towers that stood and towers that fell "

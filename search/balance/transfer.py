@@ -195,6 +195,9 @@ def for_scene(model, scene: Scene | None):
     from bn.logistic import LogisticCause
 
     scene = scene or Scene()
+    if not isinstance(scene, Scene):
+        msg = f"scene: expected a search.Scene (e.g. Scene(cube_size=0.045)), got {scene!r}"
+        raise InputError(msg)
     if scene.cube_size == model.scene.cube_size:
         if scene == model.scene:
             return model

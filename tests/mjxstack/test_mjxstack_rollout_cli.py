@@ -260,3 +260,11 @@ def test_no_more_worker_processes_than_parts(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         execute(*prepare(job))
     assert seen["workers"] == 2
+
+
+def test_a_cube_edge_that_is_not_a_number_is_named_as_such(tmp_path):
+    from mjxstack.rollout import app
+
+    r = CliRunner().invoke(app, ["--cube-size", "nan", "--n", "5", "--out", str(tmp_path / "x")])
+    assert r.exit_code == 2 and "nan: expected a finite cube edge in [0.01, 0.2] m" in r.output
+    assert "less than or equal" not in r.output
