@@ -112,13 +112,18 @@ class BalanceKind:
             "causes": [[c.to_json() for c in cs] for cs in model.stages],
             "options": model.options.to_json(),
             "height_options": {str(n): o.to_json() for n, o in model.height_options.items()},
+            "scene": model.scene.to_json(),
             "fingerprint": model.fingerprint,
             "meta": model.meta,
         }
         if plot is not None:
             info |= {"plot": str(plot), "plot_panels": self.figure(model, plot).panels}
         ranges = ", ".join(f"{t} [{lo:g}, {hi:g}]" for t, (lo, hi) in model.ranges.items())
-        lines = [f"treatments (range, m): {ranges}", "parents found by PC-stable:"]
+        lines = [
+            f"answers for {model.scene.label()}, towers of {model.n_cubes}",
+            f"treatments (range, m): {ranges}",
+            "parents found by PC-stable:",
+        ]
         lines += [f"  {o} <- {', '.join(ps) or 'none'}" for o, ps in info["parents"].items()]
         lines.append("balance causes (logistic CPDs; onTop_k = onTop_(k-1) AND its causes):")
         for cs in model.stages:

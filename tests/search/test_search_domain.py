@@ -110,3 +110,11 @@ def test_each_height_answers_with_the_thresholds_chosen_on_towers_of_its_height(
     assert json.loads(r.stdout)["epsilon"] == model.options.epsilon
     shown = run("show", TOWER).output
     assert "towers of 5 cube(s): flag at p <= 0.9" in shown and "181 stood" in shown
+
+
+def test_show_says_which_cubes_a_model_answers_for(tmp_path):
+    model = search.load_balance(TOWER).for_scene(search.Scene(cube_size=0.045))
+    model.save(tmp_path / "m.json")
+    r = run("show", tmp_path / "m.json", "--json")
+    assert json.loads(r.stdout)["scene"]["cube_size"] == 0.045
+    assert search.Scene(cube_size=0.045).label() in run("show", tmp_path / "m.json").output
