@@ -195,8 +195,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         row |= {m: runs[m]["evaluation"] for m in MODES}
         row["paired"] = paired(runs["plan"], runs["online"])
         levels.append(row)
-        if xy == CAMERA_HAND:
-            plan_run = runs["plan"]
+    plan_run = _evaluate(args, model, out, data, CAMERA_HAND, "plan", console)  # cached above
     cameras = []
     for cam in CAMERAS:
         run = _evaluate(args, model, out, data, CAMERA_HAND, "online", console, cam)

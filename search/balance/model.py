@@ -186,8 +186,7 @@ class BalanceModel:
         return cache[key]
 
     def for_height(self, n_cubes: int) -> BalanceModel:
-        """This model for towers of ``n_cubes`` (:func:`search.balance.transfer.for_height`;
-        made once per height)."""
+        """This model for towers of ``n_cubes`` (:func:`.transfer.for_height`, made once)."""
         return self._cached("_heights", n_cubes, lambda: transfer.for_height(self, n_cubes))
 
     def for_scene(self, scene: Scene | None) -> BalanceModel:
@@ -326,8 +325,7 @@ class BalanceModel:
         raise InputError(msg)
 
     def outside(self, names=None, scene=None, noise=None) -> list:
-        """What a query is outside of in where this model was checked
-        (:func:`search.balance.domain.outside`)."""
+        """Where a query leaves this model's domain (:func:`search.balance.domain.outside`)."""
         from search.balance.domain import outside
 
         return outside(self, names, scene, noise)
@@ -367,12 +365,15 @@ class BalanceModel:
         return edge_factors(self.stages, self.treatments, self.ranges)
 
     def _noise_args(self, noise: Noise | None, observation: Noise | None = None) -> tuple:
-        """The ``noise`` argument of the kernels (:func:`search.balance.program.noise_args`,
-        made once per noise and camera, passed as a plain tuple)."""
-        from search.balance.program import noise_args, unboxed
+        """The kernels' noise (:func:`search.balance.program.noise_args`), made once each."""
+        key = (noise, observation)  # one dict lookup per query (None: no noise)
+        found = self.__dict__.get("_noises", {}).get(key)
+        if found is None:
+            from search.balance.program import noise_args, unboxed
 
-        key = (noise or Noise(), observation or Noise())
-        return self._cached("_noises", key, lambda: unboxed(noise_args(self, *key)))
+            made = unboxed(noise_args(self, noise or Noise(), observation or Noise()))
+            found = self.__dict__.setdefault("_noises", {}).setdefault(key, made)
+        return found
 
     def _free(self, held: Sequence[str]) -> np.ndarray:
         return np.array([t not in set(held) for t in self.treatments])
@@ -438,9 +439,8 @@ class BalanceModel:
         return np.fromiter((given[t] for t in self.treatments), np.float64, len(self.treatments))
 
     def _p_one(self, v: np.ndarray, held, last: int, noise: Noise, observation=None) -> float:
-        """The kernel's P(goal) of the action vector ``v`` (checked), the ``held`` treatments
-        executed as given (or seen by a camera of ``observation``'s error), stages 1..last
-        known to have stood."""
+        """The kernel's P(goal) of the checked action ``v``, ``held`` executed as given (or seen
+        by a camera of ``observation``'s error), stages 1..last known to have stood."""
         from search.balance.kernels import _prob
 
         prog = self._program["prog"]

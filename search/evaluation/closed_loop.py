@@ -68,7 +68,7 @@ class _Tables:
         self.options = None if noise is None or noise.is_zero else source.options_for(noise)
         # the cubes placed are seen through this camera (only a source that answers under
         # noise is asked about it)
-        self.seen = {} if camera is None or camera.is_zero else {"observation": camera}
+        self.camera = {} if camera is None or camera.is_zero else {"observation": camera}
         self._cache: dict[tuple, Any] = {}
 
     @property
@@ -79,9 +79,9 @@ class _Tables:
         evidence = dict(evidence or {})
         key = (tuple(fixed), tuple(sorted(evidence.items())))
         if key not in self._cache:
-            seen = self.seen if fixed else {}
+            camera = self.camera if fixed else {}  # only placed cubes are seen
             self._cache[key] = self.source.policy(
-                self.options, fixed=fixed, evidence=evidence, build=self.build, **seen
+                self.options, fixed=fixed, evidence=evidence, build=self.build, **camera
             )
         return self._cache[key]
 

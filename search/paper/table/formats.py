@@ -34,6 +34,7 @@ methods call.
 from __future__ import annotations
 
 import base64
+import contextlib
 import hashlib
 import json
 import os
@@ -161,7 +162,7 @@ def from_json(cls, d, source: str = "<table>") -> LookupTable:
         if d.get("sha256") != _document_sha256(d):
             msg = f"{source}: table content does not match its checksum (damaged file)"
             raise TableError(msg)
-    try:
+    with _damage_named(source, "table"):
         space = StateSpace.from_json(d["space"])
         arrays = {
             k: _decode(d["arrays"][k], dt, space.size, k, source)
@@ -171,14 +172,6 @@ def from_json(cls, d, source: str = "<table>") -> LookupTable:
         table = cls(space=space, **_head_fields(d), **arrays)
         table.check_arrays()
         return table
-    except TableError as exc:
-        if str(exc).startswith(source):
-            raise
-        msg = f"{source}: {exc}"
-        raise TableError(msg) from None
-    except (KeyError, TypeError, ValueError, AttributeError, InputError) as exc:
-        msg = f"{source}: malformed table ({type(exc).__name__}: {exc})"
-        raise TableError(msg) from None
 
 
 def open_table(cls, path: str | os.PathLike, *, verify: bool | None = None) -> LookupTable:
@@ -222,7 +215,7 @@ def open_table(cls, path: str | os.PathLike, *, verify: bool | None = None) -> L
         raise TableError(msg)
     d = _parse_json(text, source)
     _check_head(d, source)
-    try:
+    with _damage_named(source, "table header"):
         space = StateSpace.from_json(d["space"])
         layout = d["arrays"]
         end = max(v["offset"] + v["count"] * np.dtype(v["dtype"]).itemsize for v in layout.values())
@@ -236,7 +229,7 @@ def open_table(cls, path: str | os.PathLike, *, verify: bool | None = None) -> L
                 msg = f"{source}: array {k!r} is {v['count']} x {v['dtype']}, expected {dt}"
                 raise TableError(msg)
             arrays[k] = np.memmap(p, dtype=dt, mode="r", offset=v["offset"], shape=(space.size,))
-        blocks = None
+        blocks, states = None, BLOCK_STATES
         if "blocks" in layout:
             v = layout["blocks"]
             states = v.get("states")
@@ -251,18 +244,7 @@ def open_table(cls, path: str | os.PathLike, *, verify: bool | None = None) -> L
                 p, dtype=np.uint8, mode="r", offset=v["offset"], shape=(count, _DIGEST)
             )
         table = cls(space=space, **_head_fields(d), **arrays)
-    except TableError as exc:
-        if str(exc).startswith(source):
-            raise
-        msg = f"{source}: {exc}"
-        raise TableError(msg) from None
-    except (KeyError, TypeError, ValueError, AttributeError, InputError) as exc:
-        msg = f"{source}: malformed table header ({type(exc).__name__}: {exc})"
-        raise TableError(msg) from None
-    if blocks is None:
-        table.attach(p)
-    else:
-        table.attach(p, np.asarray(blocks), states)
+    table.attach(p, None if blocks is None else np.asarray(blocks), states)
     if verify or (verify is None and blocks is None):
         table.verify()
     return table
@@ -284,6 +266,22 @@ def check_file(path: str | os.PathLike) -> None:
         if h.digest() != fh.read(32):
             msg = f"{str(path)!r}: table content does not match its checksum (damaged)"
             raise TableError(msg)
+
+
+@contextlib.contextmanager
+def _damage_named(source: str, what: str):
+    """Every error reading a table's content as one :class:`TableError` naming ``source`` (a
+    malformed field named by its kind)."""
+    try:
+        yield
+    except TableError as exc:
+        if str(exc).startswith(source):
+            raise
+        msg = f"{source}: {exc}"
+        raise TableError(msg) from None
+    except (KeyError, TypeError, ValueError, AttributeError, InputError) as exc:
+        msg = f"{source}: malformed {what} ({type(exc).__name__}: {exc})"
+        raise TableError(msg) from None
 
 
 def _block_digests(arrays: Mapping[str, np.ndarray], n: int, states: int) -> np.ndarray:
